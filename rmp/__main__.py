@@ -1,0 +1,5 @@
+"""``python -m rmp``, the same as the ``rmp`` console script."""
+
+from rmp.cli import main
+
+main()

@@ -1,0 +1,65 @@
+"""Compose the Hydra config tree shipped with rmp (Compose API, version_base 1.3)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Sequence
+
+from hydra import compose as hydra_compose
+from hydra import initialize_config_dir
+from hydra.errors import HydraException, OverrideParseException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from rmp.errors import UserError
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def config_dir() -> Path:
+    """The packaged ``rmp/conf`` of an installed wheel, else the checkout's top-level ``conf/``."""
+    for candidate in (_PACKAGE / "conf", _PACKAGE.parent / "conf"):
+        if (candidate / "config.yaml").is_file():
+            return candidate
+    raise RuntimeError(f"rmp's config tree is missing: no conf/config.yaml beside {_PACKAGE}")
+
+
+def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
+    """The resolved config for ``overrides`` (Hydra override grammar); UserError on bad input."""
+    try:
+        with initialize_config_dir(version_base="1.3", config_dir=str(config_dir()), job_name="rmp"):
+            cfg = hydra_compose(config_name=config_name, overrides=list(overrides))
+        OmegaConf.resolve(cfg)
+    except OverrideParseException as exc:
+        raise UserError(f"bad override: {_one_line(exc)}") from None
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise UserError(_explain(_one_line(exc), config_name)) from None
+    OmegaConf.set_readonly(cfg, True)
+    return cfg
+
+
+def to_yaml(cfg: DictConfig) -> str:
+    """The config as YAML, as Hydra's ``--cfg job`` prints it."""
+    return OmegaConf.to_yaml(cfg)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text.split(" full_key:")[0]
+
+
+def _explain(message: str, config_name: str) -> str:
+    """Rewrite Hydra's messages for unknown keys and group options to name what is allowed."""
+    key = re.match(r"Could not override '([^']+)'", message)
+    if key:
+        parent, _, leaf = key.group(1).rpartition(".")
+        node = compose((), config_name) if parent == "" else OmegaConf.select(compose((), config_name), parent)
+        where = f"under '{parent}'" if parent else "at the top level"
+        allowed = ", ".join(node.keys()) if isinstance(node, DictConfig) else "none (not a section)"
+        return f"unknown key '{key.group(1)}'; keys {where}: {allowed}"
+    option = re.search(r"Could not find '([^']+)/([^']+)' Available options in '[^']+': (.*?) Config search", message)
+    if option:
+        group, name, allowed = option.groups()
+        return f"unknown option '{name}' for '{group}'; allowed: {', '.join(allowed.split())}"
+    return message

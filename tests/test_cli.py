@@ -1,0 +1,67 @@
+"""The command line: config composition, one-line errors with exit code 2, reproduce."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from rmp.cli import app
+
+runner = CliRunner()
+RMP = [sys.executable, "-m", "rmp"]
+
+
+def test_help_lists_the_commands():
+    result = runner.invoke(app, ["--help"])
+    assert result.exit_code == 0
+    for command in ("config", "erratum", "reproduce"):
+        assert command in result.output
+
+
+def test_config_applies_overrides():
+    result = runner.invoke(app, ["config", "metric.lam=2.5", "metric.tensor=as_printed"])
+    assert result.exit_code == 0, result.output
+    assert yaml.safe_load(result.output)["metric"] == {"lam": 2.5, "tensor": "as_printed"}
+
+
+@pytest.mark.parametrize(
+    "override, fragment",
+    [
+        ("metric.bogus=1", "unknown key 'metric.bogus'; keys under 'metric': lam, tensor"),
+        ("nosuch=1", "unknown key 'nosuch'"),
+        ("metric=nosuch", "unknown option 'nosuch' for 'metric'; allowed: reward"),
+        ("metric.lam==", "bad override"),
+    ],
+)
+def test_bad_overrides_are_one_line_errors_with_exit_2(override, fragment, tmp_path):
+    proc = subprocess.run(
+        RMP + ["config", override], capture_output=True, text=True, cwd=tmp_path, check=False
+    )
+    assert proc.returncode == 2
+    assert fragment in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in proc.stderr and proc.stdout == ""
+
+
+def test_reproduce_writes_what_is_built_and_says_what_is_not(tmp_path):
+    result = runner.invoke(app, ["reproduce", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "data" / "erratum.csv")
+    assert (table["exact_max_rel_err"] < 1e-9).all()
+    assert (table.loc[table["lam"] >= 1, "as_printed_median_rel_err"] > 1e-2).all()
+    assert "not built yet" in result.output
+    assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_module_entry_point_matches_console_script(tmp_path):
+    env = dict(os.environ)
+    proc = subprocess.run(RMP + ["--help"], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert proc.returncode == 0 and "reproduce" in proc.stdout
+    assert Path(sys.executable).with_name("rmp").exists()
