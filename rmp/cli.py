@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import sys
+from datetime import datetime
 from pathlib import Path
 from typing import Callable, List, Optional
 
@@ -43,6 +44,39 @@ def config(overrides: Optional[List[str]] = OVERRIDES) -> None:
     typer.echo(rconfig.to_yaml(rconfig.compose(overrides or [])), nl=False)
 
 
+def new_output_dir(command: str) -> Path:
+    """A new folder outputs/{date}_{time}_{command}[_n] for a run without --out."""
+    stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    base = Path("outputs") / f"{stamp}_{command}"
+    path, n = base, 1
+    while path.exists():
+        path, n = base.with_name(f"{base.name}_{n}"), n + 1
+    return path
+
+
+def _table(frame) -> str:
+    return frame.to_string(index=False, float_format=lambda v: f"{v:.4g}")
+
+
+@app.command(context_settings=EXTRA)
+@user_errors
+def reference(
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = typer.Option(None, "--out", help="Output folder (default: new under outputs/)"),
+    quiet: bool = typer.Option(False, "--quiet", help="Print nothing but errors"),
+) -> None:
+    """Write both references, the quiver grid of X and config.yaml (Section V)."""
+    from rmp.experiments import reference_stage
+
+    cfg = rconfig.compose(overrides or [])
+    stage = reference_stage(cfg, out or new_output_dir("reference"))
+    if not quiet:
+        typer.echo(_table(stage.summary))
+        typer.echo("\nfield vs alt_field, per corridor of the exact reference:")
+        typer.echo(_table(stage.comparison))
+        typer.echo(f"\nwrote {len(stage.files)} files under {stage.files[-1].parent}")
+
+
 @app.command()
 @user_errors
 def erratum(
@@ -69,7 +103,7 @@ def reproduce(
     """Run every stage of the paper that is built so far, into DIR (default outputs/paper)."""
     from rmp.reproduce import run
 
-    for line in run(out):
+    for line in run(rconfig.compose([]), out):
         if not quiet or line.startswith("not built"):
             typer.echo(line)
 

@@ -1,0 +1,120 @@
+"""Vector fields on R^3 and their exact derivatives: the maze field X of Section V-A.
+
+A field is written once, as :meth:`SmoothField.components` on the coordinates, using only
+arithmetic and the ufuncs exp, sin, cos, tanh, sqrt. The same code then gives values,
+the exact Jacobian (complex step) and exact Taylor coefficients of its integral curves
+(jets, :mod:`rmp.jets`), from which the reference's velocity, acceleration, jerk and snap
+follow.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from rmp.jets import Jet
+from rmp.maze import Maze
+
+_COMPLEX_STEP = 1e-30
+
+
+class SmoothField:
+    """A real-analytic vector field X on R^3."""
+
+    def components(self, x, y, z):
+        """(X_x, X_y, X_z) at coordinates of any numeric kind: float, complex or Jet."""
+        raise NotImplementedError
+
+    def __call__(self, p: np.ndarray) -> np.ndarray:
+        """X(p) for points p (..., 3)."""
+        p = np.asarray(p, dtype=float)
+        return np.stack(np.broadcast_arrays(*self.components(p[..., 0], p[..., 1], p[..., 2])), -1)
+
+    def with_jacobian(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(X(p), DX(p)) with DX[..., i, j] = dX_i/dx_j, exact by complex step."""
+        p = np.asarray(p, dtype=float)
+        probe = p + 1j * _COMPLEX_STEP * np.eye(3).reshape((3,) + (1,) * (p.ndim - 1) + (3,))
+        out = np.stack(np.broadcast_arrays(*self.components(probe[..., 0], probe[..., 1], probe[..., 2])), -1)
+        return out[0].real, np.moveaxis(out.imag / _COMPLEX_STEP, 0, -1)
+
+    def flow_derivatives(self, p: np.ndarray, order: int = 4) -> np.ndarray:
+        """d^k/dt^k of the integral curve through p at t = 0, k = 0..order: shape (order+1, ..., 3).
+
+        Taylor recursion c_{k+1} = [X(c_0 + c_1 t + ... + c_k t^k)]_k / (k + 1) in jets.
+        """
+        p = np.asarray(p, dtype=float)
+        coeffs = np.zeros((order + 1,) + p.shape)
+        coeffs[0] = p
+        for k in range(order):
+            jets = [Jet(coeffs[: k + 1, ..., i]) for i in range(3)]
+            x_k = [_coefficients(c, k + 1)[k] for c in self.components(*jets)]
+            coeffs[k + 1] = np.stack(np.broadcast_arrays(*x_k), -1) / (k + 1)
+        return Jet(coeffs).derivatives()
+
+
+def _coefficients(value, n: int) -> np.ndarray:
+    """Taylor coefficients 0..n-1 of a jet or of a constant."""
+    if isinstance(value, Jet):
+        return value.c
+    out = np.zeros((n,) + np.shape(value))
+    out[0] = value
+    return out
+
+
+@dataclass(frozen=True)
+class MazeField(SmoothField):
+    """The maze field of Section V-A, then a smooth saturation to ``saturation``.
+
+    F = sum_i w_i F_i (divided by eps + sum_i w_i when ``blend="normalized"``) with
+    F_i = v(S_i) t_i - gamma rho_i n_i, v(S) = v0 (1 + alpha tanh((S - s_bar)/l)),
+    w_i = exp(-rho_i^2/sigma^2) l(s_i; s_min_i, s_max_i), a logistic gate l of width
+    ``gate_width``; the z-component is the wave W = A sin(omega phi + psi), phi the
+    w-weighted average of the corridor phases S_i (arc length along the centre line).
+    X = F / (1 + (|F|/saturation)^order)^(1/order), ``order`` even. X does not depend on z.
+    """
+
+    maze: Maze
+    v0: float
+    alpha: float
+    s_bar: float
+    l: float
+    gamma: float
+    sigma: float
+    gate_width: float
+    gates: tuple[tuple[float, float], ...]
+    offsets: tuple[float, ...]
+    wave_amplitude: float
+    wave_omega: float
+    wave_phase: float
+    saturation: float
+    saturation_order: int
+    blend: Literal["normalized", "sum"] = "normalized"
+    eps: float = 1e-9
+
+    def components(self, x, y, z):
+        fx = fy = wsum = phase = 0.0
+        half = 0.5 / self.gate_width
+        for corridor, (s_min, s_max), offset in zip(self.maze.corridors, self.gates, self.offsets):
+            s, rho = corridor.coordinates(x, y)
+            rho = rho - offset
+            S = corridor.arc_start + s
+            speed = self.v0 * (1.0 + self.alpha * np.tanh((S - self.s_bar) / self.l))
+            gate = 0.25 * (1.0 + np.tanh((s - s_min) * half)) * (1.0 + np.tanh((s_max - s) * half))
+            w = np.exp(-(rho * rho) / self.sigma**2) * gate
+            t, n = corridor.tangent, corridor.normal
+            fx = fx + w * (speed * t[0] - self.gamma * rho * n[0])
+            fy = fy + w * (speed * t[1] - self.gamma * rho * n[1])
+            wsum = wsum + w
+            phase = phase + w * S
+        denom = wsum + self.eps
+        if self.blend == "normalized":
+            fx, fy = fx / denom, fy / denom
+        fz = self.wave_amplitude * np.sin(self.wave_omega * (phase / denom) + self.wave_phase)
+        q = (fx * fx + fy * fy + fz * fz) / self.saturation**2
+        qk = q
+        for _ in range(self.saturation_order // 2 - 1):
+            qk = qk * q
+        scale = (1.0 + qk) ** (-1.0 / self.saturation_order)
+        return fx * scale, fy * scale, fz * scale

@@ -1,0 +1,110 @@
+"""The maze of Section V: walls, corridor frames, clearance and inside tests (batched)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """A straight corridor: centre line from ``origin`` along unit ``tangent`` for ``length``.
+
+    ``normal`` is the tangent turned by -90 degrees; ``box`` (x_min, x_max, y_min, y_max) is
+    its free rectangle; ``arc_start`` is the arc length of ``origin`` along the whole path.
+    """
+
+    origin: np.ndarray
+    tangent: np.ndarray
+    length: float
+    box: tuple[float, float, float, float]
+    arc_start: float
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.array([self.tangent[1], -self.tangent[0]])
+
+    def coordinates(self, x, y):
+        """(s_i, rho_i): arc length from the origin and transverse offset along the normal."""
+        dx, dy = x - self.origin[0], y - self.origin[1]
+        t, n = self.tangent, self.normal
+        return dx * t[0] + dy * t[1], dx * n[0] + dy * n[1]
+
+
+@dataclass(frozen=True)
+class Maze:
+    """Vertical walls (xy segments, rows x0 y0 x1 y1), z bounds and the corridors in order."""
+
+    walls: np.ndarray
+    z_min: float
+    z_max: float
+    corridors: tuple[Corridor, ...]
+
+    @classmethod
+    def from_centre_line(cls, walls, z_min, z_max, vertices, boxes) -> "Maze":
+        """Corridors along the polyline ``vertices`` (start, corners..., end), one per segment."""
+        vertices = np.asarray(vertices, dtype=float)
+        corridors, arc = [], 0.0
+        for a, b, box in zip(vertices[:-1], vertices[1:], boxes):
+            length = float(np.linalg.norm(b - a))
+            corridors.append(Corridor(a, (b - a) / length, length, tuple(map(float, box)), arc))
+            arc += length
+        return cls(np.asarray(walls, dtype=float), float(z_min), float(z_max), tuple(corridors))
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.corridors[0].origin
+
+    @property
+    def end(self) -> np.ndarray:
+        last = self.corridors[-1]
+        return last.origin + last.length * last.tangent
+
+    @cached_property
+    def path_length(self) -> float:
+        return sum(c.length for c in self.corridors)
+
+    def corridor_index(self, p: np.ndarray) -> np.ndarray:
+        """Index of the corridor whose centre-line segment is nearest to each point p (..., 3)."""
+        p = np.asarray(p, dtype=float)
+        distances = []
+        for c in self.corridors:
+            s, rho = c.coordinates(p[..., 0], p[..., 1])
+            distances.append(np.hypot(rho, s - np.clip(s, 0.0, c.length)))
+        return np.argmin(np.stack(distances, -1), axis=-1)
+
+    def wall_distance(self, p: np.ndarray) -> np.ndarray:
+        """Distance from points p (..., 3) to the nearest wall, floor or ceiling."""
+        p = np.asarray(p, dtype=float)
+        xy = p[..., None, :2]
+        a, b = self.walls[:, :2], self.walls[:, 2:]
+        ab = b - a
+        u = np.clip(np.sum((xy - a) * ab, -1) / np.sum(ab * ab, -1), 0.0, 1.0)
+        d_walls = np.linalg.norm(xy - (a + u[..., None] * ab), axis=-1).min(axis=-1)
+        return np.minimum(d_walls, np.minimum(p[..., 2] - self.z_min, self.z_max - p[..., 2]))
+
+    def inside(self, p: np.ndarray) -> np.ndarray:
+        """True where p (..., 3) lies in the closed free region (union of corridor boxes)."""
+        p = np.asarray(p, dtype=float)
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
+        in_z = (z >= self.z_min) & (z <= self.z_max)
+        in_xy = np.zeros(x.shape, dtype=bool)
+        for c in self.corridors:
+            x0, x1, y0, y1 = c.box
+            in_xy |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        return in_z & in_xy
+
+    def clearance(self, p: np.ndarray) -> np.ndarray:
+        """Signed clearance: distance to the nearest wall inside the maze, minus the distance
+        to the free region outside it."""
+        p = np.asarray(p, dtype=float)
+        outside = np.full(p.shape[:-1], np.inf)
+        for c in self.corridors:
+            x0, x1, y0, y1 = c.box
+            lo = np.array([x0, y0, self.z_min])
+            hi = np.array([x1, y1, self.z_max])
+            gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+            outside = np.minimum(outside, np.linalg.norm(gap, axis=-1))
+        return np.where(self.inside(p), self.wall_distance(p), -outside)

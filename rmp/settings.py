@@ -1,0 +1,132 @@
+"""From a composed config to validated library objects; bad values raise UserError naming the key."""
+
+from __future__ import annotations
+
+from typing import Any, Iterable
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from rmp.errors import UserError
+from rmp.fields import MazeField, SmoothField
+from rmp.maze import Maze
+from rmp.trajectory import IntegralCurve, integral_curve
+
+FIELD_KINDS = ("maze",)
+BLENDS = ("normalized", "sum")
+
+
+def number(node: DictConfig, key: str, path: str, *, low: float | None = None,
+           strict: bool = True, high: float | None = None) -> float:
+    """node[key] as a finite float within the given bounds, else a UserError naming path.key."""
+    value = node.get(key)
+    name = f"{path}.{key}"
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise UserError(f"{name} must be a finite number; got {value!r}")
+    if low is not None and (value <= low if strict else value < low):
+        raise UserError(f"{name} must be {'>' if strict else '>='} {low:g}; got {value!r}")
+    if high is not None and value > high:
+        raise UserError(f"{name} must be <= {high:g}; got {value!r}")
+    return float(value)
+
+
+def choice(node: DictConfig, key: str, path: str, allowed: Iterable[str]) -> str:
+    """node[key] if it is one of ``allowed``, else a UserError listing them."""
+    allowed = tuple(allowed)
+    value = node.get(key)
+    if value not in allowed:
+        raise UserError(f"{path}.{key} must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
+def array(node: DictConfig, key: str, path: str, shape: tuple[int, ...]) -> np.ndarray:
+    """node[key] as a finite float array of ``shape`` (-1 for any length)."""
+    value = node.get(key)
+    try:
+        a = np.asarray(OmegaConf.to_container(value) if OmegaConf.is_config(value) else value, dtype=float)
+    except (TypeError, ValueError):
+        a = None
+    ok = a is not None and a.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, a.shape))
+    if not ok or not np.all(np.isfinite(a)):
+        want = "x".join("n" if s == -1 else str(s) for s in shape)
+        raise UserError(f"{path}.{key} must be a {want} array of finite numbers; got {_show(value)}")
+    return a
+
+
+def _show(value: Any) -> str:
+    return repr(OmegaConf.to_container(value) if OmegaConf.is_config(value) else value)
+
+
+def build_maze(cfg: DictConfig) -> Maze:
+    """The maze from ``cfg.maze``."""
+    node, path = cfg.maze, "maze"
+    z_min = number(node, "z_min", path, low=None)
+    z_max = number(node, "z_max", path, low=z_min)
+    line = array(node, "centre_line", path, (-1, 2))
+    boxes = array(node, "boxes", path, (len(line) - 1, 4))
+    return Maze.from_centre_line(array(node, "walls", path, (-1, 4)), z_min, z_max, line, boxes)
+
+
+def build_field(cfg: DictConfig, name: str, maze: Maze) -> SmoothField:
+    """The field ``cfg[name]`` (``field`` is X; ``alt_field`` the inexact reference's)."""
+    node, path = cfg[name], name
+    choice(node, "kind", path, FIELD_KINDS)
+    k = len(maze.corridors)
+    order = number(node, "saturation_order", path, low=0)
+    if order != int(order) or int(order) % 2:
+        raise UserError(f"{path}.saturation_order must be a positive even integer; got {order:g}")
+    return MazeField(
+        maze=maze,
+        v0=number(node, "v0", path, low=0),
+        alpha=number(node, "alpha", path, low=-1, high=1, strict=False),
+        s_bar=number(node, "s_bar", path),
+        l=number(node, "l", path, low=0),
+        gamma=number(node, "gamma", path, low=0, strict=False),
+        sigma=number(node, "sigma", path, low=0),
+        gate_width=number(node, "gate_width", path, low=0),
+        gates=tuple(map(tuple, array(node, "gates", path, (k, 2)))),
+        offsets=tuple(array(node, "offsets", path, (k,))),
+        wave_amplitude=number(node, "wave_amplitude", path, low=0, strict=False),
+        wave_omega=number(node, "wave_omega", path),
+        wave_phase=number(node, "wave_phase", path),
+        saturation=number(node, "saturation", path, low=0),
+        saturation_order=int(order),
+        blend=choice(node, "blend", path, BLENDS),
+        eps=number(node, "eps", path, low=0),
+    )
+
+
+def build_reference(cfg: DictConfig, field_name: str, maze: Maze) -> IntegralCurve:
+    """The integral curve of ``cfg[field_name]`` from reference.p0, checked against the maze."""
+    node, path = cfg.reference, "reference"
+    p0 = array(node, "p0", path, (3,))
+    p_end = array(node, "p_end", path, (3,))
+    for key, point in (("p0", p0), ("p_end", p_end)):
+        if not maze.inside(point) or maze.clearance(point) <= 0:
+            raise UserError(f"{path}.{key} = {point.tolist()} is not inside the maze")
+    t_max = number(node, "t_max", path, low=0)
+    rtol = number(node, "rtol", path, low=0, high=1e-10)
+    atol = number(node, "atol", path, low=0)
+    end_radius = number(node, "end_radius", path, low=0)
+    field = build_field(cfg, field_name, maze)
+    try:
+        curve = integral_curve(field, p0, p_end, maze.corridors[-1].tangent.tolist() + [0.0],
+                               end_radius, t_max, rtol, atol)
+    except UserError as exc:
+        raise UserError(f"{field_name}: {exc}") from None
+    t = curve.grid(min(0.01, curve.t_f / 100))
+    clearance = maze.clearance(curve.position(t))
+    if clearance.min() <= 0:
+        bad = t[np.argmax(clearance <= 0)]
+        raise UserError(f"{field_name}: the reference leaves the maze at t = {bad:.3g} s")
+    return curve
+
+
+def reference_options(cfg: DictConfig) -> dict[str, float]:
+    """The sampling options of ``reference`` (csv_dt, quiver_step, quiver_z), validated."""
+    node, path = cfg.reference, "reference"
+    return {
+        "csv_dt": number(node, "csv_dt", path, low=0),
+        "quiver_step": number(node, "quiver_step", path, low=0),
+        "quiver_z": number(node, "quiver_z", path),
+    }

@@ -1,0 +1,101 @@
+"""Reference trajectories: integral curves of a field, sampled with exact derivatives."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import OdeSolution, solve_ivp
+
+from rmp.errors import UserError
+from rmp.fields import SmoothField
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Samples of p_d and its time derivatives on a grid t (N,); arrays (N, 3)."""
+
+    t: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    jerk: np.ndarray
+    snap: np.ndarray
+
+
+@dataclass(frozen=True)
+class IntegralCurve:
+    """The integral curve p_d of ``field`` from p0 until the end event at ``t_f``."""
+
+    field: SmoothField
+    t_f: float
+    path_length: float
+    solution: OdeSolution
+
+    def position(self, t: np.ndarray) -> np.ndarray:
+        """p_d(t) from the dense output, t in [0, t_f]: shape (..., 3)."""
+        t = np.asarray(t, dtype=float)
+        if np.any(t < 0) or np.any(t > self.t_f):
+            raise ValueError(f"reference sampled outside [0, t_f = {self.t_f:.6g}]")
+        return np.moveaxis(self.solution(t.ravel())[:3], 0, -1).reshape(t.shape + (3,))
+
+    def sample(self, t: np.ndarray) -> Reference:
+        """p_d and its derivatives up to snap, exact for the curve through each p_d(t)."""
+        t = np.asarray(t, dtype=float)
+        d = self.field.flow_derivatives(self.position(t), order=4)
+        return Reference(t, d[0], d[1], d[2], d[3], d[4])
+
+    def grid(self, dt: float) -> np.ndarray:
+        """0, dt, 2 dt, ... up to t_f, with t_f itself as the last point."""
+        n = int(np.floor(self.t_f / dt + 1e-9))
+        t = np.arange(n + 1) * dt
+        return t if np.isclose(t[-1], self.t_f, rtol=0, atol=1e-12) else np.append(t, self.t_f)
+
+
+def integral_curve(
+    field: SmoothField,
+    p0: np.ndarray,
+    p_end: np.ndarray,
+    end_tangent: np.ndarray,
+    end_radius: float,
+    t_max: float,
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+) -> IntegralCurve:
+    """Integrate p' = X(p) from p0 (DOP853, dense output) until (p - p_end).t_end = 0.
+
+    The end event is the plane through ``p_end`` normal to ``end_tangent``, crossed
+    forwards; it must be crossed within ``end_radius`` of ``p_end`` and before ``t_max``.
+    The arc length rides along as a fourth state.
+    """
+    p_end = np.asarray(p_end, dtype=float)
+    normal = np.asarray(end_tangent, dtype=float)
+
+    def rhs(_t, q):
+        x = field(q[None, :3])[0]
+        return np.append(x, np.linalg.norm(x))
+
+    def reached_end(_t, q):
+        return float(np.dot(q[:3] - p_end, normal))
+
+    reached_end.terminal = True
+    reached_end.direction = 1.0
+    sol = solve_ivp(
+        rhs, (0.0, t_max), np.append(np.asarray(p0, dtype=float), 0.0), method="DOP853",
+        rtol=rtol, atol=atol, events=reached_end, dense_output=True,
+    )
+    if sol.status == -1:
+        raise UserError(f"integration of the reference failed: {sol.message}")
+    if sol.t_events[0].size == 0:
+        gap = np.linalg.norm(sol.y[:3].T - p_end, axis=-1).min()
+        raise UserError(
+            f"the reference never reaches the end region within t_max = {t_max:g} s "
+            f"(closest approach {gap:.3g} to p_end)"
+        )
+    t_f, q_f = float(sol.t_events[0][0]), sol.y_events[0][0]
+    miss = float(np.linalg.norm(q_f[:3] - p_end))
+    if miss > end_radius:
+        raise UserError(
+            f"the reference crosses the end plane {miss:.3g} from p_end, outside end_radius = {end_radius:g}"
+        )
+    return IntegralCurve(field, t_f, float(q_f[3]), sol.sol)

@@ -1,0 +1,41 @@
+"""Shared fixtures: the default config and its maze and references, built once per session."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rmp.config import compose
+from rmp.settings import build_field, build_maze, build_reference
+
+FD8 = ((1, 4 / 5), (2, -1 / 5), (3, 4 / 105), (4, -1 / 280))
+
+
+def central_difference(f, t, h):
+    """8th-order central difference of f at t (f maps arrays of t to arrays)."""
+    return sum(c * (f(t + k * h) - f(t - k * h)) for k, c in FD8) / h
+
+
+@pytest.fixture(scope="session")
+def cfg():
+    return compose([])
+
+
+@pytest.fixture(scope="session")
+def maze(cfg):
+    return build_maze(cfg)
+
+
+@pytest.fixture(scope="session")
+def X(cfg, maze):
+    return build_field(cfg, "field", maze)
+
+
+@pytest.fixture(scope="session")
+def curves(cfg, maze):
+    return {name: build_reference(cfg, name, maze) for name in ("field", "alt_field")}
+
+
+@pytest.fixture(scope="session")
+def rng():
+    return np.random.default_rng(2026)
