@@ -1,9 +1,13 @@
-# rmp's top-level config; docs/experiment.md explains every choice.
+# rmp's top-level config; docs/experiment.md and docs/closed-loop.md explain every choice.
 defaults:
   - maze: paper
   - field@field: maze           # X: the metric's field and the exact reference's
   - field@alt_field: maze_alt   # the inexact experiment's reference field
   - reference: default
   - experiment: exact
-  - metric: reward
+  - controller: euclidean
+  - gains: ${experiment}_${controller}   # the paper's gains for this experiment and law
+  - saturation: paper
+  - body: pounds
+  - sim: default
   - _self_

@@ -19,8 +19,10 @@ app = typer.Typer(
     help="Riemannian metric preconditioning: experiments of the paper, from config to figures.",
 )
 
-OVERRIDES = typer.Argument(None, help="Hydra overrides, e.g. metric.lam=2", show_default=False)
+OVERRIDES = typer.Argument(None, help="Hydra overrides, e.g. controller=preconditioned gains.kq=5", show_default=False)
 EXTRA = {"allow_extra_args": False, "ignore_unknown_options": True}
+OUT = typer.Option(None, "--out", help="Output folder (default: new under outputs/)")
+QUIET = typer.Option(False, "--quiet", help="Print nothing but errors")
 
 
 def user_errors(fn: Callable) -> Callable:
@@ -62,19 +64,42 @@ def _table(frame) -> str:
 @user_errors
 def reference(
     overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = typer.Option(None, "--out", help="Output folder (default: new under outputs/)"),
-    quiet: bool = typer.Option(False, "--quiet", help="Print nothing but errors"),
+    out: Optional[Path] = OUT,
+    quiet: bool = QUIET,
 ) -> None:
     """Write both references, the quiver grid of X and config.yaml (Section V)."""
     from rmp.experiments import reference_stage
 
-    cfg = rconfig.compose(overrides or [])
-    stage = reference_stage(cfg, out or new_output_dir("reference"))
+    stage = reference_stage(rconfig.compose(overrides or []))
+    _finish(stage, out or new_output_dir("reference"), quiet)
+
+
+def _finish(stage, out: Path, quiet: bool) -> None:
+    from rmp.experiments import write_outputs
+
+    files = write_outputs(out, stage.outputs)
     if not quiet:
-        typer.echo(_table(stage.summary))
-        typer.echo("\nfield vs alt_field, per corridor of the exact reference:")
-        typer.echo(_table(stage.comparison))
-        typer.echo(f"\nwrote {len(stage.files)} files under {stage.files[-1].parent}")
+        for title, frame in stage.printed.items():
+            typer.echo(f"{title}:\n{_table(frame)}\n")
+        typer.echo(f"wrote {len(files)} files under {out}")
+
+
+@app.command(context_settings=EXTRA)
+@user_errors
+def simulate(
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = OUT,
+    quiet: bool = QUIET,
+) -> None:
+    """Fly the closed loop; with no controller= override, both laws (Section V)."""
+    from rmp.control import CONTROLLERS
+    from rmp.experiments import simulate_stage
+
+    overrides = list(overrides or [])
+    chosen = [o for o in overrides if o.split("=")[0].lstrip("+~") == "controller"]
+    runs = [overrides] if chosen else [overrides + [f"controller={c}"] for c in CONTROLLERS]
+    stage = simulate_stage([rconfig.compose(o) for o in runs])
+    _finish(stage, out or new_output_dir("simulate"), quiet)
 
 
 @app.command()
@@ -103,7 +128,7 @@ def reproduce(
     """Run every stage of the paper that is built so far, into DIR (default outputs/paper)."""
     from rmp.reproduce import run
 
-    for line in run(rconfig.compose([]), out):
+    for line in run(out):
         if not quiet or line.startswith("not built"):
             typer.echo(line)
 

@@ -1,49 +1,133 @@
-"""The stages of the experiment as functions of a composed config and an output folder."""
+"""The stages of the experiment as functions of composed configs.
+
+Each stage returns its outputs (tables and texts keyed by their path under the output
+folder) without writing; :func:`write_outputs` writes them once everything is computed,
+so bad input never leaves a half-written folder.
+"""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence, Union
 
+import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
 from rmp.config import to_yaml
 from rmp.io import write_csv, write_text
-from rmp.settings import build_maze, build_reference, reference_options
+from rmp.settings import (
+    build_controller,
+    build_gains,
+    build_initial_state,
+    build_maze,
+    build_reference,
+    build_sim,
+    reference_name,
+    reference_options,
+)
+from rmp.simulate import Result, simulate
 from rmp.tables import compare_references, reference_frame, reference_summary, vector_field_frame
+
+Output = Union[pd.DataFrame, str]
 
 # The two experiments' reference CSVs, as the paper's figures name them.
 REFERENCE_FILES = {"field": "trajectory.csv", "alt_field": "inexact_trajectory.csv"}
+TRAJECTORY_COLUMNS = ["t", "q_x", "q_y", "q_z"]
+ERROR_COLUMNS = ["t", "pos_err", "vel_err", "u_norm", "f"]
 
 
 @dataclass(frozen=True)
-class ReferenceStage:
-    """What ``rmp reference`` computed: the tables it wrote and the printed summaries."""
+class Stage:
+    """A stage's outputs by relative path, and the tables it prints."""
 
-    summary: pd.DataFrame
-    comparison: pd.DataFrame
-    files: tuple[Path, ...]
+    outputs: dict[Path, Output]
+    printed: dict[str, pd.DataFrame]
 
 
-def reference_stage(cfg: DictConfig, out: Path) -> ReferenceStage:
-    """Both references, the quiver grid of X and the resolved config, written under ``out``.
+def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
+    """Write every output atomically under ``out``; CSV for frames, text otherwise."""
+    return [
+        write_csv(Path(out) / rel, item) if isinstance(item, pd.DataFrame) else write_text(Path(out) / rel, item)
+        for rel, item in outputs.items()
+    ]
 
-    Everything is computed (and validated) before the first file is written.
-    """
+
+def reference_stage(cfg: DictConfig) -> Stage:
+    """Both references, the quiver grid of X, their comparison and the resolved config."""
     maze = build_maze(cfg)
     options = reference_options(cfg)
     curves = {name: build_reference(cfg, name, maze) for name in REFERENCE_FILES}
-    tables, rows = {}, []
+    outputs: dict[Path, Output] = {}
+    rows = []
     for name, curve in curves.items():
         ref = curve.sample(curve.grid(options["csv_dt"]))
-        tables[Path("data") / REFERENCE_FILES[name]] = reference_frame(ref)
+        outputs[Path("data") / REFERENCE_FILES[name]] = reference_frame(ref)
         rows.append(reference_summary(name, curve, ref, maze))
-    tables[Path("data") / "vector_field.csv"] = vector_field_frame(
+    outputs[Path("data") / "vector_field.csv"] = vector_field_frame(
         curves["field"].field, maze, options["quiver_step"], options["quiver_z"]
     )
     comparison = compare_references(curves["field"], curves["alt_field"], maze, options["csv_dt"])
-    tables[Path("data") / "reference_comparison.csv"] = comparison
-    files = tuple(write_csv(Path(out) / rel, frame) for rel, frame in tables.items())
-    files += (write_text(Path(out) / "config.yaml", to_yaml(cfg)),)
-    return ReferenceStage(pd.DataFrame(rows), comparison, files)
+    outputs[Path("data") / "reference_comparison.csv"] = comparison
+    outputs[Path("config.yaml")] = to_yaml(cfg)
+    return Stage(outputs, {"references": pd.DataFrame(rows), "comparison": comparison})
+
+
+def run_prefix(cfg: DictConfig) -> str:
+    """{experiment}_f{fmax:g}_u{taumax:g}_{controller}, the paper's file stem."""
+    s = cfg.saturation
+    return f"{cfg.experiment.name}_f{s.f_max:g}_u{s.tau_max:g}_{cfg.controller.name}"
+
+
+def closed_loop(cfg: DictConfig) -> Result:
+    """One controller of ``cfg`` on its experiment's reference, with ``cfg.gains``."""
+    maze = build_maze(cfg)
+    curve = build_reference(cfg, reference_name(cfg), maze)
+    ctrl = build_controller(cfg, maze)
+    gains = build_gains(cfg)
+    opts = build_sim(cfg, curve.t_f)
+    return simulate(ctrl, curve, maze, gains, build_initial_state(cfg, ctrl, curve, gains, maze), opts)
+
+
+def _run_summary(result: Result) -> dict:
+    m = {k: float(v[0]) for k, v in result.metrics.items()}
+    return {"status": result.status[0], "message": result.message[0],
+            "stop_time": float(result.t[result.stop[0]])} | m
+
+
+def lower_error_fractions(a: pd.DataFrame, b: pd.DataFrame) -> dict[str, float]:
+    """Fraction of the common samples at which run a has the lower position / velocity error."""
+    n = min(len(a), len(b))
+    return {f"{col}_lower_fraction": float(np.mean(a[col].to_numpy()[:n] < b[col].to_numpy()[:n]))
+            for col in ("pos_err", "vel_err")}
+
+
+def simulate_stage(cfgs: Sequence[DictConfig]) -> Stage:
+    """The closed-loop runs of ``cfgs`` (one per controller) with the paper's CSVs,
+    the references, config.yaml and summary.json."""
+    stage = reference_stage(cfgs[0])
+    outputs = {k: v for k, v in stage.outputs.items() if k.name != "config.yaml"}
+    summary, frames, rows = {}, {}, []
+    for cfg in cfgs:
+        result = closed_loop(cfg)
+        frame = result.frame(0)
+        prefix = run_prefix(cfg)
+        outputs[Path("data") / f"{prefix}_trajectory.csv"] = frame[TRAJECTORY_COLUMNS]
+        outputs[Path("data") / f"{prefix}_errors_control.csv"] = frame[ERROR_COLUMNS]
+        name = cfg.controller.name
+        frames[name] = frame
+        summary[name] = {"gains": {k: float(cfg.gains[k]) for k in cfg.gains}} | _run_summary(result)
+        rows.append({"controller": name} | {k: v for k, v in summary[name].items() if k != "gains"})
+    if len(frames) == 2:
+        (na, fa), (nb, fb) = frames.items()
+        summary["comparison"] = {na: lower_error_fractions(fa, fb), nb: lower_error_fractions(fb, fa)}
+    outputs[Path("summary.json")] = json.dumps(summary, indent=2) + "\n"
+    outputs[Path("config.yaml")] = (
+        to_yaml(cfgs[0]) if len(cfgs) == 1
+        else "---\n".join(to_yaml(c) for c in cfgs)  # one YAML document per controller
+    )
+    table = pd.DataFrame(rows)[["controller", "status", "pos_rms", "pos_max", "pos_final",
+                                 "vel_rms", "u2_l2", "u2_peak"]]
+    return Stage(outputs, {"runs": table})

@@ -85,6 +85,20 @@ class Maze:
         d_walls = np.linalg.norm(xy - (a + u[..., None] * ab), axis=-1).min(axis=-1)
         return np.minimum(d_walls, np.minimum(p[..., 2] - self.z_min, self.z_max - p[..., 2]))
 
+    def crosses_wall(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """True where the straight move a -> b (..., 3) passes through a wall, floor or ceiling."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        z_out = (b[..., 2] < self.z_min) | (b[..., 2] > self.z_max)
+        p, r = a[..., None, :2], (b - a)[..., None, :2]
+        q, s = self.walls[:, :2], self.walls[:, 2:] - self.walls[:, :2]
+        denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
+        qp = q - p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / denom
+            v = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / denom
+        hit = (denom != 0) & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
+        return z_out | hit.any(axis=-1)
+
     def inside(self, p: np.ndarray) -> np.ndarray:
         """True where p (..., 3) lies in the closed free region (union of corridor boxes)."""
         p = np.asarray(p, dtype=float)

@@ -5,25 +5,32 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterator
 
-from omegaconf import DictConfig
-
+from rmp.config import compose
+from rmp.control import CONTROLLERS
 from rmp.erratum import erratum_table
-from rmp.experiments import reference_stage
+from rmp.experiments import simulate_stage, write_outputs
 from rmp.io import write_csv
 
+EXPERIMENTS = ("exact", "inexact")
 NOT_BUILT = (
-    "closed-loop runs with the paper's gains (Section V, issue 4)",
     "gain sweeps (Section V-A, issue 5)",
     "figures, animation, REPORT.md and manifest (issue 6)",
 )
 
 
-def run(cfg: DictConfig, out: Path) -> Iterator[str]:
-    """Run the built stages of ``cfg`` into ``out``, yielding one progress line per stage."""
+def run(out: Path) -> Iterator[str]:
+    """Run the built stages into ``out``, yielding one progress line per stage."""
     path = write_csv(Path(out) / "data" / "erratum.csv", erratum_table())
     yield f"erratum evidence (docs/erratum.md): {path}"
-    stage = reference_stage(cfg, out)
-    tf = ", ".join(f"{r.reference} t_f = {r.t_f:.3f} s" for r in stage.summary.itertuples())
-    yield f"references and vector field (Section V): {tf}"
+    for experiment in EXPERIMENTS:
+        cfgs = [compose([f"experiment={experiment}", f"controller={c}"]) for c in CONTROLLERS]
+        stage = simulate_stage(cfgs)
+        outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
+        outputs[Path(f"summary_{experiment}.json")] = stage.outputs[Path("summary.json")]
+        outputs[Path(f"config_{experiment}.yaml")] = stage.outputs[Path("config.yaml")]
+        write_outputs(out, outputs)
+        runs = stage.printed["runs"]
+        line = "; ".join(f"{r.controller} {r.status}, rms position error {r.pos_rms:.4f} m" for r in runs.itertuples())
+        yield f"{experiment} experiment with the paper's gains (Section V): {line}"
     for stage in NOT_BUILT:
         yield f"not built yet: {stage}"

@@ -7,13 +7,19 @@ from typing import Any, Iterable
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from rmp.control import CONTROLLERS, LAWS, OMEGA_D, Controller, Gains, Law, Saturation
+from rmp.dynamics import TORQUE_INPUTS, Body, State
 from rmp.errors import UserError
 from rmp.fields import MazeField, SmoothField
+from rmp.geometry import FORMS
 from rmp.maze import Maze
+from rmp.simulate import ENGINES, INITIAL_OPTIONS, SimOptions, initial_state
 from rmp.trajectory import IntegralCurve, integral_curve
 
 FIELD_KINDS = ("maze",)
 BLENDS = ("normalized", "sum")
+GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
+REFERENCE_FIELDS = ("field", "alt_field")
 
 
 def number(node: DictConfig, key: str, path: str, *, low: float | None = None,
@@ -130,3 +136,72 @@ def reference_options(cfg: DictConfig) -> dict[str, float]:
         "quiver_step": number(node, "quiver_step", path, low=0),
         "quiver_z": number(node, "quiver_z", path),
     }
+
+
+def build_controller(cfg: DictConfig, maze: Maze) -> Controller:
+    """The controller of ``cfg.controller`` with ``body``, ``saturation`` and ``sim.control_rate``."""
+    node, path = cfg.controller, "controller"
+    name = choice(node, "name", path, CONTROLLERS)
+    omega_d = choice(node, "omega_d", path, OMEGA_D)
+    if name == "euclidean":
+        law = Law("euclidean")
+    else:
+        if omega_d == "analytic":
+            raise UserError("controller.omega_d must be finite_difference for the preconditioned law "
+                            "(the analytic chain is derived for the Euclidean law only)")
+        law = Law("preconditioned", choice(node, "law", path, LAWS),
+                  number(node, "lam", path, low=0, strict=False), choice(node, "tensor", path, FORMS))
+    body_node = cfg.body
+    inertia = array(body_node, "inertia", "body", (3,))
+    if (inertia <= 0).any():
+        raise UserError(f"body.inertia must be positive; got {inertia.tolist()}")
+    body = Body(inertia, choice(body_node, "torque_input", "body", TORQUE_INPUTS))
+    s = cfg.saturation
+    f_max = number(s, "f_max", "saturation", low=0)
+    sat = Saturation(number(s, "f_min", "saturation", high=f_max), f_max, number(s, "tau_max", "saturation", low=0))
+    rate = number(cfg.sim, "control_rate", "sim", low=0)
+    field = build_field(cfg, "field", maze) if name == "preconditioned" else None
+    return Controller(law, field, body, sat, 1.0 / rate, omega_d)
+
+
+def build_gains(cfg: DictConfig) -> Gains:
+    """The gain set ``cfg.gains`` (each >= 0), as a batch of one."""
+    return Gains.of(*(number(cfg.gains, k, "gains", low=0, strict=False) for k in GAIN_KEYS))
+
+
+def build_sim(cfg: DictConfig, t_f: float) -> SimOptions:
+    """``cfg.sim`` as SimOptions; the control period must lie in (0, t_f]."""
+    node, path = cfg.sim, "sim"
+    rate = number(node, "control_rate", path, low=0)
+    if 1.0 / rate > t_f:
+        raise UserError(f"sim.control_rate must give a control period <= t_f = {t_f:.4g} s; got {rate:g} Hz")
+    substeps = number(node, "substeps", path, low=0)
+    if substeps != int(substeps):
+        raise UserError(f"sim.substeps must be a positive integer; got {substeps:g}")
+    duration = node.get("duration")
+    return SimOptions(
+        period=1.0 / rate,
+        substeps=int(substeps),
+        engine=choice(node, "engine", path, ENGINES),
+        duration=None if duration is None else number(node, "duration", path, low=0),
+        bound=number(node, "bound", path, low=0),
+        body_radius=number(node, "body_radius", path, low=0, strict=False),
+        rtol=number(node, "rtol", path, low=0),
+        atol=number(node, "atol", path, low=0),
+    )
+
+
+def build_initial_state(cfg: DictConfig, ctrl: Controller, curve: IntegralCurve, gains: Gains, maze: Maze) -> State:
+    """q0 = p0 + experiment.initial.offset with the attitude, velocity and rates options."""
+    node, path = cfg.experiment.initial, "experiment.initial"
+    offset = array(node, "offset", path, (3,))
+    options = {key: choice(node, key, path, allowed) for key, allowed in INITIAL_OPTIONS.items()}
+    x0 = initial_state(ctrl, curve, gains, offset, **options)
+    if not maze.inside(x0.p).all() or (maze.clearance(x0.p) <= 0).any():
+        raise UserError(f"{path}.offset puts q0 = {x0.p[0].tolist()} outside the maze")
+    return x0
+
+
+def reference_name(cfg: DictConfig) -> str:
+    """Which field's integral curve the experiment tracks (field or alt_field)."""
+    return choice(cfg.experiment, "reference_field", "experiment", REFERENCE_FIELDS)

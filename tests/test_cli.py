@@ -21,23 +21,26 @@ RMP = [sys.executable, "-m", "rmp"]
 def test_help_lists_the_commands():
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
-    for command in ("config", "erratum", "reproduce"):
+    for command in ("config", "erratum", "reference", "simulate", "reproduce"):
         assert command in result.output
 
 
-def test_config_applies_overrides():
-    result = runner.invoke(app, ["config", "metric.lam=2.5", "metric.tensor=as_printed"])
+def test_config_applies_overrides_and_picks_the_papers_gains():
+    result = runner.invoke(app, ["config", "controller=preconditioned", "controller.lam=2.5",
+                                 "controller.tensor=as_printed", "experiment=inexact"])
     assert result.exit_code == 0, result.output
-    assert yaml.safe_load(result.output)["metric"] == {"lam": 2.5, "tensor": "as_printed"}
+    cfg = yaml.safe_load(result.output)
+    assert cfg["controller"]["lam"] == 2.5 and cfg["controller"]["tensor"] == "as_printed"
+    assert cfg["gains"] == {"kR": 20.0, "kq": 5.75, "kv": 10.0, "kOmega": 7.525}  # Section V-B
 
 
 @pytest.mark.parametrize(
     "override, fragment",
     [
-        ("metric.bogus=1", "unknown key 'metric.bogus'; keys under 'metric': lam, tensor"),
+        ("saturation.bogus=1", "unknown key 'saturation.bogus'; keys under 'saturation': f_min, f_max, tau_max"),
         ("nosuch=1", "unknown key 'nosuch'"),
-        ("metric=nosuch", "unknown option 'nosuch' for 'metric'; allowed: reward"),
-        ("metric.lam==", "bad override"),
+        ("saturation=nosuch", "unknown option 'nosuch' for 'saturation'; allowed: paper"),
+        ("saturation.f_max==", "bad override"),
     ],
 )
 def test_bad_overrides_are_one_line_errors_with_exit_2(override, fragment, tmp_path):
@@ -50,6 +53,7 @@ def test_bad_overrides_are_one_line_errors_with_exit_2(override, fragment, tmp_p
     assert "Traceback" not in proc.stderr and proc.stdout == ""
 
 
+@pytest.mark.slow
 def test_reproduce_writes_what_is_built_and_says_what_is_not(tmp_path):
     result = runner.invoke(app, ["reproduce", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
@@ -57,6 +61,9 @@ def test_reproduce_writes_what_is_built_and_says_what_is_not(tmp_path):
     assert (table["exact_max_rel_err"] < 1e-9).all()
     assert (table.loc[table["lam"] >= 1, "as_printed_median_rel_err"] > 1e-2).all()
     assert "not built yet" in result.output
+    for experiment in ("exact", "inexact"):
+        for controller in ("euclidean", "preconditioned"):
+            assert (tmp_path / "data" / f"{experiment}_f10_u100_{controller}_errors_control.csv").exists()
     assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
 
 

@@ -52,6 +52,7 @@ def test_wheel_installs_and_finds_its_configs(tmp_path):
     assert all(Path(p).is_relative_to(env_dir) for p in where), where
     help_ = subprocess.run([str(rmp), "--help"], cwd=outside, capture_output=True, text=True)
     assert help_.returncode == 0 and "config" in help_.stdout
-    cfg = subprocess.run([str(rmp), "config", "metric.lam=3"], cwd=outside, capture_output=True, text=True)
+    cfg = subprocess.run([str(rmp), "config", "controller=preconditioned", "controller.lam=3"],
+                         cwd=outside, capture_output=True, text=True)
     assert cfg.returncode == 0, cfg.stderr
-    assert yaml.safe_load(cfg.stdout)["metric"]["lam"] == 3
+    assert yaml.safe_load(cfg.stdout)["controller"]["lam"] == 3

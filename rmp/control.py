@@ -1,0 +1,286 @@
+"""The tracking laws of Sections IV-B and V as pure batched functions.
+
+The laws differ only in the translational command nu (the double integrator p'' = nu);
+the desired attitude (eq. desired-orientation), Lee et al.'s moment and the saturation
+are one shared stage. Arrays carry a leading batch axis B; reference samples broadcast.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Optional
+
+import numpy as np
+
+from rmp.dynamics import E3, Body, Input, State
+from rmp.fields import SmoothField
+from rmp.geometry import difference_tensor
+from rmp.lie import cross, log, vee
+
+CONTROLLERS = ("euclidean", "preconditioned")
+LAWS = ("section5", "full")
+OMEGA_D = ("finite_difference", "analytic")
+E1, E2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+_TINY = 1e-9
+
+
+@dataclass(frozen=True)
+class Gains:
+    """k_R, k_q, k_v, k_Omega, each (B,)."""
+
+    kR: np.ndarray
+    kq: np.ndarray
+    kv: np.ndarray
+    kOmega: np.ndarray
+
+    @classmethod
+    def of(cls, kR, kq, kv, kOmega) -> "Gains":
+        arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(k, dtype=float)) for k in (kR, kq, kv, kOmega)))
+        return cls(*arrays)
+
+    def __len__(self) -> int:
+        return len(self.kR)
+
+    def take(self, index) -> "Gains":
+        return Gains(self.kR[index], self.kq[index], self.kv[index], self.kOmega[index])
+
+
+@dataclass(frozen=True)
+class RefSample:
+    """p_d and its derivatives at one time, (3,) or (B, 3); X_d, DX_d: the field at p_d
+    (needed by the full preconditioned law only)."""
+
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    jerk: np.ndarray
+    snap: np.ndarray
+    X_d: Optional[np.ndarray] = None
+    DX_d: Optional[np.ndarray] = None
+
+    def shifted(self, s: float, field: Optional[SmoothField] = None) -> "RefSample":
+        """The reference s seconds later, by its Taylor polynomial (exact to O(s^5))."""
+        p = self.p + s * (self.v + s / 2 * (self.a + s / 3 * (self.jerk + s / 4 * self.snap)))
+        v = self.v + s * (self.a + s / 2 * (self.jerk + s / 3 * self.snap))
+        a = self.a + s * (self.jerk + s / 2 * self.snap)
+        X_d = DX_d = None
+        if field is not None and self.X_d is not None:
+            X_d, DX_d = field.with_jacobian(p)
+        return RefSample(p, v, a, self.jerk + s * self.snap, self.snap, X_d, DX_d)
+
+
+@dataclass(frozen=True)
+class Law:
+    """How nu is formed: ``euclidean`` (Lee et al.) or ``preconditioned`` with mu = lam X.
+
+    ``form``: ``section5`` is nu = u_f - T_{p'} e_v (Section V); ``full`` is eq.
+    preconditioned-control-rewrite, nu = u_f + T^{(p_d)}_{p_d'} p_d' - T^{(p)}_{p'} p'.
+    """
+
+    name: Literal["euclidean", "preconditioned"] = "euclidean"
+    form: Literal["section5", "full"] = "section5"
+    lam: float = 1.0
+    tensor: Literal["exact", "as_printed"] = "exact"
+
+
+@dataclass(frozen=True)
+class Saturation:
+    """Thrust clipped to [f_min, f_max]; torque input scaled so that ||tau|| <= tau_max."""
+
+    f_min: float = 0.0
+    f_max: float = 10.0
+    tau_max: float = 100.0
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A law with what it needs: the metric's field X, the body model and the limits.
+
+    ``omega_d``: ``finite_difference`` (any law) differentiates R_d over the last two
+    control samples; ``analytic`` (Euclidean only) is Lee et al.'s chain rule.
+    """
+
+    law: Law
+    field: Optional[SmoothField]
+    body: Body
+    saturation: Saturation
+    period: float
+    omega_d: Literal["finite_difference", "analytic"] = "finite_difference"
+
+
+@dataclass(frozen=True)
+class Memory:
+    """What the sampled-data controller keeps: R_d at the two previous samples (B, 3, 3)."""
+
+    R_d1: np.ndarray
+    R_d2: np.ndarray
+
+
+@dataclass(frozen=True)
+class Command:
+    """One control sample: the applied input and what it was made of."""
+
+    input: Input
+    nu: np.ndarray
+    e_q: np.ndarray
+    e_v: np.ndarray
+    R_d: np.ndarray
+    Omega_d: np.ndarray
+    dOmega_d: np.ndarray
+    e_R: np.ndarray
+    e_Omega: np.ndarray
+
+
+def _dot(a, b):
+    return np.sum(a * b, axis=-1)
+
+
+def feedforward_pd(x: State, ref: RefSample, gains: Gains):
+    """u_f = p_d'' - k_q e_q - k_v e_v with e_q = p - p_d, e_v = p' - p_d' (eq. old-control-rewrite)."""
+    e_q = x.p - ref.p
+    e_v = x.pdot - ref.v
+    return ref.a - gains.kq[:, None] * e_q - gains.kv[:, None] * e_v, e_q, e_v
+
+
+def translational_command(law: Law, field: Optional[SmoothField], x: State, ref: RefSample, gains: Gains):
+    """(nu, e_q, e_v) for the law: Lee's PD, or the preconditioned law of Section V / eq.
+    preconditioned-control-rewrite."""
+    u_f, e_q, e_v = feedforward_pd(x, ref, gains)
+    if law.name == "euclidean":
+        return u_f, e_q, e_v
+    X, DX = field.with_jacobian(x.p)
+    mu, dmu = law.lam * X, law.lam * DX
+    pdot = x.pdot
+    if law.form == "section5":
+        return u_f - difference_tensor(mu, dmu, pdot, e_v, form=law.tensor), e_q, e_v
+    T_d = difference_tensor(law.lam * ref.X_d, law.lam * ref.DX_d, ref.v, ref.v, form=law.tensor)
+    return u_f + T_d - difference_tensor(mu, dmu, pdot, pdot, form=law.tensor), e_q, e_v
+
+
+def _unit(w, dw=None, ddw=None):
+    """u = w/|w| and, when given derivatives of w, u' and u''."""
+    n = np.sqrt(_dot(w, w))[..., None]
+    u = w / np.maximum(n, _TINY)
+    if dw is None:
+        return u, None, None
+    du = (dw - _dot(u, dw)[..., None] * u) / np.maximum(n, _TINY)
+    if ddw is None:
+        return u, du, None
+    ddu = (ddw - (_dot(du, dw) + _dot(u, ddw))[..., None] * u - 2 * _dot(u, dw)[..., None] * du) / np.maximum(n, _TINY)
+    return u, du, ddu
+
+
+def desired_attitude(nu, R, dnu=None, ddnu=None):
+    """R_d = [b1 b2 b3] with b3 = nu/|nu|, b1 = e1 x b3/|e1 x b3| (eq. desired-orientation).
+
+    With nu' and nu'' also R_d' and R_d''. Guards: where |nu| < 1e-9, b3 is the body's
+    current R e3; where |e1 x b3| < 1e-6 (b3 = +-e1, the construction's singularity), b1 is
+    built from e2 instead. Both keep R_d in SO(3) and free of NaN.
+    """
+    small_nu = np.sqrt(_dot(nu, nu)) < _TINY
+    nu = np.where(small_nu[..., None], R[..., :, 2], nu)
+    if dnu is not None:
+        dnu = np.where(small_nu[..., None], 0.0, dnu)
+        ddnu = None if ddnu is None else np.where(small_nu[..., None], 0.0, ddnu)
+    b3, db3, ddb3 = _unit(nu, dnu, ddnu)
+    c1 = cross(np.broadcast_to(E1, b3.shape), b3)
+    axis = np.where((_dot(c1, c1) < 1e-12)[..., None], E2, E1)
+    c = cross(np.broadcast_to(axis, b3.shape), b3)
+    dc = None if db3 is None else cross(np.broadcast_to(axis, b3.shape), db3)
+    ddc = None if ddb3 is None else cross(np.broadcast_to(axis, b3.shape), ddb3)
+    b1, db1, ddb1 = _unit(c, dc, ddc)
+    b2 = cross(b3, b1)
+    R_d = np.stack([b1, b2, b3], -1)
+    if db3 is None:
+        return R_d, None, None
+    dR_d = np.stack([db1, cross(db3, b1) + cross(b3, db1), db3], -1)
+    if ddb3 is None:
+        return R_d, dR_d, None
+    ddb2 = cross(ddb3, b1) + 2 * cross(db3, db1) + cross(b3, ddb1)
+    return R_d, dR_d, np.stack([ddb1, ddb2, ddb3], -1)
+
+
+def thrust(nu: np.ndarray, R: np.ndarray, sat: Saturation) -> tuple[np.ndarray, np.ndarray]:
+    """(f, active): f = nu . R e3 clipped to [f_min, f_max]; active where it is not clipped."""
+    raw = _dot(nu, R[..., :, 2])
+    f = np.clip(raw, sat.f_min, sat.f_max)
+    return f, (raw > sat.f_min) & (raw < sat.f_max)
+
+
+def analytic_rates(x: State, ref: RefSample, gains: Gains, nu, f, f_active):
+    """nu' and nu'' of the Euclidean law along the model p'' = f R e3 (Lee et al.'s chain)."""
+    e_v = x.pdot - ref.v
+    b3 = x.R[..., :, 2]
+    acc = f[:, None] * b3
+    dnu = ref.jerk - gains.kq[:, None] * e_v - gains.kv[:, None] * (acc - ref.a)
+    db3 = np.einsum("bij,bj->bi", x.R, cross(x.Omega, np.broadcast_to(E3, x.Omega.shape)))
+    df = np.where(f_active, _dot(dnu, b3) + _dot(nu, db3), 0.0)
+    jerk = df[:, None] * b3 + f[:, None] * db3
+    ddnu = ref.snap - gains.kq[:, None] * (acc - ref.a) - gains.kv[:, None] * (jerk - ref.jerk)
+    return dnu, ddnu
+
+
+def finite_difference_rates(R_d, memory: Memory, period: float):
+    """Omega_d (2nd order) and Omega_d' (1st order) from R_d at t, t - T, t - 2T.
+
+    xi_j = log(R_d(t)^T R_d(t - jT)) = -jT Omega_d + (jT)^2/2 Omega_d' + O(T^3).
+    """
+    xi1 = log(np.swapaxes(R_d, -1, -2) @ memory.R_d1)
+    xi2 = log(np.swapaxes(R_d, -1, -2) @ memory.R_d2)
+    return (xi2 - 4 * xi1) / (2 * period), (xi2 - 2 * xi1) / period**2
+
+
+def attitude_moment(body: Body, x: State, R_d, Omega_d, dOmega_d, gains: Gains):
+    """Lee et al.'s moment: -k_R e_R - k_Omega e_Omega + Omega x J Omega
+    - J (hat(Omega) R^T R_d Omega_d - R^T R_d Omega_d'); returns (M, e_R, e_Omega)."""
+    Rt = np.swapaxes(x.R, -1, -2)
+    RtRd = Rt @ R_d
+    e_R = vee(np.swapaxes(R_d, -1, -2) @ x.R - RtRd)
+    W_d = np.einsum("bij,bj->bi", RtRd, Omega_d)
+    e_Omega = x.Omega - W_d
+    J = body.inertia
+    M = (-gains.kR[:, None] * e_R - gains.kOmega[:, None] * e_Omega + cross(x.Omega, J * x.Omega)
+         - J * (cross(x.Omega, W_d) - np.einsum("bij,bj->bi", RtRd, dOmega_d)))
+    return M, e_R, e_Omega
+
+
+def torque_input(body: Body, M: np.ndarray, sat: Saturation) -> np.ndarray:
+    """The input tau for moment M (tau = M, or J^{-1} M for ``acceleration``), ||tau|| <= tau_max."""
+    tau = M if body.torque_input == "moment" else M / body.inertia
+    norm = np.sqrt(_dot(tau, tau))
+    return tau * np.minimum(1.0, sat.tau_max / np.maximum(norm, _TINY))[:, None]
+
+
+def control(ctrl: Controller, x: State, ref: RefSample, gains: Gains, memory: Memory):
+    """One sample of the controller: (Command, the memory for the next sample)."""
+    nu, e_q, e_v = translational_command(ctrl.law, ctrl.field, x, ref, gains)
+    f, f_active = thrust(nu, x.R, ctrl.saturation)
+    if ctrl.omega_d == "analytic":
+        dnu, ddnu = analytic_rates(x, ref, gains, nu, f, f_active)
+        R_d, dR_d, ddR_d = desired_attitude(nu, x.R, dnu, ddnu)
+        R_dt = np.swapaxes(R_d, -1, -2)
+        Omega_d = vee(R_dt @ dR_d)
+        dOmega_d = vee(np.swapaxes(dR_d, -1, -2) @ dR_d + R_dt @ ddR_d)
+    else:
+        R_d = desired_attitude(nu, x.R)[0]
+        Omega_d, dOmega_d = finite_difference_rates(R_d, memory, ctrl.period)
+    M, e_R, e_Omega = attitude_moment(ctrl.body, x, R_d, Omega_d, dOmega_d, gains)
+    tau = torque_input(ctrl.body, M, ctrl.saturation)
+    command = Command(Input(f, tau), nu, e_q, e_v, R_d, Omega_d, dOmega_d, e_R, e_Omega)
+    return command, Memory(R_d, memory.R_d1)
+
+
+def initial_memory(ctrl: Controller, x: State, ref: RefSample, gains: Gains) -> Memory:
+    """R_d at t = -T, -2T as if the run had gone on before t = 0 under the input of t = 0:
+    p(-s) = p - s p' + s^2/2 a and p'(-s) = p' - s a with a = f R e3 (the model), the
+    reference along its Taylor polynomial. No start-up spike, and exact at zero error."""
+    nu0 = translational_command(ctrl.law, ctrl.field, x, ref, gains)[0]
+    acc = thrust(nu0, x.R, ctrl.saturation)[0][:, None] * x.R[..., :, 2]
+    past = []
+    for j in (1, 2):
+        s = j * ctrl.period
+        pdot = x.pdot - s * acc
+        xj = State(x.R, x.p - s * x.pdot + 0.5 * s * s * acc, np.einsum("bji,bj->bi", x.R, pdot), x.Omega)
+        nu = translational_command(ctrl.law, ctrl.field, xj, ref.shifted(-s, ctrl.field), gains)[0]
+        past.append(desired_attitude(nu, x.R)[0])
+    return Memory(*past)

@@ -1,0 +1,107 @@
+"""The rigid body on SE(3) of Section IV-B, batched, and its SO(3)-preserving RKMK4 step.
+
+R' = R hat(Omega), p' = R v, v' = -Omega x v + f e3 (gravity removed by feedback, Section
+IV-B), and either J Omega' = J Omega x Omega + tau (``torque_input="moment"``, Lee et al.'s
+model, the default) or Omega' = J^{-1}(J Omega x Omega) + tau (``"acceleration"``, the
+paper's equation read literally).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from rmp.lie import cross, dexpinv, exp, hat
+
+E3 = np.array([0.0, 0.0, 1.0])
+TORQUE_INPUTS = ("moment", "acceleration")
+
+
+@dataclass(frozen=True)
+class Body:
+    """Inertia J = diag(inertia) and how the torque input enters."""
+
+    inertia: np.ndarray
+    torque_input: Literal["moment", "acceleration"] = "moment"
+
+    def angular_acceleration(self, Omega: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Omega' for body rates Omega (B, 3) and torque input tau (B, 3)."""
+        J = self.inertia
+        gyro = cross(J * Omega, Omega)
+        return (gyro + tau) / J if self.torque_input == "moment" else gyro / J + tau
+
+
+@dataclass(frozen=True)
+class State:
+    """R (B, 3, 3); p, v (body-frame velocity), Omega (B, 3)."""
+
+    R: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    Omega: np.ndarray
+
+    @property
+    def pdot(self) -> np.ndarray:
+        """The world-frame velocity p' = R v."""
+        return np.einsum("bij,bj->bi", self.R, self.v)
+
+    def where(self, keep: np.ndarray, other: "State") -> "State":
+        """This state where ``keep`` (B,) is true, else ``other``'s."""
+        k1, k2 = keep[:, None], keep[:, None, None]
+        return State(np.where(k2, self.R, other.R), np.where(k1, self.p, other.p),
+                     np.where(k1, self.v, other.v), np.where(k1, self.Omega, other.Omega))
+
+
+@dataclass(frozen=True)
+class Input:
+    """Thrust f (B,) along body e3 and torque input tau (B, 3), held over a step."""
+
+    f: np.ndarray
+    tau: np.ndarray
+
+
+def _rates(body: Body, R, v, Omega, u: Input):
+    pdot = np.einsum("bij,bj->bi", R, v)
+    vdot = -cross(Omega, v) + u.f[:, None] * E3
+    return pdot, vdot, body.angular_acceleration(Omega, u.tau)
+
+
+def rkmk4_step(body: Body, x: State, u: Input, h: float) -> State:
+    """One 4th-order Runge-Kutta-Munthe-Kaas step: R_{n+1} = R_n Exp(theta) stays on SO(3)."""
+    thetas, ks = [], []
+    stage_theta = np.zeros_like(x.p)
+    y = (x.p, x.v, x.Omega)
+    for c in (0.0, 0.5, 0.5, 1.0):
+        if ks:
+            stage_theta = c * thetas[-1]
+            y = tuple(y0 + c * k for y0, k in zip((x.p, x.v, x.Omega), ks[-1]))
+        R = x.R if not ks else x.R @ exp(stage_theta)
+        p_, v_, W_ = y
+        rates = _rates(body, R, v_, W_, u)
+        thetas.append(h * dexpinv(stage_theta, W_))
+        ks.append(tuple(h * r for r in rates))
+    w = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
+    theta = sum(wi * th for wi, th in zip(w, thetas))
+    incr = [sum(wi * k[j] for wi, k in zip(w, ks)) for j in range(3)]
+    return State(x.R @ exp(theta), x.p + incr[0], x.v + incr[1], x.Omega + incr[2])
+
+
+def vector_field(body: Body, y: np.ndarray, u: Input) -> np.ndarray:
+    """The flat right-hand side for y = (R.ravel(), p, v, Omega) of one body: scipy's oracle."""
+    R = y[:9].reshape(1, 3, 3)
+    v, Omega = y[12:15][None], y[15:18][None]
+    pdot, vdot, Wdot = _rates(body, R, v, Omega, u)
+    return np.concatenate([(R @ hat(Omega)).ravel(), pdot[0], vdot[0], Wdot[0]])
+
+
+def flatten(x: State) -> np.ndarray:
+    """(B, 18): R.ravel(), p, v, Omega per body, the layout of :func:`vector_field`."""
+    return np.concatenate([x.R.reshape(-1, 9), x.p, x.v, x.Omega], axis=-1)
+
+
+def unflatten(y: np.ndarray) -> State:
+    """The inverse of :func:`flatten`."""
+    y = np.atleast_2d(y)
+    return State(y[:, :9].reshape(-1, 3, 3), y[:, 9:12], y[:, 12:15], y[:, 15:18])

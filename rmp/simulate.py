@@ -1,0 +1,253 @@
+"""The closed loop: a sampled-data controller on the rigid body, batched over gain sets.
+
+``engine="batched"`` advances the whole batch in lockstep with the RKMK4 step;
+``engine="scipy"`` integrates each run separately with solve_ivp (DOP853) between control
+samples, the oracle. Both hold the controller's input constant over a control period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field as dataclass_field
+from typing import Literal, Optional
+
+import numpy as np
+import pandas as pd
+from scipy.integrate import solve_ivp
+
+from rmp.control import Command, Controller, Gains, RefSample, control, initial_memory
+from rmp.dynamics import Input, State, flatten, rkmk4_step, unflatten, vector_field
+from rmp.maze import Maze
+from rmp.trajectory import IntegralCurve
+
+ENGINES = ("batched", "scipy")
+OK, DIVERGED, COLLIDED, LEFT_MAZE = "ok", "diverged", "collided", "left_maze"
+INITIAL_OPTIONS = {"attitude": ("identity", "desired"), "velocity": ("zero", "reference"),
+                   "rates": ("zero", "desired")}
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Control period T, plant steps per period, engine, horizon, and the stop tests."""
+
+    period: float = 0.002
+    substeps: int = 2
+    engine: Literal["batched", "scipy"] = "batched"
+    duration: Optional[float] = None        # None: up to the reference's t_f
+    bound: float = 1e3                      # |p|, |v| or |Omega| beyond this: diverged
+    body_radius: float = 0.0                # collided when closer than this to a wall
+    rtol: float = 1e-12                     # the scipy oracle's tolerances
+    atol: float = 1e-12
+    record: bool = True                     # keep the time series (else metrics only)
+
+
+@dataclass(frozen=True)
+class Series:
+    """Time series (B, N+1, ...) at the control samples."""
+
+    p: np.ndarray
+    pdot: np.ndarray
+    R: np.ndarray
+    Omega: np.ndarray
+    e_q: np.ndarray
+    e_v: np.ndarray
+    f: np.ndarray
+    tau: np.ndarray
+
+
+@dataclass(frozen=True)
+class Result:
+    """A batch of closed-loop runs, like scipy's OdeResult: per run a status and a message.
+
+    ``stop`` is the index of the last valid sample of each run (N when it ran to the end).
+    ``metrics`` holds per-run (B,) summaries over the valid samples.
+    """
+
+    t: np.ndarray
+    gains: Gains
+    status: tuple[str, ...]
+    message: tuple[str, ...]
+    stop: np.ndarray
+    metrics: dict[str, np.ndarray]
+    series: Optional[Series] = dataclass_field(default=None, repr=False)
+
+    @property
+    def success(self) -> np.ndarray:
+        return np.array([s == OK for s in self.status])
+
+    def frame(self, i: int) -> pd.DataFrame:
+        """Run i's samples up to its stop: t, q_*, pos_err, vel_err, u_norm (= ||tau||), f, ..."""
+        s, n = self.series, self.stop[i] + 1
+        xyz = "xyz"
+        cols = {"t": self.t[:n]}
+        cols |= {f"q_{c}": s.p[i, :n, k] for k, c in enumerate(xyz)}
+        cols |= {"pos_err": np.linalg.norm(s.e_q[i, :n], axis=-1),
+                 "vel_err": np.linalg.norm(s.e_v[i, :n], axis=-1),
+                 "u_norm": np.linalg.norm(s.tau[i, :n], axis=-1),
+                 "f": s.f[i, :n]}
+        cols |= {f"v_{c}": s.pdot[i, :n, k] for k, c in enumerate(xyz)}
+        cols |= {f"omega_{c}": s.Omega[i, :n, k] for k, c in enumerate(xyz)}
+        cols |= {f"tau_{c}": s.tau[i, :n, k] for k, c in enumerate(xyz)}
+        return pd.DataFrame(cols)
+
+    def summary(self) -> pd.DataFrame:
+        """One row per run: gains, status, message and metrics."""
+        g = self.gains
+        rows = {"kR": g.kR, "kq": g.kq, "kv": g.kv, "kOmega": g.kOmega,
+                "status": list(self.status), "message": list(self.message),
+                "stop_time": self.t[self.stop]}
+        return pd.DataFrame(rows | {k: v for k, v in self.metrics.items()})
+
+
+def initial_state(ctrl: Controller, curve: IntegralCurve, gains: Gains, offset: np.ndarray,
+                  attitude: str = "identity", velocity: str = "zero", rates: str = "zero") -> State:
+    """The start q0 = p_d(0) + offset, one copy per gain set.
+
+    attitude: ``identity`` or ``desired`` (R_d of the law at t = 0); velocity: ``zero`` or
+    ``reference`` (p'(0) = p_d'(0)); rates: ``zero`` or ``desired`` (Omega_d at t = 0).
+    With zero offset and all three ``desired``/``reference`` the run starts on the reference.
+    """
+    B = len(gains)
+    ref0 = curve.sample(np.zeros(1))
+    p0 = np.broadcast_to(ref0.p[0] + offset, (B, 3)).copy()
+    pdot = np.broadcast_to(ref0.v[0] if velocity == "reference" else np.zeros(3), (B, 3))
+    x = State(np.broadcast_to(np.eye(3), (B, 3, 3)).copy(), p0, pdot.copy(), np.zeros((B, 3)))
+    if attitude == "identity" and rates == "zero":
+        return x
+    needs_field = ctrl.law.name == "preconditioned" and ctrl.law.form == "full"
+    ref = RefSample(*(getattr(ref0, k)[0] for k in ("p", "v", "a", "jerk", "snap")),
+                    *(ctrl.field.with_jacobian(ref0.p[0]) if needs_field else (None, None)))
+    cmd = control(ctrl, x, ref, gains, initial_memory(ctrl, x, ref, gains))[0]
+    R = cmd.R_d if attitude == "desired" else x.R
+    x = State(R, p0, np.einsum("bji,bj->bi", R, pdot), x.Omega)
+    if rates == "desired":
+        cmd = control(ctrl, x, ref, gains, initial_memory(ctrl, x, ref, gains))[0]
+        x = State(R, p0, x.v, np.einsum("bji,bjk,bk->bi", R, cmd.R_d, cmd.Omega_d))
+    return x
+
+
+def control_grid(t_f: float, opts: SimOptions) -> np.ndarray:
+    """t_k = k T, k = 0..N, N T <= min(t_f, duration)."""
+    horizon = t_f if opts.duration is None else min(t_f, opts.duration)
+    return np.arange(int(np.floor(horizon / opts.period + 1e-9)) + 1) * opts.period
+
+
+def _ref_at(refs, k: int, field_values) -> RefSample:
+    X_d, DX_d = field_values if field_values is not None else (None, None)
+    return RefSample(refs.p[k], refs.v[k], refs.a[k], refs.jerk[k], refs.snap[k],
+                     None if X_d is None else X_d[k], None if DX_d is None else DX_d[k])
+
+
+class _Recorder:
+    """Collects samples and running metrics; freezes a run at its stop."""
+
+    def __init__(self, B: int, N: int, period: float, record: bool) -> None:
+        self.period, self.record = period, record
+        shape = lambda *s: np.zeros((B, N + 1) + s)  # noqa: E731
+        self.series = Series(shape(3), shape(3), shape(3, 3), shape(3), shape(3), shape(3),
+                             np.zeros((B, N + 1)), shape(3)) if record else None
+        self.u2_l2 = np.zeros(B)
+        self.u2_peak = np.zeros(B)
+        self.pos_sq, self.vel_sq = np.zeros(B), np.zeros(B)
+        self.pos_max, self.vel_max = np.zeros(B), np.zeros(B)
+        self.pos_final, self.vel_final = np.zeros(B), np.zeros(B)
+        self.count = np.zeros(B)
+        self.clearance = np.full(B, np.inf)
+
+    def add(self, k: int, active: np.ndarray, x: State, cmd: Command, clearance: np.ndarray, last: bool) -> None:
+        a = active
+        pos = np.linalg.norm(cmd.e_q, axis=-1)
+        vel = np.linalg.norm(cmd.e_v, axis=-1)
+        u2 = cmd.input.f**2 + np.sum(cmd.input.tau**2, -1)
+        if not last:
+            self.u2_l2 += np.where(a, u2 * self.period, 0.0)
+        self.u2_peak = np.where(a, np.maximum(self.u2_peak, u2), self.u2_peak)
+        self.pos_sq += np.where(a, pos**2, 0.0)
+        self.vel_sq += np.where(a, vel**2, 0.0)
+        self.pos_max = np.where(a, np.maximum(self.pos_max, pos), self.pos_max)
+        self.vel_max = np.where(a, np.maximum(self.vel_max, vel), self.vel_max)
+        self.pos_final = np.where(a, pos, self.pos_final)
+        self.vel_final = np.where(a, vel, self.vel_final)
+        self.count += a
+        self.clearance = np.where(a, np.minimum(self.clearance, clearance), self.clearance)
+        if self.record:
+            s = self.series
+            for name, value in (("p", x.p), ("pdot", x.pdot), ("R", x.R), ("Omega", x.Omega),
+                                ("e_q", cmd.e_q), ("e_v", cmd.e_v), ("f", cmd.input.f), ("tau", cmd.input.tau)):
+                getattr(s, name)[:, k] = value
+
+    def metrics(self) -> dict[str, np.ndarray]:
+        n = np.maximum(self.count, 1)
+        return {
+            "u2_l2": self.u2_l2, "u2_peak": self.u2_peak,
+            "pos_rms": np.sqrt(self.pos_sq / n), "pos_max": self.pos_max, "pos_final": self.pos_final,
+            "vel_rms": np.sqrt(self.vel_sq / n), "vel_max": self.vel_max, "vel_final": self.vel_final,
+            "min_clearance": self.clearance,
+        }
+
+
+def _check(x: State, before: np.ndarray, maze: Maze, opts: SimOptions):
+    """(status code per run or '', clearance) after a move from positions ``before``:
+    finite and bounded, no wall crossed or touched, still inside."""
+    big = np.maximum.reduce([np.abs(x.p).max(-1), np.abs(x.v).max(-1), np.abs(x.Omega).max(-1)])
+    finite = np.isfinite(big) & (big < opts.bound) & np.isfinite(x.R).all(axis=(-1, -2))
+    p = np.where(finite[:, None], x.p, before)
+    clearance = maze.clearance(p)
+    hit = maze.crosses_wall(before, p) | (maze.inside(p) & (clearance <= opts.body_radius))
+    code = np.where(~finite, DIVERGED, np.where(hit, COLLIDED, np.where(~maze.inside(p), LEFT_MAZE, "")))
+    return code, np.where(finite, clearance, -np.inf)
+
+
+def _advance(ctrl: Controller, x: State, u: Input, t0: float, opts: SimOptions, active: np.ndarray) -> State:
+    h = ctrl.period / opts.substeps
+    if opts.engine == "batched":
+        for _ in range(opts.substeps):
+            x = rkmk4_step(ctrl.body, x, u, h)
+        return x
+    y = flatten(x)
+    out = y.copy()
+    for i in np.flatnonzero(active):
+        ui = Input(u.f[i : i + 1], u.tau[i : i + 1])
+        sol = solve_ivp(lambda _t, yi: vector_field(ctrl.body, yi, ui), (t0, t0 + ctrl.period), y[i],
+                        method="DOP853", rtol=opts.rtol, atol=opts.atol)
+        out[i] = sol.y[:, -1]
+    return unflatten(out)
+
+
+def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x0: State,
+             opts: SimOptions) -> Result:
+    """Run the closed loop from x0 (B runs, one per gain set) along the reference ``curve``.
+
+    A run that diverges, leaves the maze or hits a wall stops there and is marked; the
+    others go on. Runs never interact, so a batch equals its runs done one by one.
+    """
+    t = control_grid(curve.t_f, opts)
+    N, B = len(t) - 1, len(gains)
+    refs = curve.sample(t)
+    field_values = ctrl.field.with_jacobian(refs.p) if ctrl.law.form == "full" and ctrl.law.name != "euclidean" else None
+    rec = _Recorder(B, N, ctrl.period, opts.record)
+    status = np.full(B, OK, dtype=object)
+    stop = np.full(B, N)
+    active = np.ones(B, dtype=bool)
+    x = x0
+    memory = initial_memory(ctrl, x, _ref_at(refs, 0, field_values), gains)
+    clearance = _check(x, x.p, maze, opts)[1]
+    with np.errstate(all="ignore"):
+        for k in range(N + 1):
+            cmd, memory = control(ctrl, x, _ref_at(refs, k, field_values), gains, memory)
+            rec.add(k, active, x, cmd, clearance, last=k == N)
+            if k == N:
+                break
+            x_next = _advance(ctrl, x, cmd.input, t[k], opts, active)
+            code, clearance = _check(x_next, x.p, maze, opts)
+            newly = active & (code != "")
+            status[newly] = code[newly]
+            stop[newly] = k
+            active &= ~newly
+            x = x_next.where(active, x)
+            if not active.any():
+                break
+    message = tuple(
+        "reached the end of the reference" if s == OK else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s"
+        for s, i in zip(status, stop)
+    )
+    return Result(t, gains, tuple(status), message, stop, rec.metrics(), rec.series)

@@ -1,0 +1,155 @@
+"""The closed loop: invariants, convergence orders, the scipy oracle, failures, `rmp simulate`."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from rmp.cli import app
+from rmp.config import compose
+from rmp.control import Gains
+from rmp.experiments import closed_loop
+from rmp.settings import build_controller, build_initial_state, build_maze, build_reference, build_sim
+from rmp.simulate import simulate
+
+ON_REFERENCE = ["experiment.initial.offset=[0,0,0]", "experiment.initial.attitude=desired",
+                "experiment.initial.velocity=reference", "experiment.initial.rates=desired",
+                "saturation.f_min=-1e9", "saturation.f_max=1e9", "saturation.tau_max=1e9"]
+LAWS = [["controller=euclidean"], ["controller=euclidean", "controller.omega_d=analytic"],
+        ["controller=preconditioned"], ["controller=preconditioned", "controller.law=full"]]
+
+
+def _parts(overrides):
+    cfg = compose(overrides)
+    maze = build_maze(cfg)
+    curve = build_reference(cfg, "field", maze)
+    ctrl = build_controller(cfg, maze)
+    return cfg, maze, curve, ctrl, build_sim(cfg, curve.t_f)
+
+
+@pytest.mark.parametrize("law", LAWS, ids=lambda o: "-".join(x.split("=")[1] for x in o))
+def test_zero_error_stays_small_and_shrinks_at_first_order(law):
+    """Started on the reference, the sampled-data loop leaves it by O(T) only (zero-order hold)."""
+    errors = []
+    for rate in (250, 500, 1000):
+        result = closed_loop(compose(law + ON_REFERENCE + [f"sim.control_rate={rate}", "sim.duration=4"]))
+        assert result.status == ("ok",)
+        errors.append(result.metrics["pos_max"][0])
+    errors = np.array(errors)
+    assert errors[1] < 2e-4
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all((orders > 0.9) & (orders < 1.2)), orders
+
+
+def test_rotation_stays_orthogonal_over_a_whole_run():
+    result = closed_loop(compose(["controller=preconditioned"]))
+    R = result.series.R[0, : result.stop[0] + 1]
+    assert np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max() <= 1e-12
+
+
+def test_integrator_is_fourth_order_under_step_halving():
+    """Control period fixed; the plant's RKMK4 step halved: differences shrink 16-fold."""
+    cfg, maze, curve, ctrl, opts = _parts(["controller=preconditioned", "sim.duration=1"])
+    gains = Gains.of([5.75, 20.0], [5.75, 10.0], [5.05, 10.0], [5.05, 10.0])
+    x0 = build_initial_state(cfg, ctrl, curve, gains, maze)
+    p = [simulate(ctrl, curve, maze, gains, x0, replace(opts, substeps=n)).series.p for n in (1, 2, 4, 8)]
+    diffs = np.array([np.abs(a - b).max() for a, b in zip(p[:-1], p[1:])])
+    orders = np.log2(diffs[:-1] / diffs[1:])
+    assert np.all((orders > 3.7) & (orders < 4.4)), orders
+
+
+GAIN_SETS = Gains.of([5.75, 15.25, 20.0], [5.75, 5.75, 10.0], [7.525, 7.525, 10.0], [2.575, 5.05, 7.525])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["euclidean", "preconditioned"])
+def test_batched_engine_agrees_with_the_scipy_oracle(controller):
+    cfg, maze, curve, ctrl, opts = _parts([f"controller={controller}"])
+    x0 = build_initial_state(cfg, ctrl, curve, GAIN_SETS, maze)
+    batched = simulate(ctrl, curve, maze, GAIN_SETS, x0, opts)
+    oracle = simulate(ctrl, curve, maze, GAIN_SETS, x0, replace(opts, engine="scipy"))
+    assert batched.status == oracle.status == ("ok",) * 3
+    assert np.abs(batched.series.p - oracle.series.p).max() <= 1e-6
+
+
+@pytest.mark.parametrize("controller", ["euclidean", "preconditioned"])
+def test_a_batch_equals_its_runs_one_by_one(controller):
+    cfg, maze, curve, ctrl, opts = _parts([f"controller={controller}", "sim.duration=3"])
+    x0 = build_initial_state(cfg, ctrl, curve, GAIN_SETS, maze)
+    batch = simulate(ctrl, curve, maze, GAIN_SETS, x0, opts)
+    for i in range(len(GAIN_SETS)):
+        single = simulate(ctrl, curve, maze, GAIN_SETS.take([i]), build_initial_state(
+            cfg, ctrl, curve, GAIN_SETS.take([i]), maze), opts)
+        np.testing.assert_allclose(single.series.p[0], batch.series.p[i], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(single.series.tau[0], batch.series.tau[i], rtol=0, atol=1e-12)
+
+
+def test_diverging_gains_are_marked_and_write_no_nan(tmp_path):
+    """An undamped discrete attitude loop (k_Omega T / J > 2, torque unsaturated) blows up."""
+    result = CliRunner().invoke(app, ["simulate", "--out", str(tmp_path), "controller=euclidean",
+                                      "gains.kOmega=500", "saturation.tau_max=1e12"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["euclidean"]["status"] == "diverged"
+    assert "diverged between t =" in summary["euclidean"]["message"]
+    for csv in (tmp_path / "data").glob("exact_*.csv"):
+        assert np.isfinite(pd.read_csv(csv).to_numpy()).all(), csv
+
+
+def test_mixed_batch_keeps_the_good_runs_going():
+    cfg, maze, curve, ctrl, opts = _parts(["controller=euclidean", "saturation.tau_max=1e12", "sim.duration=3"])
+    gains = Gains.of([5.75, 5.75], [5.75, 5.75], [7.525, 7.525], [2.575, 500.0])
+    result = simulate(ctrl, curve, maze, gains, build_initial_state(cfg, ctrl, curve, gains, maze), opts)
+    assert result.status == ("ok", "diverged")
+    assert result.stop[0] == len(result.t) - 1 and result.stop[1] < 10
+    assert all(np.isfinite(v).all() for v in result.metrics.values())
+
+
+def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_path):
+    result = CliRunner().invoke(app, ["simulate", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for controller in ("euclidean", "preconditioned"):
+        run = summary[controller]
+        assert run["status"] == "ok" and run["pos_final"] < 0.01, run
+        traj = pd.read_csv(tmp_path / "data" / f"exact_f10_u100_{controller}_trajectory.csv")
+        errs = pd.read_csv(tmp_path / "data" / f"exact_f10_u100_{controller}_errors_control.csv")
+        assert list(traj.columns) == ["t", "q_x", "q_y", "q_z"]
+        assert list(errs.columns) == ["t", "pos_err", "vel_err", "u_norm", "f"]
+        assert errs["t"].iloc[-1] == pytest.approx(summary[controller]["stop_time"])
+        assert (errs["f"] >= 0).all() and (errs["f"] <= 10).all() and (errs["u_norm"] <= 100 + 1e-9).all()
+    fractions = summary["comparison"]["preconditioned"]
+    assert 0 <= fractions["pos_err_lower_fraction"] <= 1
+    assert (tmp_path / "data" / "trajectory.csv").exists()
+    assert "pos_rms" in result.output
+
+
+@pytest.mark.parametrize(
+    "override, fragment",
+    [
+        ("controller=pid", "unknown option 'pid' for 'controller'; allowed: euclidean, preconditioned"),
+        ("controller.law=other", "controller.law must be one of section5, full"),
+        ("gains.kq=-1", "gains.kq must be >= 0"),
+        ("saturation.f_max=0", "saturation.f_max must be > 0"),
+        ("sim.control_rate=0", "sim.control_rate must be > 0"),
+        ("sim.control_rate=0.01", "control period <= t_f"),
+        ("sim.bogus=1", "unknown key 'sim.bogus'"),
+        ("controller.omega_d=analytic", "controller.omega_d must be finite_difference for the preconditioned"),
+        ("experiment.initial.offset=[5,0,0]", "outside the maze"),
+    ],
+)
+def test_bad_simulate_input_is_refused_and_nothing_written(tmp_path, override, fragment):
+    out = tmp_path / "run"
+    extra = [] if override.startswith("controller=") else ["controller=preconditioned"]
+    proc = subprocess.run([sys.executable, "-m", "rmp", "simulate", "--out", str(out), override] + extra,
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not out.exists()

@@ -1,0 +1,90 @@
+"""The tracking laws: the desired attitude, Omega_d by both methods, and lambda = 0."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rmp.config import compose
+from rmp.control import (
+    Controller, Gains, Law, Memory, RefSample, Saturation, control, desired_attitude,
+    finite_difference_rates,
+)
+from rmp.dynamics import Body, State
+from rmp.experiments import closed_loop
+from rmp.lie import vee
+
+BODY = Body(np.array([0.082, 0.0845, 0.1377]))
+NO_LIMITS = Saturation(-1e9, 1e9, 1e9)
+
+
+def test_desired_attitude_is_a_rotation_with_b3_along_nu(rng):
+    nu = rng.normal(size=(500, 3))
+    R = np.broadcast_to(np.eye(3), (500, 3, 3))
+    R_d = desired_attitude(nu, R)[0]
+    np.testing.assert_allclose(np.swapaxes(R_d, -1, -2) @ R_d, np.broadcast_to(np.eye(3), R_d.shape), atol=1e-14)
+    np.testing.assert_allclose(np.linalg.det(R_d), 1.0)
+    np.testing.assert_allclose(R_d[..., 2], nu / np.linalg.norm(nu, axis=-1, keepdims=True))
+    np.testing.assert_allclose(R_d[..., 0, 0], 0.0, atol=1e-15)  # b1 = e1 x b3 / |.| is orthogonal to e1
+
+
+def test_desired_attitude_guards_its_singularities():
+    nu = np.array([[1.0, 0, 0], [-2.0, 0, 0], [0, 0, 0], [1e-300, 0, 0]])
+    R = np.broadcast_to(np.eye(3), (4, 3, 3))
+    R_d = desired_attitude(nu, R)[0]
+    assert np.isfinite(R_d).all()
+    np.testing.assert_allclose(np.swapaxes(R_d, -1, -2) @ R_d, np.broadcast_to(np.eye(3), R_d.shape), atol=1e-14)
+    np.testing.assert_allclose(R_d[2:, :, 2], [[0, 0, 1], [0, 0, 1]])  # nu = 0: keep the body's own e3
+
+
+def _on_reference(curve, t, h=1e-4):
+    """State exactly on the reference at time t, with R = R_d and Omega = Omega_d (by a
+    central difference of R_d(p_d''(t)) with step h), and the reference sample."""
+    ref = curve.sample(np.array([t - h, t, t + h]))
+    R_d = desired_attitude(ref.a, np.broadcast_to(np.eye(3), (3, 3, 3)))[0]
+    Omega_d = vee(R_d[1].T @ (R_d[2] - R_d[0]) / (2 * h))
+    dR2 = (R_d[2] - 2 * R_d[1] + R_d[0]) / h**2
+    dR1 = (R_d[2] - R_d[0]) / (2 * h)
+    dOmega_d = vee(dR1.T @ dR1 + R_d[1].T @ dR2)
+    x = State(R_d[1][None], ref.p[1][None], (R_d[1].T @ ref.v[1])[None], Omega_d[None])
+    sample = RefSample(ref.p[1], ref.v[1], ref.a[1], ref.jerk[1], ref.snap[1])
+    return x, sample, Omega_d, dOmega_d
+
+
+@pytest.mark.parametrize("t", [1.3, 4.0, 7.7])
+def test_analytic_omega_d_matches_differentiated_R_d(curves, t):
+    """Lee's chain rule on the zero-error motion equals R_d differentiated numerically."""
+    gains = Gains.of(5.75, 5.75, 7.525, 2.575)
+    x, ref, Omega_true, dOmega_true = _on_reference(curves["field"], t)
+    ctrl = Controller(Law("euclidean"), None, BODY, NO_LIMITS, 0.002, "analytic")
+    cmd = control(ctrl, x, ref, gains, Memory(x.R, x.R))[0]
+    np.testing.assert_allclose(cmd.Omega_d[0], Omega_true, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(cmd.dOmega_d[0], dOmega_true, rtol=1e-5, atol=1e-6)
+
+
+def test_finite_difference_omega_d_converges_at_second_and_first_order(curves):
+    """Omega_d from R_d at t, t-T, t-2T: error O(T^2); Omega_d': O(T)."""
+    curve = curves["field"]
+    t = 4.0
+    _, _, Omega_true, dOmega_true = _on_reference(curve, t)
+    errors = []
+    for T in (8e-3, 4e-3, 2e-3):
+        ref = curve.sample(np.array([t - 2 * T, t - T, t]))
+        R_d = desired_attitude(ref.a, np.broadcast_to(np.eye(3), (3, 3, 3)))[0]
+        W, dW = finite_difference_rates(R_d[2:], Memory(R_d[1:2], R_d[0:1]), T)
+        errors.append((np.abs(W[0] - Omega_true).max(), np.abs(dW[0] - dOmega_true).max()))
+    e = np.array(errors)
+    orders = np.log2(e[:-1] / e[1:])
+    assert np.all(orders[:, 0] > 1.8), orders
+    assert np.all(orders[:, 1] > 0.8), orders
+
+
+@pytest.mark.parametrize("law", ["section5", "full"])
+def test_lambda_zero_gives_the_euclidean_law_exactly(law):
+    common = ["sim.duration=2.0", "gains=exact_euclidean"]
+    euclid = closed_loop(compose(common + ["controller=euclidean"]))
+    pre = closed_loop(compose(common + ["controller=preconditioned", f"controller.law={law}", "controller.lam=0"]))
+    for name in ("p", "R", "Omega", "f", "tau"):
+        np.testing.assert_array_equal(getattr(pre.series, name), getattr(euclid.series, name))
+    pre1 = closed_loop(compose(common + ["controller=preconditioned", f"controller.law={law}"]))
+    assert np.abs(pre1.series.p - euclid.series.p).max() > 1e-4
