@@ -10,4 +10,5 @@ defaults:
   - saturation: paper
   - body: pounds
   - sim: default
+  - sweep: paper
   - _self_

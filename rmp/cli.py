@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import sys
+from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 from typing import Callable, List, Optional
@@ -89,17 +90,72 @@ def _finish(stage, out: Path, quiet: bool) -> None:
 def simulate(
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
+    gains: Optional[Path] = typer.Option(None, "--gains", help="A gains file, e.g. a sweep's best_*.yaml"),
     quiet: bool = QUIET,
 ) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
     from rmp.control import CONTROLLERS
     from rmp.experiments import simulate_stage
 
-    overrides = list(overrides or [])
+    overrides = (rconfig.gains_overrides(gains) if gains else []) + list(overrides or [])
     chosen = [o for o in overrides if o.split("=")[0].lstrip("+~") == "controller"]
     runs = [overrides] if chosen else [overrides + [f"controller={c}"] for c in CONTROLLERS]
     stage = simulate_stage([rconfig.compose(o) for o in runs])
     _finish(stage, out or new_output_dir("simulate"), quiet)
+
+
+@app.command(context_settings=EXTRA)
+@user_errors
+def sweep(
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = OUT,
+    workers: int = typer.Option(2, "--workers", help="Worker processes (local executor)"),
+    executor: str = typer.Option("local", "--executor", help="local | dask"),
+    address: Optional[str] = typer.Option(None, "--address", help="Dask scheduler, e.g. tcp://HOST:8786"),
+    quiet: bool = QUIET,
+) -> None:
+    """Sweep a gain grid (Section V-A) in parallel; resumable; writes the table and the best gains."""
+    from rmp import sweep as rsweep
+    from rmp.experiments import sweep_outputs, write_outputs
+
+    if workers < 1:
+        raise UserError(f"--workers must be >= 1; got {workers}")
+    if executor not in rsweep.EXECUTORS:
+        raise UserError(f"--executor must be one of {', '.join(rsweep.EXECUTORS)}; got {executor!r}")
+    if executor == "dask" and not address:
+        raise UserError("--executor dask needs --address tcp://HOST:PORT")
+    cfg = rconfig.compose_sweep(list(overrides or []))
+    plan = rsweep.plan(cfg)
+    mapper = rsweep.connect(executor, workers, address)
+    folder = out or new_output_dir("sweep")
+    with _progress(quiet, f"sweep {cfg.experiment.name} {cfg.controller.name}") as tick:
+        table = rsweep.run(plan, folder, mapper, progress=tick)
+    outputs, top = sweep_outputs(plan, table)
+    write_outputs(folder, outputs)
+    if not quiet:
+        typer.echo(f"best five of {int(table['success'].sum())} successful / {len(table)}:")
+        typer.echo(_table(top) if len(top) else "(none succeeded)")
+        typer.echo(f"wrote {', '.join(str(p) for p in outputs)} under {folder}")
+
+
+@contextmanager
+def _progress(quiet: bool, label: str):
+    """A rich progress bar with ETA on stderr; yields tick(done, total)."""
+    if quiet:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn())
+    with Progress(*columns, console=Console(stderr=True), transient=False) as bar:
+        task = bar.add_task(label, total=None)
+
+        def tick(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield tick
 
 
 @app.command()

@@ -39,6 +39,40 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictC
     return cfg
 
 
+def compose_sweep(overrides: Sequence[str]) -> DictConfig:
+    """compose() where ``sweep.grid.KEY=VALUES`` sets a grid axis to the raw sweep string
+    (``1,5,9``, ``range(0,5,0.5)``), which Hydra's compose would refuse as a multirun value,
+    and ``~sweep.grid[.KEY]`` removes axes; grid overrides apply in order, after the rest."""
+    grid_ops, rest = [], []
+    for o in overrides:
+        key, sep, value = o.lstrip("+").partition("=")
+        if key == "~sweep.grid" or key.startswith(("sweep.grid.", "~sweep.grid.")):
+            grid_ops.append((key, value.strip().strip("'\"") if sep else None))
+        else:
+            rest.append(o)
+    cfg = compose(rest)
+    if not grid_ops:
+        return cfg
+    container = OmegaConf.to_container(cfg)
+    grid = dict(container["sweep"].get("grid") or {})
+    for key, value in grid_ops:
+        if key == "~sweep.grid":
+            grid = {}
+        elif key.startswith("~"):
+            name = key[len("~sweep.grid."):]
+            if name not in grid:
+                raise UserError(f"cannot remove sweep.grid.{name}: no such axis; axes: {', '.join(grid) or 'none'}")
+            del grid[name]
+        elif value is None:
+            raise UserError(f"{key} needs a value, e.g. {key}='1,5,9'")
+        else:
+            grid[key[len("sweep.grid."):]] = value
+    container["sweep"]["grid"] = grid
+    merged = OmegaConf.create(container)
+    OmegaConf.set_readonly(merged, True)
+    return merged
+
+
 def to_yaml(cfg: DictConfig) -> str:
     """The config as YAML, as Hydra's ``--cfg job`` prints it."""
     return OmegaConf.to_yaml(cfg)
@@ -63,3 +97,18 @@ def _explain(message: str, config_name: str) -> str:
         group, name, allowed = option.groups()
         return f"unknown option '{name}' for '{group}'; allowed: {', '.join(allowed.split())}"
     return message
+
+
+def gains_overrides(path: Path) -> list[str]:
+    """Overrides from a gains file (kR, kq, kv, kOmega and an optional ``overrides`` list)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise UserError(f"--gains {path}: {' '.join(str(exc).split())}") from None
+    keys = ("kR", "kq", "kv", "kOmega")
+    if not isinstance(data, dict) or any(k not in data for k in keys):
+        raise UserError(f"--gains {path} must map {', '.join(keys)} to numbers")
+    extra = data.get("overrides") or []
+    return [f"gains.{k}={data[k]!r}" for k in keys] + [str(o) for o in extra]

@@ -9,6 +9,7 @@ paper's equation read literally).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -42,7 +43,7 @@ class State:
     v: np.ndarray
     Omega: np.ndarray
 
-    @property
+    @cached_property
     def pdot(self) -> np.ndarray:
         """The world-frame velocity p' = R v."""
         return np.einsum("bij,bj->bi", self.R, self.v)
@@ -70,22 +71,22 @@ def _rates(body: Body, R, v, Omega, u: Input):
 
 def rkmk4_step(body: Body, x: State, u: Input, h: float) -> State:
     """One 4th-order Runge-Kutta-Munthe-Kaas step: R_{n+1} = R_n Exp(theta) stays on SO(3)."""
-    thetas, ks = [], []
-    stage_theta = np.zeros_like(x.p)
-    y = (x.p, x.v, x.Omega)
-    for c in (0.0, 0.5, 0.5, 1.0):
-        if ks:
-            stage_theta = c * thetas[-1]
-            y = tuple(y0 + c * k for y0, k in zip((x.p, x.v, x.Omega), ks[-1]))
-        R = x.R if not ks else x.R @ exp(stage_theta)
-        p_, v_, W_ = y
-        rates = _rates(body, R, v_, W_, u)
-        thetas.append(h * dexpinv(stage_theta, W_))
-        ks.append(tuple(h * r for r in rates))
-    w = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
-    theta = sum(wi * th for wi, th in zip(w, thetas))
-    incr = [sum(wi * k[j] for wi, k in zip(w, ks)) for j in range(3)]
-    return State(x.R @ exp(theta), x.p + incr[0], x.v + incr[1], x.Omega + incr[2])
+    thrust = u.f[:, None] * E3
+    theta_sum = p_sum = v_sum = W_sum = 0.0
+    theta = k_theta = None
+    p, v, W, R = x.p, x.v, x.Omega, x.R
+    for c, weight in ((0.0, 1 / 6), (0.5, 1 / 3), (0.5, 1 / 3), (1.0, 1 / 6)):
+        if k_theta is not None:
+            theta = c * k_theta
+            p, v, W = x.p + c * k_p, x.v + c * k_v, x.Omega + c * k_W
+            R = x.R @ exp(theta)
+        k_theta = h * (W if theta is None else dexpinv(theta, W))
+        k_p = h * np.einsum("bij,bj->bi", R, v)
+        k_v = h * (thrust - cross(W, v))
+        k_W = h * body.angular_acceleration(W, u.tau)
+        theta_sum = theta_sum + weight * k_theta
+        p_sum, v_sum, W_sum = p_sum + weight * k_p, v_sum + weight * k_v, W_sum + weight * k_W
+    return State(x.R @ exp(theta_sum), x.p + p_sum, x.v + v_sum, x.Omega + W_sum)
 
 
 def vector_field(body: Body, y: np.ndarray, u: Input) -> np.ndarray:

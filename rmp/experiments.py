@@ -8,15 +8,17 @@ so bad input never leaves a half-written folder.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Sequence, Union
+from typing import Optional, Sequence, Union
 
 import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
 from rmp.config import to_yaml
+from rmp.control import Gains
+from rmp.errors import UserError
 from rmp.io import write_csv, write_text
 from rmp.settings import (
     build_controller,
@@ -83,12 +85,22 @@ def run_prefix(cfg: DictConfig) -> str:
 
 def closed_loop(cfg: DictConfig) -> Result:
     """One controller of ``cfg`` on its experiment's reference, with ``cfg.gains``."""
+    return closed_loop_batch(cfg, None)
+
+
+def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time: float = 0.0) -> Result:
+    """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains).
+
+    Batches of more than one run keep metrics only, not time series.
+    """
     maze = build_maze(cfg)
     curve = build_reference(cfg, reference_name(cfg), maze)
     ctrl = build_controller(cfg, maze)
-    gains = build_gains(cfg)
-    opts = build_sim(cfg, curve.t_f)
-    return simulate(ctrl, curve, maze, gains, build_initial_state(cfg, ctrl, curve, gains, maze), opts)
+    batch = build_gains(cfg) if gains is None else Gains.of(*np.asarray(gains, dtype=float).T)
+    if gains is not None and (np.asarray(gains) < 0).any():
+        raise UserError("gains must be >= 0")
+    opts = replace(build_sim(cfg, curve.t_f), record=gains is None, settle_time=settle_time)
+    return simulate(ctrl, curve, maze, batch, build_initial_state(cfg, ctrl, curve, batch, maze), opts)
 
 
 def _run_summary(result: Result) -> dict:
@@ -131,3 +143,18 @@ def simulate_stage(cfgs: Sequence[DictConfig]) -> Stage:
     table = pd.DataFrame(rows)[["controller", "status", "pos_rms", "pos_max", "pos_final",
                                  "vel_rms", "u2_l2", "u2_peak"]]
     return Stage(outputs, {"runs": table})
+
+
+def sweep_outputs(plan, table: pd.DataFrame) -> tuple[dict[Path, Output], pd.DataFrame]:
+    """The sweep table, the best gains file and config.yaml; and the best five rows."""
+    from rmp.sweep import METRIC_COLUMNS, best, best_yaml
+
+    name = f"{plan.cfg.experiment.name}_{plan.cfg.controller.name}"
+    columns = ["index", *plan.grid.axes, "success", "reason", "status", *METRIC_COLUMNS]
+    outputs: dict[Path, Output] = {Path(f"sweep_{name}.csv"): table[columns]}
+    top = best(table, 5)
+    if len(top):
+        outputs[Path(f"best_{name}.yaml")] = best_yaml(top.iloc[0], plan.grid.axes, plan.cfg, f"sweep_{name}.csv")
+    outputs[Path("config.yaml")] = to_yaml(plan.cfg)
+    shown = top[[*plan.grid.axes, "objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_final"]]
+    return outputs, shown

@@ -10,6 +10,7 @@ follow.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -21,7 +22,9 @@ _COMPLEX_STEP = 1e-30
 
 
 class SmoothField:
-    """A real-analytic vector field X on R^3."""
+    """A real-analytic vector field X on R^3; ``depends_on``: the coordinates it varies with."""
+
+    depends_on: tuple[int, ...] = (0, 1, 2)
 
     def components(self, x, y, z):
         """(X_x, X_y, X_z) at coordinates of any numeric kind: float, complex or Jet."""
@@ -35,9 +38,12 @@ class SmoothField:
     def with_jacobian(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(X(p), DX(p)) with DX[..., i, j] = dX_i/dx_j, exact by complex step."""
         p = np.asarray(p, dtype=float)
-        probe = p + 1j * _COMPLEX_STEP * np.eye(3).reshape((3,) + (1,) * (p.ndim - 1) + (3,))
+        steps = np.eye(3)[list(self.depends_on)]
+        probe = p + 1j * _COMPLEX_STEP * steps.reshape((len(steps),) + (1,) * (p.ndim - 1) + (3,))
         out = np.stack(np.broadcast_arrays(*self.components(probe[..., 0], probe[..., 1], probe[..., 2])), -1)
-        return out[0].real, np.moveaxis(out.imag / _COMPLEX_STEP, 0, -1)
+        J = np.zeros(p.shape + (3,))
+        J[..., list(self.depends_on)] = np.moveaxis(out.imag / _COMPLEX_STEP, 0, -1)
+        return out[0].real, J
 
     def flow_derivatives(self, p: np.ndarray, order: int = 4) -> np.ndarray:
         """d^k/dt^k of the integral curve through p at t = 0, k = 0..order: shape (order+1, ..., 3).
@@ -75,6 +81,8 @@ class MazeField(SmoothField):
     X = F / (1 + (|F|/saturation)^order)^(1/order), ``order`` even. X does not depend on z.
     """
 
+    depends_on = (0, 1)
+
     maze: Maze
     v0: float
     alpha: float
@@ -93,26 +101,38 @@ class MazeField(SmoothField):
     blend: Literal["normalized", "sum"] = "normalized"
     eps: float = 1e-9
 
+    @cached_property
+    def _corridors(self) -> dict[str, np.ndarray]:
+        """Corridor constants stacked along a last axis, so one pass evaluates all of them."""
+        cs = self.maze.corridors
+        stack = lambda f: np.array([f(c) for c in cs], dtype=float)  # noqa: E731
+        gates = np.array(self.gates, dtype=float)
+        return {"ox": stack(lambda c: c.origin[0]), "oy": stack(lambda c: c.origin[1]),
+                "tx": stack(lambda c: c.tangent[0]), "ty": stack(lambda c: c.tangent[1]),
+                "nx": stack(lambda c: c.normal[0]), "ny": stack(lambda c: c.normal[1]),
+                "arc": stack(lambda c: c.arc_start), "s_min": gates[:, 0], "s_max": gates[:, 1],
+                "offset": np.array(self.offsets, dtype=float)}
+
     def components(self, x, y, z):
-        fx = fy = wsum = phase = 0.0
+        ndim = (x.c.ndim - 1) if isinstance(x, Jet) else np.ndim(x)
+        k = {name: v.reshape((-1,) + (1,) * ndim) for name, v in self._corridors.items()}
+        x, y = x[None], y[None]
+        dx, dy = x - k["ox"], y - k["oy"]
+        s = dx * k["tx"] + dy * k["ty"]
+        rho = dx * k["nx"] + dy * k["ny"] - k["offset"]
+        S = s + k["arc"]
+        speed = self.v0 + (self.v0 * self.alpha) * np.tanh((S - self.s_bar) * (1.0 / self.l))
         half = 0.5 / self.gate_width
-        for corridor, (s_min, s_max), offset in zip(self.maze.corridors, self.gates, self.offsets):
-            s, rho = corridor.coordinates(x, y)
-            rho = rho - offset
-            S = corridor.arc_start + s
-            speed = self.v0 * (1.0 + self.alpha * np.tanh((S - self.s_bar) / self.l))
-            gate = 0.25 * (1.0 + np.tanh((s - s_min) * half)) * (1.0 + np.tanh((s_max - s) * half))
-            w = np.exp(-(rho * rho) / self.sigma**2) * gate
-            t, n = corridor.tangent, corridor.normal
-            fx = fx + w * (speed * t[0] - self.gamma * rho * n[0])
-            fy = fy + w * (speed * t[1] - self.gamma * rho * n[1])
-            wsum = wsum + w
-            phase = phase + w * S
-        denom = wsum + self.eps
+        gate = 0.25 * (1.0 + np.tanh((s - k["s_min"]) * half)) * (1.0 + np.tanh((k["s_max"] - s) * half))
+        w = np.exp((rho * rho) * (-1.0 / self.sigma**2)) * gate
+        wsum = np.add.reduce(w, axis=0) + self.eps
+        fx = np.add.reduce(w * (speed * k["tx"] - (self.gamma * rho) * k["nx"]), axis=0)
+        fy = np.add.reduce(w * (speed * k["ty"] - (self.gamma * rho) * k["ny"]), axis=0)
         if self.blend == "normalized":
-            fx, fy = fx / denom, fy / denom
-        fz = self.wave_amplitude * np.sin(self.wave_omega * (phase / denom) + self.wave_phase)
-        q = (fx * fx + fy * fy + fz * fz) / self.saturation**2
+            fx, fy = fx / wsum, fy / wsum
+        phase = np.add.reduce(w * S, axis=0) / wsum
+        fz = self.wave_amplitude * np.sin(self.wave_omega * phase + self.wave_phase)
+        q = (fx * fx + fy * fy + fz * fz) * (1.0 / self.saturation**2)
         qk = q
         for _ in range(self.saturation_order // 2 - 1):
             qk = qk * q

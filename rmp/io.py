@@ -8,6 +8,9 @@ from pathlib import Path
 
 import pandas as pd
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 
 def write_text(path: Path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically (temporary file, fsync, rename)."""
@@ -15,6 +18,7 @@ def write_text(path: Path, text: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_UMASK)
         with os.fdopen(fd, "w", newline="") as fh:
             fh.write(text)
             fh.flush()
@@ -27,5 +31,6 @@ def write_text(path: Path, text: str) -> Path:
 
 
 def write_csv(path: Path, frame: pd.DataFrame) -> Path:
-    """Write ``frame`` as CSV (header row, no index, full float precision) atomically."""
-    return write_text(path, frame.to_csv(index=False, float_format="%.17g", lineterminator="\n"))
+    """Write ``frame`` as CSV (header row, no index; floats as their shortest exact repr) atomically."""
+    return write_text(path, frame.to_csv(index=False, lineterminator="\n"))
+

@@ -52,7 +52,16 @@ class Jet:
         c[0] = other
         return c
 
+    def __getitem__(self, key) -> "Jet":
+        key = key if isinstance(key, tuple) else (key,)
+        return Jet(self.c[(slice(None),) + key])
+
     def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
+        if method == "reduce" and ufunc is np.add and len(inputs) == 1:
+            axis = kwargs.get("axis", 0)
+            if not isinstance(axis, int) or set(kwargs) - {"axis"}:
+                return NotImplemented
+            return Jet(np.add.reduce(self.c, axis=axis + 1 if axis >= 0 else axis))
         if method != "__call__" or kwargs or ufunc not in _UFUNCS:
             return NotImplemented
         coeffs = [self._lift(x) for x in inputs]

@@ -23,26 +23,31 @@ def vee(W: np.ndarray) -> np.ndarray:
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis (faster than np.cross on small batches)."""
-    a, b = np.broadcast_arrays(a, b)
-    out = np.empty(a.shape, dtype=np.result_type(a, b))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
     return out
 
 
 def exp(w: np.ndarray) -> np.ndarray:
     """Exp(hat(w)) by Rodrigues' formula, with Taylor coefficients near w = 0."""
     w = np.asarray(w, dtype=float)
-    t2 = np.sum(w * w, -1)
-    t = np.sqrt(t2)
+    x, y, z = w[..., 0], w[..., 1], w[..., 2]
+    xx, yy, zz = x * x, y * y, z * z
+    t2 = xx + yy + zz
     small = t2 < 1e-8
-    safe = np.where(small, 1.0, t)
-    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(safe)) / (safe * safe))
-    # hat(w)^2 = w w^T - |w|^2 I
-    R = a[..., None, None] * hat(w) + b[..., None, None] * (w[..., :, None] * w[..., None, :])
-    R += ((1.0 - b * t2)[..., None, None]) * np.eye(3)
+    t = np.sqrt(np.where(small, 1.0, t2))
+    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(t) / t)
+    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(t)) / (t * t))
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    ax, ay, az = a * x, a * y, a * z
+    R = np.empty(w.shape + (3,))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = 1.0 - b * (yy + zz), bxy - az, bxz + ay
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = bxy + az, 1.0 - b * (xx + zz), byz - ax
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = bxz - ay, byz + ax, 1.0 - b * (xx + yy)
     return R
 
 

@@ -38,6 +38,7 @@ class SimOptions:
     rtol: float = 1e-12                     # the scipy oracle's tolerances
     atol: float = 1e-12
     record: bool = True                     # keep the time series (else metrics only)
+    settle_time: float = 0.0                # pos_max_settled: the largest error from here on
 
 
 @dataclass(frozen=True)
@@ -140,13 +141,14 @@ def _ref_at(refs, k: int, field_values) -> RefSample:
 class _Recorder:
     """Collects samples and running metrics; freezes a run at its stop."""
 
-    def __init__(self, B: int, N: int, period: float, record: bool) -> None:
-        self.period, self.record = period, record
+    def __init__(self, B: int, N: int, period: float, record: bool, settle_index: int) -> None:
+        self.period, self.record, self.settle_index = period, record, settle_index
         shape = lambda *s: np.zeros((B, N + 1) + s)  # noqa: E731
         self.series = Series(shape(3), shape(3), shape(3, 3), shape(3), shape(3), shape(3),
                              np.zeros((B, N + 1)), shape(3)) if record else None
-        self.u2_l2 = np.zeros(B)
-        self.u2_peak = np.zeros(B)
+        self.u2_l2, self.u2_peak = np.zeros(B), np.zeros(B)
+        self.tau2_l2, self.tau2_peak = np.zeros(B), np.zeros(B)
+        self.pos_settled = np.zeros(B)
         self.pos_sq, self.vel_sq = np.zeros(B), np.zeros(B)
         self.pos_max, self.vel_max = np.zeros(B), np.zeros(B)
         self.pos_final, self.vel_final = np.zeros(B), np.zeros(B)
@@ -157,10 +159,15 @@ class _Recorder:
         a = active
         pos = np.linalg.norm(cmd.e_q, axis=-1)
         vel = np.linalg.norm(cmd.e_v, axis=-1)
-        u2 = cmd.input.f**2 + np.sum(cmd.input.tau**2, -1)
+        tau2 = np.sum(cmd.input.tau**2, -1)
+        u2 = cmd.input.f**2 + tau2
         if not last:
             self.u2_l2 += np.where(a, u2 * self.period, 0.0)
+            self.tau2_l2 += np.where(a, tau2 * self.period, 0.0)
         self.u2_peak = np.where(a, np.maximum(self.u2_peak, u2), self.u2_peak)
+        self.tau2_peak = np.where(a, np.maximum(self.tau2_peak, tau2), self.tau2_peak)
+        if k >= self.settle_index:
+            self.pos_settled = np.where(a, np.maximum(self.pos_settled, pos), self.pos_settled)
         self.pos_sq += np.where(a, pos**2, 0.0)
         self.vel_sq += np.where(a, vel**2, 0.0)
         self.pos_max = np.where(a, np.maximum(self.pos_max, pos), self.pos_max)
@@ -178,23 +185,29 @@ class _Recorder:
     def metrics(self) -> dict[str, np.ndarray]:
         n = np.maximum(self.count, 1)
         return {
-            "u2_l2": self.u2_l2, "u2_peak": self.u2_peak,
+            "u2_l2": self.u2_l2, "u2_peak": self.u2_peak, "tau2_l2": self.tau2_l2, "tau2_peak": self.tau2_peak,
             "pos_rms": np.sqrt(self.pos_sq / n), "pos_max": self.pos_max, "pos_final": self.pos_final,
+            "pos_max_settled": self.pos_settled,
             "vel_rms": np.sqrt(self.vel_sq / n), "vel_max": self.vel_max, "vel_final": self.vel_final,
             "min_clearance": self.clearance,
         }
 
 
-def _check(x: State, before: np.ndarray, maze: Maze, opts: SimOptions):
-    """(status code per run or '', clearance) after a move from positions ``before``:
-    finite and bounded, no wall crossed or touched, still inside."""
+def _check(x: State, before: np.ndarray, clearance: np.ndarray, maze: Maze, opts: SimOptions):
+    """(status code per run or '', wall distance) after a move from positions ``before``,
+    whose wall distance was ``clearance``: finite and bounded, no wall crossed or touched,
+    still inside. A move shorter than the distance to the walls cannot cross one."""
     big = np.maximum.reduce([np.abs(x.p).max(-1), np.abs(x.v).max(-1), np.abs(x.Omega).max(-1)])
     finite = np.isfinite(big) & (big < opts.bound) & np.isfinite(x.R).all(axis=(-1, -2))
     p = np.where(finite[:, None], x.p, before)
-    clearance = maze.clearance(p)
-    hit = maze.crosses_wall(before, p) | (maze.inside(p) & (clearance <= opts.body_radius))
-    code = np.where(~finite, DIVERGED, np.where(hit, COLLIDED, np.where(~maze.inside(p), LEFT_MAZE, "")))
-    return code, np.where(finite, clearance, -np.inf)
+    distance = maze.wall_distance(p)
+    inside = maze.inside(p)
+    hit = inside & (distance <= opts.body_radius)
+    near = np.linalg.norm(p - before, axis=-1) >= clearance
+    if near.any():
+        hit |= near & maze.crosses_wall(before, p)
+    code = np.where(~finite, DIVERGED, np.where(hit, COLLIDED, np.where(~inside, LEFT_MAZE, "")))
+    return code, distance
 
 
 def _advance(ctrl: Controller, x: State, u: Input, t0: float, opts: SimOptions, active: np.ndarray) -> State:
@@ -224,13 +237,13 @@ def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x
     N, B = len(t) - 1, len(gains)
     refs = curve.sample(t)
     field_values = ctrl.field.with_jacobian(refs.p) if ctrl.law.form == "full" and ctrl.law.name != "euclidean" else None
-    rec = _Recorder(B, N, ctrl.period, opts.record)
+    rec = _Recorder(B, N, ctrl.period, opts.record, int(np.ceil(opts.settle_time / ctrl.period - 1e-9)))
     status = np.full(B, OK, dtype=object)
     stop = np.full(B, N)
     active = np.ones(B, dtype=bool)
     x = x0
     memory = initial_memory(ctrl, x, _ref_at(refs, 0, field_values), gains)
-    clearance = _check(x, x.p, maze, opts)[1]
+    clearance = _check(x, x.p, np.full(B, np.inf), maze, opts)[1]
     with np.errstate(all="ignore"):
         for k in range(N + 1):
             cmd, memory = control(ctrl, x, _ref_at(refs, k, field_values), gains, memory)
@@ -238,7 +251,7 @@ def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x
             if k == N:
                 break
             x_next = _advance(ctrl, x, cmd.input, t[k], opts, active)
-            code, clearance = _check(x_next, x.p, maze, opts)
+            code, clearance = _check(x_next, x.p, clearance, maze, opts)
             newly = active & (code != "")
             status[newly] = code[newly]
             stop[newly] = k

@@ -1,0 +1,333 @@
+"""Gain sweeps (Section V-A): a grid of configs, run in chunks, scored, checkpointed.
+
+The grid is a product of axes written in Hydra's sweep syntax ("1,5,9", "range(0,5,0.5)").
+It is cut into chunks of a fixed size, independent of the number of workers, so every run
+sees the same arithmetic whoever computes it; a chunk is one batched simulation per
+distinct non-gain setting. Chunks go to worker processes (or Dask) as plain dicts and
+come back as rows, which are checkpointed in the output folder as they arrive.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, Optional
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from rmp.errors import UserError
+
+GAIN_AXES = ("gains.kR", "gains.kq", "gains.kv", "gains.kOmega")
+EFFORTS = ("thrust_and_torque", "torque")
+EXECUTORS = ("local", "dask")
+REFERENCE_SECTIONS = ("field", "alt_field", "reference", "maze", "experiment")
+METRIC_COLUMNS = ("objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_max", "pos_final",
+                  "pos_max_settled", "min_clearance", "stop_time")
+BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Axes (dotted config keys) and the points, in Hydra's sweep order (last axis fastest)."""
+
+    axes: tuple[str, ...]
+    points: tuple[tuple[float, ...], ...]
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+def _leaves(node: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    if isinstance(node, dict):
+        for key, value in node.items():
+            yield from _leaves(value, f"{prefix}{key}.")
+    else:
+        yield prefix[:-1], node
+
+
+def resolve_key(cfg: DictConfig, key: str) -> str:
+    """The dotted config path an axis names: itself, or the unique key ending in ``.key``."""
+    container = OmegaConf.to_container(cfg, resolve=True)
+    paths = [path for path, _ in _leaves({k: v for k, v in container.items() if k != "sweep"})]
+    if key in paths:
+        return key
+    matches = [p for p in paths if p.endswith("." + key)]
+    if len(matches) == 1:
+        return matches[0]
+    if not matches:
+        raise UserError(f"sweep.grid.{key}: no config key '{key}' to sweep")
+    raise UserError(f"sweep.grid.{key} is ambiguous; name one of {', '.join(matches)}")
+
+
+def parse_axis(key: str, spec: Any) -> list[float]:
+    """The values of one axis: Hydra sweep syntax ("1,5,9", "range(0,5,0.5)") or a list."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    if isinstance(spec, (list, tuple)):
+        values = list(spec)
+    else:
+        try:
+            override = OverridesParser.create().parse_override(f"{key}={spec}")
+            values = list(override.sweep_iterator()) if override.is_sweep_override() else [override.value()]
+        except HydraException as exc:
+            raise UserError(f"sweep.grid.{key}: {' '.join(str(exc).split())}") from None
+    if not values:
+        raise UserError(f"sweep.grid.{key} is empty")
+    bad = [v for v in values if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)]
+    if bad:
+        raise UserError(f"sweep.grid.{key} must hold numbers; got {bad[0]!r}")
+    return [float(v) for v in values]
+
+
+def expand_grid(cfg: DictConfig) -> Grid:
+    """The product of ``cfg.sweep.grid``'s axes, first axis slowest (as Hydra's basic sweeper)."""
+    grid = OmegaConf.to_container(cfg.sweep, resolve=True).get("grid") or {}
+    items = list(_leaves(grid))
+    if not items:
+        raise UserError("sweep.grid is empty; give at least one axis, e.g. sweep.grid.kq='1,5,9'")
+    axes = tuple(resolve_key(cfg, key) for key, _ in items)
+    if len(set(axes)) != len(axes):
+        raise UserError(f"sweep.grid names a key twice: {', '.join(axes)}")
+    values = [parse_axis(key, spec) for key, spec in items]
+    return Grid(axes, tuple(itertools.product(*values)))
+
+
+@dataclass(frozen=True)
+class SuccessTest:
+    """What "successfully solve the tracking problem" means (docs/sweep.md)."""
+
+    final_tol: float        # final position error [m]
+    settle_time: float      # from this time on ...
+    settle_tol: float       # ... the position error stays below this [m]
+    body_radius: float      # never closer than this to a wall [m]
+
+
+def success_test(cfg: DictConfig) -> SuccessTest:
+    from rmp.settings import number
+
+    node, path = cfg.sweep.success, "sweep.success"
+    return SuccessTest(number(node, "final_tol", path, low=0), number(node, "settle_time", path, low=0, strict=False),
+                       number(node, "settle_tol", path, low=0), number(node, "body_radius", path, low=0, strict=False))
+
+
+def judge(status: str, message: str, metrics: dict[str, float], test: SuccessTest) -> tuple[bool, str]:
+    """(success, reason) of one run."""
+    if status != "ok":
+        return False, message
+    if metrics["min_clearance"] < test.body_radius:
+        return False, f"came within {metrics['min_clearance']:.3g} m of a wall (body radius {test.body_radius:g})"
+    if metrics["pos_max_settled"] > test.settle_tol:
+        return False, f"position error {metrics['pos_max_settled']:.3g} m > {test.settle_tol:g} after t = {test.settle_time:g} s"
+    if metrics["pos_final"] > test.final_tol:
+        return False, f"final position error {metrics['pos_final']:.3g} m > {test.final_tol:g}"
+    return True, "ok"
+
+
+def objective_parts(metrics: dict[str, float], effort: str) -> tuple[float, float]:
+    """(||u||^2_L2, 1/4 max_t ||u||^2) with ||u||^2 = f^2 + ||tau||^2, or ||tau||^2 (``torque``)."""
+    key = "u2" if effort == "thrust_and_torque" else "tau2"
+    return metrics[f"{key}_l2"], 0.25 * metrics[f"{key}_peak"]
+
+
+def run_chunk(task: dict) -> list[dict]:
+    """Worker entry point: run one chunk (a plain dict) and return its rows."""
+    from rmp.experiments import closed_loop_batch
+
+    axes = task["axes"]
+    test = SuccessTest(**task["success"])
+    rows: dict[int, dict] = {}
+    other = [a for a in axes if a not in GAIN_AXES]
+    groups: dict[tuple, list[tuple[int, tuple]]] = {}
+    for index, point in zip(task["indices"], task["points"]):
+        values = dict(zip(axes, point))
+        groups.setdefault(tuple(values[a] for a in other), []).append((index, values))
+    for setting, members in groups.items():
+        run_cfg = OmegaConf.create(task["config"])
+        for key, value in zip(other, setting):
+            OmegaConf.update(run_cfg, key, value, merge=False)
+        gains = np.array([[values.get(a, OmegaConf.select(run_cfg, a)) for a in GAIN_AXES] for _, values in members])
+        try:
+            result = closed_loop_batch(run_cfg, gains, settle_time=test.settle_time)
+        except UserError as exc:  # this grid point's config cannot run: no metrics, infinitely bad
+            bad = dict.fromkeys(METRIC_COLUMNS, np.inf) | {"min_clearance": -np.inf, "stop_time": 0.0}
+            for index, values in members:
+                rows[index] = {"index": index, **values, "success": False, "reason": str(exc),
+                               "status": "invalid", **bad}
+            continue
+        for j, (index, values) in enumerate(members):
+            m = {k: float(v[j]) for k, v in result.metrics.items()}
+            ok, reason = judge(result.status[j], result.message[j], m, test)
+            l2, peak = objective_parts(m, task["effort"])
+            rows[index] = {"index": index, **values, "success": ok, "reason": reason, "status": result.status[j],
+                           "objective": l2 + peak, "effort_l2": l2, "effort_peak_quarter": peak,
+                           "pos_rms": m["pos_rms"], "pos_max": m["pos_max"], "pos_final": m["pos_final"],
+                           "pos_max_settled": m["pos_max_settled"], "min_clearance": m["min_clearance"],
+                           "stop_time": float(result.t[result.stop[j]])}
+    return [rows[i] for i in sorted(rows)]
+
+
+Mapper = Callable[[list[dict]], Iterator[tuple[int, list[dict]]]]
+
+
+def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> Mapper:
+    """A function mapping chunk tasks to (position, rows) as they finish, on ``executor``.
+
+    ``local`` runs ``workers`` spawned processes (one BLAS thread each); ``dask`` connects
+    now to the scheduler at ``address``, so an unreachable one fails before anything runs.
+    """
+    if executor == "local":
+        return lambda tasks: _local_map(tasks, workers)
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UserError("--executor dask needs dask.distributed: pip install 'rmp[dask]'") from None
+    try:
+        client = Client(address, timeout=10)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UserError(f"--address {address}: cannot reach a Dask scheduler ({' '.join(str(exc).split())[:200]})") from None
+    return lambda tasks: _dask_map(tasks, client)
+
+
+def _local_map(tasks: list[dict], workers: int) -> Iterator[tuple[int, list[dict]]]:
+    if workers == 1 or len(tasks) <= 1:
+        for i, task in enumerate(tasks):
+            yield i, run_chunk(task)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
+    os.environ.update({v: "1" for v in BLAS_THREAD_VARIABLES})
+    try:
+        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(run_chunk, task): i for i, task in enumerate(tasks)}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+def _dask_map(tasks: list[dict], client) -> Iterator[tuple[int, list[dict]]]:
+    from distributed import as_completed
+
+    with client:
+        futures = {client.submit(run_chunk, task, pure=False): i for i, task in enumerate(tasks)}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+
+
+def fingerprint(cfg: DictConfig) -> str:
+    """A hash of the resolved config (the sweep section included), for resume checks."""
+    text = json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """What a sweep will run: its config, grid, chunks and where it checkpoints."""
+
+    cfg: DictConfig
+    grid: Grid
+    chunk_size: int
+    effort: str
+    success: SuccessTest
+
+    def tasks(self) -> list[dict]:
+        container = OmegaConf.to_container(self.cfg, resolve=True)
+        container.pop("sweep", None)
+        out = []
+        for start in range(0, len(self.grid), self.chunk_size):
+            idx = list(range(start, min(start + self.chunk_size, len(self.grid))))
+            out.append({"config": container, "axes": list(self.grid.axes), "indices": idx,
+                        "points": [list(self.grid.points[i]) for i in idx],
+                        "success": self.success.__dict__, "effort": self.effort})
+        return out
+
+
+def plan(cfg: DictConfig) -> SweepPlan:
+    """Validate ``cfg.sweep`` and the config each grid point makes, before anything runs."""
+    from rmp.settings import choice, number
+
+    grid = expand_grid(cfg)
+    node = cfg.sweep
+    size = number(node, "chunk_size", "sweep", low=0)
+    if size != int(size):
+        raise UserError(f"sweep.chunk_size must be a positive integer; got {size:g}")
+    probe = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    for axis, values in zip(grid.axes, zip(*grid.points)):
+        for value in (min(values), max(values)):
+            OmegaConf.update(probe, axis, value, merge=False)
+            _validate(probe, reference=axis.split(".")[0] in REFERENCE_SECTIONS)
+    return SweepPlan(cfg, grid, int(size), choice(node, "effort", "sweep", EFFORTS), success_test(cfg))
+
+
+def _validate(cfg: DictConfig, reference: bool) -> None:
+    """Raise the UserError a run of ``cfg`` would raise (the reference only when asked)."""
+    from rmp.settings import build_controller, build_gains, build_maze, build_reference, build_sim, reference_name
+
+    maze = build_maze(cfg)
+    build_controller(cfg, maze)
+    build_gains(cfg)
+    t_f = build_reference(cfg, reference_name(cfg), maze).t_f if reference else np.inf
+    build_sim(cfg, t_f)
+
+
+def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,
+        progress: Optional[Callable[[int, int], None]] = None) -> pd.DataFrame:
+    """Run the chunks not yet checkpointed in ``out`` with ``mapper`` (default: 2 local
+    workers); return the full table in grid order."""
+    from rmp.io import write_csv, write_text
+
+    out = Path(out)
+    state = out / ".sweep"
+    stamp = state / "fingerprint"
+    key = fingerprint(sweep.cfg) + f":{sweep.chunk_size}"
+    if stamp.exists() and stamp.read_text().strip() != key:
+        raise UserError(f"{out} holds a sweep of another config; use another --out or remove {out}")
+    tasks = sweep.tasks()
+    done = {i for i in range(len(tasks)) if (state / f"chunk_{i:05d}.csv").exists()}
+    if progress:
+        progress(sum(len(tasks[i]["indices"]) for i in done), len(sweep.grid))
+    todo = [i for i in range(len(tasks)) if i not in done]
+    if todo:
+        write_text(stamp, key + "\n")
+        mapped = (mapper or connect("local"))([tasks[i] for i in todo])
+        finished = sum(len(tasks[i]["indices"]) for i in done)
+        for j, rows in mapped:
+            write_csv(state / f"chunk_{todo[j]:05d}.csv", pd.DataFrame(rows))
+            finished += len(rows)
+            if progress:
+                progress(finished, len(sweep.grid))
+    table = pd.concat([pd.read_csv(state / f"chunk_{i:05d}.csv") for i in range(len(tasks))], ignore_index=True)
+    return table.sort_values("index").reset_index(drop=True)
+
+
+def best(table: pd.DataFrame, count: int = 1) -> pd.DataFrame:
+    """The ``count`` successful rows of least objective (ties: grid order)."""
+    ok = table[table["success"]]
+    return ok.sort_values(["objective", "index"], kind="stable").head(count)
+
+
+def best_yaml(row: pd.Series, axes: Iterable[str], cfg: DictConfig, source: str) -> str:
+    """A gains file for ``rmp simulate --gains FILE``: kR..kOmega, plus other swept keys."""
+    axes = list(axes)
+    lines = [f"# best of {source}: objective {row['objective']:.6g}"]
+    for axis in GAIN_AXES:
+        value = row[axis] if axis in axes else OmegaConf.select(cfg, axis)
+        lines.append(f"{axis.split('.')[1]}: {float(value)!r}")
+    others = [a for a in axes if a not in GAIN_AXES]
+    if others:
+        lines.append("overrides:")
+        lines += [f"  - {a}={float(row[a])!r}" for a in others]
+    return "\n".join(lines) + "\n"

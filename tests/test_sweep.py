@@ -1,0 +1,146 @@
+"""Gain sweeps: the grid, determinism across executors, resume, failures, bad input."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from typer.testing import CliRunner
+
+from rmp.cli import app
+from rmp.config import compose, compose_sweep
+from rmp.sweep import connect, expand_grid, plan, run
+
+SMALL = ["sim.duration=1.5", "sweep.chunk_size=3", "sweep.success.settle_time=1.0", "sweep.success.settle_tol=0.5",
+         "sweep.success.final_tol=0.5",
+         "sweep.grid.kR=5.75,20", "sweep.grid.kq=5.75", "sweep.grid.kv=0.1,7.525", "sweep.grid.kOmega=2.575,10"]
+RMP = [sys.executable, "-m", "rmp"]
+
+PAPER_GAINS = [(5.75, 5.75, 7.525, 2.575), (5.75, 5.75, 5.05, 5.05), (15.25, 5.75, 7.525, 5.05), (20.0, 5.75, 10.0, 7.525)]
+
+
+def test_the_paper_grid_has_625_points_and_the_reported_gains():
+    grid = expand_grid(compose([]))
+    assert grid.axes == ("gains.kR", "gains.kq", "gains.kv", "gains.kOmega")
+    assert len(grid) == 625 == len(set(grid.points))
+    np.testing.assert_allclose(sorted({p[0] for p in grid.points}), np.linspace(1, 20, 5), rtol=1e-15)
+    np.testing.assert_allclose(sorted({p[3] for p in grid.points}), np.linspace(0.1, 10, 5), rtol=1e-15)
+    for gains in PAPER_GAINS:
+        assert gains in grid.points
+
+
+@pytest.mark.parametrize("axes", [["kq=1,5,9", "lam=range(0,5,0.5)"], ["kR=choice(1,2)", "kv=range(3)", "f_max=10"]])
+def test_sweep_syntax_expands_as_hydras_basic_sweeper(axes):
+    cfg = compose_sweep(["controller=preconditioned", "~sweep.grid"] + [f"sweep.grid.{a}" for a in axes])
+    grid = expand_grid(cfg)
+    hydra = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(axes), None)[0]
+    expected = [tuple(float(o.split("=")[1]) for o in job) for job in hydra]
+    assert list(grid.points) == expected
+    assert grid.axes[-1 if "f_max" in axes[-1] else 1].split(".")[0] in ("controller", "saturation", "gains")
+
+
+def _sweep(tmp_path, name, workers, extra=(), executor="local", address=None):
+    cfg = compose_sweep(SMALL + list(extra))
+    out = tmp_path / name
+    table = run(plan(cfg), out, connect(executor, workers, address))
+    return table
+
+
+def test_one_and_two_workers_and_dask_give_identical_tables(tmp_path):
+    from distributed import LocalCluster
+
+    one = _sweep(tmp_path, "one", 1)
+    two = _sweep(tmp_path, "two", 2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        dask = _sweep(tmp_path, "dask", 2, executor="dask", address=cluster.scheduler_address)
+    assert len(one) == 8
+    assert one.to_csv(index=False) == two.to_csv(index=False) == dask.to_csv(index=False)
+
+
+def test_killed_sweep_resumes_to_the_identical_csv(tmp_path):
+    command = RMP + ["sweep", "--quiet", "--workers", "1"] + SMALL + ["sweep.chunk_size=2"]
+    whole = tmp_path / "whole"
+    subprocess.run(command + ["--out", str(whole)], check=True, capture_output=True)
+    cut = tmp_path / "cut"
+    proc = subprocess.Popen(command + ["--out", str(cut)], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((cut / ".sweep").glob("chunk_*.csv"))) < 1:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = len(list((cut / ".sweep").glob("chunk_*.csv")))
+    assert 1 <= done < 4 and not (cut / "sweep_exact_euclidean.csv").exists()
+    subprocess.run(command + ["--out", str(cut)], check=True, capture_output=True)
+    name = "sweep_exact_euclidean.csv"
+    assert (cut / name).read_bytes() == (whole / name).read_bytes()
+
+
+def test_diverging_gains_complete_and_carry_no_nan(tmp_path):
+    result = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path), "--workers", "1", *SMALL,
+                                      "sweep.grid.kOmega=2.575,500", "saturation.tau_max=1e12"])
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "sweep_exact_euclidean.csv")
+    assert (table.loc[table["gains.kOmega"] == 500, "status"] == "diverged").all()
+    assert not table.loc[table["gains.kOmega"] == 500, "success"].any()
+    assert not table.isna().any().any()
+    best = yaml.safe_load((tmp_path / "best_exact_euclidean.yaml").read_text())
+    assert best["kOmega"] == 2.575
+    again = CliRunner().invoke(app, ["simulate", "--out", str(tmp_path / "sim"), "--gains",
+                                     str(tmp_path / "best_exact_euclidean.yaml"), "controller=euclidean",
+                                     "sim.duration=1.5", "saturation.tau_max=1e12"])
+    assert again.exit_code == 0, again.output
+    row = table[table["success"]].sort_values("objective").iloc[0]
+    summary = yaml.safe_load((tmp_path / "sim" / "summary.json").read_text())
+    assert summary["euclidean"]["pos_final"] == pytest.approx(row["pos_final"], rel=1e-12)
+
+
+def test_another_config_into_the_same_folder_is_refused(tmp_path):
+    first = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path), "--workers", "1", *SMALL[:-1],
+                                     "sweep.grid.kOmega=2.575"])
+    assert first.exit_code == 0, first.output
+    second = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path), "--workers", "1", *SMALL])
+    assert second.exit_code == 2 and "holds a sweep of another config" in second.output
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["~sweep.grid"], "sweep.grid is empty"),
+        (["sweep.grid.kq=a,b"], "sweep.grid.kq must hold numbers"),
+        (["sweep.grid.nosuch=1,2"], "no config key 'nosuch'"),
+        (["sweep.grid.v0=1,2"], "sweep.grid.v0 is ambiguous; name one of field.v0, alt_field.v0"),
+        (["sweep.grid.kq=-1,2"], "gains.kq must be >= 0"),
+        (["--workers", "0"], "--workers must be >= 1"),
+        (["--executor", "dask", "--address", "tcp://127.0.0.1:9"], "cannot reach a Dask scheduler"),
+        (["--executor", "ray"], "--executor must be one of local, dask"),
+    ],
+)
+def test_bad_sweep_input_is_refused_and_nothing_written(tmp_path, args, fragment):
+    out = tmp_path / "run"
+    proc = subprocess.run(RMP + ["sweep", "--out", str(out), "sim.duration=1"] + args,
+                          capture_output=True, text=True, check=False, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not out.exists()
+
+
+def test_a_grid_point_that_cannot_run_is_a_failed_row_without_nan(tmp_path):
+    """The period must not exceed t_f: known only once the reference is built, in the worker."""
+    cfg = compose_sweep(SMALL + ["~sweep.grid.kR", "~sweep.grid.kv", "sweep.grid.control_rate=0.01,500"])
+    table = run(plan(cfg), tmp_path, connect("local", 1))
+    bad = table[table["sim.control_rate"] == 0.01]
+    assert len(bad) == 2 and (bad["status"] == "invalid").all() and not bad["success"].any()
+    assert bad["reason"].str.contains("control period <= t_f").all()
+    assert table[table["sim.control_rate"] == 500]["success"].all()
+    assert not table.isna().any().any()
