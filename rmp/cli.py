@@ -179,14 +179,57 @@ def erratum(
 @user_errors
 def reproduce(
     out: Path = typer.Option(Path("outputs/paper"), "--out", help="Output folder"),
+    workers: int = typer.Option(2, "--workers", help="Worker processes"),
     quiet: bool = typer.Option(False, "--quiet", help="Print less"),
 ) -> None:
-    """Run every stage of the paper that is built so far, into DIR (default outputs/paper)."""
+    """Reproduce the paper: references, four sweeps, four runs, CSVs, figures, GIF, REPORT.md."""
     from rmp.reproduce import run
 
-    for line in run(out):
-        if not quiet or line.startswith("not built"):
-            typer.echo(line)
+    if workers < 1:
+        raise UserError(f"--workers must be >= 1; got {workers}")
+    with _progress(quiet, "sweep runs") as tick:
+        timings = run(out, workers, say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
+                      tick=tick)
+    if not quiet:
+        typer.echo(f"wrote {out}/REPORT.md, {out}/manifest.json, {out}/data, {out}/figures")
+        typer.echo("stage times:\n" + timings.table())
+
+
+@app.command()
+@user_errors
+def plot(folder: Path = typer.Argument(..., help="A folder with data/*.csv (and sweep CSVs)")) -> None:
+    """Draw the paper's figures (and sweep heatmaps) from FOLDER/data into FOLDER/figures."""
+    from rmp.plots import plot_folder
+
+    for path in plot_folder(folder):
+        typer.echo(str(path))
+
+
+@app.command()
+@user_errors
+def animate(
+    folder: Path = typer.Argument(..., help="A folder with data/*.csv"),
+    experiment: str = typer.Option("exact", "--experiment", help="exact | inexact"),
+    fps: float = typer.Option(10.0, "--fps", help="Frames per second of simulated time"),
+) -> None:
+    """Write a GIF of both bodies flying the maze into FOLDER/figures."""
+    from rmp.animate import animate as make_gif
+
+    if experiment not in ("exact", "inexact"):
+        raise UserError(f"--experiment must be one of exact, inexact; got {experiment!r}")
+    if not fps > 0:
+        raise UserError(f"--fps must be > 0; got {fps}")
+    typer.echo(str(make_gif(folder, experiment, fps)))
+
+
+@app.command()
+@user_errors
+def verify(folder: Path = typer.Argument(Path("outputs/paper"), help="A folder written by rmp reproduce")) -> None:
+    """Check a reproduction: the paper's CSV schema, figures, GIF, REPORT.md and manifest hashes."""
+    from rmp.verify import verify_folder
+
+    for line in verify_folder(folder):
+        typer.echo(line)
 
 
 def main() -> None:

@@ -14,7 +14,7 @@ from typing import Optional, Sequence, Union
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from rmp.config import to_yaml
 from rmp.control import Gains
@@ -37,7 +37,7 @@ Output = Union[pd.DataFrame, str]
 
 # The two experiments' reference CSVs, as the paper's figures name them.
 REFERENCE_FILES = {"field": "trajectory.csv", "alt_field": "inexact_trajectory.csv"}
-TRAJECTORY_COLUMNS = ["t", "q_x", "q_y", "q_z"]
+TRAJECTORY_COLUMNS = ["t", "q_x", "q_y", "q_z"] + [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
 ERROR_COLUMNS = ["t", "pos_err", "vel_err", "u_norm", "f"]
 
 
@@ -71,6 +71,7 @@ def reference_stage(cfg: DictConfig) -> Stage:
     outputs[Path("data") / "vector_field.csv"] = vector_field_frame(
         curves["field"].field, maze, options["quiver_step"], options["quiver_z"]
     )
+    outputs[Path("data") / "maze_walls.csv"] = pd.DataFrame(maze.walls, columns=["x0", "y0", "x1", "y1"])
     comparison = compare_references(curves["field"], curves["alt_field"], maze, options["csv_dt"])
     outputs[Path("data") / "reference_comparison.csv"] = comparison
     outputs[Path("config.yaml")] = to_yaml(cfg)
@@ -88,10 +89,16 @@ def closed_loop(cfg: DictConfig) -> Result:
     return closed_loop_batch(cfg, None)
 
 
-def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time: float = 0.0) -> Result:
+def closed_loop_from_container(container: dict, gains: Optional[list] = None) -> Result:
+    """closed_loop_batch of a plain-dict config, recorded: the picklable entry point for workers."""
+    return closed_loop_batch(OmegaConf.create(container), gains, record=True)
+
+
+def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time: float = 0.0,
+                      record: Optional[bool] = None) -> Result:
     """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains).
 
-    Batches of more than one run keep metrics only, not time series.
+    Time series are kept when ``record`` (default: only for cfg.gains, a batch of one).
     """
     maze = build_maze(cfg)
     curve = build_reference(cfg, reference_name(cfg), maze)
@@ -99,7 +106,8 @@ def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time:
     batch = build_gains(cfg) if gains is None else Gains.of(*np.asarray(gains, dtype=float).T)
     if gains is not None and (np.asarray(gains) < 0).any():
         raise UserError("gains must be >= 0")
-    opts = replace(build_sim(cfg, curve.t_f), record=gains is None, settle_time=settle_time)
+    opts = replace(build_sim(cfg, curve.t_f), record=gains is None if record is None else record,
+                   settle_time=settle_time)
     return simulate(ctrl, curve, maze, batch, build_initial_state(cfg, ctrl, curve, batch, maze), opts)
 
 
@@ -116,14 +124,14 @@ def lower_error_fractions(a: pd.DataFrame, b: pd.DataFrame) -> dict[str, float]:
             for col in ("pos_err", "vel_err")}
 
 
-def simulate_stage(cfgs: Sequence[DictConfig]) -> Stage:
-    """The closed-loop runs of ``cfgs`` (one per controller) with the paper's CSVs,
-    the references, config.yaml and summary.json."""
+def simulate_stage(cfgs: Sequence[DictConfig], results: Optional[Sequence[Result]] = None) -> Stage:
+    """The closed-loop runs of ``cfgs`` (one per controller; ``results`` if already run) with
+    the paper's CSVs, the references, config.yaml and summary.json."""
     stage = reference_stage(cfgs[0])
     outputs = {k: v for k, v in stage.outputs.items() if k.name != "config.yaml"}
     summary, frames, rows = {}, {}, []
-    for cfg in cfgs:
-        result = closed_loop(cfg)
+    for k, cfg in enumerate(cfgs):
+        result = closed_loop(cfg) if results is None else results[k]
         frame = result.frame(0)
         prefix = run_prefix(cfg)
         outputs[Path("data") / f"{prefix}_trajectory.csv"] = frame[TRAJECTORY_COLUMNS]

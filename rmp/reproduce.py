@@ -1,36 +1,155 @@
-"""``rmp reproduce``: the paper's stages in order; stages not built yet say so."""
+"""``rmp reproduce``: the whole paper into one folder, stage by stage.
+
+erratum evidence -> references -> the four sweeps (2 experiments x 2 laws) -> the four
+runs with the selected gains -> the paper's CSVs -> figures, heatmaps, animation ->
+REPORT.md and manifest.json. Sweeps checkpoint in DIR/sweeps, so a second run is quick.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import json
+import platform
+import subprocess
+import time
+from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Optional
 
-from rmp.config import compose
+from omegaconf import DictConfig, OmegaConf
+
+from rmp import __version__
+from rmp.config import compose, gains_overrides
 from rmp.control import CONTROLLERS
 from rmp.erratum import erratum_table
-from rmp.experiments import simulate_stage, write_outputs
-from rmp.io import write_csv
+from rmp.experiments import closed_loop_from_container, simulate_stage, sweep_outputs, write_outputs
+from rmp.io import write_csv, write_text
+from rmp.report import report_markdown
+from rmp.sweep import plan, pool_mapper, process_pool, run as run_sweep
 
 EXPERIMENTS = ("exact", "inexact")
-NOT_BUILT = (
-    "gain sweeps (Section V-A, issue 5)",
-    "figures, animation, REPORT.md and manifest (issue 6)",
-)
+PACKAGES = ("rmp", "numpy", "scipy", "pandas", "matplotlib", "hydra-core", "omegaconf", "typer", "pillow")
 
 
-def run(out: Path) -> Iterator[str]:
-    """Run the built stages into ``out``, yielding one progress line per stage."""
-    path = write_csv(Path(out) / "data" / "erratum.csv", erratum_table())
-    yield f"erratum evidence (docs/erratum.md): {path}"
-    for experiment in EXPERIMENTS:
-        cfgs = [compose([f"experiment={experiment}", f"controller={c}"]) for c in CONTROLLERS]
-        stage = simulate_stage(cfgs)
-        outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
-        outputs[Path(f"summary_{experiment}.json")] = stage.outputs[Path("summary.json")]
-        outputs[Path(f"config_{experiment}.yaml")] = stage.outputs[Path("config.yaml")]
-        write_outputs(out, outputs)
-        runs = stage.printed["runs"]
-        line = "; ".join(f"{r.controller} {r.status}, rms position error {r.pos_rms:.4f} m" for r in runs.itertuples())
-        yield f"{experiment} experiment with the paper's gains (Section V): {line}"
-    for stage in NOT_BUILT:
-        yield f"not built yet: {stage}"
+@dataclass
+class Timings:
+    """Wall time of each stage, in order."""
+
+    stages: dict[str, float] = field(default_factory=dict)
+
+    def table(self) -> str:
+        total = sum(self.stages.values())
+        rows = [f"  {name:<38} {seconds:7.1f} s" for name, seconds in self.stages.items()]
+        return "\n".join(rows + [f"  {'total':<38} {total:7.1f} s"])
+
+
+def _stage(timings: Timings, name: str, say: Callable[[str], None]):
+    class _Timer:
+        def __enter__(self):
+            say(name)
+            self.start = time.perf_counter()
+
+        def __exit__(self, *exc):
+            timings.stages[name] = time.perf_counter() - self.start
+
+    return _Timer()
+
+
+def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None,
+        tick: Optional[Callable[[int, int], None]] = None) -> Timings:
+    """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs."""
+    out = Path(out)
+    timings = Timings()
+    base = {e: {c: compose([f"experiment={e}", f"controller={c}"]) for c in CONTROLLERS} for e in EXPERIMENTS}
+    plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
+    total = sum(len(p.grid) for p in plans.values())
+    with _stage(timings, "erratum evidence", say):
+        write_csv(out / "data" / "erratum.csv", erratum_table())
+    tables = {}
+    with process_pool(workers) as pool:
+        mapper = pool_mapper(pool)
+        done = 0
+        for (e, c), sweep in plans.items():
+            with _stage(timings, f"sweep {e} {c} ({len(sweep.grid)} runs)", say):
+                folder = out / "sweeps" / f"{e}_{c}"
+                table = run_sweep(sweep, folder, mapper, stale="restart",
+                                  progress=None if tick is None else (lambda d, n, o=done: tick(o + d, total)))
+                outputs, _ = sweep_outputs(sweep, table)
+                write_outputs(folder, outputs)
+                tables[(e, c)] = table
+                done += len(sweep.grid)
+        with _stage(timings, "runs with the selected and the paper's gains", say):
+            finals = {e: [_with_best(base[e][c], out / "sweeps" / f"{e}_{c}" / f"best_{e}_{c}.yaml")
+                          for c in CONTROLLERS] for e in EXPERIMENTS}
+            # one batch of two per experiment and law: the selected gains and the paper's
+            jobs = [(OmegaConf.to_container(cfg), [_gain_row(cfg), _gain_row(base[e][cfg.controller.name])])
+                    for e in EXPERIMENTS for cfg in finals[e]]
+            batches = list(pool.map(closed_loop_from_container, *zip(*jobs)) if pool else
+                           (closed_loop_from_container(*job) for job in jobs))
+            summaries = {}
+            for k, e in enumerate(EXPERIMENTS):
+                pair = batches[2 * k: 2 * k + 2]
+                for folder, cfgs, which in ((out, finals[e], 0), (out / "paper_gains", [base[e][c] for c in CONTROLLERS], 1)):
+                    stage = simulate_stage(cfgs, [b.take(which) for b in pair])
+                    outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
+                    outputs[Path(f"summary_{e}.json")] = stage.outputs[Path("summary.json")]
+                    outputs[Path(f"config_{e}.yaml")] = stage.outputs[Path("config.yaml")]
+                    write_outputs(folder, outputs)
+                    summaries[(e, which)] = json.loads(stage.outputs[Path("summary.json")])
+    with _stage(timings, "figures and heatmaps", say):
+        from rmp.plots import plot_folder
+
+        plot_folder(out)
+    with _stage(timings, "animation", say):
+        from rmp.animate import animate
+
+        animate(out, "exact")
+    with _stage(timings, "REPORT.md and manifest.json", say):
+        write_text(out / "REPORT.md", report_markdown(out, summaries, tables, finals))
+        write_text(out / "manifest.json", json.dumps(manifest(out, base, finals), indent=2) + "\n")
+    return timings
+
+
+def _gain_row(cfg: DictConfig) -> list[float]:
+    return [float(cfg.gains[k]) for k in ("kR", "kq", "kv", "kOmega")]
+
+
+def _with_best(cfg: DictConfig, best: Path) -> DictConfig:
+    """``cfg`` with the sweep's selected gains, or the paper's when no point succeeded."""
+    if not best.exists():
+        return cfg
+    return compose([f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"] + gains_overrides(best))
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _git_commit() -> Optional[str]:
+    try:
+        proc = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False,
+                              cwd=Path(__file__).resolve().parent)
+    except OSError:
+        return None
+    return proc.stdout.strip() or None
+
+
+def manifest(out: Path, base, finals) -> dict:
+    """Resolved configs, versions, git commit, platform and the sha256 of every CSV."""
+    versions = {}
+    for name in PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    csvs = sorted(p for p in out.rglob("*.csv") if ".sweep" not in p.parts)
+    return {
+        "rmp_version": __version__,
+        "git_commit": _git_commit(),
+        "platform": {"python": platform.python_version(), "system": platform.platform(), "machine": platform.machine()},
+        "packages": versions,
+        "configs": {f"{cfg.experiment.name}_{cfg.controller.name}": OmegaConf.to_container(cfg)
+                    for e in EXPERIMENTS for cfg in finals[e]},
+        "csv_sha256": {str(p.relative_to(out)): _sha256(p) for p in csvs},
+    }

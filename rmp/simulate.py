@@ -71,6 +71,13 @@ class Result:
     metrics: dict[str, np.ndarray]
     series: Optional[Series] = dataclass_field(default=None, repr=False)
 
+    def take(self, i: int) -> "Result":
+        """Run i alone, as a batch of one."""
+        k = slice(i, i + 1)
+        series = None if self.series is None else Series(*(getattr(self.series, f)[k] for f in Series.__dataclass_fields__))
+        return Result(self.t, self.gains.take([i]), self.status[k], self.message[k], self.stop[k],
+                      {name: v[k] for name, v in self.metrics.items()}, series)
+
     @property
     def success(self) -> np.ndarray:
         return np.array([s == OK for s in self.status])
@@ -88,6 +95,7 @@ class Result:
         cols |= {f"v_{c}": s.pdot[i, :n, k] for k, c in enumerate(xyz)}
         cols |= {f"omega_{c}": s.Omega[i, :n, k] for k, c in enumerate(xyz)}
         cols |= {f"tau_{c}": s.tau[i, :n, k] for k, c in enumerate(xyz)}
+        cols |= {f"r{a + 1}{b + 1}": s.R[i, :n, a, b] for a in range(3) for b in range(3)}
         return pd.DataFrame(cols)
 
     def summary(self) -> pd.DataFrame:
@@ -148,7 +156,7 @@ class _Recorder:
                              np.zeros((B, N + 1)), shape(3)) if record else None
         self.u2_l2, self.u2_peak = np.zeros(B), np.zeros(B)
         self.tau2_l2, self.tau2_peak = np.zeros(B), np.zeros(B)
-        self.pos_settled = np.zeros(B)
+        self.pos_settled, self.att_settled = np.zeros(B), np.zeros(B)
         self.pos_sq, self.vel_sq = np.zeros(B), np.zeros(B)
         self.pos_max, self.vel_max = np.zeros(B), np.zeros(B)
         self.pos_final, self.vel_final = np.zeros(B), np.zeros(B)
@@ -168,6 +176,8 @@ class _Recorder:
         self.tau2_peak = np.where(a, np.maximum(self.tau2_peak, tau2), self.tau2_peak)
         if k >= self.settle_index:
             self.pos_settled = np.where(a, np.maximum(self.pos_settled, pos), self.pos_settled)
+            att = np.linalg.norm(cmd.e_R, axis=-1)
+            self.att_settled = np.where(a, np.maximum(self.att_settled, att), self.att_settled)
         self.pos_sq += np.where(a, pos**2, 0.0)
         self.vel_sq += np.where(a, vel**2, 0.0)
         self.pos_max = np.where(a, np.maximum(self.pos_max, pos), self.pos_max)
@@ -187,7 +197,7 @@ class _Recorder:
         return {
             "u2_l2": self.u2_l2, "u2_peak": self.u2_peak, "tau2_l2": self.tau2_l2, "tau2_peak": self.tau2_peak,
             "pos_rms": np.sqrt(self.pos_sq / n), "pos_max": self.pos_max, "pos_final": self.pos_final,
-            "pos_max_settled": self.pos_settled,
+            "pos_max_settled": self.pos_settled, "att_max_settled": self.att_settled,
             "vel_rms": np.sqrt(self.vel_sq / n), "vel_max": self.vel_max, "vel_final": self.vel_final,
             "min_clearance": self.clearance,
         }

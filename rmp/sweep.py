@@ -13,6 +13,8 @@ import hashlib
 import itertools
 import json
 import os
+from concurrent.futures import Executor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Optional
@@ -28,7 +30,7 @@ EFFORTS = ("thrust_and_torque", "torque")
 EXECUTORS = ("local", "dask")
 REFERENCE_SECTIONS = ("field", "alt_field", "reference", "maze", "experiment")
 METRIC_COLUMNS = ("objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_max", "pos_final",
-                  "pos_max_settled", "min_clearance", "stop_time")
+                  "pos_max_settled", "att_max_settled", "min_clearance", "stop_time")
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -106,6 +108,7 @@ class SuccessTest:
     final_tol: float        # final position error [m]
     settle_time: float      # from this time on ...
     settle_tol: float       # ... the position error stays below this [m]
+    settle_att_tol: float   # ... and the attitude error ||e_R|| below this
     body_radius: float      # never closer than this to a wall [m]
 
 
@@ -114,7 +117,8 @@ def success_test(cfg: DictConfig) -> SuccessTest:
 
     node, path = cfg.sweep.success, "sweep.success"
     return SuccessTest(number(node, "final_tol", path, low=0), number(node, "settle_time", path, low=0, strict=False),
-                       number(node, "settle_tol", path, low=0), number(node, "body_radius", path, low=0, strict=False))
+                       number(node, "settle_tol", path, low=0), number(node, "settle_att_tol", path, low=0),
+                       number(node, "body_radius", path, low=0, strict=False))
 
 
 def judge(status: str, message: str, metrics: dict[str, float], test: SuccessTest) -> tuple[bool, str]:
@@ -125,6 +129,9 @@ def judge(status: str, message: str, metrics: dict[str, float], test: SuccessTes
         return False, f"came within {metrics['min_clearance']:.3g} m of a wall (body radius {test.body_radius:g})"
     if metrics["pos_max_settled"] > test.settle_tol:
         return False, f"position error {metrics['pos_max_settled']:.3g} m > {test.settle_tol:g} after t = {test.settle_time:g} s"
+    if metrics["att_max_settled"] > test.settle_att_tol:
+        return False, (f"attitude error {metrics['att_max_settled']:.3g} > {test.settle_att_tol:g} "
+                       f"after t = {test.settle_time:g} s")
     if metrics["pos_final"] > test.final_tol:
         return False, f"final position error {metrics['pos_final']:.3g} m > {test.final_tol:g}"
     return True, "ok"
@@ -168,7 +175,8 @@ def run_chunk(task: dict) -> list[dict]:
             rows[index] = {"index": index, **values, "success": ok, "reason": reason, "status": result.status[j],
                            "objective": l2 + peak, "effort_l2": l2, "effort_peak_quarter": peak,
                            "pos_rms": m["pos_rms"], "pos_max": m["pos_max"], "pos_final": m["pos_final"],
-                           "pos_max_settled": m["pos_max_settled"], "min_clearance": m["min_clearance"],
+                           "pos_max_settled": m["pos_max_settled"], "att_max_settled": m["att_max_settled"],
+                           "min_clearance": m["min_clearance"],
                            "stop_time": float(result.t[result.stop[j]])}
     return [rows[i] for i in sorted(rows)]
 
@@ -195,27 +203,48 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
     return lambda tasks: _dask_map(tasks, client)
 
 
-def _local_map(tasks: list[dict], workers: int) -> Iterator[tuple[int, list[dict]]]:
-    if workers == 1 or len(tasks) <= 1:
-        for i, task in enumerate(tasks):
-            yield i, run_chunk(task)
+@contextmanager
+def process_pool(workers: int) -> Iterator[Optional[Executor]]:
+    """``workers`` spawned processes with one BLAS thread each (None for a single worker)."""
+    if workers == 1:
+        yield None
         return
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import ProcessPoolExecutor
 
     saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
     os.environ.update({v: "1" for v in BLAS_THREAD_VARIABLES})
     try:
-        with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = {pool.submit(run_chunk, task): i for i, task in enumerate(tasks)}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            yield pool
     finally:
         for v, old in saved.items():
             if old is None:
                 os.environ.pop(v, None)
             else:
                 os.environ[v] = old
+
+
+def pool_mapper(pool: Optional[Executor]) -> Mapper:
+    """A Mapper on an existing pool (in this process when ``pool`` is None)."""
+    return lambda tasks: _pool_map(tasks, pool)
+
+
+def _pool_map(tasks: list[dict], pool: Optional[Executor]) -> Iterator[tuple[int, list[dict]]]:
+    if pool is None:
+        for i, task in enumerate(tasks):
+            yield i, run_chunk(task)
+        return
+    from concurrent.futures import as_completed
+
+    futures = {pool.submit(run_chunk, task): i for i, task in enumerate(tasks)}
+    for future in as_completed(futures):
+        yield futures[future], future.result()
+
+
+def _local_map(tasks: list[dict], workers: int) -> Iterator[tuple[int, list[dict]]]:
+    with process_pool(min(workers, len(tasks))) as pool:
+        yield from _pool_map(tasks, pool)
 
 
 def _dask_map(tasks: list[dict], client) -> Iterator[tuple[int, list[dict]]]:
@@ -227,10 +256,18 @@ def _dask_map(tasks: list[dict], client) -> Iterator[tuple[int, list[dict]]]:
             yield futures[future], future.result()
 
 
+def source_hash() -> str:
+    """A hash of rmp's own source files: checkpoints of other code are not reused."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
 def fingerprint(cfg: DictConfig) -> str:
-    """A hash of the resolved config (the sweep section included), for resume checks."""
+    """A hash of the resolved config (the sweep section included) and of rmp's source."""
     text = json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return hashlib.sha256((text + source_hash()).encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -284,9 +321,10 @@ def _validate(cfg: DictConfig, reference: bool) -> None:
 
 
 def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,
-        progress: Optional[Callable[[int, int], None]] = None) -> pd.DataFrame:
+        progress: Optional[Callable[[int, int], None]] = None, stale: str = "refuse") -> pd.DataFrame:
     """Run the chunks not yet checkpointed in ``out`` with ``mapper`` (default: 2 local
-    workers); return the full table in grid order."""
+    workers); return the full table in grid order. Checkpoints of another config or rmp
+    version are refused (``stale="refuse"``) or discarded (``"restart"``)."""
     from rmp.io import write_csv, write_text
 
     out = Path(out)
@@ -294,7 +332,10 @@ def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,
     stamp = state / "fingerprint"
     key = fingerprint(sweep.cfg) + f":{sweep.chunk_size}"
     if stamp.exists() and stamp.read_text().strip() != key:
-        raise UserError(f"{out} holds a sweep of another config; use another --out or remove {out}")
+        if stale != "restart":
+            raise UserError(f"{out} holds a sweep of another config or rmp version; use another --out or remove {out}")
+        for old in state.glob("chunk_*.csv"):
+            old.unlink()
     tasks = sweep.tasks()
     done = {i for i in range(len(tasks)) if (state / f"chunk_{i:05d}.csv").exists()}
     if progress:

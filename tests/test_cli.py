@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -21,7 +22,7 @@ RMP = [sys.executable, "-m", "rmp"]
 def test_help_lists_the_commands():
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
-    for command in ("config", "erratum", "reference", "simulate", "reproduce"):
+    for command in ("config", "erratum", "reference", "simulate", "sweep", "plot", "animate", "reproduce", "verify"):
         assert command in result.output
 
 
@@ -54,17 +55,25 @@ def test_bad_overrides_are_one_line_errors_with_exit_2(override, fragment, tmp_p
 
 
 @pytest.mark.slow
-def test_reproduce_writes_what_is_built_and_says_what_is_not(tmp_path):
-    result = runner.invoke(app, ["reproduce", "--out", str(tmp_path)])
-    assert result.exit_code == 0, result.output
-    table = pd.read_csv(tmp_path / "data" / "erratum.csv")
-    assert (table["exact_max_rel_err"] < 1e-9).all()
-    assert (table.loc[table["lam"] >= 1, "as_printed_median_rel_err"] > 1e-2).all()
-    assert "not built yet" in result.output
-    for experiment in ("exact", "inexact"):
-        for controller in ("euclidean", "preconditioned"):
-            assert (tmp_path / "data" / f"{experiment}_f10_u100_{controller}_errors_control.csv").exists()
-    assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
+def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
+    hashes = {}
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        result = runner.invoke(app, ["reproduce", "--out", str(out), "--workers", str(workers)])
+        assert result.exit_code == 0, result.output
+        assert "stage times:" in result.output and "total" in result.output
+        verified = runner.invoke(app, ["verify", str(out)])
+        assert verified.exit_code == 0, verified.output
+        manifest = json.loads((out / "manifest.json").read_text())
+        hashes[workers] = manifest["csv_sha256"]
+        assert manifest["packages"]["numpy"] and manifest["platform"]["python"]
+        assert set(manifest["configs"]) == {f"{e}_{c}" for e in ("exact", "inexact") for c in ("euclidean", "preconditioned")}
+        table = pd.read_csv(out / "data" / "erratum.csv")
+        assert (table["exact_max_rel_err"] < 1e-9).all()
+        assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    assert hashes[1] == hashes[2]
+    report = (tmp_path / "w1" / "REPORT.md").read_text()
+    assert "lower position error: **" in report and "figures/exact_f10_u100.png" in report
 
 
 def test_module_entry_point_matches_console_script(tmp_path):

@@ -121,7 +121,7 @@ def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_p
         assert run["status"] == "ok" and run["pos_final"] < 0.01, run
         traj = pd.read_csv(tmp_path / "data" / f"exact_f10_u100_{controller}_trajectory.csv")
         errs = pd.read_csv(tmp_path / "data" / f"exact_f10_u100_{controller}_errors_control.csv")
-        assert list(traj.columns) == ["t", "q_x", "q_y", "q_z"]
+        assert list(traj.columns) == ["t", "q_x", "q_y", "q_z"] + [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
         assert list(errs.columns) == ["t", "pos_err", "vel_err", "u_norm", "f"]
         assert errs["t"].iloc[-1] == pytest.approx(summary[controller]["stop_time"])
         assert (errs["f"] >= 0).all() and (errs["f"] <= 10).all() and (errs["u_norm"] <= 100 + 1e-9).all()

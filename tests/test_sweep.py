@@ -22,6 +22,7 @@ from rmp.config import compose, compose_sweep
 from rmp.sweep import connect, expand_grid, plan, run
 
 SMALL = ["sim.duration=1.5", "sweep.chunk_size=3", "sweep.success.settle_time=1.0", "sweep.success.settle_tol=0.5",
+         "sweep.success.settle_att_tol=1.5",
          "sweep.success.final_tol=0.5",
          "sweep.grid.kR=5.75,20", "sweep.grid.kq=5.75", "sweep.grid.kv=0.1,7.525", "sweep.grid.kOmega=2.575,10"]
 RMP = [sys.executable, "-m", "rmp"]
@@ -144,3 +145,15 @@ def test_a_grid_point_that_cannot_run_is_a_failed_row_without_nan(tmp_path):
     assert bad["reason"].str.contains("control period <= t_f").all()
     assert table[table["sim.control_rate"] == 500]["success"].all()
     assert not table.isna().any().any()
+
+
+def test_stale_checkpoints_are_refused_or_restarted(tmp_path):
+    first = compose_sweep(SMALL + ["sweep.grid.kOmega=2.575"])
+    run(plan(first), tmp_path, connect("local", 1))
+    second = compose_sweep(SMALL + ["sweep.grid.kOmega=10"])
+    from rmp.errors import UserError
+
+    with pytest.raises(UserError, match="another config"):
+        run(plan(second), tmp_path, connect("local", 1))
+    table = run(plan(second), tmp_path, connect("local", 1), stale="restart")
+    assert (table["gains.kOmega"] == 10).all() and len(list((tmp_path / ".sweep").glob("chunk_*.csv"))) == 2

@@ -1,0 +1,74 @@
+"""A GIF of both bodies flying the maze, from DIR/data (matplotlib + pillow)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from PIL import Image  # noqa: E402
+
+from rmp.errors import UserError  # noqa: E402
+from rmp.io import atomic_path  # noqa: E402
+from rmp.plots import COLORS, END, LABELS, START, experiment_stems, load_experiment, read_table  # noqa: E402
+
+AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")  # body axes b1, b2, b3
+ROTATION = [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
+
+
+def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_length: float = 0.15) -> Path:
+    """Write ``folder``/figures/{stem}.gif: positions, body axes (xy projection), trails."""
+    data = Path(folder) / "data"
+    stems = [s for s in experiment_stems(data) if s.startswith(experiment + "_")]
+    if not stems:
+        raise UserError(f"{data} has no CSVs of experiment '{experiment}' (*_{{euclidean,preconditioned}}_trajectory.csv)")
+    d = load_experiment(data, stems[0])
+    tables = {c: read_table(data / f"{d.stem}_{c}_trajectory.csv", ("t", "q_x", "q_y", *ROTATION)) for c in COLORS}
+    t_end = min(r.t.iloc[-1] for r in tables.values())
+    times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)
+    runs = {c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))
+            for c, r in tables.items()}
+    fig, ax = plt.subplots(figsize=(4.2, 6.0), dpi=80)
+    for w in d.walls.itertuples():
+        ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
+    ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=1.5)
+    ax.plot(*START, "o", color="orange")
+    ax.plot(*END, "o", color="green")
+    ax.set_aspect("equal")
+    ax.set_axis_off()
+    fig.subplots_adjust(0.01, 0.01, 0.99, 0.94)
+    artists = {}
+    for c in runs:
+        trail, = ax.plot([], [], color=COLORS[c], lw=1.2, label=LABELS[c])
+        body, = ax.plot([], [], "o", color=COLORS[c], ms=5)
+        axes = [ax.plot([], [], color=col, lw=1.5)[0] for col in AXIS_COLORS]
+        artists[c] = (trail, body, axes)
+    ax.legend(loc="upper right", fontsize=7)
+    title = ax.set_title("")
+
+    def frame(k: int) -> None:
+        t = times[k]
+        for c, (ts, qx, qy, Rs) in runs.items():
+            i = int(np.searchsorted(ts, t, side="right") - 1)
+            trail, body, axes = artists[c]
+            trail.set_data(qx[: i + 1], qy[: i + 1])
+            x, y, R = qx[i], qy[i], Rs[i]
+            body.set_data([x], [y])
+            for j, line in enumerate(axes):
+                line.set_data([x, x + axis_length * R[0, j]], [y, y + axis_length * R[1, j]])
+        title.set_text(f"{d.stem}   t = {t:4.1f} s")
+
+    images = []
+    for k in range(len(times)):
+        frame(k)
+        fig.canvas.draw()
+        images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3]).quantize(64))
+    plt.close(fig)
+    target = Path(folder) / "figures" / f"{d.stem}.gif"
+    with atomic_path(target) as tmp:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=int(round(1000 / fps)), loop=0)
+    return target

@@ -1,0 +1,163 @@
+"""The paper's figures from the CSVs in DIR/data (matplotlib), and sweep heatmaps."""
+
+from __future__ import annotations
+
+import io
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from rmp.errors import UserError  # noqa: E402
+
+COLORS = {"euclidean": "red", "preconditioned": "blue"}
+LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond."}
+REFERENCE_CSV = {"exact": "trajectory.csv", "inexact": "inexact_trajectory.csv"}
+START, END = (0.5, -1.8), (-0.75, 1.25)
+PANELS = (("pos_err", r"Position error $\|p-p_d\|$"), ("vel_err", r"Velocity error $\|Rv-v_d\|$"),
+          ("u_norm", r"Body torque $\|\tau\|$"), ("f", "Thrust $f$"))
+
+
+def read_table(path: Path, columns) -> pd.DataFrame:
+    """The CSV at ``path`` with at least ``columns``, all finite; else a UserError naming them."""
+    if not path.is_file():
+        raise UserError(f"missing {path}")
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path} is not a CSV table: {' '.join(str(exc).split())}") from None
+    for column in columns:
+        if column not in frame.columns:
+            raise UserError(f"{path} has no column '{column}' (columns: {', '.join(map(str, frame.columns))})")
+        values = pd.to_numeric(frame[column], errors="coerce")
+        if values.isna().any() or not np.isfinite(values).all() or len(values) == 0:
+            raise UserError(f"{path}: column '{column}' must hold finite numbers")
+    return frame
+
+
+@dataclass(frozen=True)
+class ExperimentData:
+    """What one figure draws: the reference, both runs, the quiver and the walls."""
+
+    stem: str
+    reference: pd.DataFrame
+    runs: dict[str, tuple[pd.DataFrame, pd.DataFrame]]
+    quiver: pd.DataFrame
+    walls: pd.DataFrame
+
+
+def experiment_stems(data: Path) -> list[str]:
+    """{experiment}_f{f}_u{u} stems that have both controllers' CSVs in ``data``."""
+    stems = set()
+    for path in data.glob("*_euclidean_trajectory.csv"):
+        stem = path.name[: -len("_euclidean_trajectory.csv")]
+        if re.fullmatch(r"(exact|inexact)_f[^_]+_u[^_]+", stem):
+            stems.add(stem)
+    return sorted(stems)
+
+
+def load_experiment(data: Path, stem: str) -> ExperimentData:
+    """Read and check the CSVs of one experiment's figure."""
+    experiment = stem.split("_")[0]
+    runs = {c: (read_table(data / f"{stem}_{c}_trajectory.csv", ("t", "q_x", "q_y")),
+                read_table(data / f"{stem}_{c}_errors_control.csv", ("t",) + tuple(k for k, _ in PANELS)))
+            for c in COLORS}
+    return ExperimentData(stem, read_table(data / REFERENCE_CSV[experiment], ("q_ref_x", "q_ref_y")), runs,
+                          read_table(data / "vector_field.csv", ("x", "y", "u", "v")),
+                          read_table(data / "maze_walls.csv", ("x0", "y0", "x1", "y1")))
+
+
+def paper_figure(d: ExperimentData) -> plt.Figure:
+    """Figures 1-2 of the paper: (a) xy projection, (b)-(e) errors and inputs against time."""
+    fig = plt.figure(figsize=(11, 8.5), constrained_layout=True)
+    grid = fig.add_gridspec(2, 3, width_ratios=(1.15, 1, 1))
+    ax = fig.add_subplot(grid[:, 0])
+    for w in d.walls.itertuples():
+        ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
+    ax.quiver(d.quiver.x, d.quiver.y, d.quiver.u, d.quiver.v, color=(0.4, 0.4, 1.0, 0.6),
+              angles="xy", scale_units="xy", scale=4.0, width=0.004)
+    ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=2.5, label="Desired")
+    for c, (traj, _) in d.runs.items():
+        ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, label=LABELS[c])
+    ax.plot(*START, "o", color="orange", ms=7)
+    ax.plot(*END, "o", color="green", ms=7)
+    ax.set_aspect("equal")
+    ax.set_title("(a) Trajectory, xy projection")
+    ax.legend(loc="upper right", fontsize=8)
+    for i, (column, title) in enumerate(PANELS):
+        axis = fig.add_subplot(grid[i // 2, 1 + i % 2])
+        for c, (_, errors) in d.runs.items():
+            axis.plot(errors.t, errors[column], color=COLORS[c], lw=1.2, label=LABELS[c])
+        axis.set_title(f"({'bcde'[i]}) {title}")
+        axis.set_xlabel("t [s]")
+        if i == 0:
+            axis.legend(fontsize=8)
+    fig.suptitle(f"{'Tracking an integral curve of X' if d.stem.startswith('exact') else 'Tracking a curve that is not integral for X'} ({d.stem})")
+    return fig
+
+
+def sweep_figure(table: pd.DataFrame, name: str) -> plt.Figure:
+    """Heatmaps of the least objective over (k_R, k_q) and (k_v, k_Omega); x: no success."""
+    pairs = [("gains.kR", "gains.kq"), ("gains.kv", "gains.kOmega")]
+    pairs = [p for p in pairs if all(k in table.columns for k in p)]
+    fig, axes = plt.subplots(1, max(len(pairs), 1), figsize=(5.5 * max(len(pairs), 1), 4.5), constrained_layout=True,
+                             squeeze=False)
+    ok = table[table["success"]]
+    chosen = ok.sort_values(["objective", "index"]).head(1)
+    for ax, (kx, ky) in zip(axes[0], pairs):
+        xs, ys = np.sort(table[kx].unique()), np.sort(table[ky].unique())
+        best = ok.groupby([ky, kx])["objective"].min().unstack().reindex(index=ys, columns=xs)
+        image = ax.imshow(np.log10(best.to_numpy()), origin="lower", cmap="viridis", aspect="auto")
+        fig.colorbar(image, ax=ax, label="log10 least objective")
+        for iy, y in enumerate(ys):
+            for ix, x in enumerate(xs):
+                if np.isnan(best.iloc[iy, ix]):
+                    ax.plot(ix, iy, "x", color="red", ms=10)
+        if len(chosen):
+            row = chosen.iloc[0]
+            ax.plot(list(xs).index(row[kx]), list(ys).index(row[ky]), "o", mfc="none", mec="white", ms=18, mew=2)
+        ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
+        ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
+        ax.set_xlabel(kx.split(".")[-1])
+        ax.set_ylabel(ky.split(".")[-1])
+    fig.suptitle(f"{name}: least objective over the other gains (x: none succeeds, o: selected)")
+    return fig
+
+
+def save(fig: plt.Figure, stem: Path) -> list[Path]:
+    """Write ``stem``.png (150 dpi) and ``stem``.pdf, atomically."""
+    from rmp.io import write_bytes
+
+    paths = []
+    for ext, kwargs in ((".png", {"dpi": 150}), (".pdf", {"metadata": {"CreationDate": None}})):
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=ext[1:], **kwargs)
+        paths.append(write_bytes(stem.with_suffix(ext), buffer.getvalue()))
+    plt.close(fig)
+    return paths
+
+
+def plot_folder(folder: Path) -> list[Path]:
+    """Every figure the CSVs under ``folder``/data and ``folder`` allow, into ``folder``/figures."""
+    folder = Path(folder)
+    data = folder / "data"
+    stems = experiment_stems(data)
+    sweeps = sorted(list(folder.glob("sweep_*.csv")) + list((folder / "sweeps").glob("*/sweep_*.csv")))
+    if not stems and not sweeps:
+        raise UserError(f"{data} has no run CSVs (*_euclidean_trajectory.csv) and {folder} no sweep_*.csv")
+    loaded = [load_experiment(data, stem) for stem in stems]
+    tables = [(p.stem, read_table(p, ("objective", "index"))) for p in sweeps]
+    written = []
+    for d in loaded:
+        written += save(paper_figure(d), folder / "figures" / d.stem)
+    for name, table in tables:
+        if "success" not in table.columns:
+            raise UserError(f"{folder / name}.csv has no column 'success'")
+        written += save(sweep_figure(table, name), folder / "figures" / name)
+    return written

@@ -1,0 +1,125 @@
+"""REPORT.md: the reproduction's numbers beside the paper's, and where they differ."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rmp.config import compose
+from rmp.settings import build_maze
+
+# Section V: the sweeps' choices (k_R, k_q, k_v, k_Omega) and the reported fractions of time
+# in which the preconditioned law has the lower position error.
+PAPER_GAINS = {
+    ("exact", "euclidean"): (5.75, 5.75, 7.525, 2.575),
+    ("exact", "preconditioned"): (5.75, 5.75, 5.05, 5.05),
+    ("inexact", "euclidean"): (15.25, 5.75, 7.525, 5.05),
+    ("inexact", "preconditioned"): (20.0, 5.75, 10.0, 7.525),
+}
+PAPER_FRACTION = {"exact": "about 2/3 (higher during the first third)",
+                  "inexact": "about 75 %, the Euclidean law better along the second corridor"}
+GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
+
+
+def _gains(cfg) -> tuple[float, ...]:
+    return tuple(float(cfg.gains[k]) for k in GAIN_KEYS)
+
+
+def corridor_fractions(out: Path, stem: str) -> pd.DataFrame:
+    """Per corridor (of the preconditioned body's position): fraction of samples with the
+    lower position and velocity error for the preconditioned law."""
+    maze = build_maze(compose([]))
+    data = Path(out) / "data"
+    pre = pd.read_csv(data / f"{stem}_preconditioned_errors_control.csv")
+    euc = pd.read_csv(data / f"{stem}_euclidean_errors_control.csv")
+    traj = pd.read_csv(data / f"{stem}_preconditioned_trajectory.csv")
+    n = min(len(pre), len(euc))
+    corridor = maze.corridor_index(traj[["q_x", "q_y", "q_z"]].to_numpy()[:n])
+    rows = []
+    for label, mask in [("all", np.ones(n, bool))] + [(str(i + 1), corridor == i) for i in range(3)]:
+        if mask.any():
+            rows.append({"corridor": label, "share of time": mask.mean(),
+                         "precond. lower position error": np.mean((pre.pos_err[:n] < euc.pos_err[:n])[mask]),
+                         "precond. lower velocity error": np.mean((pre.vel_err[:n] < euc.vel_err[:n])[mask])})
+    return pd.DataFrame(rows)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.0f} %"
+
+
+def _md(frame: pd.DataFrame) -> str:
+    head = "| " + " | ".join(frame.columns) + " |"
+    rule = "|" + "---|" * len(frame.columns)
+    body = ["| " + " | ".join(_cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join([head, rule] + body)
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict) -> str:
+    """The text of REPORT.md."""
+    lines = ["# Reproduction of *Riemannian Metric Preconditioning for Trajectory Tracking*", "",
+             "Written by `rmp reproduce`. Every number below is computed from the files in this folder;",
+             "the choices behind them are in the project's `docs/`. Each experiment is flown twice: with",
+             "the gains this reproduction's sweep selects (the files of `data/`, the figures) and with the",
+             "gains the paper reports (`paper_gains/data/`), which separates the laws from the selection.", ""]
+    paper_pct = {"exact": "about 67 % (2/3)", "inexact": "about 75 %"}
+    summary = pd.DataFrame([{"experiment": e, "paper": paper_pct[e],
+                             "here, selected gains": _pct(summaries[(e, 0)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]),
+                             "here, paper's gains": _pct(summaries[(e, 1)]["comparison"]["preconditioned"]["pos_err_lower_fraction"])}
+                            for e in ("exact", "inexact")])
+    lines += ["## Against the paper, in one table", "",
+              "Fraction of the flight in which the preconditioned law has the lower position error:", "",
+              _md(summary), "",
+              "Where the numbers differ from the paper's, the sections below show where in the maze; the",
+              "set-up behind them (fields, initial state, success test) is the project's own choice, as the",
+              "paper does not report it.", ""]
+    lines += ["## Selected gains", "",
+              "The sweep (Section V-A; docs/sweep.md) over the paper's 625-point grid, objective",
+              "‖u‖²_L2 + ¼ max‖u‖² over the successful runs:", ""]
+    rows = []
+    for (e, c), table in tables.items():
+        cfg = next(f for f in finals[e] if f.controller.name == c)
+        rows.append({"experiment": e, "controller": c, "successful": f"{int(table['success'].sum())} / {len(table)}",
+                     "selected (kR, kq, kv, kΩ)": str(_gains(cfg)), "paper": str(PAPER_GAINS[(e, c)])})
+    lines += [_md(pd.DataFrame(rows)), ""]
+    differ = [r for r in rows if r["selected (kR, kq, kv, kΩ)"] != r["paper"]]
+    if differ:
+        lines += [f"The selection differs from the paper's in {len(differ)} of 4 sweeps. The paper does not state",
+                  "its success test, field parameters or initial state, all of which move the selection",
+                  "(docs/sweep.md, docs/experiment.md).", ""]
+    for e in ("exact", "inexact"):
+        stem = f"{e}_f10_u100"
+        title = "Tracking an integral curve of X" if e == "exact" else "Tracking a curve that is not integral for X"
+        lines += [f"## {title} (`{e}`)", "", f"![{stem}](figures/{stem}.png)", ""]
+        for which, folder, label in ((0, Path(out), "the selected gains"),
+                                     (1, Path(out) / "paper_gains", "the paper's gains (Section V), same set-up")):
+            s = summaries[(e, which)]
+            frac = s["comparison"]["preconditioned"]
+            lines += [f"### With {label}", "",
+                      f"- Preconditioned law with the lower position error: **{_pct(frac['pos_err_lower_fraction'])}** "
+                      f"of the time (paper: {PAPER_FRACTION[e]}).",
+                      f"- Lower velocity error: **{_pct(frac['vel_err_lower_fraction'])}** of the time"
+                      f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.", "",
+                      "By corridor (where the preconditioned body is):", "", _md(corridor_fractions(folder, stem)), ""]
+            effort = pd.DataFrame([{"controller": c, "gains": str(tuple(s[c]["gains"].values())), "status": s[c]["status"],
+                                    "RMS position error [m]": s[c]["pos_rms"], "final position error [m]": s[c]["pos_final"],
+                                    "RMS velocity error [m/s]": s[c]["vel_rms"], "‖u‖²_L2": s[c]["u2_l2"],
+                                    "max ‖u‖²": s[c]["u2_peak"], "‖τ‖²_L2": s[c]["tau2_l2"]}
+                                   for c in ("euclidean", "preconditioned")])
+            lines += ["Control effort and errors (‖u‖² = f² + ‖τ‖²):", "", _md(effort), ""]
+    lines += ["## Sweeps", ""]
+    for (e, c) in tables:
+        lines += [f"![sweep {e} {c}](figures/sweep_{e}_{c}.png)", ""]
+    lines += ["## Animation", "", "![exact](figures/exact_f10_u100.gif)", "",
+              "## Erratum", "",
+              "The difference tensor of Lemma `lemma:new-levi-civita` is corrected (docs/erratum.md);",
+              "`data/erratum.csv` compares both forms with the Christoffel symbols of g_μ.", ""]
+    return "\n".join(lines)

@@ -1,0 +1,62 @@
+"""``rmp verify``: is a reproduction folder complete and intact?"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from pathlib import Path
+
+from rmp.errors import UserError
+from rmp.plots import PANELS, read_table
+
+SCHEMA = {
+    "trajectory.csv": ("q_ref_x", "q_ref_y"),
+    "inexact_trajectory.csv": ("q_ref_x", "q_ref_y"),
+    "vector_field.csv": ("x", "y", "u", "v"),
+    **{f"{e}_f10_u100_{c}_trajectory.csv": ("q_x", "q_y") for e in ("exact", "inexact")
+       for c in ("euclidean", "preconditioned")},
+    **{f"{e}_f10_u100_{c}_errors_control.csv": ("t",) + tuple(k for k, _ in PANELS)
+       for e in ("exact", "inexact") for c in ("euclidean", "preconditioned")},
+}
+FIGURES = ("exact_f10_u100.png", "exact_f10_u100.pdf", "inexact_f10_u100.png", "inexact_f10_u100.pdf",
+           "exact_f10_u100.gif")
+
+
+def verify_folder(folder: Path) -> list[str]:
+    """One line per check passed; the first failure raises a UserError naming the file."""
+    folder = Path(folder)
+    lines = []
+    for name, columns in SCHEMA.items():
+        read_table(folder / "data" / name, columns)
+    lines.append(f"data: {len(SCHEMA)} CSVs of the paper's figures, with their columns, finite")
+    for name in FIGURES:
+        path = folder / "figures" / name
+        if not path.is_file() or path.stat().st_size == 0:
+            raise UserError(f"missing or empty {path}")
+    lines.append(f"figures: {', '.join(FIGURES)}")
+    report = folder / "REPORT.md"
+    if not report.is_file():
+        raise UserError(f"missing {report}")
+    text = report.read_text()
+    found = re.findall(r"lower position error: \*\*(\d+) %\*\*", text)
+    if len(found) != 4:
+        raise UserError(f"{report} lacks the four fractions of time with the lower position error "
+                        "(2 experiments x selected and paper gains)")
+    lines.append(f"REPORT.md: preconditioned lower position error {found[0]} % / {found[1]} % (exact, selected / "
+                 f"paper gains), {found[2]} % / {found[3]} % (inexact)")
+    manifest_path = folder / "manifest.json"
+    try:
+        manifest = json.loads(manifest_path.read_text())
+        hashes = manifest["csv_sha256"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise UserError(f"{manifest_path} is missing or malformed: {exc}") from None
+    for rel, digest in hashes.items():
+        path = folder / rel
+        if not path.is_file() or hashlib.sha256(path.read_bytes()).hexdigest() != digest:
+            raise UserError(f"{path} does not match its sha256 in {manifest_path}")
+    missing = {f"data/{name}" for name in SCHEMA} - set(hashes)
+    if missing:
+        raise UserError(f"{manifest_path} has no sha256 of {sorted(missing)[0]}")
+    lines.append(f"manifest.json: {len(hashes)} CSV hashes match")
+    return lines
