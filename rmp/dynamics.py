@@ -73,12 +73,12 @@ def rkmk4_step(body: Body, x: State, u: Input, h: float) -> State:
     """One 4th-order Runge-Kutta-Munthe-Kaas step: R_{n+1} = R_n Exp(theta) stays on SO(3)."""
     thrust = u.f[:, None] * E3
     theta_sum = p_sum = v_sum = W_sum = 0.0
-    theta = k_theta = None
-    p, v, W, R = x.p, x.v, x.Omega, x.R
+    theta = k_theta = k_v = k_W = None
+    v, W, R = x.v, x.Omega, x.R  # the rates do not depend on p
     for c, weight in ((0.0, 1 / 6), (0.5, 1 / 3), (0.5, 1 / 3), (1.0, 1 / 6)):
         if k_theta is not None:
             theta = c * k_theta
-            p, v, W = x.p + c * k_p, x.v + c * k_v, x.Omega + c * k_W
+            v, W = x.v + c * k_v, x.Omega + c * k_W
             R = x.R @ exp(theta)
         k_theta = h * (W if theta is None else dexpinv(theta, W))
         k_p = h * np.einsum("bij,bj->bi", R, v)
