@@ -124,10 +124,12 @@ def lower_error_fractions(a: pd.DataFrame, b: pd.DataFrame) -> dict[str, float]:
             for col in ("pos_err", "vel_err")}
 
 
-def simulate_stage(cfgs: Sequence[DictConfig], results: Optional[Sequence[Result]] = None) -> Stage:
+def simulate_stage(cfgs: Sequence[DictConfig], results: Optional[Sequence[Result]] = None,
+                   references: Optional[Stage] = None) -> Stage:
     """The closed-loop runs of ``cfgs`` (one per controller; ``results`` if already run) with
-    the paper's CSVs, the references, config.yaml and summary.json."""
-    stage = reference_stage(cfgs[0])
+    the paper's CSVs, the references (``references`` if already built), config.yaml and
+    summary.json."""
+    stage = references or reference_stage(cfgs[0])
     outputs = {k: v for k, v in stage.outputs.items() if k.name != "config.yaml"}
     summary, frames, rows = {}, {}, []
     for k, cfg in enumerate(cfgs):

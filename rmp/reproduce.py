@@ -23,7 +23,9 @@ from rmp import __version__
 from rmp.config import compose, gains_overrides
 from rmp.control import CONTROLLERS
 from rmp.erratum import erratum_table
-from rmp.experiments import closed_loop_from_container, simulate_stage, sweep_outputs, write_outputs
+from rmp.experiments import (
+    closed_loop_from_container, reference_stage, simulate_stage, sweep_outputs, write_outputs,
+)
 from rmp.io import write_csv, write_text
 from rmp.report import report_markdown
 from rmp.sweep import plan, pool_mapper, process_pool, run as run_sweep
@@ -87,11 +89,12 @@ def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None
                     for e in EXPERIMENTS for cfg in finals[e]]
             batches = list(pool.map(closed_loop_from_container, *zip(*jobs)) if pool else
                            (closed_loop_from_container(*job) for job in jobs))
+            references = reference_stage(base[EXPERIMENTS[0]][CONTROLLERS[0]])
             summaries = {}
             for k, e in enumerate(EXPERIMENTS):
                 pair = batches[2 * k: 2 * k + 2]
                 for folder, cfgs, which in ((out, finals[e], 0), (out / "paper_gains", [base[e][c] for c in CONTROLLERS], 1)):
-                    stage = simulate_stage(cfgs, [b.take(which) for b in pair])
+                    stage = simulate_stage(cfgs, [b.take(which) for b in pair], references)
                     outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
                     outputs[Path(f"summary_{e}.json")] = stage.outputs[Path("summary.json")]
                     outputs[Path(f"config_{e}.yaml")] = stage.outputs[Path("config.yaml")]

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -39,3 +42,14 @@ def curves(cfg, maze):
 @pytest.fixture(scope="session")
 def rng():
     return np.random.default_rng(2026)
+
+
+def assert_refused(args, fragment, out):
+    """``python -m rmp ARGS`` fails as a user error: exit 2, one line naming ``fragment``
+    on stderr, no traceback, and nothing written to ``out``."""
+    proc = subprocess.run([sys.executable, "-m", "rmp", *args], capture_output=True, text=True,
+                          check=False, timeout=180)
+    assert proc.returncode == 2, proc.stderr
+    assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from dataclasses import replace
 
 import numpy as np
@@ -18,6 +16,7 @@ from rmp.control import Gains
 from rmp.experiments import closed_loop
 from rmp.settings import build_controller, build_initial_state, build_maze, build_reference, build_sim
 from rmp.simulate import simulate
+from tests.conftest import assert_refused
 
 ON_REFERENCE = ["experiment.initial.offset=[0,0,0]", "experiment.initial.attitude=desired",
                 "experiment.initial.velocity=reference", "experiment.initial.rates=desired",
@@ -148,8 +147,4 @@ def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_p
 def test_bad_simulate_input_is_refused_and_nothing_written(tmp_path, override, fragment):
     out = tmp_path / "run"
     extra = [] if override.startswith("controller=") else ["controller=preconditioned"]
-    proc = subprocess.run([sys.executable, "-m", "rmp", "simulate", "--out", str(out), override] + extra,
-                          capture_output=True, text=True, check=False)
-    assert proc.returncode == 2, proc.stderr
-    assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert not out.exists()
+    assert_refused(["simulate", "--out", str(out), override] + extra, fragment, out)

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import central_difference
+from tests.conftest import assert_refused, central_difference
 
 CLEARANCE_MARGIN = 0.15  # both references keep at least 15 cm from every wall (docs/experiment.md)
 P0 = np.array([0.5, -1.8, 1.0])
@@ -100,8 +97,4 @@ def test_rmp_reference_writes_the_papers_csvs(tmp_path):
 )
 def test_bad_reference_input_is_refused_and_nothing_written(tmp_path, override, fragment):
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "rmp", "reference", "--out", str(out), override],
-                          capture_output=True, text=True, check=False)
-    assert proc.returncode == 2, proc.stderr
-    assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert not out.exists()
+    assert_refused(["reference", "--out", str(out), override], fragment, out)

@@ -19,6 +19,7 @@ from typer.testing import CliRunner
 from rmp.cli import app
 from rmp.config import compose, compose_sweep
 from rmp.sweep import connect, expand_grid, plan, run
+from tests.conftest import assert_refused
 
 SMALL = ["sim.duration=1.5", "sweep.chunk_size=3", "sweep.success.settle_time=1.0", "sweep.success.settle_tol=0.5",
          "sweep.success.settle_att_tol=1.5",
@@ -128,11 +129,7 @@ def test_another_config_into_the_same_folder_is_refused(tmp_path):
 )
 def test_bad_sweep_input_is_refused_and_nothing_written(tmp_path, args, fragment):
     out = tmp_path / "run"
-    proc = subprocess.run(RMP + ["sweep", "--out", str(out), "sim.duration=1"] + args,
-                          capture_output=True, text=True, check=False, timeout=120)
-    assert proc.returncode == 2, proc.stderr
-    assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert not out.exists()
+    assert_refused(["sweep", "--out", str(out), "sim.duration=1"] + args, fragment, out)
 
 
 def test_a_grid_point_that_cannot_run_is_a_failed_row_without_nan(tmp_path):
