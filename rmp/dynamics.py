@@ -71,7 +71,6 @@ def _rates(body: Body, R, v, Omega, u: Input):
 
 def rkmk4_step(body: Body, x: State, u: Input, h: float) -> State:
     """One 4th-order Runge-Kutta-Munthe-Kaas step: R_{n+1} = R_n Exp(theta) stays on SO(3)."""
-    thrust = u.f[:, None] * E3
     theta_sum = p_sum = v_sum = W_sum = 0.0
     theta = k_theta = k_v = k_W = None
     v, W, R = x.v, x.Omega, x.R  # the rates do not depend on p
@@ -81,9 +80,7 @@ def rkmk4_step(body: Body, x: State, u: Input, h: float) -> State:
             v, W = x.v + c * k_v, x.Omega + c * k_W
             R = x.R @ exp(theta)
         k_theta = h * (W if theta is None else dexpinv(theta, W))
-        k_p = h * np.einsum("bij,bj->bi", R, v)
-        k_v = h * (thrust - cross(W, v))
-        k_W = h * body.angular_acceleration(W, u.tau)
+        k_p, k_v, k_W = (h * r for r in _rates(body, R, v, W, u))
         theta_sum = theta_sum + weight * k_theta
         p_sum, v_sum, W_sum = p_sum + weight * k_p, v_sum + weight * k_v, W_sum + weight * k_W
     return State(x.R @ exp(theta_sum), x.p + p_sum, x.v + v_sum, x.Omega + W_sum)

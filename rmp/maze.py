@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
@@ -52,19 +51,6 @@ class Maze:
             corridors.append(Corridor(a, (b - a) / length, length, tuple(map(float, box)), arc))
             arc += length
         return cls(np.asarray(walls, dtype=float), float(z_min), float(z_max), tuple(corridors))
-
-    @property
-    def start(self) -> np.ndarray:
-        return self.corridors[0].origin
-
-    @property
-    def end(self) -> np.ndarray:
-        last = self.corridors[-1]
-        return last.origin + last.length * last.tangent
-
-    @cached_property
-    def path_length(self) -> float:
-        return sum(c.length for c in self.corridors)
 
     def corridor_index(self, p: np.ndarray) -> np.ndarray:
         """Index of the corridor whose centre-line segment is nearest to each point p (..., 3)."""

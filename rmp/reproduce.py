@@ -12,10 +12,11 @@ import json
 import platform
 import subprocess
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Iterator, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -46,16 +47,13 @@ class Timings:
         return "\n".join(rows + [f"  {'total':<38} {total:7.1f} s"])
 
 
-def _stage(timings: Timings, name: str, say: Callable[[str], None]):
-    class _Timer:
-        def __enter__(self):
-            say(name)
-            self.start = time.perf_counter()
-
-        def __exit__(self, *exc):
-            timings.stages[name] = time.perf_counter() - self.start
-
-    return _Timer()
+@contextmanager
+def _stage(timings: Timings, name: str, say: Callable[[str], None]) -> Iterator[None]:
+    """Announce a stage and record its wall time."""
+    say(name)
+    start = time.perf_counter()
+    yield
+    timings.stages[name] = time.perf_counter() - start
 
 
 def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None,

@@ -116,15 +116,13 @@ def initial_state(ctrl: Controller, curve: IntegralCurve, gains: Gains, offset: 
     With zero offset and all three ``desired``/``reference`` the run starts on the reference.
     """
     B = len(gains)
-    ref0 = curve.sample(np.zeros(1))
+    ref0, field_values = _reference_samples(ctrl, curve, np.zeros(1))
     p0 = np.broadcast_to(ref0.p[0] + offset, (B, 3)).copy()
     pdot = np.broadcast_to(ref0.v[0] if velocity == "reference" else np.zeros(3), (B, 3))
     x = State(np.broadcast_to(np.eye(3), (B, 3, 3)).copy(), p0, pdot.copy(), np.zeros((B, 3)))
     if attitude == "identity" and rates == "zero":
         return x
-    needs_field = ctrl.law.name == "preconditioned" and ctrl.law.form == "full"
-    ref = RefSample(*(getattr(ref0, k)[0] for k in ("p", "v", "a", "jerk", "snap")),
-                    *(ctrl.field.with_jacobian(ref0.p[0]) if needs_field else (None, None)))
+    ref = _ref_at(ref0, 0, field_values)
     cmd = control(ctrl, x, ref, gains, initial_memory(ctrl, x, ref, gains))[0]
     R = cmd.R_d if attitude == "desired" else x.R
     x = State(R, p0, np.einsum("bji,bj->bi", R, pdot), x.Omega)
@@ -138,6 +136,13 @@ def control_grid(t_f: float, opts: SimOptions) -> np.ndarray:
     """t_k = k T, k = 0..N, N T <= min(t_f, duration)."""
     horizon = t_f if opts.duration is None else min(t_f, opts.duration)
     return np.arange(int(np.floor(horizon / opts.period + 1e-9)) + 1) * opts.period
+
+
+def _reference_samples(ctrl: Controller, curve: IntegralCurve, t: np.ndarray):
+    """The reference on the grid t and, for the full preconditioned law, X and DX at p_d."""
+    refs = curve.sample(t)
+    full = ctrl.law.name == "preconditioned" and ctrl.law.form == "full"
+    return refs, ctrl.field.with_jacobian(refs.p) if full else None
 
 
 def _ref_at(refs, k: int, field_values) -> RefSample:
@@ -245,8 +250,7 @@ def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x
     """
     t = control_grid(curve.t_f, opts)
     N, B = len(t) - 1, len(gains)
-    refs = curve.sample(t)
-    field_values = ctrl.field.with_jacobian(refs.p) if ctrl.law.form == "full" and ctrl.law.name != "euclidean" else None
+    refs, field_values = _reference_samples(ctrl, curve, t)
     rec = _Recorder(B, N, ctrl.period, opts.record, int(np.ceil(opts.settle_time / ctrl.period - 1e-9)))
     status = np.full(B, OK, dtype=object)
     stop = np.full(B, N)
