@@ -11,4 +11,6 @@ defaults:
   - body: pounds
   - sim: default
   - sweep: paper
+  - study: default
+  - diagnose: default
   - _self_

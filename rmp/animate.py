@@ -26,7 +26,7 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
     if not stems:
         raise UserError(f"{data} has no CSVs of experiment '{experiment}' (*_{{euclidean,preconditioned}}_trajectory.csv)")
     d = load_experiment(data, stems[0])
-    tables = {c: read_table(data / f"{d.stem}_{c}_trajectory.csv", ("t", "q_x", "q_y", *ROTATION)) for c in COLORS}
+    tables = {c: read_table(data / f"{d.stem}_{c}_trajectory.csv", ("t", "q_x", "q_y", *ROTATION)) for c in d.runs}
     t_end = min(r.t.iloc[-1] for r in tables.values())
     times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)
     runs = {c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))

@@ -158,6 +158,75 @@ def _progress(quiet: bool, label: str):
         yield tick
 
 
+study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
+app.add_typer(study_app, name="study")
+WORKERS = typer.Option(2, "--workers", help="Worker processes")
+
+
+def _pool_mapper(workers: int):
+    from rmp import sweep as rsweep
+
+    if workers < 1:
+        raise UserError(f"--workers must be >= 1; got {workers}")
+    return rsweep.connect("local", workers)
+
+
+def _study_progress(quiet: bool, label: str):
+    """A progress bar whose description follows the part of the study that runs."""
+    @contextmanager
+    def bar():
+        with _progress(quiet, label) as tick:
+            yield None if tick is None else (lambda part, done, total: tick(done, total))
+    return bar()
+
+
+@study_app.command("lambda", context_settings=EXTRA)
+@user_errors
+def study_lambda(
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = OUT,
+    workers: int = WORKERS,
+    quiet: bool = QUIET,
+) -> None:
+    """lambda from study.lam.curve at the configured gains, and jointly with sweep.grid (study.lam.joint)."""
+    from rmp.experiments import write_outputs
+    from rmp.plots import plot_folder
+    from rmp.studies import lambda_plans, lambda_study, study_configs
+
+    cfgs = study_configs(list(overrides or []), "preconditioned")
+    lambda_plans(cfgs)  # refuse bad input before the progress bar
+    mapper = _pool_mapper(workers)
+    folder = out or new_output_dir("study_lambda")
+    with _study_progress(quiet, "lambda study") as tick:
+        outputs = lambda_study(cfgs, folder, mapper, tick)
+    write_outputs(folder, outputs)
+    figures = plot_folder(folder)
+    if not quiet:
+        curve = outputs[Path("lambda_study.csv")]
+        typer.echo(_table(curve[["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]]))
+        typer.echo(f"wrote {', '.join(p.name for p in outputs)} and {len(figures)} figures under {folder}")
+
+
+@app.command(context_settings=EXTRA)
+@user_errors
+def diagnose(
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = OUT,
+    quiet: bool = QUIET,
+) -> None:
+    """Frozen-time linearisation of the error dynamics along the reference, per law (Remark of Section IV)."""
+    from rmp.experiments import diagnose_stage
+    from rmp.plots import plot_folder
+    from rmp.studies import study_configs
+
+    stage = diagnose_stage(study_configs(list(overrides or []), "preconditioned"))
+    folder = out or new_output_dir("diagnose")
+    _finish(stage, folder, quiet)
+    figures = plot_folder(folder)
+    if not quiet:
+        typer.echo(f"and {len(figures)} figures under {folder / 'figures'}")
+
+
 @app.command()
 @user_errors
 def erratum(
@@ -180,6 +249,7 @@ def erratum(
 def reproduce(
     out: Path = typer.Option(Path("outputs/paper"), "--out", help="Output folder"),
     workers: int = typer.Option(2, "--workers", help="Worker processes"),
+    hybrid: bool = typer.Option(False, "--hybrid", help="Also sweep and fly the hybrid law, a third curve"),
     quiet: bool = typer.Option(False, "--quiet", help="Print less"),
 ) -> None:
     """Reproduce the paper: references, four sweeps, four runs, CSVs, figures, GIF, REPORT.md."""
@@ -189,7 +259,7 @@ def reproduce(
         raise UserError(f"--workers must be >= 1; got {workers}")
     with _progress(quiet, "sweep runs") as tick:
         timings = run(out, workers, say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
-                      tick=tick)
+                      tick=tick, hybrid=hybrid)
     if not quiet:
         typer.echo(f"wrote {out}/REPORT.md, {out}/manifest.json, {out}/data, {out}/figures")
         typer.echo("stage times:\n" + timings.table())

@@ -39,21 +39,30 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictC
     return cfg
 
 
-def compose_sweep(overrides: Sequence[str]) -> DictConfig:
+def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> DictConfig:
     """compose() where ``sweep.grid.KEY=VALUES`` sets a grid axis to the raw sweep string
     (``1,5,9``, ``range(0,5,0.5)``), which Hydra's compose would refuse as a multirun value,
-    and ``~sweep.grid[.KEY]`` removes axes; grid overrides apply in order, after the rest."""
-    grid_ops, rest = [], []
+    and ``~sweep.grid[.KEY]`` removes axes; grid overrides apply in order, after the rest.
+    The keys in ``raw`` also take their value as a raw string."""
+    grid_ops, raw_ops, rest = [], [], []
     for o in overrides:
         key, sep, value = o.lstrip("+").partition("=")
         if key == "~sweep.grid" or key.startswith(("sweep.grid.", "~sweep.grid.")):
             grid_ops.append((key, value.strip().strip("'\"") if sep else None))
+        elif key in raw and sep:
+            raw_ops.append((key, value.strip().strip("'\"")))
         else:
             rest.append(o)
     cfg = compose(rest)
-    if not grid_ops:
+    if not grid_ops and not raw_ops:
         return cfg
     container = OmegaConf.to_container(cfg)
+    for key, value in raw_ops:
+        node = container
+        *parents, leaf = key.split(".")
+        for name in parents:
+            node = node[name]
+        node[leaf] = value
     grid = dict(container["sweep"].get("grid") or {})
     for key, value in grid_ops:
         if key == "~sweep.grid":

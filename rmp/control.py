@@ -17,7 +17,8 @@ from rmp.fields import SmoothField
 from rmp.geometry import difference_tensor
 from rmp.lie import cross, log, vee
 
-CONTROLLERS = ("euclidean", "preconditioned")
+CONTROLLERS = ("euclidean", "preconditioned")   # the paper's two laws
+LAW_NAMES = CONTROLLERS + ("hybrid",)
 LAWS = ("section5", "full")
 OMEGA_D = ("finite_difference", "analytic")
 E1, E2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
@@ -70,17 +71,43 @@ class RefSample:
 
 
 @dataclass(frozen=True)
+class Switch:
+    """The hybrid law's hysteresis (Section V-A's proposal): the preconditioner turns on
+    when ||e_q|| < q_on and ||e_v|| < v_on, and off when ||e_q|| > q_off or ||e_v|| > v_off."""
+
+    q_on: float
+    q_off: float
+    v_on: float
+    v_off: float
+    ramp: float = 0.0   # seconds to fade the preconditioner in or out (0: at once)
+
+    def update(self, on: np.ndarray, e_q: np.ndarray, e_v: np.ndarray) -> np.ndarray:
+        """The mode (B,) after errors e_q, e_v (B, 3), from mode ``on``."""
+        q, v = np.sqrt(_dot(e_q, e_q)), np.sqrt(_dot(e_v, e_v))
+        return np.where(on, (q <= self.q_off) & (v <= self.v_off), (q < self.q_on) & (v < self.v_on))
+
+    def fade(self, weight: np.ndarray, on: np.ndarray, period: float) -> np.ndarray:
+        """The preconditioner's weight (B,) one control period later: towards 1 where on, 0 where off."""
+        if self.ramp <= 0:
+            return on.astype(float)
+        return np.clip(weight + np.where(on, period, -period) / self.ramp, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
 class Law:
-    """How nu is formed: ``euclidean`` (Lee et al.) or ``preconditioned`` with mu = lam X.
+    """How nu is formed: ``euclidean`` (Lee et al.), ``preconditioned`` with mu = lam X, or
+    ``hybrid``: Euclidean until the errors are small, then preconditioned (``switch``).
 
     ``form``: ``section5`` is nu = u_f - T_{p'} e_v (Section V); ``full`` is eq.
     preconditioned-control-rewrite, nu = u_f + T^{(p_d)}_{p_d'} p_d' - T^{(p)}_{p'} p'.
+    ``lam``: a number, or one per run (B,).
     """
 
-    name: Literal["euclidean", "preconditioned"] = "euclidean"
+    name: Literal["euclidean", "preconditioned", "hybrid"] = "euclidean"
     form: Literal["section5", "full"] = "section5"
-    lam: float = 1.0
+    lam: float | np.ndarray = 1.0
     tensor: Literal["exact", "as_printed"] = "exact"
+    switch: Optional[Switch] = None
 
 
 @dataclass(frozen=True)
@@ -110,10 +137,13 @@ class Controller:
 
 @dataclass(frozen=True)
 class Memory:
-    """What the sampled-data controller keeps: R_d at the two previous samples (B, 3, 3)."""
+    """What the sampled-data controller keeps: R_d at the two previous samples (B, 3, 3)
+    and, for the hybrid law, whether the preconditioner is on (B,)."""
 
     R_d1: np.ndarray
     R_d2: np.ndarray
+    on: Optional[np.ndarray] = None
+    weight: Optional[np.ndarray] = None
 
 
 @dataclass(frozen=True)
@@ -129,32 +159,50 @@ class Command:
     dOmega_d: np.ndarray
     e_R: np.ndarray
     e_Omega: np.ndarray
+    on: Optional[np.ndarray] = None
 
 
 def _dot(a, b):
     return np.sum(a * b, axis=-1)
 
 
+def tracking_errors(x: State, ref: RefSample):
+    """e_q = p - p_d, e_v = p' - p_d'."""
+    return x.p - ref.p, x.pdot - ref.v
+
+
 def feedforward_pd(x: State, ref: RefSample, gains: Gains):
-    """u_f = p_d'' - k_q e_q - k_v e_v with e_q = p - p_d, e_v = p' - p_d' (eq. old-control-rewrite)."""
-    e_q = x.p - ref.p
-    e_v = x.pdot - ref.v
+    """u_f = p_d'' - k_q e_q - k_v e_v (eq. old-control-rewrite), with e_q and e_v."""
+    e_q, e_v = tracking_errors(x, ref)
     return ref.a - gains.kq[:, None] * e_q - gains.kv[:, None] * e_v, e_q, e_v
 
 
-def translational_command(law: Law, field: Optional[SmoothField], x: State, ref: RefSample, gains: Gains):
+def translational_command(law: Law, field: Optional[SmoothField], x: State, ref: RefSample, gains: Gains,
+                          weight: Optional[np.ndarray] = None):
     """(nu, e_q, e_v) for the law: Lee's PD, or the preconditioned law of Section V / eq.
-    preconditioned-control-rewrite."""
+    preconditioned-control-rewrite, its term scaled by ``weight`` (B,) when given (hybrid)."""
     u_f, e_q, e_v = feedforward_pd(x, ref, gains)
     if law.name == "euclidean":
         return u_f, e_q, e_v
+    lam = np.asarray(law.lam, dtype=float)
+    lam = lam[:, None] if lam.ndim else lam
     X, DX = field.with_jacobian(x.p)
-    mu, dmu = law.lam * X, law.lam * DX
+    mu, dmu = lam * X, lam[..., None] * DX
     pdot = x.pdot
     if law.form == "section5":
-        return u_f - difference_tensor(mu, dmu, pdot, e_v, form=law.tensor), e_q, e_v
-    T_d = difference_tensor(law.lam * ref.X_d, law.lam * ref.DX_d, ref.v, ref.v, form=law.tensor)
-    return u_f + T_d - difference_tensor(mu, dmu, pdot, pdot, form=law.tensor), e_q, e_v
+        term = -difference_tensor(mu, dmu, pdot, e_v, form=law.tensor)
+    else:
+        T_d = difference_tensor(lam * ref.X_d, lam[..., None] * ref.DX_d, ref.v, ref.v, form=law.tensor)
+        term = T_d - difference_tensor(mu, dmu, pdot, pdot, form=law.tensor)
+    return u_f + (term if weight is None else weight[:, None] * term), e_q, e_v
+
+
+def hybrid_mode(ctrl: "Controller", x: State, ref: RefSample, memory: "Memory"):
+    """(on, weight) of the hybrid law at this sample; it starts Euclidean (off)."""
+    switch = ctrl.law.switch
+    B = len(x.p)
+    on = switch.update(np.zeros(B, dtype=bool) if memory.on is None else memory.on, *tracking_errors(x, ref))
+    return on, switch.fade(np.zeros(B) if memory.weight is None else memory.weight, on, ctrl.period)
 
 
 def _unit(w, dw=None, ddw=None):
@@ -253,7 +301,10 @@ def torque_input(body: Body, M: np.ndarray, sat: Saturation) -> np.ndarray:
 
 def control(ctrl: Controller, x: State, ref: RefSample, gains: Gains, memory: Memory):
     """One sample of the controller: (Command, the memory for the next sample)."""
-    nu, e_q, e_v = translational_command(ctrl.law, ctrl.field, x, ref, gains)
+    on = weight = None
+    if ctrl.law.name == "hybrid":
+        on, weight = hybrid_mode(ctrl, x, ref, memory)
+    nu, e_q, e_v = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight)
     f, f_active = thrust(nu, x.R, ctrl.saturation)
     if ctrl.omega_d == "analytic":
         dnu, ddnu = analytic_rates(x, ref, gains, nu, f, f_active)
@@ -266,21 +317,23 @@ def control(ctrl: Controller, x: State, ref: RefSample, gains: Gains, memory: Me
         Omega_d, dOmega_d = finite_difference_rates(R_d, memory, ctrl.period)
     M, e_R, e_Omega = attitude_moment(ctrl.body, x, R_d, Omega_d, dOmega_d, gains)
     tau = torque_input(ctrl.body, M, ctrl.saturation)
-    command = Command(Input(f, tau), nu, e_q, e_v, R_d, Omega_d, dOmega_d, e_R, e_Omega)
-    return command, Memory(R_d, memory.R_d1)
+    command = Command(Input(f, tau), nu, e_q, e_v, R_d, Omega_d, dOmega_d, e_R, e_Omega, on)
+    return command, Memory(R_d, memory.R_d1, on, weight)
 
 
 def initial_memory(ctrl: Controller, x: State, ref: RefSample, gains: Gains) -> Memory:
     """R_d at t = -T, -2T as if the run had gone on before t = 0 under the input of t = 0:
     p(-s) = p - s p' + s^2/2 a and p'(-s) = p' - s a with a = f R e3 (the model), the
-    reference along its Taylor polynomial. No start-up spike, and exact at zero error."""
-    nu0 = translational_command(ctrl.law, ctrl.field, x, ref, gains)[0]
+    reference along its Taylor polynomial. No start-up spike, and exact at zero error.
+    The hybrid law's past uses the weight it takes at t = 0."""
+    weight = hybrid_mode(ctrl, x, ref, Memory(x.R, x.R))[1] if ctrl.law.name == "hybrid" else None
+    nu0 = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight)[0]
     acc = thrust(nu0, x.R, ctrl.saturation)[0][:, None] * x.R[..., :, 2]
     past = []
     for j in (1, 2):
         s = j * ctrl.period
         pdot = x.pdot - s * acc
         xj = State(x.R, x.p - s * x.pdot + 0.5 * s * s * acc, np.einsum("bji,bj->bi", x.R, pdot), x.Omega)
-        nu = translational_command(ctrl.law, ctrl.field, xj, ref.shifted(-s, ctrl.field), gains)[0]
+        nu = translational_command(ctrl.law, ctrl.field, xj, ref.shifted(-s, ctrl.field), gains, weight)[0]
         past.append(desired_attitude(nu, x.R)[0])
     return Memory(*past)

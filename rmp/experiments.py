@@ -22,12 +22,16 @@ from rmp.errors import UserError
 from rmp.io import write_csv, write_text
 from rmp.settings import (
     build_controller,
+    build_field,
     build_gains,
     build_initial_state,
     build_maze,
     build_reference,
     build_sim,
     reference_name,
+    choice,
+    flag,
+    number,
     reference_options,
 )
 from rmp.simulate import Result, simulate
@@ -95,8 +99,9 @@ def closed_loop_from_container(container: dict, gains: Optional[list] = None) ->
 
 
 def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time: float = 0.0,
-                      record: Optional[bool] = None) -> Result:
-    """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains).
+                      record: Optional[bool] = None, lam: Optional[np.ndarray] = None) -> Result:
+    """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains)
+    and, when given, one lambda per run.
 
     Time series are kept when ``record`` (default: only for cfg.gains, a batch of one).
     """
@@ -106,6 +111,11 @@ def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time:
     batch = build_gains(cfg) if gains is None else Gains.of(*np.asarray(gains, dtype=float).T)
     if gains is not None and (np.asarray(gains) < 0).any():
         raise UserError("gains must be >= 0")
+    if lam is not None:
+        lam = np.broadcast_to(np.asarray(lam, dtype=float), (len(batch),))
+        if ctrl.law.name == "euclidean" or (lam < 0).any():
+            raise UserError("controller.lam must be >= 0, for the preconditioned or hybrid law")
+        ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
     opts = replace(build_sim(cfg, curve.t_f), record=gains is None if record is None else record,
                    settle_time=settle_time)
     return simulate(ctrl, curve, maze, batch, build_initial_state(cfg, ctrl, curve, batch, maze), opts)
@@ -142,9 +152,11 @@ def simulate_stage(cfgs: Sequence[DictConfig], results: Optional[Sequence[Result
         frames[name] = frame
         summary[name] = {"gains": {k: float(cfg.gains[k]) for k in cfg.gains}} | _run_summary(result)
         rows.append({"controller": name} | {k: v for k, v in summary[name].items() if k != "gains"})
-    if len(frames) == 2:
-        (na, fa), (nb, fb) = frames.items()
-        summary["comparison"] = {na: lower_error_fractions(fa, fb), nb: lower_error_fractions(fb, fa)}
+    if "euclidean" in frames and len(frames) > 1:
+        # each law against the Euclidean one; the Euclidean against the preconditioned (or the other)
+        rival = "preconditioned" if "preconditioned" in frames else next(n for n in frames if n != "euclidean")
+        summary["comparison"] = {name: lower_error_fractions(frame, frames["euclidean" if name != "euclidean" else rival])
+                                 for name, frame in frames.items()}
     outputs[Path("summary.json")] = json.dumps(summary, indent=2) + "\n"
     outputs[Path("config.yaml")] = (
         to_yaml(cfgs[0]) if len(cfgs) == 1
@@ -168,3 +180,102 @@ def sweep_outputs(plan, table: pd.DataFrame) -> tuple[dict[Path, Output], pd.Dat
     outputs[Path("config.yaml")] = to_yaml(plan.cfg)
     shown = top[[*plan.grid.axes, "objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_final"]]
     return outputs, shown
+
+
+def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
+    """The frozen-time diagnostic (docs/studies.md) along each experiment's reference, with the
+    two laws flown for comparison when ``diagnose.simulate``; one config per experiment,
+    its controller the preconditioned law."""
+    from rmp import diagnose as dg
+
+    outputs: dict[Path, Output] = {}
+    summaries = []
+    for cfg in cfgs:
+        node, path = cfg.diagnose, "diagnose"
+        dt, tol = number(node, "dt", path, low=0), number(node, "tol", path, low=0, strict=False)
+        mode = choice(node, "gains", path, ("same", "own"))
+        fly = flag(node, "simulate", path)
+        if cfg.controller.name != "preconditioned":
+            raise UserError(f"rmp diagnose needs controller=preconditioned; got {cfg.controller.name}")
+        maze = build_maze(cfg)
+        curve = build_reference(cfg, reference_name(cfg), maze)
+        law = build_controller(cfg, maze).law
+        field = build_field(cfg, "field", maze)
+        e = cfg.experiment.name
+        euclid_cfg = _euclidean_twin(cfg, mode)
+        gains = {"euclidean": build_gains(euclid_cfg)} | {name: build_gains(cfg) for name in ("section5", "full")}
+        ref = curve.sample(curve.grid(dt))
+        X, DX, H = field.with_hessian(ref.p)
+        lam = float(law.lam)
+        cols: dict[str, np.ndarray] = {"t": ref.t, "x": ref.p[:, 0], "y": ref.p[:, 1], "z": ref.p[:, 2],
+                                       "corridor": maze.corridor_index(ref.p) + 1, "speed": np.linalg.norm(ref.v, axis=-1)}
+        abscissa = {}
+        for name in dg.DIAGNOSED_LAWS:
+            dK, dD = dg.added_stiffness_damping(name, lam * X, lam * DX, lam * H, ref.v, law.tensor)
+            g = gains[name]
+            K, D = g.kq[0] * np.eye(3) + dK, g.kv[0] * np.eye(3) + dD
+            w = dg.eigenvalues(dg.error_matrix(K, D))
+            abscissa[name] = w.real[:, 0]
+            cols |= {f"{name}_abscissa": abscissa[name]}
+            if name != "euclidean":
+                lo, hi = dg.symmetric_range(dK)
+                dlo, dhi = dg.symmetric_range(dD)
+                cols |= {f"{name}_stiffness_t": dg.tangential(dK, ref.v), f"{name}_stiffness_min": lo,
+                         f"{name}_stiffness_max": hi, f"{name}_damping_t": dg.tangential(dD, ref.v),
+                         f"{name}_damping_min": dlo, f"{name}_damping_max": dhi}
+            cols |= {f"{name}_eig{k + 1}_{part}": getattr(w[:, k], part) for k in range(6) for part in ("real", "imag")}
+        flown = law.form
+        damping, stiffness = cols[f"{flown}_damping_t"], cols[f"{flown}_stiffness_t"]
+        delta = abscissa[flown] - abscissa["euclidean"]
+        cols |= {"helps": ((damping > tol) & (stiffness > -tol)).astype(int),
+                 "hurts": ((damping < -tol) | (stiffness < -tol)).astype(int),
+                 "abscissa_change": delta, "slower": (delta > tol).astype(int), "faster": (delta < -tol).astype(int)}
+        if fly:
+            for name, run_cfg in (("euclidean", euclid_cfg), ("preconditioned", cfg)):
+                frame = closed_loop(run_cfg).frame(0)
+                cols[f"pos_err_{name}"] = np.interp(ref.t, frame["t"], frame["pos_err"])
+        table = pd.DataFrame(cols)
+        outputs[Path("data") / f"diagnose_{e}.csv"] = table
+        outputs[Path("data") / "maze_walls.csv"] = pd.DataFrame(maze.walls, columns=["x0", "y0", "x1", "y1"])
+        summaries.append(_diagnose_summary(e, flown, table, fly))
+    summary = pd.concat(summaries, ignore_index=True)
+    outputs[Path("diagnose_summary.csv")] = summary
+    outputs[Path("config.yaml")] = "---\n".join(to_yaml(c) for c in cfgs)
+    return Stage(outputs, {"frozen-time diagnostic (fractions of time)": summary})
+
+
+def _euclidean_twin(cfg: DictConfig, mode: str) -> DictConfig:
+    """``cfg`` with the Euclidean law: the same gains (``same``) or its own configured ones."""
+    from rmp.config import compose
+
+    overrides = [f"experiment={cfg.experiment.name}", "controller=euclidean"]
+    if mode == "same":
+        overrides += [f"gains.{k}={float(cfg.gains[k])!r}" for k in ("kR", "kq", "kv", "kOmega")]
+    twin = OmegaConf.to_container(compose(overrides), resolve=True)
+    container = OmegaConf.to_container(cfg, resolve=True)
+    container |= {"controller": twin["controller"], "gains": twin["gains"]}
+    return OmegaConf.create(container)
+
+
+def _diagnose_summary(experiment: str, law: str, table: pd.DataFrame, fly: bool) -> pd.DataFrame:
+    """Per corridor: the share of time the preconditioner helps or hurts (adds or removes damping
+    and stiffness along the motion, as the Remark's conditions), makes the slowest mode slower or
+    faster, and (when flown) how that lines up with the simulations."""
+    rows = []
+    groups = [("all", np.ones(len(table), bool))] + [(str(c), (table["corridor"] == c).to_numpy()) for c in sorted(table["corridor"].unique())]
+    for label, mask in groups:
+        part = table[mask]
+        row = {"experiment": experiment, "law": law, "corridor": label, "share_of_time": mask.mean(),
+               "helps": part["helps"].mean(), "hurts": part["hurts"].mean(),
+               "slower": part["slower"].mean(), "faster": part["faster"].mean()}
+        if fly:
+            lower = (part["pos_err_preconditioned"] < part["pos_err_euclidean"]).to_numpy()
+            ratio = np.log(table["pos_err_preconditioned"].to_numpy() / table["pos_err_euclidean"].to_numpy())
+            gaining = (np.gradient(ratio, table["t"].to_numpy()) < 0)[mask]
+            helps, hurts = part["helps"].to_numpy() == 1, part["hurts"].to_numpy() == 1
+            share = lambda event, given: float(event[given].mean()) if given.any() else np.nan  # noqa: E731
+            row |= {"precond_lower_error": lower.mean(), "precond_gaining": gaining.mean(),
+                    "gaining_where_helps": share(gaining, helps), "gaining_where_hurts": share(gaining, hurts),
+                    "lower_where_helps": share(lower, helps), "lower_where_hurts": share(lower, hurts)}
+        rows.append(row)
+    return pd.DataFrame(rows)

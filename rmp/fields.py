@@ -45,6 +45,23 @@ class SmoothField:
         J[..., list(self.depends_on)] = np.moveaxis(out.imag / _COMPLEX_STEP, 0, -1)
         return out[0].real, J
 
+    def with_hessian(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(X, DX, D2X) with D2X[..., i, j, k] = d^2 X_i / dx_j dx_k: first-order jets along
+        each e_j evaluated at the complex-stepped points p + i h e_k (both exact)."""
+        p = np.asarray(p, dtype=float)
+        X, DX = self.with_jacobian(p)
+        dep = list(self.depends_on)
+        H = np.zeros(p.shape + (3, 3))
+        directions = np.eye(3)[dep].reshape((len(dep),) + (1,) * (p.ndim - 1) + (3,))
+        for k in dep:
+            probe = np.broadcast_to(p + 1j * _COMPLEX_STEP * np.eye(3)[k], directions.shape[:1] + p.shape)
+            jets = [Jet(np.stack([probe[..., i], np.broadcast_to(directions[..., i], probe.shape[:-1])]))
+                    for i in range(3)]
+            slopes = [_coefficients(c, 2)[1] for c in self.components(*jets)]
+            out = np.stack(np.broadcast_arrays(*slopes), -1)  # (j, ..., i)
+            H[..., dep, k] = np.moveaxis(out.imag / _COMPLEX_STEP, 0, -1)
+        return X, DX, H
+
     def flow_derivatives(self, p: np.ndarray, order: int = 4) -> np.ndarray:
         """d^k/dt^k of the integral curve through p at t = 0, k = 0..order: shape (order+1, ..., 3).
 

@@ -69,6 +69,14 @@ def F_lambda(X: np.ndarray, dX: np.ndarray, lam: float) -> np.ndarray:
     return lam**2 * X * dX / (1.0 + lam**2 * X**2)
 
 
+def F_lambda_prime(X: np.ndarray, dX: np.ndarray, ddX: np.ndarray, lam: float) -> np.ndarray:
+    """F_lambda' = lam^2 ((X'^2 + X X'') (1 + lam^2 X^2) - 2 lam^2 X^2 X'^2) / (1 + lam^2 X^2)^2,
+    the derivative of F_lambda (Remark rm:preconditioner-gains-linearization)."""
+    X, dX, ddX = np.asarray(X), np.asarray(dX), np.asarray(ddX)
+    q = 1.0 + lam**2 * X**2
+    return lam**2 * ((dX**2 + X * ddX) * q - 2 * lam**2 * X**2 * dX**2) / q**2
+
+
 def difference_tensor(
     mu: np.ndarray, dmu: np.ndarray, x: np.ndarray, y: np.ndarray, form: Form = "exact"
 ) -> np.ndarray:

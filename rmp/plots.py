@@ -16,8 +16,9 @@ import pandas as pd  # noqa: E402
 
 from rmp.errors import UserError  # noqa: E402
 
-COLORS = {"euclidean": "red", "preconditioned": "blue"}
-LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond."}
+COLORS = {"euclidean": "red", "preconditioned": "blue", "hybrid": "green"}
+LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond.", "hybrid": "Hybrid"}
+REQUIRED = ("euclidean", "preconditioned")   # hybrid: drawn when its CSVs are there
 REFERENCE_CSV = {"exact": "trajectory.csv", "inexact": "inexact_trajectory.csv"}
 START, END = (0.5, -1.8), (-0.75, 1.25)
 PANELS = (("pos_err", r"Position error $\|p-p_d\|$"), ("vel_err", r"Velocity error $\|Rv-v_d\|$"),
@@ -67,7 +68,7 @@ def load_experiment(data: Path, stem: str) -> ExperimentData:
     experiment = stem.split("_")[0]
     runs = {c: (read_table(data / f"{stem}_{c}_trajectory.csv", ("t", "q_x", "q_y")),
                 read_table(data / f"{stem}_{c}_errors_control.csv", ("t",) + tuple(k for k, _ in PANELS)))
-            for c in COLORS}
+            for c in COLORS if c in REQUIRED or (data / f"{stem}_{c}_trajectory.csv").is_file()}
     return ExperimentData(stem, read_table(data / REFERENCE_CSV[experiment], ("q_ref_x", "q_ref_y")), runs,
                           read_table(data / "vector_field.csv", ("x", "y", "u", "v")),
                           read_table(data / "maze_walls.csv", ("x0", "y0", "x1", "y1")))
@@ -130,6 +131,34 @@ def sweep_figure(table: pd.DataFrame, name: str) -> plt.Figure:
     return fig
 
 
+EXPERIMENT_STYLE = {"exact": ("black", "o", "integral curve of X"), "inexact": ("purple", "s", "other curve")}
+
+
+def lambda_figure(curve: pd.DataFrame, joint_best: pd.DataFrame | None) -> plt.Figure:
+    """Tracking error and control effort against lambda: at fixed gains and, if run, at the
+    best gains of the joint sweep (lambda = 0 is the Euclidean law)."""
+    rows = [("fixed", curve)] + ([("joint", joint_best)] if joint_best is not None else [])
+    fig, axes = plt.subplots(len(rows), 2, figsize=(10, 3.8 * len(rows)), constrained_layout=True, squeeze=False)
+    for (kind, table), row in zip(rows, axes):
+        for e, part in table.groupby("experiment", sort=False):
+            color, marker, label = EXPERIMENT_STYLE.get(e, ("gray", "x", e))
+            part = part.sort_values("lam")
+            for ax, column in zip(row, ("pos_rms", "effort_l2")):
+                ax.plot(part["lam"], pd.to_numeric(part[column], errors="coerce"), marker=marker, color=color, label=label)
+                if kind == "fixed" and "success" in part.columns:
+                    failed = part[~part["success"].astype(bool)]
+                    ax.plot(failed["lam"], failed[column], "x", color="red", ms=8)
+        what = "at the configured gains (x: fails the success test)" if kind == "fixed" else "at the best gains of the joint sweep"
+        row[0].set_ylabel(r"RMS position error $\|e_q\|$ [m]")
+        row[1].set_ylabel(r"$\|u\|^2_{L^2}$")
+        for ax in row:
+            ax.set_xlabel(r"$\lambda$")
+            ax.set_title(what, fontsize=9)
+            ax.legend(fontsize=8)
+    fig.suptitle(r"The $\lambda$ study: $\mu = \lambda X$")
+    return fig
+
+
 def save(fig: plt.Figure, stem: Path) -> list[Path]:
     """Write ``stem``.png (150 dpi) and ``stem``.pdf, atomically."""
     from rmp.io import write_bytes
@@ -149,8 +178,10 @@ def plot_folder(folder: Path) -> list[Path]:
     data = folder / "data"
     stems = experiment_stems(data)
     sweeps = sorted(list(folder.glob("sweep_*.csv")) + list((folder / "sweeps").glob("*/sweep_*.csv")))
-    if not stems and not sweeps:
-        raise UserError(f"{data} has no run CSVs (*_euclidean_trajectory.csv) and {folder} no sweep_*.csv")
+    studies = [f for f in STUDY_FIGURES if (folder / f).is_file()]
+    if not stems and not sweeps and not studies:
+        raise UserError(f"{data} has no run CSVs (*_euclidean_trajectory.csv) and {folder} no sweep_*.csv "
+                        f"or {', '.join(STUDY_FIGURES)}")
     loaded = [load_experiment(data, stem) for stem in stems]
     tables = [(p.stem, read_table(p, ("objective", "index"))) for p in sweeps]
     written = []
@@ -160,4 +191,72 @@ def plot_folder(folder: Path) -> list[Path]:
         if "success" not in table.columns:
             raise UserError(f"{folder / name}.csv has no column 'success'")
         written += save(sweep_figure(table, name), folder / "figures" / name)
+    for name in studies:
+        for stem, fig in STUDY_FIGURES[name](folder):
+            written += save(fig, folder / "figures" / stem)
     return written
+
+
+def _lambda_from(folder: Path) -> plt.Figure:
+    joint = folder / "lambda_joint_best.csv"
+    return lambda_figure(read_table(folder / "lambda_study.csv", ("lam", "pos_rms", "effort_l2")),
+                         pd.read_csv(joint) if joint.is_file() else None)
+
+
+def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment: str, law: str) -> plt.Figure:
+    """The diagnostic of the preconditioned law's form ``law`` over the maze (damping added along
+    the motion) and over time: spectral abscissae, added damping and stiffness, tracking errors."""
+    fig = plt.figure(figsize=(12, 8.5), constrained_layout=True)
+    grid = fig.add_gridspec(3, 2, width_ratios=(1, 1.6))
+    ax = fig.add_subplot(grid[:, 0])
+    if walls is not None:
+        for w in walls.itertuples():
+            ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
+    column = f"{law}_damping_t"
+    limit = max(float(np.abs(table[column]).max()), 1e-6)
+    dots = ax.scatter(table["x"], table["y"], c=table[column], cmap="coolwarm_r", vmin=-limit, vmax=limit, s=6)
+    fig.colorbar(dots, ax=ax, label="damping added along the motion [1/s] (blue: adds)", shrink=0.6)
+    ax.set_aspect("equal")
+    ax.set_title("(a) over the maze")
+    t = table["t"]
+    a1 = fig.add_subplot(grid[0, 1])
+    for name, color in (("euclidean", "red"), ("section5", "blue"), ("full", "tab:cyan")):
+        a1.plot(t, table[f"{name}_abscissa"], color=color, lw=1.2, label=name)
+    a1.set_ylabel("max Re(eig A) [1/s]")
+    a1.set_title("(b) spectral abscissa of the 6x6 error matrix")
+    a1.legend(fontsize=8)
+    a2 = fig.add_subplot(grid[1, 1], sharex=a1)
+    for column, color, label in (("section5_damping_t", "blue", "damping, section5"),
+                                 ("full_damping_t", "tab:cyan", "damping, full"),
+                                 ("full_stiffness_t", "purple", "stiffness, full")):
+        a2.plot(t, table[column], color=color, lw=1.2, label=label)
+    a2.axhline(0, color="gray", lw=0.8)
+    a2.set_title("(c) added along the motion, t' dK t and t' dD t")
+    a2.legend(fontsize=8)
+    a3 = fig.add_subplot(grid[2, 1], sharex=a1)
+    if "pos_err_euclidean" in table.columns:
+        for name, color in (("euclidean", "red"), ("preconditioned", "blue")):
+            a3.plot(t, table[f"pos_err_{name}"], color=color, lw=1.2, label=name)
+        a3.set_yscale("log")
+        a3.legend(fontsize=8)
+    top = a3.get_ylim()[1] if a3.lines else 1
+    a3.fill_between(t, 0, top, where=table["helps"] == 1, color="blue", alpha=0.08, step="mid", label="helps")
+    a3.set_title("(d) simulated position error; shaded: the preconditioner helps", fontsize=10)
+    a3.set_xlabel("t [s]")
+    fig.suptitle(f"Frozen-time diagnostic, {experiment} experiment")
+    return fig
+
+
+def _diagnose_from(folder: Path) -> list[tuple[str, plt.Figure]]:
+    walls = folder / "data" / "maze_walls.csv"
+    summary = read_table(folder / "diagnose_summary.csv", ("share_of_time",))
+    figures = []
+    for experiment, law in summary.groupby("experiment", sort=False)["law"].first().items():
+        table = read_table(folder / "data" / f"diagnose_{experiment}.csv", ("t", "x", "y", "helps", f"{law}_damping_t"))
+        figures.append((f"diagnose_{experiment}",
+                        diagnose_figure(table, pd.read_csv(walls) if walls.is_file() else None, experiment, law)))
+    return figures
+
+
+STUDY_FIGURES = {"lambda_study.csv": lambda folder: [("lambda_study", _lambda_from(folder))],
+                 "diagnose_summary.csv": _diagnose_from}

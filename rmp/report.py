@@ -88,9 +88,9 @@ def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict) -> s
     for (e, c), table in tables.items():
         cfg = next(f for f in finals[e] if f.controller.name == c)
         rows.append({"experiment": e, "controller": c, "successful": f"{int(table['success'].sum())} / {len(table)}",
-                     "selected (kR, kq, kv, kΩ)": str(_gains(cfg)), "paper": str(PAPER_GAINS[(e, c)])})
+                     "selected (kR, kq, kv, kΩ)": str(_gains(cfg)), "paper": str(PAPER_GAINS.get((e, c), "none"))})
     lines += [_md(pd.DataFrame(rows)), ""]
-    differ = [r for r in rows if r["selected (kR, kq, kv, kΩ)"] != r["paper"]]
+    differ = [r for r in rows if (r["experiment"], r["controller"]) in PAPER_GAINS and r["selected (kR, kq, kv, kΩ)"] != r["paper"]]
     if differ:
         lines += [f"The selection differs from the paper's in {len(differ)} of 4 sweeps. The paper does not state",
                   "its success test, field parameters or initial state, all of which move the selection",
@@ -107,13 +107,17 @@ def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict) -> s
                       f"- Preconditioned law with the lower position error: **{_pct(frac['pos_err_lower_fraction'])}** "
                       f"of the time (paper: {PAPER_FRACTION[e]}).",
                       f"- Lower velocity error: **{_pct(frac['vel_err_lower_fraction'])}** of the time"
-                      f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.", "",
-                      "By corridor (where the preconditioned body is):", "", _md(corridor_fractions(folder, stem)), ""]
+                      f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.", ""]
+            if "hybrid" in s["comparison"]:
+                lines += [f"- Hybrid law (docs/studies.md) with a lower position error than the Euclidean law: "
+                          f"{_pct(s['comparison']['hybrid']['pos_err_lower_fraction'])} of the time; preconditioner on "
+                          f"{_pct(s['hybrid']['precond_fraction'])} of the time, {int(s['hybrid']['switches'])} switch(es).", ""]
+            lines += ["By corridor (where the preconditioned body is):", "", _md(corridor_fractions(folder, stem)), ""]
             effort = pd.DataFrame([{"controller": c, "gains": str(tuple(s[c]["gains"].values())), "status": s[c]["status"],
                                     "RMS position error [m]": s[c]["pos_rms"], "final position error [m]": s[c]["pos_final"],
                                     "RMS velocity error [m/s]": s[c]["vel_rms"], "‖u‖²_L2": s[c]["u2_l2"],
                                     "max ‖u‖²": s[c]["u2_peak"], "‖τ‖²_L2": s[c]["tau2_l2"]}
-                                   for c in ("euclidean", "preconditioned")])
+                                   for c in s if c != "comparison"])
             lines += ["Control effort and errors (‖u‖² = f² + ‖τ‖²):", "", _md(effort), ""]
     lines += ["## Sweeps", ""]
     for (e, c) in tables:

@@ -57,11 +57,13 @@ def _stage(timings: Timings, name: str, say: Callable[[str], None]) -> Iterator[
 
 
 def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None,
-        tick: Optional[Callable[[int, int], None]] = None) -> Timings:
-    """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs."""
+        tick: Optional[Callable[[int, int], None]] = None, hybrid: bool = False) -> Timings:
+    """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs;
+    ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown."""
     out = Path(out)
     timings = Timings()
-    base = {e: {c: compose([f"experiment={e}", f"controller={c}"]) for c in CONTROLLERS} for e in EXPERIMENTS}
+    laws = CONTROLLERS + (("hybrid",) if hybrid else ())
+    base = {e: {c: compose([f"experiment={e}", f"controller={c}"]) for c in laws} for e in EXPERIMENTS}
     plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
     total = sum(len(p.grid) for p in plans.values())
     with _stage(timings, "erratum evidence", say):
@@ -81,7 +83,7 @@ def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None
                 done += len(sweep.grid)
         with _stage(timings, "runs with the selected and the paper's gains", say):
             finals = {e: [_with_best(base[e][c], out / "sweeps" / f"{e}_{c}" / f"best_{e}_{c}.yaml")
-                          for c in CONTROLLERS] for e in EXPERIMENTS}
+                          for c in laws] for e in EXPERIMENTS}
             # one batch of two per experiment and law: the selected gains and the paper's
             jobs = [(OmegaConf.to_container(cfg), [_gain_row(cfg), _gain_row(base[e][cfg.controller.name])])
                     for e in EXPERIMENTS for cfg in finals[e]]
@@ -90,8 +92,8 @@ def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None
             references = reference_stage(base[EXPERIMENTS[0]][CONTROLLERS[0]])
             summaries = {}
             for k, e in enumerate(EXPERIMENTS):
-                pair = batches[2 * k: 2 * k + 2]
-                for folder, cfgs, which in ((out, finals[e], 0), (out / "paper_gains", [base[e][c] for c in CONTROLLERS], 1)):
+                pair = batches[len(laws) * k: len(laws) * (k + 1)]
+                for folder, cfgs, which in ((out, finals[e], 0), (out / "paper_gains", [base[e][c] for c in laws], 1)):
                     stage = simulate_stage(cfgs, [b.take(which) for b in pair], references)
                     outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
                     outputs[Path(f"summary_{e}.json")] = stage.outputs[Path("summary.json")]

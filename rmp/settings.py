@@ -7,7 +7,7 @@ from typing import Any, Iterable
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from rmp.control import CONTROLLERS, LAWS, OMEGA_D, Controller, Gains, Law, Saturation
+from rmp.control import LAW_NAMES, LAWS, OMEGA_D, Controller, Gains, Law, Saturation, Switch
 from rmp.dynamics import TORQUE_INPUTS, Body, State
 from rmp.errors import UserError
 from rmp.fields import MazeField, SmoothField
@@ -42,6 +42,14 @@ def choice(node: DictConfig, key: str, path: str, allowed: Iterable[str]) -> str
     value = node.get(key)
     if value not in allowed:
         raise UserError(f"{path}.{key} must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
+def flag(node: DictConfig, key: str, path: str) -> bool:
+    """node[key] if it is true or false, else a UserError."""
+    value = node.get(key)
+    if not isinstance(value, bool):
+        raise UserError(f"{path}.{key} must be one of true, false; got {value!r}")
     return value
 
 
@@ -141,16 +149,16 @@ def reference_options(cfg: DictConfig) -> dict[str, float]:
 def build_controller(cfg: DictConfig, maze: Maze) -> Controller:
     """The controller of ``cfg.controller`` with ``body``, ``saturation`` and ``sim.control_rate``."""
     node, path = cfg.controller, "controller"
-    name = choice(node, "name", path, CONTROLLERS)
+    name = choice(node, "name", path, LAW_NAMES)
     omega_d = choice(node, "omega_d", path, OMEGA_D)
     if name == "euclidean":
         law = Law("euclidean")
     else:
         if omega_d == "analytic":
-            raise UserError("controller.omega_d must be finite_difference for the preconditioned law "
+            raise UserError(f"controller.omega_d must be finite_difference for the {name} law "
                             "(the analytic chain is derived for the Euclidean law only)")
-        law = Law("preconditioned", choice(node, "law", path, LAWS),
-                  number(node, "lam", path, low=0, strict=False), choice(node, "tensor", path, FORMS))
+        law = Law(name, choice(node, "law", path, LAWS), number(node, "lam", path, low=0, strict=False),
+                  choice(node, "tensor", path, FORMS), build_switch(cfg) if name == "hybrid" else None)
     body_node = cfg.body
     inertia = array(body_node, "inertia", "body", (3,))
     if (inertia <= 0).any():
@@ -160,8 +168,21 @@ def build_controller(cfg: DictConfig, maze: Maze) -> Controller:
     f_max = number(s, "f_max", "saturation", low=0)
     sat = Saturation(number(s, "f_min", "saturation", high=f_max), f_max, number(s, "tau_max", "saturation", low=0))
     rate = number(cfg.sim, "control_rate", "sim", low=0)
-    field = build_field(cfg, "field", maze) if name == "preconditioned" else None
+    field = build_field(cfg, "field", maze) if name != "euclidean" else None
     return Controller(law, field, body, sat, 1.0 / rate, omega_d)
+
+
+def build_switch(cfg: DictConfig) -> Switch:
+    """The hybrid law's thresholds ``controller.switch``: 0 <= q_on < q_off, 0 <= v_on < v_off; ramp >= 0."""
+    node, path = cfg.controller.get("switch"), "controller.switch"
+    if not isinstance(node, DictConfig):
+        raise UserError(f"{path} must map q_on, q_off, v_on, v_off, ramp to numbers")
+    values = {k: number(node, k, path, low=0, strict=False) for k in ("q_on", "q_off", "v_on", "v_off", "ramp")}
+    for x in ("q", "v"):
+        if not values[f"{x}_on"] < values[f"{x}_off"]:
+            raise UserError(f"{path}.{x}_on must be < {path}.{x}_off (the hysteresis band); "
+                            f"got {values[f'{x}_on']:g} and {values[f'{x}_off']:g}")
+    return Switch(**values)
 
 
 def build_gains(cfg: DictConfig) -> Gains:

@@ -7,7 +7,7 @@ samples, the oracle. Both hold the controller's input constant over a control pe
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field as dataclass_field
+from dataclasses import dataclass, field as dataclass_field, replace
 from typing import Literal, Optional
 
 import numpy as np
@@ -53,6 +53,7 @@ class Series:
     e_v: np.ndarray
     f: np.ndarray
     tau: np.ndarray
+    on: Optional[np.ndarray] = None   # the hybrid law's mode (B, N+1)
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,8 @@ class Result:
     def take(self, i: int) -> "Result":
         """Run i alone, as a batch of one."""
         k = slice(i, i + 1)
-        series = None if self.series is None else Series(*(getattr(self.series, f)[k] for f in Series.__dataclass_fields__))
+        series = None if self.series is None else Series(
+            *(None if getattr(self.series, f) is None else getattr(self.series, f)[k] for f in Series.__dataclass_fields__))
         return Result(self.t, self.gains.take([i]), self.status[k], self.message[k], self.stop[k],
                       {name: v[k] for name, v in self.metrics.items()}, series)
 
@@ -96,6 +98,8 @@ class Result:
         cols |= {f"omega_{c}": s.Omega[i, :n, k] for k, c in enumerate(xyz)}
         cols |= {f"tau_{c}": s.tau[i, :n, k] for k, c in enumerate(xyz)}
         cols |= {f"r{a + 1}{b + 1}": s.R[i, :n, a, b] for a in range(3) for b in range(3)}
+        if s.on is not None:
+            cols["precond_on"] = s.on[i, :n].astype(int)
         return pd.DataFrame(cols)
 
     def summary(self) -> pd.DataFrame:
@@ -167,6 +171,7 @@ class _Recorder:
         self.pos_final, self.vel_final = np.zeros(B), np.zeros(B)
         self.count = np.zeros(B)
         self.clearance = np.full(B, np.inf)
+        self.on, self.switches, self.on_count = None, np.zeros(B), np.zeros(B)
 
     def add(self, k: int, active: np.ndarray, x: State, cmd: Command, clearance: np.ndarray, last: bool) -> None:
         a = active
@@ -191,11 +196,20 @@ class _Recorder:
         self.vel_final = np.where(a, vel, self.vel_final)
         self.count += a
         self.clearance = np.where(a, np.minimum(self.clearance, clearance), self.clearance)
+        if cmd.on is not None:
+            if self.on is not None:
+                self.switches += a & (cmd.on != self.on)
+            self.on = cmd.on
+            self.on_count += a & cmd.on
         if self.record:
             s = self.series
             for name, value in (("p", x.p), ("pdot", x.pdot), ("R", x.R), ("Omega", x.Omega),
                                 ("e_q", cmd.e_q), ("e_v", cmd.e_v), ("f", cmd.input.f), ("tau", cmd.input.tau)):
                 getattr(s, name)[:, k] = value
+            if cmd.on is not None:
+                if s.on is None:
+                    self.series = s = replace(s, on=np.zeros(s.f.shape, dtype=bool))
+                s.on[:, k] = cmd.on
 
     def metrics(self) -> dict[str, np.ndarray]:
         n = np.maximum(self.count, 1)
@@ -205,7 +219,7 @@ class _Recorder:
             "pos_max_settled": self.pos_settled, "att_max_settled": self.att_settled,
             "vel_rms": np.sqrt(self.vel_sq / n), "vel_max": self.vel_max, "vel_final": self.vel_final,
             "min_clearance": self.clearance,
-        }
+        } | ({} if self.on is None else {"switches": self.switches, "precond_fraction": self.on_count / n})
 
 
 def _check(x: State, before: np.ndarray, clearance: np.ndarray, maze: Maze, opts: SimOptions):

@@ -3,8 +3,9 @@
 The grid is a product of axes written in Hydra's sweep syntax ("1,5,9", "range(0,5,0.5)").
 It is cut into chunks of a fixed size, independent of the number of workers, so every run
 sees the same arithmetic whoever computes it; a chunk is one batched simulation per
-distinct non-gain setting. Chunks go to worker processes (or Dask) as plain dicts and
-come back as rows, which are checkpointed in the output folder as they arrive.
+distinct setting of the keys other than the gains and lambda. Chunks go to worker
+processes (or Dask) as plain dicts and come back as rows, which are checkpointed in the
+output folder as they arrive.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from rmp.errors import UserError
 
 GAIN_AXES = ("gains.kR", "gains.kq", "gains.kv", "gains.kOmega")
+LAMBDA_AXIS = "controller.lam"   # batched like the gains: one simulation for many lambdas
 EFFORTS = ("thrust_and_torque", "torque")
 EXECUTORS = ("local", "dask")
 REFERENCE_SECTIONS = ("field", "alt_field", "reference", "maze", "experiment")
@@ -150,7 +152,7 @@ def run_chunk(task: dict) -> list[dict]:
     axes = task["axes"]
     test = SuccessTest(**task["success"])
     rows: dict[int, dict] = {}
-    other = [a for a in axes if a not in GAIN_AXES]
+    other = [a for a in axes if a not in GAIN_AXES + (LAMBDA_AXIS,)]
     groups: dict[tuple, list[tuple[int, tuple]]] = {}
     for index, point in zip(task["indices"], task["points"]):
         values = dict(zip(axes, point))
@@ -160,8 +162,9 @@ def run_chunk(task: dict) -> list[dict]:
         for key, value in zip(other, setting):
             OmegaConf.update(run_cfg, key, value, merge=False)
         gains = np.array([[values.get(a, OmegaConf.select(run_cfg, a)) for a in GAIN_AXES] for _, values in members])
+        lam = np.array([values[LAMBDA_AXIS] for _, values in members]) if LAMBDA_AXIS in axes else None
         try:
-            result = closed_loop_batch(run_cfg, gains, settle_time=test.settle_time)
+            result = closed_loop_batch(run_cfg, gains, settle_time=test.settle_time, lam=lam)
         except UserError as exc:  # this grid point's config cannot run: no metrics, infinitely bad
             bad = dict.fromkeys(METRIC_COLUMNS, np.inf) | {"min_clearance": -np.inf, "stop_time": 0.0}
             for index, values in members:

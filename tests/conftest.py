@@ -53,3 +53,14 @@ def assert_refused(args, fragment, out):
     assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def run_rmp(args):
+    """Run ``rmp ARGS`` in this process; it must succeed. Returns its output."""
+    from typer.testing import CliRunner
+
+    from rmp.cli import app
+
+    result = CliRunner().invoke(app, args, catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    return result.output

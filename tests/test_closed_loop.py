@@ -22,7 +22,7 @@ ON_REFERENCE = ["experiment.initial.offset=[0,0,0]", "experiment.initial.attitud
                 "experiment.initial.velocity=reference", "experiment.initial.rates=desired",
                 "saturation.f_min=-1e9", "saturation.f_max=1e9", "saturation.tau_max=1e9"]
 LAWS = [["controller=euclidean"], ["controller=euclidean", "controller.omega_d=analytic"],
-        ["controller=preconditioned"], ["controller=preconditioned", "controller.law=full"]]
+        ["controller=preconditioned"], ["controller=preconditioned", "controller.law=full"], ["controller=hybrid"]]
 
 
 def _parts(overrides):
@@ -133,7 +133,7 @@ def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_p
 @pytest.mark.parametrize(
     "override, fragment",
     [
-        ("controller=pid", "unknown option 'pid' for 'controller'; allowed: euclidean, preconditioned"),
+        ("controller=pid", "unknown option 'pid' for 'controller'; allowed: euclidean, hybrid, preconditioned"),
         ("controller.law=other", "controller.law must be one of section5, full"),
         ("gains.kq=-1", "gains.kq must be >= 0"),
         ("saturation.f_max=0", "saturation.f_max must be > 0"),

@@ -45,6 +45,16 @@ def test_jacobian_matches_finite_differences(X, maze, rng):
         np.testing.assert_allclose(J[..., j], fd, atol=1e-9)
 
 
+def test_hessian_matches_finite_differences_of_the_jacobian_and_is_symmetric(X, maze, rng):
+    p = _points_inside(maze, rng)
+    F, J, H = X.with_hessian(p)
+    np.testing.assert_allclose(F, X(p), rtol=0, atol=1e-14)
+    for k in range(3):
+        numeric = central_difference(lambda h: X.with_jacobian(p + h[:, None] * np.eye(3)[k])[1], np.zeros(len(p)), 1e-3)
+        np.testing.assert_allclose(H[..., k], numeric, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(H, np.swapaxes(H, -1, -2), rtol=0, atol=1e-12)
+
+
 def test_flow_derivatives_match_finite_differences_of_lower_ones(X, maze, rng):
     """d^{k+1} = D(d^k) . X along the flow: check each order by differencing the one below."""
     p = _points_inside(maze, rng, 50)
