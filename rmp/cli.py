@@ -171,13 +171,25 @@ def _pool_mapper(workers: int):
     return rsweep.connect("local", workers)
 
 
-def _study_progress(quiet: bool, label: str):
-    """A progress bar whose description follows the part of the study that runs."""
-    @contextmanager
-    def bar():
-        with _progress(quiet, label) as tick:
-            yield None if tick is None else (lambda part, done, total: tick(done, total))
-    return bar()
+def _study(name: str, overrides, default_controller: str, check: Callable, run: Callable, shown: Callable,
+           out: Optional[Path], workers: int, quiet: bool) -> None:
+    """Compose one config per experiment, refuse bad input (``check``) before anything runs,
+    ``run`` the study on local workers, write its outputs and figures, print ``shown``."""
+    from rmp.experiments import write_outputs
+    from rmp.plots import plot_folder
+    from rmp.studies import study_configs
+
+    cfgs = study_configs(list(overrides or []), default_controller)
+    check(cfgs)
+    mapper = _pool_mapper(workers)
+    folder = out or new_output_dir(f"study_{name}")
+    with _progress(quiet, f"{name} study") as tick:
+        outputs = run(cfgs, folder, mapper, tick)
+    write_outputs(folder, outputs)
+    figures = plot_folder(folder)
+    if not quiet:
+        typer.echo(_table(shown(outputs)))
+        typer.echo(f"wrote {', '.join(p.name for p in outputs)} and {len(figures)} figures under {folder}")
 
 
 @study_app.command("lambda", context_settings=EXTRA)
@@ -189,22 +201,27 @@ def study_lambda(
     quiet: bool = QUIET,
 ) -> None:
     """lambda from study.lam.curve at the configured gains, and jointly with sweep.grid (study.lam.joint)."""
-    from rmp.experiments import write_outputs
-    from rmp.plots import plot_folder
-    from rmp.studies import lambda_plans, lambda_study, study_configs
+    from rmp.studies import lambda_plans, lambda_study
 
-    cfgs = study_configs(list(overrides or []), "preconditioned")
-    lambda_plans(cfgs)  # refuse bad input before the progress bar
-    mapper = _pool_mapper(workers)
-    folder = out or new_output_dir("study_lambda")
-    with _study_progress(quiet, "lambda study") as tick:
-        outputs = lambda_study(cfgs, folder, mapper, tick)
-    write_outputs(folder, outputs)
-    figures = plot_folder(folder)
-    if not quiet:
-        curve = outputs[Path("lambda_study.csv")]
-        typer.echo(_table(curve[["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]]))
-        typer.echo(f"wrote {', '.join(p.name for p in outputs)} and {len(figures)} figures under {folder}")
+    _study("lambda", overrides, "preconditioned", lambda_plans, lambda_study,
+           lambda o: o[Path("lambda_study.csv")][["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]],
+           out, workers, quiet)
+
+
+@study_app.command("robustness", context_settings=EXTRA)
+@user_errors
+def study_robustness(
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = OUT,
+    workers: int = WORKERS,
+    quiet: bool = QUIET,
+) -> None:
+    """Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise, per law."""
+    from rmp.studies import robustness_study, robustness_tasks
+
+    _study("robustness", overrides, "euclidean", robustness_tasks,
+           lambda cfgs, folder, mapper, tick: robustness_study(cfgs, mapper, tick),
+           lambda o: o[Path("robustness_summary.csv")], out, workers, quiet)
 
 
 @app.command(context_settings=EXTRA)

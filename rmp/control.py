@@ -278,12 +278,16 @@ def finite_difference_rates(R_d, memory: Memory, period: float):
     return (xi2 - 4 * xi1) / (2 * period), (xi2 - 2 * xi1) / period**2
 
 
+def attitude_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
+    """e_R = (R_d^T R - R^T R_d)^vee (Lee et al.)."""
+    return vee(np.swapaxes(R_d, -1, -2) @ R - np.swapaxes(R, -1, -2) @ R_d)
+
+
 def attitude_moment(body: Body, x: State, R_d, Omega_d, dOmega_d, gains: Gains):
     """Lee et al.'s moment: -k_R e_R - k_Omega e_Omega + Omega x J Omega
     - J (hat(Omega) R^T R_d Omega_d - R^T R_d Omega_d'); returns (M, e_R, e_Omega)."""
-    Rt = np.swapaxes(x.R, -1, -2)
-    RtRd = Rt @ R_d
-    e_R = vee(np.swapaxes(R_d, -1, -2) @ x.R - RtRd)
+    RtRd = np.swapaxes(x.R, -1, -2) @ R_d
+    e_R = attitude_error(x.R, R_d)
     W_d = np.einsum("bij,bj->bi", RtRd, Omega_d)
     e_Omega = x.Omega - W_d
     J = body.inertia

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
+from typing import Literal, Optional
 
 import numpy as np
 
@@ -22,10 +22,24 @@ TORQUE_INPUTS = ("moment", "acceleration")
 
 @dataclass(frozen=True)
 class Body:
-    """Inertia J = diag(inertia) and how the torque input enters."""
+    """Inertia J = diag(inertia) (3,) or one per run (B, 3), and how the torque input enters.
+
+    A plant the controller does not know exactly may also carry, per run, ``mass_ratio``
+    (B,), m over the model's mass (the thrust accelerates by f / ratio), and ``force``
+    (B, 3), a constant world-frame disturbance acceleration.
+    """
 
     inertia: np.ndarray
     torque_input: Literal["moment", "acceleration"] = "moment"
+    mass_ratio: Optional[np.ndarray] = None
+    force: Optional[np.ndarray] = None
+
+    def take(self, i: int) -> "Body":
+        """Run i's body, as a batch of one."""
+        def one(a, batched_ndim):
+            return a if a is None or np.ndim(a) < batched_ndim else a[i : i + 1]
+
+        return Body(one(self.inertia, 2), self.torque_input, one(self.mass_ratio, 1), one(self.force, 2))
 
     def angular_acceleration(self, Omega: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Omega' for body rates Omega (B, 3) and torque input tau (B, 3)."""
@@ -65,7 +79,10 @@ class Input:
 
 def _rates(body: Body, R, v, Omega, u: Input):
     pdot = np.einsum("bij,bj->bi", R, v)
-    vdot = -cross(Omega, v) + u.f[:, None] * E3
+    f = u.f if body.mass_ratio is None else u.f / body.mass_ratio
+    vdot = -cross(Omega, v) + f[:, None] * E3
+    if body.force is not None:
+        vdot = vdot + np.einsum("bji,bj->bi", R, body.force)
     return pdot, vdot, body.angular_acceleration(Omega, u.tau)
 
 

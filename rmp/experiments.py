@@ -34,7 +34,7 @@ from rmp.settings import (
     number,
     reference_options,
 )
-from rmp.simulate import Result, simulate
+from rmp.simulate import Perturbation, Result, simulate
 from rmp.tables import compare_references, reference_frame, reference_summary, vector_field_frame
 
 Output = Union[pd.DataFrame, str]
@@ -99,9 +99,10 @@ def closed_loop_from_container(container: dict, gains: Optional[list] = None) ->
 
 
 def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time: float = 0.0,
-                      record: Optional[bool] = None, lam: Optional[np.ndarray] = None) -> Result:
+                      record: Optional[bool] = None, lam: Optional[np.ndarray] = None,
+                      perturbation: Optional[Perturbation] = None) -> Result:
     """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains)
-    and, when given, one lambda per run.
+    and, when given, one lambda and one perturbation (start, plant, noise) per run.
 
     Time series are kept when ``record`` (default: only for cfg.gains, a batch of one).
     """
@@ -118,7 +119,10 @@ def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time:
         ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
     opts = replace(build_sim(cfg, curve.t_f), record=gains is None if record is None else record,
                    settle_time=settle_time)
-    return simulate(ctrl, curve, maze, batch, build_initial_state(cfg, ctrl, curve, batch, maze), opts)
+    if perturbation is None:
+        return simulate(ctrl, curve, maze, batch, build_initial_state(cfg, ctrl, curve, batch, maze), opts)
+    x0 = build_initial_state(cfg, ctrl, curve, batch, maze, perturbation.offset)
+    return simulate(ctrl, curve, maze, batch, x0, opts, perturbation.plant(ctrl.body), perturbation.noise)
 
 
 def _run_summary(result: Result) -> dict:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
 
@@ -75,6 +75,19 @@ class SmoothField:
             x_k = [_coefficients(c, k + 1)[k] for c in self.components(*jets)]
             coeffs[k + 1] = np.stack(np.broadcast_arrays(*x_k), -1) / (k + 1)
         return Jet(coeffs).derivatives()
+
+
+@dataclass(frozen=True)
+class CoordinateField(SmoothField):
+    """A field given as a function ``fn(x, y, z) -> (X_x, X_y, X_z)`` of the coordinates, written
+    with arithmetic and the ufuncs exp, sin, cos, tanh, sqrt, square (so complex steps and
+    jets pass through it): a user's field, e.g. from a config's ``_target_``."""
+
+    fn: Callable
+    depends_on: tuple[int, ...] = (0, 1, 2)
+
+    def components(self, x, y, z):
+        return tuple(self.fn(x, y, z))
 
 
 def _coefficients(value, n: int) -> np.ndarray:

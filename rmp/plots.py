@@ -258,5 +258,30 @@ def _diagnose_from(folder: Path) -> list[tuple[str, plt.Figure]]:
     return figures
 
 
-STUDY_FIGURES = {"lambda_study.csv": lambda folder: [("lambda_study", _lambda_from(folder))],
+def robustness_figure(table: pd.DataFrame) -> plt.Figure:
+    """Per experiment: the distribution (empirical CDF) of the RMS position error and of the
+    effort over the Monte-Carlo samples, one curve per law; failed runs end the curve early."""
+    experiments = list(dict.fromkeys(table["experiment"]))
+    fig, axes = plt.subplots(len(experiments), 2, figsize=(10, 3.6 * len(experiments)), constrained_layout=True,
+                             squeeze=False)
+    for e, row in zip(experiments, axes):
+        for c, part in table[table["experiment"] == e].groupby("controller", sort=False):
+            n = len(part)
+            for ax, column in zip(row, ("pos_rms", "u2_l2")):
+                values = np.sort(part.loc[part["status"] == "ok", column].to_numpy())
+                ax.step(values, np.arange(1, len(values) + 1) / n, where="post", color=COLORS.get(c, "gray"),
+                        label=f"{LABELS.get(c, c)} ({part['success'].mean():.0%} succeed)")
+        row[0].set_xlabel(r"RMS position error [m]")
+        row[1].set_xlabel(r"$\|u\|^2_{L^2}$")
+        for ax in row:
+            ax.set_ylabel("share of samples")
+            ax.set_title(f"{e}", fontsize=10)
+            ax.legend(fontsize=8)
+    fig.suptitle("Robustness: start offsets, mass and inertia errors, a constant force, measurement noise")
+    return fig
+
+
+STUDY_FIGURES = {"robustness.csv": lambda folder: [("robustness", robustness_figure(
+                     read_table(folder / "robustness.csv", ("pos_rms", "u2_l2"))))],
+                 "lambda_study.csv": lambda folder: [("lambda_study", _lambda_from(folder))],
                  "diagnose_summary.csv": _diagnose_from}

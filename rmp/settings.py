@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import Any, Iterable, Optional
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -10,7 +10,7 @@ from omegaconf import DictConfig, OmegaConf
 from rmp.control import LAW_NAMES, LAWS, OMEGA_D, Controller, Gains, Law, Saturation, Switch
 from rmp.dynamics import TORQUE_INPUTS, Body, State
 from rmp.errors import UserError
-from rmp.fields import MazeField, SmoothField
+from rmp.fields import CoordinateField, MazeField, SmoothField
 from rmp.geometry import FORMS
 from rmp.maze import Maze
 from rmp.simulate import ENGINES, INITIAL_OPTIONS, SimOptions, initial_state
@@ -82,8 +82,11 @@ def build_maze(cfg: DictConfig) -> Maze:
 
 
 def build_field(cfg: DictConfig, name: str, maze: Maze) -> SmoothField:
-    """The field ``cfg[name]`` (``field`` is X; ``alt_field`` the inexact reference's)."""
+    """The field ``cfg[name]`` (``field`` is X; ``alt_field`` the inexact reference's): the maze
+    field, or a user's callable named by ``_target_``."""
     node, path = cfg[name], name
+    if "_target_" in node.keys():
+        return user_field(node, path)
     choice(node, "kind", path, FIELD_KINDS)
     k = len(maze.corridors)
     order = number(node, "saturation_order", path, low=0)
@@ -108,6 +111,47 @@ def build_field(cfg: DictConfig, name: str, maze: Maze) -> SmoothField:
         blend=choice(node, "blend", path, BLENDS),
         eps=number(node, "eps", path, low=0),
     )
+
+
+def user_field(node: DictConfig, path: str) -> SmoothField:
+    """``node`` instantiated by Hydra: a SmoothField, or a function fn(x, y, z) -> 3 components
+    (``_partial_: true`` passes the other keys as its keyword arguments). Modules are looked up
+    from the working directory too. Checked once on real, complex and jet arguments."""
+    import functools
+    import os
+    import sys
+
+    from hydra.errors import InstantiationException
+    from hydra.utils import instantiate
+
+    target = node.get("_target_", None) if not OmegaConf.is_missing(node, "_target_") else None
+    if not isinstance(target, str) or not target:
+        raise UserError(f"{path}._target_ must name an importable callable, e.g. mypackage.fields.swirl; got {target!r}")
+    if os.getcwd() not in sys.path:
+        sys.path.append(os.getcwd())
+    try:
+        made = instantiate(node)
+    except InstantiationException as exc:
+        message = " ".join(str(exc).split()).split(", set env var HYDRA_FULL_ERROR")[0].split(" full_key:")[0]
+        raise UserError(f"{path}._target_ = {target}: {message}") from None
+    if isinstance(made, functools.partial) and isinstance(made.func, type):
+        made = made()
+    if not isinstance(made, SmoothField):
+        if not callable(made):
+            raise UserError(f"{path}._target_ = {target} gave {type(made).__name__}, not a SmoothField or a function")
+        made = CoordinateField(made)
+    probe = np.array([[0.1, 0.2, 0.3]])
+    try:
+        values = made(probe)
+        made.with_jacobian(probe)
+        made.flow_derivatives(probe[0], order=2)
+    except Exception as exc:  # noqa: BLE001 - the user's code: report what failed, in one line
+        raise UserError(f"{path}._target_ = {target} cannot be evaluated on floats, complex steps and jets "
+                        f"(use arithmetic and numpy's exp, sin, cos, tanh, sqrt): {type(exc).__name__}: "
+                        f"{' '.join(str(exc).split())[:200]}") from None
+    if values.shape != (1, 3):
+        raise UserError(f"{path}._target_ = {target} must return three components; got shape {values.shape[1:]}")
+    return made
 
 
 def build_reference(cfg: DictConfig, field_name: str, maze: Maze) -> IntegralCurve:
@@ -212,14 +256,17 @@ def build_sim(cfg: DictConfig, t_f: float) -> SimOptions:
     )
 
 
-def build_initial_state(cfg: DictConfig, ctrl: Controller, curve: IntegralCurve, gains: Gains, maze: Maze) -> State:
-    """q0 = p0 + experiment.initial.offset with the attitude, velocity and rates options."""
+def build_initial_state(cfg: DictConfig, ctrl: Controller, curve: IntegralCurve, gains: Gains, maze: Maze,
+                        extra: Optional[np.ndarray] = None) -> State:
+    """q0 = p0 + experiment.initial.offset (+ ``extra``, (B, 3), per run) with the attitude,
+    velocity and rates options."""
     node, path = cfg.experiment.initial, "experiment.initial"
-    offset = array(node, "offset", path, (3,))
+    offset = array(node, "offset", path, (3,)) + (0.0 if extra is None else extra)
     options = {key: choice(node, key, path, allowed) for key, allowed in INITIAL_OPTIONS.items()}
     x0 = initial_state(ctrl, curve, gains, offset, **options)
-    if not maze.inside(x0.p).all() or (maze.clearance(x0.p) <= 0).any():
-        raise UserError(f"{path}.offset puts q0 = {x0.p[0].tolist()} outside the maze")
+    outside = ~maze.inside(x0.p) | (maze.clearance(x0.p) <= 0)
+    if outside.any():
+        raise UserError(f"{path}.offset puts q0 = {x0.p[np.argmax(outside)].tolist()} outside the maze")
     return x0
 
 

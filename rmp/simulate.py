@@ -14,8 +14,9 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from rmp.control import Command, Controller, Gains, RefSample, control, initial_memory
-from rmp.dynamics import Input, State, flatten, rkmk4_step, unflatten, vector_field
+from rmp.control import Command, Controller, Gains, RefSample, attitude_error, control, initial_memory, tracking_errors
+from rmp.dynamics import Body, Input, State, flatten, rkmk4_step, unflatten, vector_field
+from rmp.lie import exp
 from rmp.maze import Maze
 from rmp.trajectory import IntegralCurve
 
@@ -39,6 +40,42 @@ class SimOptions:
     atol: float = 1e-12
     record: bool = True                     # keep the time series (else metrics only)
     settle_time: float = 0.0                # pos_max_settled: the largest error from here on
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Measurement noise: the controller sees p, p', Omega and R perturbed by independent
+    Gaussians of standard deviations ``std`` = (position [m], velocity [m/s], rates [rad/s],
+    attitude [rad], R Exp(delta)); one stream per run, from ``seeds`` (B,)."""
+
+    std: tuple[float, float, float, float]
+    seeds: np.ndarray
+
+    def draws(self, samples: int) -> np.ndarray:
+        """(B, samples, 12) scaled draws, run i's from default_rng(seeds[i]) alone."""
+        scale = np.repeat(np.asarray(self.std, dtype=float), 3)
+        return np.stack([np.random.default_rng(int(s)).standard_normal((samples, 12)) for s in self.seeds]) * scale
+
+    @staticmethod
+    def measured(x: State, d: np.ndarray) -> State:
+        """What the controller sees of x given draws d (B, 12)."""
+        R = x.R @ exp(d[:, 9:12])
+        return State(R, x.p + d[:, 0:3], np.einsum("bji,bj->bi", R, x.pdot + d[:, 3:6]), x.Omega + d[:, 6:9])
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """Per-run departures from the nominal set-up that the controller does not know."""
+
+    offset: np.ndarray          # (B, 3) added to the start q0 [m]
+    inertia_scale: np.ndarray   # (B, 3) the plant's J = J_model * scale
+    mass_ratio: np.ndarray      # (B,) m / m_model
+    force: np.ndarray           # (B, 3) constant world-frame disturbance acceleration [m/s^2]
+    noise: Optional[Noise] = None
+
+    def plant(self, model: Body) -> Body:
+        """The body that flies, for the controller's model ``model``."""
+        return Body(model.inertia * self.inertia_scale, model.torque_input, self.mass_ratio, self.force)
 
 
 @dataclass(frozen=True)
@@ -239,26 +276,28 @@ def _check(x: State, before: np.ndarray, clearance: np.ndarray, maze: Maze, opts
     return code, distance
 
 
-def _advance(ctrl: Controller, x: State, u: Input, t0: float, opts: SimOptions, active: np.ndarray) -> State:
-    h = ctrl.period / opts.substeps
+def _advance(plant: Body, period: float, x: State, u: Input, t0: float, opts: SimOptions, active: np.ndarray) -> State:
+    h = period / opts.substeps
     if opts.engine == "batched":
         for _ in range(opts.substeps):
-            x = rkmk4_step(ctrl.body, x, u, h)
+            x = rkmk4_step(plant, x, u, h)
         return x
     y = flatten(x)
     out = y.copy()
     for i in np.flatnonzero(active):
-        ui = Input(u.f[i : i + 1], u.tau[i : i + 1])
-        sol = solve_ivp(lambda _t, yi: vector_field(ctrl.body, yi, ui), (t0, t0 + ctrl.period), y[i],
+        ui, body = Input(u.f[i : i + 1], u.tau[i : i + 1]), plant.take(i)
+        sol = solve_ivp(lambda _t, yi: vector_field(body, yi, ui), (t0, t0 + period), y[i],
                         method="DOP853", rtol=opts.rtol, atol=opts.atol)
         out[i] = sol.y[:, -1]
     return unflatten(out)
 
 
 def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x0: State,
-             opts: SimOptions) -> Result:
+             opts: SimOptions, plant: Optional[Body] = None, noise: Optional[Noise] = None) -> Result:
     """Run the closed loop from x0 (B runs, one per gain set) along the reference ``curve``.
 
+    ``plant``: the body that flies (default the controller's model, ``ctrl.body``);
+    ``noise``: what the controller measures. Errors and metrics are the true ones.
     A run that diverges, leaves the maze or hits a wall stops there and is marked; the
     others go on. Runs never interact, so a batch equals its runs done one by one.
     """
@@ -270,15 +309,22 @@ def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x
     stop = np.full(B, N)
     active = np.ones(B, dtype=bool)
     x = x0
-    memory = initial_memory(ctrl, x, _ref_at(refs, 0, field_values), gains)
+    plant = plant or ctrl.body
+    draws = None if noise is None else noise.draws(N + 1)
+    seen = (lambda k, x: x) if noise is None else (lambda k, x: Noise.measured(x, draws[:, k]))
+    memory = initial_memory(ctrl, seen(0, x), _ref_at(refs, 0, field_values), gains)
     clearance = _check(x, x.p, np.full(B, np.inf), maze, opts)[1]
     with np.errstate(all="ignore"):
         for k in range(N + 1):
-            cmd, memory = control(ctrl, x, _ref_at(refs, k, field_values), gains, memory)
+            ref = _ref_at(refs, k, field_values)
+            cmd, memory = control(ctrl, seen(k, x), ref, gains, memory)
+            if noise is not None:
+                e_q, e_v = tracking_errors(x, ref)
+                cmd = replace(cmd, e_q=e_q, e_v=e_v, e_R=attitude_error(x.R, cmd.R_d))
             rec.add(k, active, x, cmd, clearance, last=k == N)
             if k == N:
                 break
-            x_next = _advance(ctrl, x, cmd.input, t[k], opts, active)
+            x_next = _advance(plant, ctrl.period, x, cmd.input, t[k], opts, active)
             code, clearance = _check(x_next, x.p, clearance, maze, opts)
             newly = active & (code != "")
             status[newly] = code[newly]

@@ -15,11 +15,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp.config import compose_sweep, to_yaml
 from rmp.errors import UserError
-from rmp.sweep import GAIN_AXES, LAMBDA_AXIS, Mapper, SweepPlan, best, plan, run as run_sweep
+from rmp.sweep import GAIN_AXES, LAMBDA_AXIS, Mapper, SweepPlan, best, plan, run as run_sweep, success_test
 
 EXPERIMENTS = ("exact", "inexact")
 LAMBDA_KEYS = ("study.lam.curve", "study.lam.joint")
-Progress = Optional[Callable[[str, int, int], None]]
+Progress = Optional[Callable[[int, int], None]]   # (runs done, runs in all)
 
 
 def _chosen(overrides: Sequence[str], group: str) -> Optional[str]:
@@ -65,9 +65,12 @@ def lambda_study(cfgs: Sequence[DictConfig], out: Path, mapper: Mapper, progress
     """Run :func:`lambda_plans` (checkpoints under ``out``/sweeps); return the tables to write."""
     parts: dict[str, list[pd.DataFrame]] = {"curve": [], "joint": []}
     best_rows = []
-    for e, kind, sweep in lambda_plans(cfgs):
+    plans = lambda_plans(cfgs)
+    total, before = sum(len(p.grid) for *_, p in plans), 0
+    for e, kind, sweep in plans:
         table = run_sweep(sweep, out / "sweeps" / f"lambda_{kind}_{e}", mapper, stale="restart",
-                          progress=None if progress is None else (lambda d, n, label=f"lambda {kind} {e}": progress(label, d, n)))
+                          progress=None if progress is None else (lambda d, n, b=before: progress(b + d, total)))
+        before += len(sweep.grid)
         cfg = sweep.cfg
         gains = {} if kind == "joint" else {a: float(OmegaConf.select(cfg, a)) for a in GAIN_AXES}
         parts[kind].append(table.assign(experiment=e, controller=cfg.controller.name, **gains))
@@ -94,3 +97,156 @@ def _tidy(table: pd.DataFrame) -> pd.DataFrame:
     table = table.rename(columns={LAMBDA_AXIS: "lam", **{a: a.split(".")[1] for a in GAIN_AXES}})
     first = ["experiment", "controller", "lam", *(a.split(".")[1] for a in GAIN_AXES)]
     return table[first + [c for c in table.columns if c not in first + ["index"]]]
+
+
+ROBUSTNESS_COLUMNS = ("pos_rms", "pos_max", "pos_final", "pos_max_settled", "att_max_settled", "vel_rms",
+                      "u2_l2", "u2_peak", "min_clearance")
+
+
+def robustness_settings(cfg: DictConfig) -> dict:
+    """``study.robustness``, validated, as a plain dict."""
+    from rmp.control import LAW_NAMES
+    from rmp.settings import number
+
+    node, path = cfg.study.robustness, "study.robustness"
+    whole = lambda key: _whole(number(node, key, path, low=0), f"{path}.{key}")  # noqa: E731
+    noise = node.get("noise")
+    if not isinstance(noise, DictConfig):
+        raise UserError(f"{path}.noise must map position, velocity, rates, attitude to numbers")
+    controllers = list(node.get("controllers") or [])
+    bad = [c for c in controllers if c not in LAW_NAMES]
+    if not controllers or bad:
+        raise UserError(f"{path}.controllers must list some of {', '.join(LAW_NAMES)}; got {controllers!r}")
+    return {
+        "samples": whole("samples"), "seed": _whole(number(node, "seed", path, low=0, strict=False), f"{path}.seed"),
+        "chunk_size": whole("chunk_size"), "controllers": controllers,
+        "offset_radius": number(node, "offset_radius", path, low=0, strict=False),
+        "mass": number(node, "mass", path, low=0, strict=False, high=0.9),
+        "inertia": number(node, "inertia", path, low=0, strict=False, high=0.9),
+        "force": number(node, "force", path, low=0, strict=False),
+        "noise": [number(noise, k, f"{path}.noise", low=0, strict=False) for k in ("position", "velocity", "rates", "attitude")],
+    }
+
+
+def _whole(value: float, name: str) -> int:
+    if value != int(value):
+        raise UserError(f"{name} must be a whole number; got {value:g}")
+    return int(value)
+
+
+def draw(settings: dict, sample: int) -> dict:
+    """Sample ``sample``'s start offset, model errors and noise seed, from its own stream
+    default_rng([seed, sample]): the same for every law and experiment, and for any chunking."""
+    rng = np.random.default_rng([settings["seed"], sample])
+    direction = rng.standard_normal(3)
+    offset = direction / np.linalg.norm(direction) * settings["offset_radius"] * rng.uniform() ** (1 / 3)
+    mass = 1.0 + settings["mass"] * rng.uniform(-1, 1)
+    inertia = 1.0 + settings["inertia"] * rng.uniform(-1, 1, 3)
+    direction = rng.standard_normal(3)
+    force = direction / np.linalg.norm(direction) * settings["force"] * rng.uniform()
+    return {"sample": sample, **{f"offset_{c}": v for c, v in zip("xyz", offset)}, "mass_ratio": mass,
+            **{f"inertia_scale_{c}": v for c, v in zip("xyz", inertia)},
+            **{f"force_{c}": v for c, v in zip("xyz", force)}, "noise_seed": int(rng.integers(2**62))}
+
+
+def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
+    """The Monte-Carlo's chunks as plain dicts: per experiment and law, ``chunk_size`` samples;
+    every config is built once here, so bad input fails before anything runs."""
+    from rmp.config import compose
+    from rmp.settings import build_controller, build_gains, build_maze, build_reference, build_sim, reference_name
+
+    from rmp.settings import array
+
+    tasks = []
+    for cfg in cfgs:
+        settings = robustness_settings(cfg)
+        for c in settings["controllers"]:
+            law_cfg = _with_law(cfg, c, compose)
+            maze = build_maze(law_cfg)
+            build_controller(law_cfg, maze)
+            build_gains(law_cfg)
+            curve = build_reference(law_cfg, reference_name(law_cfg), maze)
+            build_sim(law_cfg, curve.t_f)
+            start = curve.position(np.zeros(1))[0] + array(law_cfg.experiment.initial, "offset", "experiment.initial", (3,))
+            starts = start + np.array([[d[f"offset_{k}"] for k in "xyz"] for d in map(lambda j: draw(settings, j), range(settings["samples"]))])
+            outside = ~maze.inside(starts) | (maze.clearance(starts) <= 0)
+            if outside.any():
+                raise UserError(f"study.robustness.offset_radius = {settings['offset_radius']:g} puts the start of sample "
+                                f"{int(np.argmax(outside))} ({starts[np.argmax(outside)].round(3).tolist()}) outside the maze")
+            container = OmegaConf.to_container(law_cfg, resolve=True)
+            for start in range(0, settings["samples"], settings["chunk_size"]):
+                samples = list(range(start, min(start + settings["chunk_size"], settings["samples"])))
+                tasks.append({"config": container, "samples": samples, "settings": settings,
+                              "success": success_test(cfg).__dict__})
+    return tasks
+
+
+def _with_law(cfg: DictConfig, controller: str, compose) -> DictConfig:
+    """``cfg`` with ``controller`` and that law's configured gains for the experiment."""
+    law = compose([f"experiment={cfg.experiment.name}", f"controller={controller}"])
+    container = OmegaConf.to_container(cfg, resolve=True)
+    if container["controller"]["name"] != controller:
+        container |= {"controller": OmegaConf.to_container(law.controller), "gains": OmegaConf.to_container(law.gains)}
+    return OmegaConf.create(container)
+
+
+def run_robustness_chunk(task: dict) -> list[dict]:
+    """Worker entry point: fly one chunk of Monte-Carlo samples as one batch."""
+    from rmp.experiments import closed_loop_batch
+    from rmp.simulate import Noise, Perturbation
+    from rmp.sweep import SuccessTest, judge
+
+    cfg = OmegaConf.create(task["config"])
+    settings = task["settings"]
+    draws = [draw(settings, s) for s in task["samples"]]
+    column = lambda *names: np.array([[d[n] for n in names] for d in draws])  # noqa: E731
+    xyz = lambda prefix: column(*(f"{prefix}_{c}" for c in "xyz"))  # noqa: E731
+    perturbation = Perturbation(xyz("offset"), xyz("inertia_scale"), column("mass_ratio")[:, 0], xyz("force"),
+                                Noise(tuple(settings["noise"]), column("noise_seed")[:, 0]))
+    gains = np.tile([[float(cfg.gains[k]) for k in ("kR", "kq", "kv", "kOmega")]], (len(draws), 1))
+    test = SuccessTest(**task["success"])
+    result = closed_loop_batch(cfg, gains, settle_time=test.settle_time, perturbation=perturbation)
+    rows = []
+    for j, d in enumerate(draws):
+        m = {k: float(v[j]) for k, v in result.metrics.items()}
+        ok, reason = judge(result.status[j], result.message[j], m, test)
+        rows.append({"experiment": cfg.experiment.name, "controller": cfg.controller.name, **d,
+                     "status": result.status[j], "success": ok, "reason": reason,
+                     "stop_time": float(result.t[result.stop[j]]), **{k: m[k] for k in ROBUSTNESS_COLUMNS}})
+    return rows
+
+
+def robustness_study(cfgs: Sequence[DictConfig], mapper: Mapper, progress: Progress = None) -> dict[Path, object]:
+    """The Monte-Carlo (docs/studies.md): every sample under every law and experiment; returns
+    the per-run table, the summary and the resolved config."""
+    tasks = robustness_tasks(cfgs)
+    total, done, chunks = sum(len(t["samples"]) for t in tasks), 0, {}
+    for i, rows in mapper(tasks, run_robustness_chunk):
+        chunks[i] = rows
+        done += len(rows)
+        if progress:
+            progress(done, total)
+    table = pd.DataFrame([row for i in sorted(chunks) for row in chunks[i]])
+    return {Path("robustness.csv"): table, Path("robustness_summary.csv"): robustness_summary(table),
+            Path("config.yaml"): "---\n".join(to_yaml(c) for c in cfgs)}
+
+
+def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:
+    """Per experiment and law: success rate, failures by kind, error and effort quantiles, and
+    (paired by sample, against the Euclidean law) the share of samples with a lower RMS error."""
+    rows = []
+    for (e, c), part in table.groupby(["experiment", "controller"], sort=False):
+        ok = part[part["status"] == "ok"]
+        row = {"experiment": e, "controller": c, "samples": len(part), "success_rate": part["success"].mean(),
+               "diverged": int((part["status"] == "diverged").sum()), "collided": int((part["status"] == "collided").sum()),
+               "left_maze": int((part["status"] == "left_maze").sum())}
+        for column in ("pos_rms", "pos_final", "u2_l2"):
+            values = ok[column]
+            row |= {f"{column}_median": values.median(), f"{column}_p90": values.quantile(0.9)} if len(values) else {}
+        base = table[(table["experiment"] == e) & (table["controller"] == "euclidean")].set_index("sample")
+        if c != "euclidean" and len(base):
+            mine = part.set_index("sample")
+            both = mine.index.intersection(base.index)
+            row["lower_pos_rms_than_euclidean"] = float((mine.loc[both, "pos_rms"] < base.loc[both, "pos_rms"]).mean())
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -184,7 +184,7 @@ def run_chunk(task: dict) -> list[dict]:
     return [rows[i] for i in sorted(rows)]
 
 
-Mapper = Callable[[list[dict]], Iterator[tuple[int, list[dict]]]]
+Mapper = Callable[..., Iterator[tuple[int, list[dict]]]]   # (tasks, worker=run_chunk) -> (position, rows)
 
 
 def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> Mapper:
@@ -194,7 +194,7 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
     now to the scheduler at ``address``, so an unreachable one fails before anything runs.
     """
     if executor == "local":
-        return lambda tasks: _local_map(tasks, workers)
+        return lambda tasks, worker=run_chunk: _local_map(tasks, workers, worker)
     try:
         from distributed import Client
     except ImportError:
@@ -203,7 +203,7 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
         client = Client(address, timeout=10)
     except (OSError, TimeoutError, ValueError) as exc:
         raise UserError(f"--address {address}: cannot reach a Dask scheduler ({' '.join(str(exc).split())[:200]})") from None
-    return lambda tasks: _dask_map(tasks, client)
+    return lambda tasks, worker=run_chunk: _dask_map(tasks, client, worker)
 
 
 @contextmanager
@@ -230,31 +230,31 @@ def process_pool(workers: int) -> Iterator[Optional[Executor]]:
 
 def pool_mapper(pool: Optional[Executor]) -> Mapper:
     """A Mapper on an existing pool (in this process when ``pool`` is None)."""
-    return lambda tasks: _pool_map(tasks, pool)
+    return lambda tasks, worker=run_chunk: _pool_map(tasks, pool, worker)
 
 
-def _pool_map(tasks: list[dict], pool: Optional[Executor]) -> Iterator[tuple[int, list[dict]]]:
+def _pool_map(tasks: list[dict], pool: Optional[Executor], worker: Callable = run_chunk) -> Iterator[tuple[int, list[dict]]]:
     if pool is None:
         for i, task in enumerate(tasks):
-            yield i, run_chunk(task)
+            yield i, worker(task)
         return
     from concurrent.futures import as_completed
 
-    futures = {pool.submit(run_chunk, task): i for i, task in enumerate(tasks)}
+    futures = {pool.submit(worker, task): i for i, task in enumerate(tasks)}
     for future in as_completed(futures):
         yield futures[future], future.result()
 
 
-def _local_map(tasks: list[dict], workers: int) -> Iterator[tuple[int, list[dict]]]:
+def _local_map(tasks: list[dict], workers: int, worker: Callable = run_chunk) -> Iterator[tuple[int, list[dict]]]:
     with process_pool(min(workers, len(tasks))) as pool:
-        yield from _pool_map(tasks, pool)
+        yield from _pool_map(tasks, pool, worker)
 
 
-def _dask_map(tasks: list[dict], client) -> Iterator[tuple[int, list[dict]]]:
+def _dask_map(tasks: list[dict], client, worker: Callable = run_chunk) -> Iterator[tuple[int, list[dict]]]:
     from distributed import as_completed
 
     with client:
-        futures = {client.submit(run_chunk, task, pure=False): i for i, task in enumerate(tasks)}
+        futures = {client.submit(worker, task, pure=False): i for i, task in enumerate(tasks)}
         for future in as_completed(futures):
             yield futures[future], future.result()
 

@@ -25,3 +25,20 @@ class GradientField:
     def jacobian(self, p):
         s = np.sin(p @ self.a.T + self.b)
         return -self.lam * np.einsum("...k,ki,kj->...ij", s, self.a, self.a)
+
+
+def corridors_class():
+    """A SmoothField subclass for the `_target_` tests: the example field, as a class."""
+    from examples.maze_follower import corridors
+    from rmp.fields import SmoothField
+
+    class Corridors(SmoothField):
+        def components(self, x, y, z):
+            return corridors(x, y, z)
+
+    return Corridors()
+
+
+def three_vectors(x, y, z):
+    """Not a field: returns one array, not three components."""
+    return x + y + z

@@ -56,10 +56,11 @@ def test_bad_overrides_are_one_line_errors_with_exit_2(override, fragment, tmp_p
 
 @pytest.mark.slow
 def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
+    """The two-worker run adds the hybrid law (--hybrid): the paper's files must not change."""
     hashes = {}
     for workers in (1, 2):
         out = tmp_path / f"w{workers}"
-        result = runner.invoke(app, ["reproduce", "--out", str(out), "--workers", str(workers)])
+        result = runner.invoke(app, ["reproduce", "--out", str(out), "--workers", str(workers)] + ["--hybrid"] * (workers == 2))
         assert result.exit_code == 0, result.output
         assert "stage times:" in result.output and "total" in result.output
         verified = runner.invoke(app, ["verify", str(out)])
@@ -67,11 +68,15 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
         manifest = json.loads((out / "manifest.json").read_text())
         hashes[workers] = manifest["csv_sha256"]
         assert manifest["packages"]["numpy"] and manifest["platform"]["python"]
-        assert set(manifest["configs"]) == {f"{e}_{c}" for e in ("exact", "inexact") for c in ("euclidean", "preconditioned")}
+        laws = ("euclidean", "preconditioned") + ("hybrid",) * (workers == 2)
+        assert set(manifest["configs"]) == {f"{e}_{c}" for e in ("exact", "inexact") for c in laws}
         table = pd.read_csv(out / "data" / "erratum.csv")
         assert (table["exact_max_rel_err"] < 1e-9).all()
         assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
-    assert hashes[1] == hashes[2]
+    hybrid = {k for k in hashes[2] if "hybrid" in k}
+    assert "data/exact_f10_u100_hybrid_errors_control.csv" in hybrid
+    assert hashes[1] == {k: v for k, v in hashes[2].items() if k not in hybrid}
+    assert "Hybrid law (docs/studies.md)" in (tmp_path / "w2" / "REPORT.md").read_text()
     report = (tmp_path / "w1" / "REPORT.md").read_text()
     assert "lower position error: **" in report and "figures/exact_f10_u100.png" in report
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -102,3 +104,82 @@ def test_hybrid_law_switches_once_and_matches_its_two_limits():
 def test_bad_study_and_hybrid_input_is_refused(tmp_path, args, fragment):
     out = tmp_path / "out"
     assert_refused(args[:1 + (args[0] == "study")] + ["--out", str(out)] + args[1 + (args[0] == "study"):], fragment, out)
+
+
+ROBUST = ["study.robustness.samples=4", "study.robustness.chunk_size=2", "sim.duration=1.5", "experiment=inexact",
+          "study.robustness.noise.position=1e-4"]
+
+
+def test_robustness_is_identical_for_the_same_seed_and_any_worker_count(tmp_path):
+    tables = {}
+    for name, workers, seed in (("a", 2, 0), ("b", 2, 0), ("c", 1, 0), ("d", 2, 1)):
+        out = tmp_path / name
+        run_rmp(["study", "robustness", "--quiet", "--workers", str(workers), "--out", str(out),
+                 f"study.robustness.seed={seed}"] + ROBUST)
+        tables[name] = (out / "robustness.csv").read_text()
+    assert tables["a"] == tables["b"] == tables["c"]
+    assert tables["a"] != tables["d"]
+    table = pd.read_csv(tmp_path / "a" / "robustness.csv")
+    assert len(table) == 8 and set(table["controller"]) == {"euclidean", "preconditioned"}
+    # common random numbers: both laws fly the same draws
+    draws = [c for c in table.columns if c.startswith(("offset_", "mass_", "inertia_", "force_", "noise_"))]
+    by_law = [part.sort_values("sample")[draws].to_numpy() for _, part in table.groupby("controller")]
+    np.testing.assert_array_equal(*by_law)
+    summary = pd.read_csv(tmp_path / "a" / "robustness_summary.csv")
+    assert list(summary["samples"]) == [4, 4]
+    assert (tmp_path / "a" / "figures" / "robustness.png").stat().st_size > 0
+
+
+def test_a_perturbation_of_nothing_is_the_nominal_run():
+    from rmp.simulate import Noise, Perturbation
+
+    cfg = compose(["controller=preconditioned"] + SHORT)
+    nothing = Perturbation(np.zeros((1, 3)), np.ones((1, 3)), np.ones(1), np.zeros((1, 3)), Noise((0, 0, 0, 0), np.array([5])))
+    nominal = closed_loop_batch(cfg, GAINS, record=True)
+    perturbed = closed_loop_batch(cfg, GAINS, record=True, perturbation=nothing)
+    # equal up to rounding (R^T R v != v in the last bit), which the finite-difference Omega_d
+    # (a second difference over T^2 = 4e-6 s^2) amplifies to about 1e-9
+    np.testing.assert_allclose(_series(perturbed), _series(nominal), rtol=0, atol=1e-8)
+    noisy = replace(nothing, noise=Noise((0, 0, 0.01, 0.002), np.array([5])))
+    assert not np.allclose(_series(closed_loop_batch(cfg, GAINS, record=True, perturbation=noisy)), _series(nominal))
+
+
+def test_plant_errors_enter_the_equations_of_motion():
+    """Zero torque and rates: v' = f / ratio e3 + R^T d exactly, so one RKMK4 step is exact."""
+    from rmp.dynamics import Body, Input, State, rkmk4_step
+    from rmp.lie import exp
+
+    R = exp(np.array([[0.3, -0.2, 0.5]]))
+    force, ratio, f, h = np.array([[0.2, -0.1, 0.4]]), np.array([1.25]), np.array([2.0]), 0.01
+    body = Body(np.array([0.082, 0.0845, 0.1377]), "moment", ratio, force)
+    x = State(R, np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)))
+    y = rkmk4_step(body, x, Input(f, np.zeros((1, 3))), h)
+    acc = f[0] / ratio[0] * R[0, :, 2] + force[0]   # world frame
+    np.testing.assert_allclose(y.p[0], 0.5 * acc * h**2, rtol=1e-12)
+    np.testing.assert_allclose(y.pdot[0], acc * h, rtol=1e-12)
+
+
+@pytest.mark.parametrize("override, fragment", [
+    ("study.robustness.samples=0", "study.robustness.samples must be > 0"),
+    ("study.robustness.mass=1.5", "study.robustness.mass must be <= 0.9"),
+    ("study.robustness.offset_radius=0.5", "puts the start of sample"),
+    ("study.robustness.controllers=[pid]", "study.robustness.controllers must list some of euclidean"),
+    ("study.robustness.noise.rates=-1", "study.robustness.noise.rates must be >= 0"),
+])
+def test_bad_robustness_input_is_refused(tmp_path, override, fragment):
+    out = tmp_path / "out"
+    assert_refused(["study", "robustness", "--out", str(out), override], fragment, out)
+
+
+def test_the_hybrid_law_is_sweepable_over_its_thresholds(tmp_path):
+    out = tmp_path / "sw"
+    run_rmp(["sweep", "--quiet", "--workers", "1", "--out", str(out), "controller=hybrid", "sim.duration=1",
+             "sweep.grid.kR=5.75", "sweep.grid.kq=5.75", "sweep.grid.kv=5.05", "sweep.grid.kOmega=5.05",
+             "sweep.grid.q_on=0.01,0.3", "controller.switch.q_off=0.5",
+             "controller.switch.v_on=1", "controller.switch.v_off=2"])
+    table = pd.read_csv(out / "sweep_exact_hybrid.csv")
+    assert list(table["controller.switch.q_on"]) == [0.01, 0.3]
+    assert table["pos_rms"].iloc[0] != table["pos_rms"].iloc[1]   # the threshold matters
+    bad = tmp_path / "bad"
+    assert_refused(["sweep", "--out", str(bad), "controller=hybrid", "sweep.grid.q_on=0.01,0.09"],
+                   "controller.switch.q_on must be < controller.switch.q_off", bad)
