@@ -183,3 +183,29 @@ def test_the_hybrid_law_is_sweepable_over_its_thresholds(tmp_path):
     bad = tmp_path / "bad"
     assert_refused(["sweep", "--out", str(bad), "controller=hybrid", "sweep.grid.q_on=0.01,0.09"],
                    "controller.switch.q_on must be < controller.switch.q_off", bad)
+
+
+def test_perturbed_plant_agrees_with_the_scipy_oracle():
+    from rmp.simulate import Noise, Perturbation
+
+    cfg = compose(["controller=preconditioned", "sim.duration=0.5"])
+    perturbation = Perturbation(np.array([[0.02, -0.01, 0.03], [0.0, 0.04, -0.02]]), np.array([[1.1, 0.9, 1.2], [0.8, 1.0, 1.1]]),
+                                np.array([1.15, 0.85]), np.array([[0.3, -0.2, 0.1], [-0.1, 0.0, 0.4]]),
+                                Noise((0, 0, 0.01, 0.002), np.array([3, 4])))
+    gains = np.repeat(GAINS, 2, axis=0)
+    batched = closed_loop_batch(cfg, gains, record=True, perturbation=perturbation)
+    oracle = closed_loop_batch(compose(["controller=preconditioned", "sim.duration=0.5", "sim.engine=scipy"]), gains,
+                               record=True, perturbation=perturbation)
+    assert batched.status == oracle.status == ("ok", "ok")
+    assert np.abs(batched.series.p - oracle.series.p).max() <= 1e-8
+
+
+def test_the_fade_reaches_full_weight_in_ramp_seconds():
+    switch = Switch(q_on=0.1, q_off=0.2, v_on=1, v_off=2, ramp=0.01)
+    on, weight, period = np.ones(1, dtype=bool), np.zeros(1), 0.002
+    weights = []
+    for _ in range(8):
+        weight = switch.fade(weight, on, period)
+        weights.append(weight[0])
+    np.testing.assert_allclose(weights, [0.2, 0.4, 0.6, 0.8, 1, 1, 1, 1], rtol=1e-12)
+    np.testing.assert_allclose(switch.fade(np.ones(1), ~on, period), 0.8, rtol=1e-12)
