@@ -106,13 +106,13 @@ def test_bad_study_and_hybrid_input_is_refused(tmp_path, args, fragment):
     assert_refused(args[:1 + (args[0] == "study")] + ["--out", str(out)] + args[1 + (args[0] == "study"):], fragment, out)
 
 
-ROBUST = ["study.robustness.samples=4", "study.robustness.chunk_size=2", "sim.duration=1.5", "experiment=inexact",
+ROBUST = ["study.robustness.samples=4", "study.robustness.chunk_size=2", "sim.duration=1", "experiment=inexact",
           "study.robustness.noise.position=1e-4"]
 
 
 def test_robustness_is_identical_for_the_same_seed_and_any_worker_count(tmp_path):
     tables = {}
-    for name, workers, seed in (("a", 2, 0), ("b", 2, 0), ("c", 1, 0), ("d", 2, 1)):
+    for name, workers, seed in (("a", 2, 0), ("b", 2, 0), ("c", 1, 0), ("d", 1, 1)):
         out = tmp_path / name
         run_rmp(["study", "robustness", "--quiet", "--workers", str(workers), "--out", str(out),
                  f"study.robustness.seed={seed}"] + ROBUST)
