@@ -151,7 +151,7 @@ def simulate_stage(cfgs: Sequence[DictConfig], results: Optional[Sequence[Result
         frame = result.frame(0)
         prefix = run_prefix(cfg)
         outputs[Path("data") / f"{prefix}_trajectory.csv"] = frame[TRAJECTORY_COLUMNS]
-        outputs[Path("data") / f"{prefix}_errors_control.csv"] = frame[ERROR_COLUMNS]
+        outputs[Path("data") / f"{prefix}_errors_control.csv"] = frame[ERROR_COLUMNS + [c for c in ("precond_on",) if c in frame]]
         name = cfg.controller.name
         frames[name] = frame
         summary[name] = {"gains": {k: float(cfg.gains[k]) for k in cfg.gains}} | _run_summary(result)

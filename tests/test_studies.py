@@ -81,7 +81,7 @@ def test_hysteresis_switches_once_across_a_noisy_threshold():
     assert _switches(no_band) > 5  # the same signal chatters without the band
 
 
-def test_hybrid_law_switches_once_and_matches_its_two_limits():
+def test_hybrid_law_switches_once_and_matches_its_two_limits(tmp_path):
     hybrid = closed_loop_batch(compose(["controller=hybrid", "sim.duration=5"]), GAINS, record=True)
     assert hybrid.status == ("ok",) and hybrid.metrics["switches"][0] == 1
     on = hybrid.series.on[0]
@@ -89,6 +89,9 @@ def test_hybrid_law_switches_once_and_matches_its_two_limits():
     never = ["controller=hybrid", "controller.switch.q_on=0"] + SHORT
     always = ["controller=hybrid", "controller.switch.q_on=1e3", "controller.switch.q_off=2e3",
               "controller.switch.v_on=1e3", "controller.switch.v_off=2e3", "controller.switch.ramp=0"] + SHORT
+    run_rmp(["simulate", "--quiet", "--out", str(tmp_path / "sim"), "controller=hybrid"] + SHORT)
+    errors = pd.read_csv(tmp_path / "sim" / "data" / "exact_f10_u100_hybrid_errors_control.csv")
+    assert set(errors["precond_on"]) <= {0, 1}
     for overrides, law in ((never, "euclidean"), (always, "preconditioned")):
         pure = closed_loop_batch(compose([f"controller={law}"] + SHORT), GAINS, record=True)
         assert np.array_equal(_series(closed_loop_batch(compose(overrides), GAINS, record=True)), _series(pure)), law
