@@ -57,6 +57,13 @@ def new_output_dir(command: str) -> Path:
     return path
 
 
+def _check_workers(workers: int) -> int:
+    """``--workers``, which must be at least 1."""
+    if workers < 1:
+        raise UserError(f"--workers must be >= 1; got {workers}")
+    return workers
+
+
 def _table(frame) -> str:
     return frame.to_string(index=False, float_format=lambda v: f"{v:.4g}")
 
@@ -98,7 +105,7 @@ def simulate(
     from rmp.experiments import simulate_stage
 
     overrides = (rconfig.gains_overrides(gains) if gains else []) + list(overrides or [])
-    chosen = [o for o in overrides if o.split("=")[0].lstrip("+~") == "controller"]
+    chosen = rconfig.chosen_option(overrides, "controller") is not None
     runs = [overrides] if chosen else [overrides + [f"controller={c}"] for c in CONTROLLERS]
     stage = simulate_stage([rconfig.compose(o) for o in runs])
     _finish(stage, out or new_output_dir("simulate"), quiet)
@@ -118,8 +125,7 @@ def sweep(
     from rmp import sweep as rsweep
     from rmp.experiments import sweep_outputs, write_outputs
 
-    if workers < 1:
-        raise UserError(f"--workers must be >= 1; got {workers}")
+    _check_workers(workers)
     if executor not in rsweep.EXECUTORS:
         raise UserError(f"--executor must be one of {', '.join(rsweep.EXECUTORS)}; got {executor!r}")
     if executor == "dask" and not address:
@@ -163,28 +169,22 @@ app.add_typer(study_app, name="study")
 WORKERS = typer.Option(2, "--workers", help="Worker processes")
 
 
-def _pool_mapper(workers: int):
-    from rmp import sweep as rsweep
-
-    if workers < 1:
-        raise UserError(f"--workers must be >= 1; got {workers}")
-    return rsweep.connect("local", workers)
-
-
-def _study(name: str, overrides, default_controller: str, check: Callable, run: Callable, shown: Callable,
+def _study(name: str, overrides, default_controller: str, prepare: Callable, run: Callable, shown: Callable,
            out: Optional[Path], workers: int, quiet: bool) -> None:
-    """Compose one config per experiment, refuse bad input (``check``) before anything runs,
-    ``run`` the study on local workers, write its outputs and figures, print ``shown``."""
+    """Compose one config per experiment, ``prepare`` the study's work (refusing bad input
+    before anything runs), ``run`` it on local workers, write its outputs and figures, print
+    ``shown``."""
     from rmp.experiments import write_outputs
     from rmp.plots import plot_folder
     from rmp.studies import study_configs
+    from rmp.sweep import connect
 
     cfgs = study_configs(list(overrides or []), default_controller)
-    check(cfgs)
-    mapper = _pool_mapper(workers)
+    work = prepare(cfgs)
+    mapper = connect("local", _check_workers(workers))
     folder = out or new_output_dir(f"study_{name}")
     with _progress(quiet, f"{name} study") as tick:
-        outputs = run(cfgs, folder, mapper, tick)
+        outputs = run(cfgs, work, folder, mapper, tick)
     write_outputs(folder, outputs)
     figures = plot_folder(folder)
     if not quiet:
@@ -220,7 +220,7 @@ def study_robustness(
     from rmp.studies import robustness_study, robustness_tasks
 
     _study("robustness", overrides, "euclidean", robustness_tasks,
-           lambda cfgs, folder, mapper, tick: robustness_study(cfgs, mapper, tick),
+           lambda cfgs, tasks, folder, mapper, tick: robustness_study(cfgs, tasks, mapper, tick),
            lambda o: o[Path("robustness_summary.csv")], out, workers, quiet)
 
 
@@ -272,8 +272,7 @@ def reproduce(
     """Reproduce the paper: references, four sweeps, four runs, CSVs, figures, GIF, REPORT.md."""
     from rmp.reproduce import run
 
-    if workers < 1:
-        raise UserError(f"--workers must be >= 1; got {workers}")
+    _check_workers(workers)
     with _progress(quiet, "sweep runs") as tick:
         timings = run(out, workers, say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
                       tick=tick, hybrid=hybrid)

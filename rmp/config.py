@@ -82,6 +82,12 @@ def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> DictConf
     return merged
 
 
+def chosen_option(overrides: Sequence[str], group: str) -> str | None:
+    """The option the last override of config group ``group`` picks ("" for ``~group``), or None."""
+    picked = [o.partition("=")[2] for o in overrides if o.partition("=")[0].lstrip("+~") == group]
+    return picked[-1] if picked else None
+
+
 def to_yaml(cfg: DictConfig) -> str:
     """The config as YAML, as Hydra's ``--cfg job`` prints it."""
     return OmegaConf.to_yaml(cfg)

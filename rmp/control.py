@@ -138,7 +138,7 @@ class Controller:
 @dataclass(frozen=True)
 class Memory:
     """What the sampled-data controller keeps: R_d at the two previous samples (B, 3, 3)
-    and, for the hybrid law, whether the preconditioner is on (B,)."""
+    and, for the hybrid law, its mode ``on`` and the preconditioner's faded ``weight`` (B,)."""
 
     R_d1: np.ndarray
     R_d2: np.ndarray

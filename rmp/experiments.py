@@ -35,9 +35,10 @@ from rmp.settings import (
     reference_options,
 )
 from rmp.simulate import Perturbation, Result, simulate
-from rmp.tables import compare_references, reference_frame, reference_summary, vector_field_frame
+from rmp.tables import compare_references, reference_frame, reference_summary, vector_field_frame, walls_frame
 
 Output = Union[pd.DataFrame, str]
+EXPERIMENTS = ("exact", "inexact")   # Section V-A (an integral curve of X) and V-B (another curve)
 
 # The two experiments' reference CSVs, as the paper's figures name them.
 REFERENCE_FILES = {"field": "trajectory.csv", "alt_field": "inexact_trajectory.csv"}
@@ -75,7 +76,7 @@ def reference_stage(cfg: DictConfig) -> Stage:
     outputs[Path("data") / "vector_field.csv"] = vector_field_frame(
         curves["field"].field, maze, options["quiver_step"], options["quiver_z"]
     )
-    outputs[Path("data") / "maze_walls.csv"] = pd.DataFrame(maze.walls, columns=["x0", "y0", "x1", "y1"])
+    outputs[Path("data") / "maze_walls.csv"] = walls_frame(maze)
     comparison = compare_references(curves["field"], curves["alt_field"], maze, options["csv_dt"])
     outputs[Path("data") / "reference_comparison.csv"] = comparison
     outputs[Path("config.yaml")] = to_yaml(cfg)
@@ -119,9 +120,9 @@ def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time:
         ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
     opts = replace(build_sim(cfg, curve.t_f), record=gains is None if record is None else record,
                    settle_time=settle_time)
+    x0 = build_initial_state(cfg, ctrl, curve, batch, maze, None if perturbation is None else perturbation.offset)
     if perturbation is None:
-        return simulate(ctrl, curve, maze, batch, build_initial_state(cfg, ctrl, curve, batch, maze), opts)
-    x0 = build_initial_state(cfg, ctrl, curve, batch, maze, perturbation.offset)
+        return simulate(ctrl, curve, maze, batch, x0, opts)
     return simulate(ctrl, curve, maze, batch, x0, opts, perturbation.plant(ctrl.body), perturbation.noise)
 
 
@@ -206,7 +207,7 @@ def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
         law = build_controller(cfg, maze).law
         field = build_field(cfg, "field", maze)
         e = cfg.experiment.name
-        euclid_cfg = _euclidean_twin(cfg, mode)
+        euclid_cfg = with_controller(cfg, "euclidean", cfg.gains if mode == "same" else None)
         gains = {"euclidean": build_gains(euclid_cfg)} | {name: build_gains(cfg) for name in ("section5", "full")}
         ref = curve.sample(curve.grid(dt))
         X, DX, H = field.with_hessian(ref.p)
@@ -240,24 +241,25 @@ def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
                 cols[f"pos_err_{name}"] = np.interp(ref.t, frame["t"], frame["pos_err"])
         table = pd.DataFrame(cols)
         outputs[Path("data") / f"diagnose_{e}.csv"] = table
-        outputs[Path("data") / "maze_walls.csv"] = pd.DataFrame(maze.walls, columns=["x0", "y0", "x1", "y1"])
         summaries.append(_diagnose_summary(e, flown, table, fly))
     summary = pd.concat(summaries, ignore_index=True)
+    outputs[Path("data") / "maze_walls.csv"] = walls_frame(maze)
     outputs[Path("diagnose_summary.csv")] = summary
     outputs[Path("config.yaml")] = "---\n".join(to_yaml(c) for c in cfgs)
     return Stage(outputs, {"frozen-time diagnostic (fractions of time)": summary})
 
 
-def _euclidean_twin(cfg: DictConfig, mode: str) -> DictConfig:
-    """``cfg`` with the Euclidean law: the same gains (``same``) or its own configured ones."""
+def with_controller(cfg: DictConfig, controller: str, gains: Optional[DictConfig] = None) -> DictConfig:
+    """``cfg`` flying ``controller`` (itself if it already does and no ``gains`` are given),
+    with ``gains``, else that law's configured gains for the experiment; the rest as in ``cfg``."""
+    if cfg.controller.name == controller and gains is None:
+        return cfg
     from rmp.config import compose
 
-    overrides = [f"experiment={cfg.experiment.name}", "controller=euclidean"]
-    if mode == "same":
-        overrides += [f"gains.{k}={float(cfg.gains[k])!r}" for k in ("kR", "kq", "kv", "kOmega")]
-    twin = OmegaConf.to_container(compose(overrides), resolve=True)
+    law = compose([f"experiment={cfg.experiment.name}", f"controller={controller}"])
     container = OmegaConf.to_container(cfg, resolve=True)
-    container |= {"controller": twin["controller"], "gains": twin["gains"]}
+    container |= {"controller": OmegaConf.to_container(law.controller, resolve=True),
+                  "gains": OmegaConf.to_container(law.gains if gains is None else gains, resolve=True)}
     return OmegaConf.create(container)
 
 

@@ -25,13 +25,13 @@ from rmp.config import compose, gains_overrides
 from rmp.control import CONTROLLERS
 from rmp.erratum import erratum_table
 from rmp.experiments import (
+    EXPERIMENTS,
     closed_loop_from_container, reference_stage, simulate_stage, sweep_outputs, write_outputs,
 )
 from rmp.io import write_csv, write_text
 from rmp.report import report_markdown
 from rmp.sweep import plan, pool_mapper, process_pool, run as run_sweep
 
-EXPERIMENTS = ("exact", "inexact")
 PACKAGES = ("rmp", "numpy", "scipy", "pandas", "matplotlib", "hydra-core", "omegaconf", "typer", "pillow")
 
 

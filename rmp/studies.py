@@ -13,27 +13,21 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from rmp.config import compose_sweep, to_yaml
+from rmp.config import chosen_option, compose_sweep, to_yaml
 from rmp.errors import UserError
-from rmp.sweep import GAIN_AXES, LAMBDA_AXIS, Mapper, SweepPlan, best, plan, run as run_sweep, success_test
+from rmp.experiments import EXPERIMENTS, with_controller
+from rmp.sweep import GAIN_AXES, LAMBDA_AXIS, Mapper, SweepPlan, best, plan, run as run_sweep, success_test, validate
 
-EXPERIMENTS = ("exact", "inexact")
 LAMBDA_KEYS = ("study.lam.curve", "study.lam.joint")
 Progress = Optional[Callable[[int, int], None]]   # (runs done, runs in all)
 
 
-def _chosen(overrides: Sequence[str], group: str) -> Optional[str]:
-    """The option the overrides pick for a config group, if any."""
-    picked = [o.partition("=")[2] for o in overrides if o.partition("=")[0].lstrip("+") == group]
-    return picked[-1] if picked else None
-
-
 def study_configs(overrides: Sequence[str], default_controller: str) -> list[DictConfig]:
     """One composed config per experiment (both unless ``experiment=`` is given)."""
-    experiments = [_chosen(overrides, "experiment")] if _chosen(overrides, "experiment") else list(EXPERIMENTS)
-    extra = [] if _chosen(overrides, "controller") else [f"controller={default_controller}"]
-    return [compose_sweep([f"experiment={e}"] + extra + list(overrides), raw=LAMBDA_KEYS)
-            for e in experiments if e is not None]
+    chosen = chosen_option(overrides, "experiment")
+    experiments = [chosen] if chosen else list(EXPERIMENTS)
+    extra = [] if chosen_option(overrides, "controller") else [f"controller={default_controller}"]
+    return [compose_sweep([f"experiment={e}"] + extra + list(overrides), raw=LAMBDA_KEYS) for e in experiments]
 
 
 def _with_grid(cfg: DictConfig, axes: dict[str, str], keep_gain_grid: bool) -> DictConfig:
@@ -61,11 +55,11 @@ def lambda_plans(cfgs: Sequence[DictConfig]) -> list[tuple[str, str, SweepPlan]]
     return plans
 
 
-def lambda_study(cfgs: Sequence[DictConfig], out: Path, mapper: Mapper, progress: Progress = None) -> dict[Path, object]:
-    """Run :func:`lambda_plans` (checkpoints under ``out``/sweeps); return the tables to write."""
+def lambda_study(cfgs: Sequence[DictConfig], plans: list[tuple[str, str, SweepPlan]], out: Path, mapper: Mapper,
+                 progress: Progress = None) -> dict[Path, object]:
+    """Run the :func:`lambda_plans` of ``cfgs`` (checkpoints under ``out``/sweeps); return the tables to write."""
     parts: dict[str, list[pd.DataFrame]] = {"curve": [], "joint": []}
     best_rows = []
-    plans = lambda_plans(cfgs)
     total, before = sum(len(p.grid) for *_, p in plans), 0
     for e, kind, sweep in plans:
         table = run_sweep(sweep, out / "sweeps" / f"lambda_{kind}_{e}", mapper, stale="restart",
@@ -151,43 +145,29 @@ def draw(settings: dict, sample: int) -> dict:
 
 def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
     """The Monte-Carlo's chunks as plain dicts: per experiment and law, ``chunk_size`` samples;
-    every config is built once here, so bad input fails before anything runs."""
-    from rmp.config import compose
-    from rmp.settings import build_controller, build_gains, build_maze, build_reference, build_sim, reference_name
-
+    every config is checked here (the reference, which no law changes, once per experiment),
+    so bad input fails before anything runs."""
     from rmp.settings import array
 
     tasks = []
     for cfg in cfgs:
         settings = robustness_settings(cfg)
-        for c in settings["controllers"]:
-            law_cfg = _with_law(cfg, c, compose)
-            maze = build_maze(law_cfg)
-            build_controller(law_cfg, maze)
-            build_gains(law_cfg)
-            curve = build_reference(law_cfg, reference_name(law_cfg), maze)
-            build_sim(law_cfg, curve.t_f)
-            start = curve.position(np.zeros(1))[0] + array(law_cfg.experiment.initial, "offset", "experiment.initial", (3,))
-            starts = start + np.array([[d[f"offset_{k}"] for k in "xyz"] for d in map(lambda j: draw(settings, j), range(settings["samples"]))])
-            outside = ~maze.inside(starts) | (maze.clearance(starts) <= 0)
-            if outside.any():
-                raise UserError(f"study.robustness.offset_radius = {settings['offset_radius']:g} puts the start of sample "
-                                f"{int(np.argmax(outside))} ({starts[np.argmax(outside)].round(3).tolist()}) outside the maze")
+        success = success_test(cfg).__dict__
+        for k, c in enumerate(settings["controllers"]):
+            law_cfg = with_controller(cfg, c)
+            maze, curve = validate(law_cfg, reference=k == 0)
+            if k == 0:
+                start = curve.position(np.zeros(1))[0] + array(cfg.experiment.initial, "offset", "experiment.initial", (3,))
+                starts = start + np.array([[draw(settings, j)[f"offset_{x}"] for x in "xyz"] for j in range(settings["samples"])])
+                outside = ~maze.inside(starts) | (maze.clearance(starts) <= 0)
+                if outside.any():
+                    raise UserError(f"study.robustness.offset_radius = {settings['offset_radius']:g} puts the start of sample "
+                                    f"{int(np.argmax(outside))} ({starts[np.argmax(outside)].round(3).tolist()}) outside the maze")
             container = OmegaConf.to_container(law_cfg, resolve=True)
-            for start in range(0, settings["samples"], settings["chunk_size"]):
-                samples = list(range(start, min(start + settings["chunk_size"], settings["samples"])))
-                tasks.append({"config": container, "samples": samples, "settings": settings,
-                              "success": success_test(cfg).__dict__})
+            for first in range(0, settings["samples"], settings["chunk_size"]):
+                samples = list(range(first, min(first + settings["chunk_size"], settings["samples"])))
+                tasks.append({"config": container, "samples": samples, "settings": settings, "success": success})
     return tasks
-
-
-def _with_law(cfg: DictConfig, controller: str, compose) -> DictConfig:
-    """``cfg`` with ``controller`` and that law's configured gains for the experiment."""
-    law = compose([f"experiment={cfg.experiment.name}", f"controller={controller}"])
-    container = OmegaConf.to_container(cfg, resolve=True)
-    if container["controller"]["name"] != controller:
-        container |= {"controller": OmegaConf.to_container(law.controller), "gains": OmegaConf.to_container(law.gains)}
-    return OmegaConf.create(container)
 
 
 def run_robustness_chunk(task: dict) -> list[dict]:
@@ -216,10 +196,11 @@ def run_robustness_chunk(task: dict) -> list[dict]:
     return rows
 
 
-def robustness_study(cfgs: Sequence[DictConfig], mapper: Mapper, progress: Progress = None) -> dict[Path, object]:
-    """The Monte-Carlo (docs/studies.md): every sample under every law and experiment; returns
-    the per-run table, the summary and the resolved config."""
-    tasks = robustness_tasks(cfgs)
+def robustness_study(cfgs: Sequence[DictConfig], tasks: list[dict], mapper: Mapper,
+                     progress: Progress = None) -> dict[Path, object]:
+    """Run the :func:`robustness_tasks` of ``cfgs`` (the Monte-Carlo of docs/studies.md): every
+    sample under every law and experiment; returns the per-run table, the summary and the
+    resolved config."""
     total, done, chunks = sum(len(t["samples"]) for t in tasks), 0, {}
     for i, rows in mapper(tasks, run_robustness_chunk):
         chunks[i] = rows

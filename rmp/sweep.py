@@ -308,19 +308,21 @@ def plan(cfg: DictConfig) -> SweepPlan:
     for axis, values in zip(grid.axes, zip(*grid.points)):
         for value in (min(values), max(values)):
             OmegaConf.update(probe, axis, value, merge=False)
-            _validate(probe, reference=axis.split(".")[0] in REFERENCE_SECTIONS)
+            validate(probe, reference=axis.split(".")[0] in REFERENCE_SECTIONS)
     return SweepPlan(cfg, grid, int(size), choice(node, "effort", "sweep", EFFORTS), success_test(cfg))
 
 
-def _validate(cfg: DictConfig, reference: bool) -> None:
-    """Raise the UserError a run of ``cfg`` would raise (the reference only when asked)."""
+def validate(cfg: DictConfig, reference: bool):
+    """Raise the UserError a run of ``cfg`` would raise (the reference only when asked);
+    return the maze and the reference (None when not asked)."""
     from rmp.settings import build_controller, build_gains, build_maze, build_reference, build_sim, reference_name
 
     maze = build_maze(cfg)
     build_controller(cfg, maze)
     build_gains(cfg)
-    t_f = build_reference(cfg, reference_name(cfg), maze).t_f if reference else np.inf
-    build_sim(cfg, t_f)
+    curve = build_reference(cfg, reference_name(cfg), maze) if reference else None
+    build_sim(cfg, np.inf if curve is None else curve.t_f)
+    return maze, curve
 
 
 def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,

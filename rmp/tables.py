@@ -19,6 +19,11 @@ def reference_frame(ref: Reference) -> pd.DataFrame:
     return pd.DataFrame({"t": ref.t, **_xyz("q_ref", ref.p), **_xyz("v_ref", ref.v), **_xyz("a_ref", ref.a)})
 
 
+def walls_frame(maze: Maze) -> pd.DataFrame:
+    """The maze's walls as maze_walls.csv: one segment x0, y0, x1, y1 per row."""
+    return pd.DataFrame(maze.walls, columns=["x0", "y0", "x1", "y1"])
+
+
 def vector_field_frame(field: SmoothField, maze: Maze, step: float, z: float) -> pd.DataFrame:
     """vector_field.csv: x, y, u, v on a grid of spacing ``step`` at height z, inside the maze."""
     lo = maze.walls.reshape(-1, 2).min(axis=0)
