@@ -13,4 +13,5 @@ defaults:
   - sweep: paper
   - study: default
   - diagnose: default
+  - compare: default
   - _self_

@@ -226,6 +226,27 @@ def study_robustness(
 
 @app.command(context_settings=EXTRA)
 @user_errors
+def compare(
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = OUT,
+    workers: int = WORKERS,
+    quiet: bool = QUIET,
+) -> None:
+    """The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0."""
+    from rmp import compare as cp
+
+    def run(cfgs, work, folder, mapper, tick):
+        tabs, text, _ = cp.run(cfgs, work, mapper, tick)
+        return cp.outputs(tabs, text) | {Path("config.yaml"): "---\n".join(rconfig.to_yaml(c) for c in cfgs)}
+
+    _study("compare", overrides, "preconditioned", cp.tasks, run,
+           lambda o: o[Path(cp.FILES["paired"])].query("segment == 'all'")[
+               ["experiment", "gain_set", "tensor", "lam", "pos_rms_base", "pos_rms", "d_pos_rms", "verdict"]],
+           out, workers, quiet)
+
+
+@app.command(context_settings=EXTRA)
+@user_errors
 def diagnose(
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,

@@ -279,8 +279,8 @@ def finite_difference_rates(R_d, memory: Memory, period: float):
 
 
 def attitude_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
-    """e_R = (R_d^T R - R^T R_d)^vee (Lee et al.)."""
-    return vee(np.swapaxes(R_d, -1, -2) @ R - np.swapaxes(R, -1, -2) @ R_d)
+    """e_R = 1/2 (R_d^T R - R^T R_d)^vee (Lee et al.), which is vee(R_d^T R) as vee takes the skew part."""
+    return vee(np.swapaxes(R_d, -1, -2) @ R)
 
 
 def attitude_moment(body: Body, x: State, R_d, Omega_d, dOmega_d, gains: Gains):

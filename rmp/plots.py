@@ -281,7 +281,48 @@ def robustness_figure(table: pd.DataFrame) -> plt.Figure:
     return fig
 
 
+def compare_figure(paired: pd.DataFrame) -> plt.Figure:
+    """The paired ablation against lambda: the change of the RMS and of the integral of the
+    position error over the whole flight, per experiment, gain set and tensor; failed flights
+    as crosses on the top edge; grey: the absolute part of the tie band (RMS only)."""
+    whole = paired[paired["segment"] == "all"]
+    experiments = list(dict.fromkeys(whole["experiment"]))
+    fig, axes = plt.subplots(2, len(experiments), figsize=(5.5 * len(experiments), 8.5), layout="constrained",
+                             squeeze=False)
+    sets = list(dict.fromkeys(whole["gain_set"]))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    styles = {"exact": "-", "as_printed": "--"}
+    for col, e in enumerate(experiments):
+        for row, (column, label) in enumerate((("d_pos_rms", "ΔRMS ‖e_q‖ [mm]"), ("d_pos_int", r"Δ$\int\|e_q\|dt$ [mm s]"))):
+            ax = axes[row, col]
+            if row == 0 and "tie_position" in whole:
+                band = 1000 * float(whole["tie_position"].iloc[0])
+                ax.axhspan(-band, band, color="0.85", zorder=0)
+            ax.axhline(0, color="black", lw=0.8)
+            for k, name in enumerate(sets):
+                for tensor, part in whole[(whole["experiment"] == e) & (whole["gain_set"] == name)].groupby("tensor", sort=False):
+                    ok = part[part["verdict"] != "failed"]
+                    ax.plot(ok["lam"], 1000 * ok[column], styles.get(tensor, ":"), marker="o", ms=3,
+                            color=colors[k % len(colors)], label=f"{name}, {tensor}")
+                    bad = part[part["verdict"] == "failed"]
+                    if len(bad):
+                        ax.plot(bad["lam"], np.full(len(bad), 0.95), "x", ms=9, mew=2, color=colors[k % len(colors)],
+                                transform=ax.get_xaxis_transform())
+            ax.set_xscale("log")
+            ax.set_xlabel("λ")
+            ax.set_ylabel(label)
+            ax.set_title(f"{e}: preconditioned − λ = 0, same gains" + (" (×: failed)" if row == 0 else ""), fontsize=10)
+    legend = {}
+    for ax in axes[0]:
+        legend |= dict(zip(*reversed(ax.get_legend_handles_labels())))
+    fig.legend(list(legend.values()), list(legend), loc="outside lower center", ncol=2, fontsize=8)
+    fig.suptitle("Paired ablation: what the preconditioner changes at equal gains")
+    return fig
+
+
 STUDY_FIGURES = {"robustness.csv": lambda folder: [("robustness", robustness_figure(
                      read_table(folder / "robustness.csv", ("pos_rms", "u2_l2"))))],
                  "lambda_study.csv": lambda folder: [("lambda_study", _lambda_from(folder))],
-                 "diagnose_summary.csv": _diagnose_from}
+                 "diagnose_summary.csv": _diagnose_from,
+                 "compare_paired.csv": lambda folder: [("compare_lambda", compare_figure(
+                     read_table(folder / "compare_paired.csv", ("lam", "d_pos_rms", "d_pos_int"))))]}

@@ -20,6 +20,7 @@ PAPER_GAINS = {
 }
 PAPER_FRACTION = {"exact": "about 2/3 (higher during the first third)",
                   "inexact": "about 75 %, the Euclidean law better along the second corridor"}
+PAPER_SHARES = {"exact": (2 / 3, "about 2/3"), "inexact": (0.75, "about 75 %")}   # the same, as numbers
 GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
 
 
@@ -63,23 +64,29 @@ def _cell(v) -> str:
     return str(v)
 
 
-def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict) -> str:
-    """The text of REPORT.md."""
+def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verdict: str) -> str:
+    """The text of REPORT.md; ``verdict``: the paired ablation's (rmp compare), which opens it."""
     lines = ["# Reproduction of *Riemannian Metric Preconditioning for Trajectory Tracking*", "",
              "Written by `rmp reproduce`. Every number below is computed from the files in this folder;",
-             "the choices behind them are in the project's `docs/`. Each experiment is flown twice: with",
-             "the gains this reproduction's sweep selects (the files of `data/`, the figures) and with the",
-             "gains the paper reports (`paper_gains/data/`), which separates the laws from the selection.", ""]
-    paper_pct = {"exact": "about 67 % (2/3)", "inexact": "about 75 %"}
-    summary = pd.DataFrame([{"experiment": e, "paper": paper_pct[e],
+             "the choices behind them are in the project's `docs/`.", "",
+             "## Does preconditioning help? The paired ablation", "",
+             "Each gain set (the paper's and this sweep's, for both laws) is flown twice on each experiment:",
+             "with the preconditioner and without it (λ = 0, the Euclidean law), so that the preconditioner",
+             "is the only change (docs/compare.md; tables `compare_*.csv`, figure",
+             "`figures/compare_lambda.png`).", "", verdict, "",
+             "![paired ablation](figures/compare_lambda.png)", ""]
+    summary = pd.DataFrame([{"experiment": e, "paper": PAPER_SHARES[e][1],
                              "here, selected gains": _pct(summaries[(e, 0)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]),
                              "here, paper's gains": _pct(summaries[(e, 1)]["comparison"]["preconditioned"]["pos_err_lower_fraction"])}
                             for e in ("exact", "inexact")])
-    lines += ["## Against the paper, in one table", "",
-              "Fraction of the flight in which the preconditioned law has the lower position error:", "",
+    lines += ["## The paper's protocol: each law with its own gains", "",
+              "This is how the paper compares the laws. It mixes two effects, the preconditioner and the",
+              "two gain sets, which the ablation above separates. Fraction of the flight in which the",
+              "preconditioned law has the lower position error (no tie band):", "",
               _md(summary), "",
-              "Where the numbers differ from the paper's, the sections below show where in the maze; the",
-              "set-up behind them (fields, initial state, success test) is the project's own choice, as the",
+              "Each experiment is flown with the gains this reproduction's sweep selects (the files of",
+              "`data/`, the figures) and with the gains the paper reports (`paper_gains/data/`). The set-up",
+              "behind them (fields, initial state, success test) is the project's own choice, as the",
               "paper does not report it.", ""]
     lines += ["## Selected gains", "",
               "The sweep (Section V-A; docs/sweep.md) over the paper's 625-point grid, objective",

@@ -1,8 +1,9 @@
 """``rmp reproduce``: the whole paper into one folder, stage by stage.
 
-erratum evidence -> references -> the four sweeps (2 experiments x 2 laws) -> the four
-runs with the selected gains -> the paper's CSVs -> figures, heatmaps, animation ->
-REPORT.md and manifest.json. Sweeps checkpoint in DIR/sweeps, so a second run is quick.
+erratum evidence -> the four sweeps (2 experiments x 2 laws) -> the paired ablation
+(rmp compare, with the paper's and the selected gains; its flights are also the runs of the
+paper's CSVs) -> references and the paper's CSVs -> figures, heatmaps, animation ->
+REPORT.md (opening with the ablation's verdict) and manifest.json. Sweeps checkpoint in DIR/sweeps, so a second run is quick.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Callable, Iterator, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
-from rmp import __version__
+from rmp import __version__, compare
 from rmp.config import compose, gains_overrides
 from rmp.control import CONTROLLERS
 from rmp.erratum import erratum_table
@@ -29,7 +30,7 @@ from rmp.experiments import (
     closed_loop_from_container, reference_stage, simulate_stage, sweep_outputs, write_outputs,
 )
 from rmp.io import write_csv, write_text
-from rmp.report import report_markdown
+from rmp.report import PAPER_SHARES, report_markdown
 from rmp.sweep import plan, pool_mapper, process_pool, run as run_sweep
 
 PACKAGES = ("rmp", "numpy", "scipy", "pandas", "matplotlib", "hydra-core", "omegaconf", "typer", "pillow")
@@ -81,20 +82,34 @@ def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None
                 write_outputs(folder, outputs)
                 tables[(e, c)] = table
                 done += len(sweep.grid)
-        with _stage(timings, "runs with the selected and the paper's gains", say):
+        with _stage(timings, "paired ablation and the paper's runs", say):
             finals = {e: [_with_best(base[e][c], out / "sweeps" / f"{e}_{c}" / f"best_{e}_{c}.yaml")
                           for c in laws] for e in EXPERIMENTS}
-            # one batch of two per experiment and law: the selected gains and the paper's
-            jobs = [(OmegaConf.to_container(cfg), [_gain_row(cfg), _gain_row(base[e][cfg.controller.name])])
-                    for e in EXPERIMENTS for cfg in finals[e]]
-            batches = list(pool.map(closed_loop_from_container, *zip(*jobs)) if pool else
-                           (closed_loop_from_container(*job) for job in jobs))
+            # one batch per experiment and tensor: all four gain sets at every lambda; the
+            # Euclidean runs are its lambda = 0 flights, the preconditioned ones its lambda = 1
+            pre_cfgs = [base[e]["preconditioned"] for e in EXPERIMENTS]
+            selected = {e: {f"selected_{c}": _gain_row(cfg) for c, cfg in zip(laws, finals[e]) if c in CONTROLLERS}
+                        for e in EXPERIMENTS}
+            work = compare.tasks(pre_cfgs, selected)
+            tabs, verdict, flown = compare.run(pre_cfgs, work, mapper, paper=PAPER_SHARES)
+            write_outputs(out, compare.outputs(tabs, verdict))
+            hybrid_runs = {}
+            if hybrid:
+                jobs = [(OmegaConf.to_container(finals[e][-1]), [_gain_row(finals[e][-1]), _gain_row(base[e]["hybrid"])])
+                        for e in EXPERIMENTS]
+                done = list(pool.map(closed_loop_from_container, *zip(*jobs)) if pool else
+                            (closed_loop_from_container(*job) for job in jobs))
+                hybrid_runs = dict(zip(EXPERIMENTS, done))
             references = reference_stage(base[EXPERIMENTS[0]][CONTROLLERS[0]])
             summaries = {}
-            for k, e in enumerate(EXPERIMENTS):
-                pair = batches[len(laws) * k: len(laws) * (k + 1)]
+            for e in EXPERIMENTS:
                 for folder, cfgs, which in ((out, finals[e], 0), (out / "paper_gains", [base[e][c] for c in laws], 1)):
-                    stage = simulate_stage(cfgs, [b.take(which) for b in pair], references)
+                    results = [hybrid_runs[e].take(which) if cfg.controller.name == "hybrid" else
+                               compare.flown_result(work, flown, e, _gain_row(cfg),
+                                                    0.0 if cfg.controller.name == "euclidean" else float(cfg.controller.lam),
+                                                    cfg.controller.get("tensor"))
+                               for cfg in cfgs]
+                    stage = simulate_stage(cfgs, results, references)
                     outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
                     outputs[Path(f"summary_{e}.json")] = stage.outputs[Path("summary.json")]
                     outputs[Path(f"config_{e}.yaml")] = stage.outputs[Path("config.yaml")]
@@ -109,7 +124,7 @@ def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None
 
         animate(out, "exact")
     with _stage(timings, "REPORT.md and manifest.json", say):
-        write_text(out / "REPORT.md", report_markdown(out, summaries, tables, finals))
+        write_text(out / "REPORT.md", report_markdown(out, summaries, tables, finals, verdict))
         write_text(out / "manifest.json", json.dumps(manifest(out, base, finals), indent=2) + "\n")
     return timings
 

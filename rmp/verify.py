@@ -20,7 +20,11 @@ SCHEMA = {
        for e in ("exact", "inexact") for c in ("euclidean", "preconditioned")},
 }
 FIGURES = ("exact_f10_u100.png", "exact_f10_u100.pdf", "inexact_f10_u100.png", "inexact_f10_u100.pdf",
-           "exact_f10_u100.gif")
+           "exact_f10_u100.gif", "compare_lambda.png", "compare_lambda.pdf")
+ABLATION = {"compare_paired.csv": ("lam", "pos_rms", "pos_rms_base", "d_pos_rms", "pos_better", "pos_tie", "pos_worse"),
+            "compare_runs.csv": ("lam", "pos_rms", "u2_l2", "slow_rate"),
+            "compare_protocol.csv": ("lam", "lower_fraction", "better", "tie", "worse"),
+            "compare_why.csv": ("kq", "kv", "slow_rate", "added_damping_min", "added_damping_max")}
 
 
 def verify_folder(folder: Path) -> list[str]:
@@ -30,6 +34,9 @@ def verify_folder(folder: Path) -> list[str]:
     for name, columns in SCHEMA.items():
         read_table(folder / "data" / name, columns)
     lines.append(f"data: {len(SCHEMA)} CSVs of the paper's figures, with their columns, finite")
+    for name, columns in ABLATION.items():
+        read_table(folder / name, columns)
+    lines.append(f"ablation: {', '.join(ABLATION)}, with their columns, finite")
     for name in FIGURES:
         path = folder / "figures" / name
         if not path.is_file() or path.stat().st_size == 0:
@@ -39,6 +46,8 @@ def verify_folder(folder: Path) -> list[str]:
     if not report.is_file():
         raise UserError(f"missing {report}")
     text = report.read_text()
+    if not text.split("## The paper's protocol")[0].count("**Verdict.**"):
+        raise UserError(f"{report} does not open with the paired ablation's verdict")
     found = re.findall(r"lower position error: \*\*(\d+) %\*\*", text)
     if len(found) != 4:
         raise UserError(f"{report} lacks the four fractions of time with the lower position error "

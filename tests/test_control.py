@@ -88,3 +88,23 @@ def test_lambda_zero_gives_the_euclidean_law_exactly(law):
         np.testing.assert_array_equal(getattr(pre.series, name), getattr(euclid.series, name))
     pre1 = closed_loop(compose(common + ["controller=preconditioned", f"controller.law={law}"]))
     assert np.abs(pre1.series.p - euclid.series.p).max() > 1e-4
+
+
+def test_attitude_error_is_lees_half_skew_part(rng):
+    """A rotation by theta about a unit axis a gives e_R = sin(theta) a (Lee et al.'s
+    1/2 (R_d^T R - R^T R_d)^vee, by Rodrigues' formula), so ~ the rotation vector when small."""
+    from rmp.control import attitude_error
+    from rmp.lie import exp
+
+    axis = rng.normal(size=(200, 3))
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    theta = rng.uniform(-3.0, 3.0, 200)
+    R_d = exp(rng.normal(size=(200, 3)))
+    K = np.zeros((200, 3, 3))   # hat(axis), written out independently of rmp.lie.hat
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = axis[:, 2], -axis[:, 1], axis[:, 0]
+    rotation = np.eye(3) + np.sin(theta)[:, None, None] * K + (1 - np.cos(theta))[:, None, None] * K @ K
+    e_R = attitude_error(R_d @ rotation, R_d)
+    np.testing.assert_allclose(e_R, np.sin(theta)[:, None] * axis, atol=1e-14)
+    small = 1e-4 * axis
+    np.testing.assert_allclose(attitude_error(R_d @ exp(small), R_d), small, rtol=1e-8)

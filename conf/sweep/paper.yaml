@@ -11,5 +11,5 @@ success:              # "gains that successfully solve the tracking problem"
   final_tol: 0.05     # final position error [m]
   settle_time: 3.0    # from this time on ...
   settle_tol: 0.05    # ... the position error stays below this [m]
-  settle_att_tol: 0.1 # ... and the attitude error ||e_R|| below this (0.1: about 6 degrees)
+  settle_att_tol: 0.1 # ... and the attitude error ||e_R|| below this (Lee's e_R, |e_R| = sin(theta): 0.1 is about 5.7 degrees)
   body_radius: 0.05   # never closer than this to a wall [m]

@@ -1,0 +1,11 @@
+# rmp compare: the paired ablation (docs/compare.md). The same gains flown with the
+# preconditioner at each lambda and without it (lambda = 0, always flown: the Euclidean law).
+lams: [0.5, 1, 2, 5, 10]        # lambda > 0; the law's own controller.lam is always added
+tensors: [exact, as_printed]    # the corrected and the printed difference tensor (docs/erratum.md)
+gain_sets: [euclidean, preconditioned]   # whose gains: each law's configured (the paper's) for the experiment | configured: cfg.gains with your overrides
+tie:                            # |a - b| <= max(absolute, relative * max(a, b)) is a tie, not a win
+  position: 0.001               # [m]: twice the 500 Hz sampled-data error (~0.5 mm)
+  velocity: 0.01                # [m/s]
+  relative: 0.1
+transient_tol: 0.01             # the transient ends when the lambda = 0 flight's ||e_q|| first falls below this [m]
+fit_window: [2.0, 5.0]          # [s]: where the decay rate of log||e_q|| is fitted
