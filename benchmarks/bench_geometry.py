@@ -6,8 +6,8 @@ import time
 
 import numpy as np
 
-from rmp.erratum import RandomField
-from rmp.geometry import christoffel_difference, difference_tensor
+from rmp.studies.erratum import RandomField
+from rmp.geometry.metric import christoffel_difference, difference_tensor
 
 
 def best_of(fn, repeat: int = 5) -> float:

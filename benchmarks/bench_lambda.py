@@ -15,8 +15,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from rmp.config import compose  # noqa: E402
-from rmp.experiments import closed_loop_batch  # noqa: E402
+from rmp.setup.compose import compose  # noqa: E402
+from rmp.setup.build import closed_loop_batch  # noqa: E402
 
 
 def main() -> None:

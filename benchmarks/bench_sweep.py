@@ -17,11 +17,13 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from rmp.config import compose  # noqa: E402
-from rmp.control import Gains  # noqa: E402
-from rmp.settings import build_controller, build_gains, build_initial_state, build_maze, build_reference, build_sim  # noqa: E402
-from rmp.simulate import simulate  # noqa: E402
-from rmp.sweep import connect, plan, run  # noqa: E402
+from rmp.setup.compose import compose  # noqa: E402
+from rmp.control.laws import Gains  # noqa: E402
+from rmp.setup.build import build_controller, build_gains, build_initial_state, build_maze, build_reference, build_sim  # noqa: E402
+from rmp.sim.engine import simulate  # noqa: E402
+from rmp.studies.executors import connect  # noqa: E402
+from rmp.studies.sweep import plan  # noqa: E402
+from rmp.studies.sweep import run  # noqa: E402
 
 
 def oracle_seconds_per_flight(cfg, runs: int) -> float:

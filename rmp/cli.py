@@ -11,7 +11,7 @@ from typing import Callable, List, Optional
 
 import typer
 
-from rmp import config as rconfig
+from rmp.setup import compose as rconfig
 from rmp.errors import UserError
 
 app = typer.Typer(
@@ -76,14 +76,14 @@ def reference(
     quiet: bool = QUIET,
 ) -> None:
     """Write both references, the quiver grid of X and config.yaml (Section V)."""
-    from rmp.experiments import reference_stage
+    from rmp.output.tables import reference_stage
 
     stage = reference_stage(rconfig.compose(overrides or []))
     _finish(stage, out or new_output_dir("reference"), quiet)
 
 
 def _finish(stage, out: Path, quiet: bool) -> None:
-    from rmp.experiments import write_outputs
+    from rmp.output.tables import write_outputs
 
     files = write_outputs(out, stage.outputs)
     if not quiet:
@@ -101,8 +101,8 @@ def simulate(
     quiet: bool = QUIET,
 ) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
-    from rmp.control import CONTROLLERS
-    from rmp.experiments import simulate_stage
+    from rmp.control.laws import CONTROLLERS
+    from rmp.output.tables import simulate_stage
 
     overrides = (rconfig.gains_overrides(gains) if gains else []) + list(overrides or [])
     chosen = rconfig.chosen_option(overrides, "controller") is not None
@@ -122,17 +122,18 @@ def sweep(
     quiet: bool = QUIET,
 ) -> None:
     """Sweep a gain grid (Section V-A) in parallel; resumable; writes the table and the best gains."""
-    from rmp import sweep as rsweep
-    from rmp.experiments import sweep_outputs, write_outputs
+    from rmp.studies import executors, sweep as rsweep
+    from rmp.studies.sweep import sweep_outputs
+    from rmp.output.tables import write_outputs
 
     _check_workers(workers)
-    if executor not in rsweep.EXECUTORS:
-        raise UserError(f"--executor must be one of {', '.join(rsweep.EXECUTORS)}; got {executor!r}")
+    if executor not in executors.EXECUTORS:
+        raise UserError(f"--executor must be one of {', '.join(executors.EXECUTORS)}; got {executor!r}")
     if executor == "dask" and not address:
         raise UserError("--executor dask needs --address tcp://HOST:PORT")
     cfg = rconfig.compose_sweep(list(overrides or []))
     plan = rsweep.plan(cfg)
-    mapper = rsweep.connect(executor, workers, address)
+    mapper = executors.connect(executor, workers, address)
     folder = out or new_output_dir("sweep")
     with _progress(quiet, f"sweep {cfg.experiment.name} {cfg.controller.name}") as tick:
         table = rsweep.run(plan, folder, mapper, progress=tick)
@@ -174,10 +175,10 @@ def _study(name: str, overrides, default_controller: str, prepare: Callable, run
     """Compose one config per experiment, ``prepare`` the study's work (refusing bad input
     before anything runs), ``run`` it on local workers, write its outputs and figures, print
     ``shown``."""
-    from rmp.experiments import write_outputs
-    from rmp.plots import plot_folder
-    from rmp.studies import study_configs
-    from rmp.sweep import connect
+    from rmp.output.tables import write_outputs
+    from rmp.output.plots import plot_folder
+    from rmp.setup.compose import study_configs
+    from rmp.studies.executors import connect
 
     cfgs = study_configs(list(overrides or []), default_controller)
     work = prepare(cfgs)
@@ -201,7 +202,7 @@ def study_lambda(
     quiet: bool = QUIET,
 ) -> None:
     """lambda from study.lam.curve at the configured gains, and jointly with sweep.grid (study.lam.joint)."""
-    from rmp.studies import lambda_plans, lambda_study
+    from rmp.studies.lambda_study import lambda_plans, lambda_study
 
     _study("lambda", overrides, "preconditioned", lambda_plans, lambda_study,
            lambda o: o[Path("lambda_study.csv")][["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]],
@@ -217,7 +218,7 @@ def study_robustness(
     quiet: bool = QUIET,
 ) -> None:
     """Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise, per law."""
-    from rmp.studies import robustness_study, robustness_tasks
+    from rmp.studies.robustness import robustness_study, robustness_tasks
 
     _study("robustness", overrides, "euclidean", robustness_tasks,
            lambda cfgs, tasks, folder, mapper, tick: robustness_study(cfgs, tasks, mapper, tick),
@@ -233,11 +234,11 @@ def compare(
     quiet: bool = QUIET,
 ) -> None:
     """The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0."""
-    from rmp import compare as cp
+    from rmp.studies import compare as cp
 
     def run(cfgs, work, folder, mapper, tick):
         tabs, text, _ = cp.run(cfgs, work, mapper, tick)
-        return cp.outputs(tabs, text) | {Path("config.yaml"): "---\n".join(rconfig.to_yaml(c) for c in cfgs)}
+        return cp.outputs(tabs, text) | {Path("config.yaml"): rconfig.join_yaml(cfgs)}
 
     _study("compare", overrides, "preconditioned", cp.tasks, run,
            lambda o: o[Path(cp.FILES["paired"])].query("segment == 'all'")[
@@ -253,9 +254,9 @@ def diagnose(
     quiet: bool = QUIET,
 ) -> None:
     """Frozen-time linearisation of the error dynamics along the reference, per law (Remark of Section IV)."""
-    from rmp.experiments import diagnose_stage
-    from rmp.plots import plot_folder
-    from rmp.studies import study_configs
+    from rmp.studies.diagnose import diagnose_stage
+    from rmp.output.plots import plot_folder
+    from rmp.setup.compose import study_configs
 
     stage = diagnose_stage(study_configs(list(overrides or []), "preconditioned"))
     folder = out or new_output_dir("diagnose")
@@ -271,8 +272,8 @@ def erratum(
     out: Optional[Path] = typer.Option(None, "--out", help="Also write DIR/data/erratum.csv"),
 ) -> None:
     """Show the evidence of docs/erratum.md: printed vs corrected Lemma against Christoffel symbols."""
-    from rmp.erratum import erratum_table
-    from rmp.io import write_csv
+    from rmp.studies.erratum import erratum_table
+    from rmp.output.files import write_csv
 
     table = erratum_table()
     summary = table.groupby("lam")[[c for c in table.columns if c.endswith("rel_err")]].max()
@@ -291,7 +292,7 @@ def reproduce(
     quiet: bool = typer.Option(False, "--quiet", help="Print less"),
 ) -> None:
     """Reproduce the paper: references, four sweeps, four runs, CSVs, figures, GIF, REPORT.md."""
-    from rmp.reproduce import run
+    from rmp.studies.reproduce import run
 
     _check_workers(workers)
     with _progress(quiet, "sweep runs") as tick:
@@ -306,7 +307,7 @@ def reproduce(
 @user_errors
 def plot(folder: Path = typer.Argument(..., help="A folder with data/*.csv (and sweep CSVs)")) -> None:
     """Draw the paper's figures (and sweep heatmaps) from FOLDER/data into FOLDER/figures."""
-    from rmp.plots import plot_folder
+    from rmp.output.plots import plot_folder
 
     for path in plot_folder(folder):
         typer.echo(str(path))
@@ -320,7 +321,7 @@ def animate(
     fps: float = typer.Option(10.0, "--fps", help="Frames per second of simulated time"),
 ) -> None:
     """Write a GIF of both bodies flying the maze into FOLDER/figures."""
-    from rmp.animate import animate as make_gif
+    from rmp.output.animate import animate as make_gif
 
     if experiment not in ("exact", "inexact"):
         raise UserError(f"--experiment must be one of exact, inexact; got {experiment!r}")
@@ -333,7 +334,7 @@ def animate(
 @user_errors
 def verify(folder: Path = typer.Argument(Path("outputs/paper"), help="A folder written by rmp reproduce")) -> None:
     """Check a reproduction: the paper's CSV schema, figures, GIF, REPORT.md and manifest hashes."""
-    from rmp.verify import verify_folder
+    from rmp.output.verify import verify_folder
 
     for line in verify_folder(folder):
         typer.echo(line)

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from rmp.config import compose
-from rmp.settings import build_field, build_maze, build_reference
+from rmp.setup.compose import compose
+from rmp.setup.build import build_field, build_maze, build_reference
 
 FD8 = ((1, 4 / 5), (2, -1 / 5), (3, 4 / 105), (4, -1 / 280))
 

@@ -30,7 +30,7 @@ class GradientField:
 def corridors_class():
     """A SmoothField subclass for the `_target_` tests: the example field, as a class."""
     from examples.maze_follower import corridors
-    from rmp.fields import SmoothField
+    from rmp.world.fields import SmoothField
 
     class Corridors(SmoothField):
         def components(self, x, y, z):

@@ -11,11 +11,11 @@ import pytest
 from typer.testing import CliRunner
 
 from rmp.cli import app
-from rmp.config import compose
-from rmp.control import Gains
-from rmp.experiments import closed_loop
-from rmp.settings import build_controller, build_initial_state, build_maze, build_reference, build_sim
-from rmp.simulate import simulate
+from rmp.setup.compose import compose
+from rmp.control.laws import Gains
+from rmp.setup.build import closed_loop
+from rmp.setup.build import build_controller, build_initial_state, build_maze, build_reference, build_sim
+from rmp.sim.engine import simulate
 from tests.conftest import assert_refused
 
 ON_REFERENCE = ["experiment.initial.offset=[0,0,0]", "experiment.initial.attitude=desired",

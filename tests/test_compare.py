@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rmp import compare as cp
-from rmp.config import compose
-from rmp.experiments import closed_loop
+from rmp.studies import compare as cp
+from rmp.setup.compose import compose
+from rmp.setup.build import closed_loop
 from tests.conftest import assert_refused, run_rmp
 
 SHORT = ["sim.duration=1.0", "compare.lams=[1]", "compare.tensors=[exact]"]

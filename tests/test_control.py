@@ -5,14 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rmp.config import compose
-from rmp.control import (
-    Controller, Gains, Law, Memory, RefSample, Saturation, control, desired_attitude,
-    finite_difference_rates,
-)
-from rmp.dynamics import Body, State
-from rmp.experiments import closed_loop
-from rmp.lie import vee
+from rmp.setup.compose import compose
+from rmp.control.controller import Controller, Memory, Saturation, control, desired_attitude, finite_difference_rates
+from rmp.control.laws import Gains, Law
+from rmp.world.reference import Reference
+from rmp.world.body import Body, State
+from rmp.setup.build import closed_loop
+from rmp.geometry.so3 import vee
 
 BODY = Body(np.array([0.082, 0.0845, 0.1377]))
 NO_LIMITS = Saturation(-1e9, 1e9, 1e9)
@@ -47,7 +46,7 @@ def _on_reference(curve, t, h=1e-4):
     dR1 = (R_d[2] - R_d[0]) / (2 * h)
     dOmega_d = vee(dR1.T @ dR1 + R_d[1].T @ dR2)
     x = State(R_d[1][None], ref.p[1][None], (R_d[1].T @ ref.v[1])[None], Omega_d[None])
-    sample = RefSample(ref.p[1], ref.v[1], ref.a[1], ref.jerk[1], ref.snap[1])
+    sample = Reference(ref.t[1], ref.p[1], ref.v[1], ref.a[1], ref.jerk[1], ref.snap[1])
     return x, sample, Omega_d, dOmega_d
 
 
@@ -93,8 +92,8 @@ def test_lambda_zero_gives_the_euclidean_law_exactly(law):
 def test_attitude_error_is_lees_half_skew_part(rng):
     """A rotation by theta about a unit axis a gives e_R = sin(theta) a (Lee et al.'s
     1/2 (R_d^T R - R^T R_d)^vee, by Rodrigues' formula), so ~ the rotation vector when small."""
-    from rmp.control import attitude_error
-    from rmp.lie import exp
+    from rmp.control.controller import attitude_error
+    from rmp.geometry.so3 import exp
 
     axis = rng.normal(size=(200, 3))
     axis /= np.linalg.norm(axis, axis=-1, keepdims=True)

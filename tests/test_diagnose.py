@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rmp.diagnose import added_stiffness_damping, eigenvalues, error_matrix
-from rmp.geometry import F_lambda, F_lambda_prime, difference_tensor
+from rmp.geometry.linearisation import added_stiffness_damping, eigenvalues, error_matrix
+from rmp.geometry.metric import F_lambda, F_lambda_prime, difference_tensor
 from tests.conftest import assert_refused, central_difference, run_rmp
 
 # A 1-D field with its derivatives by hand: X = 0.5 + 0.3 sin(2x) + 0.1 x

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rmp.geometry import (
+from rmp.geometry.metric import (
     F_lambda,
     christoffel_difference,
     difference_tensor,
@@ -14,7 +14,7 @@ from rmp.geometry import (
     reward_metric,
     sharp,
 )
-from rmp.erratum import RandomField
+from rmp.studies.erratum import RandomField
 from tests.fields_for_tests import GradientField
 
 POINTS = 200

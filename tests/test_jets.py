@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rmp.jets import Jet
+from rmp.geometry.jets import Jet
 
 
 def _taylor_by_fit(f, t0, degree, h=0.02, points=10):

@@ -7,8 +7,9 @@ import pytest
 from scipy.linalg import expm
 from scipy.integrate import solve_ivp
 
-from rmp.dynamics import Body, Input, State, rkmk4_step, vector_field, flatten
-from rmp.lie import cross, exp, hat, log, vee
+from rmp.world.body import Body, Input, State
+from rmp.sim.dynamics import rkmk4_step, vector_field, flatten
+from rmp.geometry.so3 import cross, exp, hat, log, vee
 
 J = np.array([0.082, 0.0845, 0.1377])
 

@@ -11,8 +11,8 @@ import pytest
 from matplotlib.colors import to_rgba
 from PIL import Image
 
-from rmp.io import write_csv
-from rmp.plots import load_experiment, paper_figure, plot_folder, sweep_figure
+from rmp.output.files import write_csv
+from rmp.output.plots import load_experiment, paper_figure, plot_folder, sweep_figure
 
 RMP = [sys.executable, "-m", "rmp"]
 WALLS = [[0, -2, 0, 0], [1, -2, 1, 0.5], [1, 0.5, -0.5, 0.5], [-0.5, 0.5, -0.5, 1.5], [0, 0, -1, 0], [-1, 0, -1, 1.5]]

@@ -55,7 +55,7 @@ def test_sampled_derivatives_match_differences_of_lower_ones(curves, name):
 
 
 def test_references_differ_as_section_5b_says(curves, maze):
-    from rmp.tables import compare_references
+    from rmp.output.tables import compare_references
 
     table = compare_references(curves["field"], curves["alt_field"], maze, 0.01).set_index("corridor")
     assert 0.2 < table.loc["all", "mean_abs_dx"] < 0.4 and 0.2 < table.loc["all", "mean_abs_dy"] < 0.4

@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rmp.config import compose
-from rmp.control import Switch
-from rmp.experiments import closed_loop_batch
+from rmp.setup.compose import compose
+from rmp.control.laws import Switch
+from rmp.setup.build import closed_loop_batch
 from tests.conftest import assert_refused, run_rmp
 
 SHORT = ["sim.duration=2"]
@@ -134,7 +134,7 @@ def test_robustness_is_identical_for_the_same_seed_and_any_worker_count(tmp_path
 
 
 def test_a_perturbation_of_nothing_is_the_nominal_run():
-    from rmp.simulate import Noise, Perturbation
+    from rmp.sim.engine import Noise, Perturbation
 
     cfg = compose(["controller=preconditioned"] + SHORT)
     nothing = Perturbation(np.zeros((1, 3)), np.ones((1, 3)), np.ones(1), np.zeros((1, 3)), Noise((0, 0, 0, 0), np.array([5])))
@@ -149,8 +149,9 @@ def test_a_perturbation_of_nothing_is_the_nominal_run():
 
 def test_plant_errors_enter_the_equations_of_motion():
     """Zero torque and rates: v' = f / ratio e3 + R^T d exactly, so one RKMK4 step is exact."""
-    from rmp.dynamics import Body, Input, State, rkmk4_step
-    from rmp.lie import exp
+    from rmp.world.body import Body, Input, State
+    from rmp.sim.dynamics import rkmk4_step
+    from rmp.geometry.so3 import exp
 
     R = exp(np.array([[0.3, -0.2, 0.5]]))
     force, ratio, f, h = np.array([[0.2, -0.1, 0.4]]), np.array([1.25]), np.array([2.0]), 0.01
@@ -189,7 +190,7 @@ def test_the_hybrid_law_is_sweepable_over_its_thresholds(tmp_path):
 
 
 def test_perturbed_plant_agrees_with_the_scipy_oracle():
-    from rmp.simulate import Noise, Perturbation
+    from rmp.sim.engine import Noise, Perturbation
 
     cfg = compose(["controller=preconditioned", "sim.duration=0.5"])
     perturbation = Perturbation(np.array([[0.02, -0.01, 0.03], [0.0, 0.04, -0.02]]), np.array([[1.1, 0.9, 1.2], [0.8, 1.0, 1.1]]),

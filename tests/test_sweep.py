@@ -17,8 +17,9 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from typer.testing import CliRunner
 
 from rmp.cli import app
-from rmp.config import compose, compose_sweep
-from rmp.sweep import connect, expand_grid, plan, run
+from rmp.setup.compose import compose, compose_sweep
+from rmp.studies.executors import connect
+from rmp.studies.sweep import expand_grid, plan, run
 from tests.conftest import assert_refused
 
 SMALL = ["sim.duration=1.5", "sweep.chunk_size=3", "sweep.success.settle_time=1.0", "sweep.success.settle_tol=0.5",

@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rmp.config import compose
-from rmp.settings import build_field, build_maze, build_reference
+from rmp.setup.compose import compose
+from rmp.setup.build import build_field, build_maze, build_reference
 from tests.conftest import assert_refused, central_difference, run_rmp
 
 USER = ["field=python", "field._target_=examples.maze_follower.corridors"]

@@ -25,7 +25,7 @@ def test_wheel_installs_and_finds_its_configs(tmp_path):
     )
     (wheel,) = dist.glob("rmp-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
-    assert "rmp/conf/config.yaml" in names and "rmp/geometry.py" in names
+    assert "rmp/conf/config.yaml" in names and "rmp/geometry/metric.py" in names
 
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
@@ -46,7 +46,7 @@ def test_wheel_installs_and_finds_its_configs(tmp_path):
     outside.mkdir()
     rmp = env_dir / "bin" / "rmp"
     where = subprocess.run(
-        [str(py), "-c", "import rmp, rmp.config as c; print(rmp.__file__); print(c.config_dir())"],
+        [str(py), "-c", "import rmp, rmp.setup.compose as c; print(rmp.__file__); print(c.config_dir())"],
         cwd=outside, check=True, capture_output=True, text=True,
     ).stdout.split()
     assert all(Path(p).is_relative_to(env_dir) for p in where), where

@@ -1,20 +1,25 @@
-"""From a composed config to validated library objects; bad values raise UserError naming the key."""
+"""From a composed config to validated library objects, and flights of a config; bad values
+raise UserError naming the key. With rmp.setup.compose, the only code that reads a config."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, Iterable, Optional
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from rmp.control import LAW_NAMES, LAWS, OMEGA_D, Controller, Gains, Law, Saturation, Switch
-from rmp.dynamics import TORQUE_INPUTS, Body, State
+from rmp.control.controller import OMEGA_D, Controller, Saturation
+from rmp.control.laws import LAW_NAMES, LAWS, Gains, Law, Switch
 from rmp.errors import UserError
-from rmp.fields import CoordinateField, MazeField, SmoothField
-from rmp.geometry import FORMS
-from rmp.maze import Maze
-from rmp.simulate import ENGINES, INITIAL_OPTIONS, SimOptions, initial_state
-from rmp.trajectory import IntegralCurve, integral_curve
+from rmp.geometry.metric import FORMS
+from rmp.setup.compose import compose
+from rmp.sim.engine import ENGINES, INITIAL_OPTIONS, Perturbation, SimOptions, initial_state, simulate
+from rmp.sim.result import Result
+from rmp.world.body import TORQUE_INPUTS, Body, State
+from rmp.world.fields import CoordinateField, MazeField, SmoothField
+from rmp.world.maze import Maze
+from rmp.world.reference import IntegralCurve, integral_curve
 
 FIELD_KINDS = ("maze",)
 BLENDS = ("normalized", "sum")
@@ -273,3 +278,52 @@ def build_initial_state(cfg: DictConfig, ctrl: Controller, curve: IntegralCurve,
 def reference_name(cfg: DictConfig) -> str:
     """Which field's integral curve the experiment tracks (field or alt_field)."""
     return choice(cfg.experiment, "reference_field", "experiment", REFERENCE_FIELDS)
+
+
+def closed_loop(cfg: DictConfig) -> Result:
+    """One controller of ``cfg`` on its experiment's reference, with ``cfg.gains``."""
+    return closed_loop_batch(cfg, None)
+
+
+def closed_loop_from_container(container: dict, gains: Optional[list] = None) -> Result:
+    """closed_loop_batch of a plain-dict config, recorded: the picklable entry point for workers."""
+    return closed_loop_batch(OmegaConf.create(container), gains, record=True)
+
+
+def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time: float = 0.0,
+                      record: Optional[bool] = None, lam: Optional[np.ndarray] = None,
+                      perturbation: Optional[Perturbation] = None) -> Result:
+    """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains)
+    and, when given, one lambda and one perturbation (start, plant, noise) per run.
+
+    Time series are kept when ``record`` (default: only for cfg.gains, a batch of one).
+    """
+    maze = build_maze(cfg)
+    curve = build_reference(cfg, reference_name(cfg), maze)
+    ctrl = build_controller(cfg, maze)
+    batch = build_gains(cfg) if gains is None else Gains.of(*np.asarray(gains, dtype=float).T)
+    if gains is not None and (np.asarray(gains) < 0).any():
+        raise UserError("gains must be >= 0")
+    if lam is not None:
+        lam = np.broadcast_to(np.asarray(lam, dtype=float), (len(batch),))
+        if ctrl.law.name == "euclidean" or (lam < 0).any():
+            raise UserError("controller.lam must be >= 0, for the preconditioned or hybrid law")
+        ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
+    opts = replace(build_sim(cfg, curve.t_f), record=gains is None if record is None else record,
+                   settle_time=settle_time)
+    x0 = build_initial_state(cfg, ctrl, curve, batch, maze, None if perturbation is None else perturbation.offset)
+    if perturbation is None:
+        return simulate(ctrl, curve, maze, batch, x0, opts)
+    return simulate(ctrl, curve, maze, batch, x0, opts, perturbation.plant(ctrl.body), perturbation.noise)
+
+
+def with_controller(cfg: DictConfig, controller: str, gains: Optional[DictConfig] = None) -> DictConfig:
+    """``cfg`` flying ``controller`` (itself if it already does and no ``gains`` are given),
+    with ``gains``, else that law's configured gains for the experiment; the rest as in ``cfg``."""
+    if cfg.controller.name == controller and gains is None:
+        return cfg
+    law = compose([f"experiment={cfg.experiment.name}", f"controller={controller}"])
+    container = OmegaConf.to_container(cfg, resolve=True)
+    container |= {"controller": OmegaConf.to_container(law.controller, resolve=True),
+                  "gains": OmegaConf.to_container(law.gains if gains is None else gains, resolve=True)}
+    return OmegaConf.create(container)

@@ -53,8 +53,8 @@ class CompareSettings:
 
 def settings(cfg: DictConfig) -> CompareSettings:
     """``cfg.compare`` checked, with one-line errors naming the key."""
-    from rmp.geometry import FORMS
-    from rmp.settings import array, number
+    from rmp.geometry.metric import FORMS
+    from rmp.setup.build import array, number
 
     node, path = cfg.compare, "compare"
     lams = node.get("lams")
@@ -86,7 +86,7 @@ def _names(node: DictConfig, key: str, path: str, allowed: Sequence[str]) -> tup
 
 def gain_sets(cfg: DictConfig, s: CompareSettings) -> dict[str, tuple[float, ...]]:
     """The gain sets ``compare.gain_sets`` names for ``cfg``'s experiment, by label."""
-    from rmp.settings import build_gains
+    from rmp.setup.build import build_gains
 
     out = {}
     for name in s.gain_sets:
@@ -97,7 +97,7 @@ def gain_sets(cfg: DictConfig, s: CompareSettings) -> dict[str, tuple[float, ...
 
 def _configured_of(cfg: DictConfig, law: str) -> DictConfig:
     """``law``'s configured gains for the experiment (conf/gains), whatever cfg.gains says."""
-    from rmp.config import compose
+    from rmp.setup.compose import compose
 
     return compose([f"experiment={cfg.experiment.name}", f"controller={law}"])
 
@@ -107,7 +107,7 @@ def tasks(cfgs: Sequence[DictConfig], extra: Optional[dict[str, dict[str, tuple]
     set at every lambda (lambda = 0 only in the first tensor's batch: it has no tensor).
     ``extra``: more gain sets per experiment (label -> gains), e.g. a sweep's selection.
     Everything is validated here, before anything flies."""
-    from rmp.sweep import validate
+    from rmp.studies.sweep import validate
 
     out = []
     for cfg in cfgs:
@@ -133,7 +133,7 @@ def tasks(cfgs: Sequence[DictConfig], extra: Optional[dict[str, dict[str, tuple]
 
 def run_task(task: dict):
     """Worker entry point: fly one batch, recorded (a Result)."""
-    from rmp.experiments import closed_loop_batch
+    from rmp.setup.build import closed_loop_batch
 
     return closed_loop_batch(OmegaConf.create(task["config"]), np.array(task["gains"]), record=True,
                              lam=np.array(task["lams"]))
@@ -284,8 +284,8 @@ def why(cfgs: Sequence[DictConfig], runs: pd.DataFrame, s_of: dict[str, CompareS
     """Per experiment and gain set: k_q, k_v, the slow root, the fitted decay rates at lambda = 0
     and at the law's lambda, and the damping the preconditioner adds along the reference there
     (``rmp diagnose``'s frozen-time linearisation, tangential part)."""
-    from rmp import diagnose as dg
-    from rmp.settings import build_controller, build_field, build_maze, build_reference, reference_name
+    from rmp.geometry import linearisation as dg
+    from rmp.setup.build import build_controller, build_field, build_maze, build_reference, reference_name
 
     rows = []
     for cfg in cfgs:
@@ -466,7 +466,7 @@ def run(cfgs: Sequence[DictConfig], work: list[dict], mapper, progress=None,
         paper: Optional[dict[str, tuple[float, str]]] = None):
     """Fly the :func:`tasks` ``work`` with ``mapper`` and build the tables and the verdict:
     (tables by name, verdict markdown, the Results by task position)."""
-    from rmp.settings import build_maze
+    from rmp.setup.build import build_maze
 
     s_of = {cfg.experiment.name: settings(cfg) for cfg in cfgs}
     results, done = {}, 0

@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
+from typing import Optional
 
 import numpy as np
 from scipy.integrate import OdeSolution, solve_ivp
 
 from rmp.errors import UserError
-from rmp.fields import SmoothField
+from rmp.world.fields import SmoothField
 
 
 @dataclass(frozen=True)
 class Reference:
-    """Samples of p_d and its time derivatives on a grid t (N,); arrays (N, 3)."""
+    """p_d and its time derivatives up to snap, at times t: arrays (N, 3) on a grid t (N,), or
+    (3,) at one time (``at``). X_d, DX_d: the field and its Jacobian at p_d, when a law needs
+    them (the full preconditioned law)."""
 
     t: np.ndarray
     p: np.ndarray
@@ -21,6 +24,28 @@ class Reference:
     a: np.ndarray
     jerk: np.ndarray
     snap: np.ndarray
+    X_d: Optional[np.ndarray] = None
+    DX_d: Optional[np.ndarray] = None
+
+    def with_field(self, field: SmoothField) -> "Reference":
+        """The same samples with X and DX at p_d."""
+        X_d, DX_d = field.with_jacobian(self.p)
+        return replace(self, X_d=X_d, DX_d=DX_d)
+
+    def at(self, k: int) -> "Reference":
+        """Sample k alone."""
+        values = (getattr(self, f.name) for f in fields(self))
+        return Reference(*(None if a is None else a[k] for a in values))
+
+    def shifted(self, s: float, field: Optional[SmoothField] = None) -> "Reference":
+        """The reference s seconds later, by its Taylor polynomial (exact to O(s^5))."""
+        p = self.p + s * (self.v + s / 2 * (self.a + s / 3 * (self.jerk + s / 4 * self.snap)))
+        v = self.v + s * (self.a + s / 2 * (self.jerk + s / 3 * self.snap))
+        a = self.a + s * (self.jerk + s / 2 * self.snap)
+        X_d = DX_d = None
+        if field is not None and self.X_d is not None:
+            X_d, DX_d = field.with_jacobian(p)
+        return Reference(self.t + s, p, v, a, self.jerk + s * self.snap, self.snap, X_d, DX_d)
 
 
 @dataclass(frozen=True)

@@ -161,7 +161,7 @@ def lambda_figure(curve: pd.DataFrame, joint_best: pd.DataFrame | None) -> plt.F
 
 def save(fig: plt.Figure, stem: Path) -> list[Path]:
     """Write ``stem``.png (150 dpi) and ``stem``.pdf, atomically."""
-    from rmp.io import write_bytes
+    from rmp.output.files import write_bytes
 
     paths = []
     for ext, kwargs in ((".png", {"dpi": 150}), (".pdf", {"metadata": {"CreationDate": None}})):

@@ -21,17 +21,19 @@ from typing import Callable, Iterator, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
-from rmp import __version__, compare
-from rmp.config import compose, gains_overrides
-from rmp.control import CONTROLLERS
-from rmp.erratum import erratum_table
-from rmp.experiments import (
-    EXPERIMENTS,
-    closed_loop_from_container, reference_stage, simulate_stage, sweep_outputs, write_outputs,
-)
-from rmp.io import write_csv, write_text
-from rmp.report import PAPER_SHARES, report_markdown
-from rmp.sweep import plan, pool_mapper, process_pool, run as run_sweep
+from rmp import __version__
+from rmp.studies import compare
+from rmp.setup.compose import compose, gains_overrides
+from rmp.control.laws import CONTROLLERS
+from rmp.studies.erratum import erratum_table
+from rmp.setup.compose import EXPERIMENTS
+from rmp.setup.build import closed_loop_from_container
+from rmp.output.tables import reference_stage, simulate_stage, write_outputs
+from rmp.studies.sweep import sweep_outputs
+from rmp.output.files import write_csv, write_text
+from rmp.output.report import PAPER_SHARES, report_markdown
+from rmp.studies.sweep import plan, run as run_sweep
+from rmp.studies.executors import pool_mapper, process_pool
 
 PACKAGES = ("rmp", "numpy", "scipy", "pandas", "matplotlib", "hydra-core", "omegaconf", "typer", "pillow")
 
@@ -116,11 +118,11 @@ def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None
                     write_outputs(folder, outputs)
                     summaries[(e, which)] = json.loads(stage.outputs[Path("summary.json")])
     with _stage(timings, "figures and heatmaps", say):
-        from rmp.plots import plot_folder
+        from rmp.output.plots import plot_folder
 
         plot_folder(out)
     with _stage(timings, "animation", say):
-        from rmp.animate import animate
+        from rmp.output.animate import animate
 
         animate(out, "exact")
     with _stage(timings, "REPORT.md and manifest.json", say):

@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 
 from rmp.errors import UserError
-from rmp.plots import PANELS, read_table
+from rmp.output.plots import PANELS, read_table
 
 SCHEMA = {
     "trajectory.csv": ("q_ref_x", "q_ref_y"),

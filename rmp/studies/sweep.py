@@ -13,9 +13,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import os
-from concurrent.futures import Executor
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Optional
@@ -25,15 +22,19 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from rmp.errors import UserError
+from rmp.output.files import write_csv, write_text
+from rmp.output.tables import Output
+from rmp.setup.build import (build_controller, build_gains, build_maze, build_reference, build_sim, choice,
+                             closed_loop_batch, number, reference_name)
+from rmp.setup.compose import to_yaml
+from rmp.studies.executors import Mapper, connect
 
 GAIN_AXES = ("gains.kR", "gains.kq", "gains.kv", "gains.kOmega")
 LAMBDA_AXIS = "controller.lam"   # batched like the gains: one simulation for many lambdas
 EFFORTS = ("thrust_and_torque", "torque")
-EXECUTORS = ("local", "dask")
 REFERENCE_SECTIONS = ("field", "alt_field", "reference", "maze", "experiment")
 METRIC_COLUMNS = ("objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_max", "pos_final",
                   "pos_max_settled", "att_max_settled", "min_clearance", "stop_time")
-BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @dataclass(frozen=True)
@@ -115,7 +116,6 @@ class SuccessTest:
 
 
 def success_test(cfg: DictConfig) -> SuccessTest:
-    from rmp.settings import number
 
     node, path = cfg.sweep.success, "sweep.success"
     return SuccessTest(number(node, "final_tol", path, low=0), number(node, "settle_time", path, low=0, strict=False),
@@ -147,7 +147,6 @@ def objective_parts(metrics: dict[str, float], effort: str) -> tuple[float, floa
 
 def run_chunk(task: dict) -> list[dict]:
     """Worker entry point: run one chunk (a plain dict) and return its rows."""
-    from rmp.experiments import closed_loop_batch
 
     axes = task["axes"]
     test = SuccessTest(**task["success"])
@@ -184,86 +183,12 @@ def run_chunk(task: dict) -> list[dict]:
     return [rows[i] for i in sorted(rows)]
 
 
-Mapper = Callable[..., Iterator[tuple[int, list[dict]]]]   # (tasks, worker=run_chunk) -> (position, rows)
-
-
-def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> Mapper:
-    """A function mapping chunk tasks to (position, rows) as they finish, on ``executor``.
-
-    ``local`` runs ``workers`` spawned processes (one BLAS thread each); ``dask`` connects
-    now to the scheduler at ``address``, so an unreachable one fails before anything runs.
-    """
-    if executor == "local":
-        return lambda tasks, worker=run_chunk: _local_map(tasks, workers, worker)
-    try:
-        from distributed import Client
-    except ImportError:
-        raise UserError("--executor dask needs dask.distributed: pip install 'rmp[dask]'") from None
-    try:
-        client = Client(address, timeout=10)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise UserError(f"--address {address}: cannot reach a Dask scheduler ({' '.join(str(exc).split())[:200]})") from None
-    return lambda tasks, worker=run_chunk: _dask_map(tasks, client, worker)
-
-
-@contextmanager
-def process_pool(workers: int) -> Iterator[Optional[Executor]]:
-    """``workers`` spawned processes with one BLAS thread each (None for a single worker)."""
-    if workers == 1:
-        yield None
-        return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
-    os.environ.update({v: "1" for v in BLAS_THREAD_VARIABLES})
-    try:
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            yield pool
-    finally:
-        for v, old in saved.items():
-            if old is None:
-                os.environ.pop(v, None)
-            else:
-                os.environ[v] = old
-
-
-def pool_mapper(pool: Optional[Executor]) -> Mapper:
-    """A Mapper on an existing pool (in this process when ``pool`` is None)."""
-    return lambda tasks, worker=run_chunk: _pool_map(tasks, pool, worker)
-
-
-def _pool_map(tasks: list[dict], pool: Optional[Executor], worker: Callable = run_chunk) -> Iterator[tuple[int, list[dict]]]:
-    if pool is None:
-        for i, task in enumerate(tasks):
-            yield i, worker(task)
-        return
-    from concurrent.futures import as_completed
-
-    futures = {pool.submit(worker, task): i for i, task in enumerate(tasks)}
-    for future in as_completed(futures):
-        yield futures[future], future.result()
-
-
-def _local_map(tasks: list[dict], workers: int, worker: Callable = run_chunk) -> Iterator[tuple[int, list[dict]]]:
-    with process_pool(min(workers, len(tasks))) as pool:
-        yield from _pool_map(tasks, pool, worker)
-
-
-def _dask_map(tasks: list[dict], client, worker: Callable = run_chunk) -> Iterator[tuple[int, list[dict]]]:
-    from distributed import as_completed
-
-    with client:
-        futures = {client.submit(worker, task, pure=False): i for i, task in enumerate(tasks)}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
-
-
 def source_hash() -> str:
-    """A hash of rmp's own source files: checkpoints of other code are not reused."""
+    """A hash of rmp's own source files, every subpackage's: checkpoints of other code are not reused."""
     digest = hashlib.sha256()
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    package = Path(__file__).resolve().parent.parent
+    for path in sorted(package.rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
 
 
@@ -297,7 +222,6 @@ class SweepPlan:
 
 def plan(cfg: DictConfig) -> SweepPlan:
     """Validate ``cfg.sweep`` and the config each grid point makes, before anything runs."""
-    from rmp.settings import choice, number
 
     grid = expand_grid(cfg)
     node = cfg.sweep
@@ -315,7 +239,6 @@ def plan(cfg: DictConfig) -> SweepPlan:
 def validate(cfg: DictConfig, reference: bool):
     """Raise the UserError a run of ``cfg`` would raise (the reference only when asked);
     return the maze and the reference (None when not asked)."""
-    from rmp.settings import build_controller, build_gains, build_maze, build_reference, build_sim, reference_name
 
     maze = build_maze(cfg)
     build_controller(cfg, maze)
@@ -330,7 +253,6 @@ def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,
     """Run the chunks not yet checkpointed in ``out`` with ``mapper`` (default: 2 local
     workers); return the full table in grid order. Checkpoints of another config or rmp
     version are refused (``stale="refuse"``) or discarded (``"restart"``)."""
-    from rmp.io import write_csv, write_text
 
     out = Path(out)
     state = out / ".sweep"
@@ -348,7 +270,7 @@ def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,
     todo = [i for i in range(len(tasks)) if i not in done]
     if todo:
         write_text(stamp, key + "\n")
-        mapped = (mapper or connect("local"))([tasks[i] for i in todo])
+        mapped = (mapper or connect("local"))([tasks[i] for i in todo], run_chunk)
         finished = sum(len(tasks[i]["indices"]) for i in done)
         for j, rows in mapped:
             write_csv(state / f"chunk_{todo[j]:05d}.csv", pd.DataFrame(rows))
@@ -377,3 +299,16 @@ def best_yaml(row: pd.Series, axes: Iterable[str], cfg: DictConfig, source: str)
         lines.append("overrides:")
         lines += [f"  - {a}={float(row[a])!r}" for a in others]
     return "\n".join(lines) + "\n"
+
+
+def sweep_outputs(plan, table: pd.DataFrame) -> tuple[dict[Path, Output], pd.DataFrame]:
+    """The sweep table, the best gains file and config.yaml; and the best five rows."""
+    name = f"{plan.cfg.experiment.name}_{plan.cfg.controller.name}"
+    columns = ["index", *plan.grid.axes, "success", "reason", "status", *METRIC_COLUMNS]
+    outputs: dict[Path, Output] = {Path(f"sweep_{name}.csv"): table[columns]}
+    top = best(table, 5)
+    if len(top):
+        outputs[Path(f"best_{name}.yaml")] = best_yaml(top.iloc[0], plan.grid.axes, plan.cfg, f"sweep_{name}.csv")
+    outputs[Path("config.yaml")] = to_yaml(plan.cfg)
+    shown = top[[*plan.grid.axes, "objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_final"]]
+    return outputs, shown

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rmp.config import compose
-from rmp.settings import build_maze
+from rmp.setup.compose import compose
+from rmp.setup.build import build_maze
 
 # Section V: the sweeps' choices (k_R, k_q, k_v, k_Omega) and the reported fractions of time
 # in which the preconditioned law has the lower position error.

@@ -15,8 +15,8 @@ from typing import Callable, Literal
 
 import numpy as np
 
-from rmp.jets import Jet
-from rmp.maze import Maze
+from rmp.geometry.jets import Jet
+from rmp.world.maze import Maze
 
 _COMPLEX_STEP = 1e-30
 

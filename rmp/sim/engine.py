@@ -7,21 +7,22 @@ samples, the oracle. Both hold the controller's input constant over a control pe
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field as dataclass_field, replace
+from dataclasses import dataclass, replace
 from typing import Literal, Optional
 
 import numpy as np
-import pandas as pd
 from scipy.integrate import solve_ivp
 
-from rmp.control import Command, Controller, Gains, RefSample, attitude_error, control, initial_memory, tracking_errors
-from rmp.dynamics import Body, Input, State, flatten, rkmk4_step, unflatten, vector_field
-from rmp.lie import exp
-from rmp.maze import Maze
-from rmp.trajectory import IntegralCurve
+from rmp.control.controller import Command, Controller, attitude_error, control, initial_memory
+from rmp.control.laws import Gains, tracking_errors
+from rmp.geometry.so3 import exp
+from rmp.sim.dynamics import flatten, rkmk4_step, unflatten, vector_field
+from rmp.sim.result import Result, Series, Status
+from rmp.world.body import Body, Input, State
+from rmp.world.maze import Maze
+from rmp.world.reference import IntegralCurve, Reference
 
 ENGINES = ("batched", "scipy")
-OK, DIVERGED, COLLIDED, LEFT_MAZE = "ok", "diverged", "collided", "left_maze"
 INITIAL_OPTIONS = {"attitude": ("identity", "desired"), "velocity": ("zero", "reference"),
                    "rates": ("zero", "desired")}
 
@@ -78,76 +79,6 @@ class Perturbation:
         return Body(model.inertia * self.inertia_scale, model.torque_input, self.mass_ratio, self.force)
 
 
-@dataclass(frozen=True)
-class Series:
-    """Time series (B, N+1, ...) at the control samples."""
-
-    p: np.ndarray
-    pdot: np.ndarray
-    R: np.ndarray
-    Omega: np.ndarray
-    e_q: np.ndarray
-    e_v: np.ndarray
-    f: np.ndarray
-    tau: np.ndarray
-    on: Optional[np.ndarray] = None   # the hybrid law's mode (B, N+1)
-
-
-@dataclass(frozen=True)
-class Result:
-    """A batch of closed-loop runs, like scipy's OdeResult: per run a status and a message.
-
-    ``stop`` is the index of the last valid sample of each run (N when it ran to the end).
-    ``metrics`` holds per-run (B,) summaries over the valid samples.
-    """
-
-    t: np.ndarray
-    gains: Gains
-    status: tuple[str, ...]
-    message: tuple[str, ...]
-    stop: np.ndarray
-    metrics: dict[str, np.ndarray]
-    series: Optional[Series] = dataclass_field(default=None, repr=False)
-
-    def take(self, i: int) -> "Result":
-        """Run i alone, as a batch of one."""
-        k = slice(i, i + 1)
-        series = None if self.series is None else Series(
-            *(None if getattr(self.series, f) is None else getattr(self.series, f)[k] for f in Series.__dataclass_fields__))
-        return Result(self.t, self.gains.take([i]), self.status[k], self.message[k], self.stop[k],
-                      {name: v[k] for name, v in self.metrics.items()}, series)
-
-    @property
-    def success(self) -> np.ndarray:
-        return np.array([s == OK for s in self.status])
-
-    def frame(self, i: int) -> pd.DataFrame:
-        """Run i's samples up to its stop: t, q_*, pos_err, vel_err, u_norm (= ||tau||), f, ..."""
-        s, n = self.series, self.stop[i] + 1
-        xyz = "xyz"
-        cols = {"t": self.t[:n]}
-        cols |= {f"q_{c}": s.p[i, :n, k] for k, c in enumerate(xyz)}
-        cols |= {"pos_err": np.linalg.norm(s.e_q[i, :n], axis=-1),
-                 "vel_err": np.linalg.norm(s.e_v[i, :n], axis=-1),
-                 "u_norm": np.linalg.norm(s.tau[i, :n], axis=-1),
-                 "f": s.f[i, :n]}
-        cols |= {f"v_{c}": s.pdot[i, :n, k] for k, c in enumerate(xyz)}
-        cols |= {f"omega_{c}": s.Omega[i, :n, k] for k, c in enumerate(xyz)}
-        cols |= {f"tau_{c}": s.tau[i, :n, k] for k, c in enumerate(xyz)}
-        cols |= {f"r{a + 1}{b + 1}": s.R[i, :n, a, b] for a in range(3) for b in range(3)}
-        if s.on is not None:
-            cols["precond_on"] = s.on[i, :n].astype(int)
-        return pd.DataFrame(cols)
-
-    def summary(self) -> pd.DataFrame:
-        """One row per run: gains, status, message and metrics."""
-        g = self.gains
-        rows = {"kR": g.kR, "kq": g.kq, "kv": g.kv, "kOmega": g.kOmega,
-                "status": list(self.status), "message": list(self.message),
-                "stop_time": self.t[self.stop]}
-        return pd.DataFrame(rows | {k: v for k, v in self.metrics.items()})
-
-
 def initial_state(ctrl: Controller, curve: IntegralCurve, gains: Gains, offset: np.ndarray,
                   attitude: str = "identity", velocity: str = "zero", rates: str = "zero") -> State:
     """The start q0 = p_d(0) + offset, one copy per gain set.
@@ -157,13 +88,13 @@ def initial_state(ctrl: Controller, curve: IntegralCurve, gains: Gains, offset: 
     With zero offset and all three ``desired``/``reference`` the run starts on the reference.
     """
     B = len(gains)
-    ref0, field_values = _reference_samples(ctrl, curve, np.zeros(1))
+    ref0 = _reference_samples(ctrl, curve, np.zeros(1))
     p0 = np.broadcast_to(ref0.p[0] + offset, (B, 3)).copy()
     pdot = np.broadcast_to(ref0.v[0] if velocity == "reference" else np.zeros(3), (B, 3))
     x = State(np.broadcast_to(np.eye(3), (B, 3, 3)).copy(), p0, pdot.copy(), np.zeros((B, 3)))
     if attitude == "identity" and rates == "zero":
         return x
-    ref = _ref_at(ref0, 0, field_values)
+    ref = ref0.at(0)
     cmd = control(ctrl, x, ref, gains, initial_memory(ctrl, x, ref, gains))[0]
     R = cmd.R_d if attitude == "desired" else x.R
     x = State(R, p0, np.einsum("bji,bj->bi", R, pdot), x.Omega)
@@ -179,17 +110,10 @@ def control_grid(t_f: float, opts: SimOptions) -> np.ndarray:
     return np.arange(int(np.floor(horizon / opts.period + 1e-9)) + 1) * opts.period
 
 
-def _reference_samples(ctrl: Controller, curve: IntegralCurve, t: np.ndarray):
-    """The reference on the grid t and, for the full preconditioned law, X and DX at p_d."""
+def _reference_samples(ctrl: Controller, curve: IntegralCurve, t: np.ndarray) -> Reference:
+    """The reference on the grid t, with X and DX at p_d where the law needs them."""
     refs = curve.sample(t)
-    full = ctrl.law.name == "preconditioned" and ctrl.law.form == "full"
-    return refs, ctrl.field.with_jacobian(refs.p) if full else None
-
-
-def _ref_at(refs, k: int, field_values) -> RefSample:
-    X_d, DX_d = field_values if field_values is not None else (None, None)
-    return RefSample(refs.p[k], refs.v[k], refs.a[k], refs.jerk[k], refs.snap[k],
-                     None if X_d is None else X_d[k], None if DX_d is None else DX_d[k])
+    return refs.with_field(ctrl.field) if ctrl.law.name == "preconditioned" and ctrl.law.form == "full" else refs
 
 
 class _Recorder:
@@ -272,7 +196,7 @@ def _check(x: State, before: np.ndarray, clearance: np.ndarray, maze: Maze, opts
     near = np.linalg.norm(p - before, axis=-1) >= clearance
     if near.any():
         hit |= near & maze.crosses_wall(before, p)
-    code = np.where(~finite, DIVERGED, np.where(hit, COLLIDED, np.where(~inside, LEFT_MAZE, "")))
+    code = np.where(~finite, Status.DIVERGED, np.where(hit, Status.COLLIDED, np.where(~inside, Status.LEFT_MAZE, "")))
     return code, distance
 
 
@@ -303,20 +227,20 @@ def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x
     """
     t = control_grid(curve.t_f, opts)
     N, B = len(t) - 1, len(gains)
-    refs, field_values = _reference_samples(ctrl, curve, t)
+    refs = _reference_samples(ctrl, curve, t)
     rec = _Recorder(B, N, ctrl.period, opts.record, int(np.ceil(opts.settle_time / ctrl.period - 1e-9)))
-    status = np.full(B, OK, dtype=object)
+    status = np.full(B, Status.OK, dtype=object)
     stop = np.full(B, N)
     active = np.ones(B, dtype=bool)
     x = x0
     plant = plant or ctrl.body
     draws = None if noise is None else noise.draws(N + 1)
     seen = (lambda k, x: x) if noise is None else (lambda k, x: Noise.measured(x, draws[:, k]))
-    memory = initial_memory(ctrl, seen(0, x), _ref_at(refs, 0, field_values), gains)
+    memory = initial_memory(ctrl, seen(0, x), refs.at(0), gains)
     clearance = _check(x, x.p, np.full(B, np.inf), maze, opts)[1]
     with np.errstate(all="ignore"):
         for k in range(N + 1):
-            ref = _ref_at(refs, k, field_values)
+            ref = refs.at(k)
             cmd, memory = control(ctrl, seen(k, x), ref, gains, memory)
             if noise is not None:
                 e_q, e_v = tracking_errors(x, ref)
@@ -334,7 +258,7 @@ def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x
             if not active.any():
                 break
     message = tuple(
-        "reached the end of the reference" if s == OK else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s"
+        "reached the end of the reference" if s == Status.OK else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s"
         for s, i in zip(status, stop)
     )
-    return Result(t, gains, tuple(status), message, stop, rec.metrics(), rec.series)
+    return Result(t, gains, tuple(Status(s) for s in status), message, stop, rec.metrics(), rec.series)

@@ -14,7 +14,9 @@ from omegaconf.errors import OmegaConfBaseException
 
 from rmp.errors import UserError
 
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parent.parent
+EXPERIMENTS = ("exact", "inexact")   # Section V-A (an integral curve of X) and V-B (another curve)
+RAW_KEYS = ("study.lam.curve", "study.lam.joint")   # values in Hydra's sweep syntax, kept as strings
 
 
 def config_dir() -> Path:
@@ -91,6 +93,20 @@ def chosen_option(overrides: Sequence[str], group: str) -> str | None:
 def to_yaml(cfg: DictConfig) -> str:
     """The config as YAML, as Hydra's ``--cfg job`` prints it."""
     return OmegaConf.to_yaml(cfg)
+
+
+def join_yaml(cfgs: Sequence[DictConfig]) -> str:
+    """Several configs as one YAML stream, one document each."""
+    return "---\n".join(to_yaml(c) for c in cfgs)
+
+
+def study_configs(overrides: Sequence[str], default_controller: str, raw: Sequence[str] = RAW_KEYS) -> list[DictConfig]:
+    """One composed config per experiment (both unless ``experiment=`` is given), with
+    ``controller=default_controller`` unless a controller is chosen."""
+    chosen = chosen_option(overrides, "experiment")
+    experiments = [chosen] if chosen else list(EXPERIMENTS)
+    extra = [] if chosen_option(overrides, "controller") else [f"controller={default_controller}"]
+    return [compose_sweep([f"experiment={e}"] + extra + list(overrides), raw=raw) for e in experiments]
 
 
 def _one_line(exc: BaseException) -> str:

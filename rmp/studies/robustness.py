@@ -1,97 +1,21 @@
-"""Studies beyond the paper (docs/studies.md): the lambda study and the robustness Monte-Carlo.
-
-Both are sweeps in the sense of :mod:`rmp.sweep`: fixed chunks of runs, sent as plain
-dicts to worker processes, checkpointed, and identical whoever computes them.
-"""
+"""The robustness Monte-Carlo (docs/studies.md): start offsets, model errors, a constant
+force and measurement noise, drawn per sample from its own seeded stream, flown by every law."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable, Optional, Sequence
+from typing import Sequence
 
 import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from rmp.config import chosen_option, compose_sweep, to_yaml
 from rmp.errors import UserError
-from rmp.experiments import EXPERIMENTS, with_controller
-from rmp.sweep import GAIN_AXES, LAMBDA_AXIS, Mapper, SweepPlan, best, plan, run as run_sweep, success_test, validate
-
-LAMBDA_KEYS = ("study.lam.curve", "study.lam.joint")
-Progress = Optional[Callable[[int, int], None]]   # (runs done, runs in all)
-
-
-def study_configs(overrides: Sequence[str], default_controller: str) -> list[DictConfig]:
-    """One composed config per experiment (both unless ``experiment=`` is given)."""
-    chosen = chosen_option(overrides, "experiment")
-    experiments = [chosen] if chosen else list(EXPERIMENTS)
-    extra = [] if chosen_option(overrides, "controller") else [f"controller={default_controller}"]
-    return [compose_sweep([f"experiment={e}"] + extra + list(overrides), raw=LAMBDA_KEYS) for e in experiments]
-
-
-def _with_grid(cfg: DictConfig, axes: dict[str, str], keep_gain_grid: bool) -> DictConfig:
-    """``cfg`` whose sweep grid is ``axes`` (after the gain grid when ``keep_gain_grid``)."""
-    container = OmegaConf.to_container(cfg, resolve=True)
-    grid = dict(container["sweep"].get("grid") or {}) if keep_gain_grid else {}
-    container["sweep"]["grid"] = {**axes, **grid}
-    container["sweep"]["chunk_size"] = cfg.study.lam.chunk_size if not keep_gain_grid else cfg.sweep.chunk_size
-    merged = OmegaConf.create(container)
-    OmegaConf.set_readonly(merged, True)
-    return merged
-
-
-def lambda_plans(cfgs: Sequence[DictConfig]) -> list[tuple[str, str, SweepPlan]]:
-    """(experiment, kind, plan) of the lambda study, validated before anything runs: kind
-    ``curve`` is lambda at the configured gains, ``joint`` lambda times the gain grid."""
-    plans = []
-    for cfg in cfgs:
-        if cfg.controller.name == "euclidean":
-            raise UserError("the lambda study needs controller=preconditioned or controller=hybrid; got euclidean")
-        e = cfg.experiment.name
-        plans.append((e, "curve", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.curve}, keep_gain_grid=False))))
-        if cfg.study.lam.joint not in (None, ""):
-            plans.append((e, "joint", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.joint}, keep_gain_grid=True))))
-    return plans
-
-
-def lambda_study(cfgs: Sequence[DictConfig], plans: list[tuple[str, str, SweepPlan]], out: Path, mapper: Mapper,
-                 progress: Progress = None) -> dict[Path, object]:
-    """Run the :func:`lambda_plans` of ``cfgs`` (checkpoints under ``out``/sweeps); return the tables to write."""
-    parts: dict[str, list[pd.DataFrame]] = {"curve": [], "joint": []}
-    best_rows = []
-    total, before = sum(len(p.grid) for *_, p in plans), 0
-    for e, kind, sweep in plans:
-        table = run_sweep(sweep, out / "sweeps" / f"lambda_{kind}_{e}", mapper, stale="restart",
-                          progress=None if progress is None else (lambda d, n, b=before: progress(b + d, total)))
-        before += len(sweep.grid)
-        cfg = sweep.cfg
-        gains = {} if kind == "joint" else {a: float(OmegaConf.select(cfg, a)) for a in GAIN_AXES}
-        parts[kind].append(table.assign(experiment=e, controller=cfg.controller.name, **gains))
-        if kind == "joint":
-            for lam, rows in table.groupby(LAMBDA_AXIS, sort=True):
-                top = best(rows)
-                pick = top.iloc[0] if len(top) else None
-                best_rows.append({"experiment": e, "lam": lam, "successes": int(rows["success"].sum()), "runs": len(rows)}
-                                 | {a.split(".")[1]: (np.nan if pick is None else pick[a]) for a in GAIN_AXES}
-                                 | {k: (np.nan if pick is None else pick[k])
-                                    for k in ("objective", "effort_l2", "pos_rms", "pos_final")})
-    outputs: dict[Path, object] = {}
-    for kind, name in (("curve", "lambda_study.csv"), ("joint", "lambda_joint.csv")):
-        if parts[kind]:
-            outputs[Path(name)] = _tidy(pd.concat(parts[kind], ignore_index=True))
-    if best_rows:
-        outputs[Path("lambda_joint_best.csv")] = pd.DataFrame(best_rows)  # empty cells where none succeeded
-    outputs[Path("config.yaml")] = "---\n".join(to_yaml(c) for c in cfgs)
-    return outputs
-
-
-def _tidy(table: pd.DataFrame) -> pd.DataFrame:
-    """lam and the gains by their short names, first; the grid index dropped."""
-    table = table.rename(columns={LAMBDA_AXIS: "lam", **{a: a.split(".")[1] for a in GAIN_AXES}})
-    first = ["experiment", "controller", "lam", *(a.split(".")[1] for a in GAIN_AXES)]
-    return table[first + [c for c in table.columns if c not in first + ["index"]]]
-
+from rmp.setup.build import with_controller
+from rmp.setup.compose import join_yaml
+from rmp.studies.executors import Mapper
+from rmp.studies.lambda_study import Progress
+from rmp.studies.sweep import success_test, validate
 
 ROBUSTNESS_COLUMNS = ("pos_rms", "pos_max", "pos_final", "pos_max_settled", "att_max_settled", "vel_rms",
                       "u2_l2", "u2_peak", "min_clearance")
@@ -99,8 +23,8 @@ ROBUSTNESS_COLUMNS = ("pos_rms", "pos_max", "pos_final", "pos_max_settled", "att
 
 def robustness_settings(cfg: DictConfig) -> dict:
     """``study.robustness``, validated, as a plain dict."""
-    from rmp.control import LAW_NAMES
-    from rmp.settings import number
+    from rmp.control.laws import LAW_NAMES
+    from rmp.setup.build import number
 
     node, path = cfg.study.robustness, "study.robustness"
     whole = lambda key: _whole(number(node, key, path, low=0), f"{path}.{key}")  # noqa: E731
@@ -147,7 +71,7 @@ def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
     """The Monte-Carlo's chunks as plain dicts: per experiment and law, ``chunk_size`` samples;
     every config is checked here (the reference, which no law changes, once per experiment),
     so bad input fails before anything runs."""
-    from rmp.settings import array
+    from rmp.setup.build import array
 
     tasks = []
     for cfg in cfgs:
@@ -172,9 +96,9 @@ def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
 
 def run_robustness_chunk(task: dict) -> list[dict]:
     """Worker entry point: fly one chunk of Monte-Carlo samples as one batch."""
-    from rmp.experiments import closed_loop_batch
-    from rmp.simulate import Noise, Perturbation
-    from rmp.sweep import SuccessTest, judge
+    from rmp.setup.build import closed_loop_batch
+    from rmp.sim.engine import Noise, Perturbation
+    from rmp.studies.sweep import SuccessTest, judge
 
     cfg = OmegaConf.create(task["config"])
     settings = task["settings"]
@@ -209,7 +133,7 @@ def robustness_study(cfgs: Sequence[DictConfig], tasks: list[dict], mapper: Mapp
             progress(done, total)
     table = pd.DataFrame([row for i in sorted(chunks) for row in chunks[i]])
     return {Path("robustness.csv"): table, Path("robustness_summary.csv"): robustness_summary(table),
-            Path("config.yaml"): "---\n".join(to_yaml(c) for c in cfgs)}
+            Path("config.yaml"): join_yaml(cfgs)}
 
 
 def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:

@@ -8,7 +8,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from rmp.geometry import FORMS, christoffel_difference, difference_tensor, reward_metric
+from rmp.geometry.metric import FORMS, christoffel_difference, difference_tensor, reward_metric
 
 
 @dataclass(frozen=True)

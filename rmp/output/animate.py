@@ -12,8 +12,8 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from rmp.errors import UserError  # noqa: E402
-from rmp.io import atomic_path  # noqa: E402
-from rmp.plots import COLORS, END, LABELS, START, experiment_stems, load_experiment, read_table  # noqa: E402
+from rmp.output.files import atomic_path  # noqa: E402
+from rmp.output.plots import COLORS, END, LABELS, START, experiment_stems, load_experiment, read_table  # noqa: E402
 
 AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")  # body axes b1, b2, b3
 ROTATION = [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]

@@ -1,8 +1,8 @@
-"""The tracking laws of Sections IV-B and V as pure batched functions.
+"""One sample of the sampled-data controller: a law's nu, then the shared attitude stage.
 
-The laws differ only in the translational command nu (the double integrator p'' = nu);
-the desired attitude (eq. desired-orientation), Lee et al.'s moment and the saturation
-are one shared stage. Arrays carry a leading batch axis B; reference samples broadcast.
+The desired attitude (eq. desired-orientation), Omega_d, Lee et al.'s moment and the
+saturation are the same for every law (rmp.control.laws gives nu). Arrays carry a leading
+batch axis B; reference samples broadcast.
 """
 
 from __future__ import annotations
@@ -12,102 +12,15 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from rmp.dynamics import E3, Body, Input, State
-from rmp.fields import SmoothField
-from rmp.geometry import difference_tensor
-from rmp.lie import cross, log, vee
+from rmp.control.laws import Gains, Law, _dot, tracking_errors, translational_command
+from rmp.geometry.so3 import cross, log, vee
+from rmp.world.body import E3, Body, Input, State
+from rmp.world.fields import SmoothField
+from rmp.world.reference import Reference
 
-CONTROLLERS = ("euclidean", "preconditioned")   # the paper's two laws
-LAW_NAMES = CONTROLLERS + ("hybrid",)
-LAWS = ("section5", "full")
 OMEGA_D = ("finite_difference", "analytic")
 E1, E2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
 _TINY = 1e-9
-
-
-@dataclass(frozen=True)
-class Gains:
-    """k_R, k_q, k_v, k_Omega, each (B,)."""
-
-    kR: np.ndarray
-    kq: np.ndarray
-    kv: np.ndarray
-    kOmega: np.ndarray
-
-    @classmethod
-    def of(cls, kR, kq, kv, kOmega) -> "Gains":
-        arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(k, dtype=float)) for k in (kR, kq, kv, kOmega)))
-        return cls(*arrays)
-
-    def __len__(self) -> int:
-        return len(self.kR)
-
-    def take(self, index) -> "Gains":
-        return Gains(self.kR[index], self.kq[index], self.kv[index], self.kOmega[index])
-
-
-@dataclass(frozen=True)
-class RefSample:
-    """p_d and its derivatives at one time, (3,) or (B, 3); X_d, DX_d: the field at p_d
-    (needed by the full preconditioned law only)."""
-
-    p: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    jerk: np.ndarray
-    snap: np.ndarray
-    X_d: Optional[np.ndarray] = None
-    DX_d: Optional[np.ndarray] = None
-
-    def shifted(self, s: float, field: Optional[SmoothField] = None) -> "RefSample":
-        """The reference s seconds later, by its Taylor polynomial (exact to O(s^5))."""
-        p = self.p + s * (self.v + s / 2 * (self.a + s / 3 * (self.jerk + s / 4 * self.snap)))
-        v = self.v + s * (self.a + s / 2 * (self.jerk + s / 3 * self.snap))
-        a = self.a + s * (self.jerk + s / 2 * self.snap)
-        X_d = DX_d = None
-        if field is not None and self.X_d is not None:
-            X_d, DX_d = field.with_jacobian(p)
-        return RefSample(p, v, a, self.jerk + s * self.snap, self.snap, X_d, DX_d)
-
-
-@dataclass(frozen=True)
-class Switch:
-    """The hybrid law's hysteresis (Section V-A's proposal): the preconditioner turns on
-    when ||e_q|| < q_on and ||e_v|| < v_on, and off when ||e_q|| > q_off or ||e_v|| > v_off."""
-
-    q_on: float
-    q_off: float
-    v_on: float
-    v_off: float
-    ramp: float = 0.0   # seconds to fade the preconditioner in or out (0: at once)
-
-    def update(self, on: np.ndarray, e_q: np.ndarray, e_v: np.ndarray) -> np.ndarray:
-        """The mode (B,) after errors e_q, e_v (B, 3), from mode ``on``."""
-        q, v = np.sqrt(_dot(e_q, e_q)), np.sqrt(_dot(e_v, e_v))
-        return np.where(on, (q <= self.q_off) & (v <= self.v_off), (q < self.q_on) & (v < self.v_on))
-
-    def fade(self, weight: np.ndarray, on: np.ndarray, period: float) -> np.ndarray:
-        """The preconditioner's weight (B,) one control period later: towards 1 where on, 0 where off."""
-        if self.ramp <= 0:
-            return on.astype(float)
-        return np.clip(weight + np.where(on, period, -period) / self.ramp, 0.0, 1.0)
-
-
-@dataclass(frozen=True)
-class Law:
-    """How nu is formed: ``euclidean`` (Lee et al.), ``preconditioned`` with mu = lam X, or
-    ``hybrid``: Euclidean until the errors are small, then preconditioned (``switch``).
-
-    ``form``: ``section5`` is nu = u_f - T_{p'} e_v (Section V); ``full`` is eq.
-    preconditioned-control-rewrite, nu = u_f + T^{(p_d)}_{p_d'} p_d' - T^{(p)}_{p'} p'.
-    ``lam``: a number, or one per run (B,).
-    """
-
-    name: Literal["euclidean", "preconditioned", "hybrid"] = "euclidean"
-    form: Literal["section5", "full"] = "section5"
-    lam: float | np.ndarray = 1.0
-    tensor: Literal["exact", "as_printed"] = "exact"
-    switch: Optional[Switch] = None
 
 
 @dataclass(frozen=True)
@@ -162,42 +75,7 @@ class Command:
     on: Optional[np.ndarray] = None
 
 
-def _dot(a, b):
-    return np.sum(a * b, axis=-1)
-
-
-def tracking_errors(x: State, ref: RefSample):
-    """e_q = p - p_d, e_v = p' - p_d'."""
-    return x.p - ref.p, x.pdot - ref.v
-
-
-def feedforward_pd(x: State, ref: RefSample, gains: Gains):
-    """u_f = p_d'' - k_q e_q - k_v e_v (eq. old-control-rewrite), with e_q and e_v."""
-    e_q, e_v = tracking_errors(x, ref)
-    return ref.a - gains.kq[:, None] * e_q - gains.kv[:, None] * e_v, e_q, e_v
-
-
-def translational_command(law: Law, field: Optional[SmoothField], x: State, ref: RefSample, gains: Gains,
-                          weight: Optional[np.ndarray] = None):
-    """(nu, e_q, e_v) for the law: Lee's PD, or the preconditioned law of Section V / eq.
-    preconditioned-control-rewrite, its term scaled by ``weight`` (B,) when given (hybrid)."""
-    u_f, e_q, e_v = feedforward_pd(x, ref, gains)
-    if law.name == "euclidean":
-        return u_f, e_q, e_v
-    lam = np.asarray(law.lam, dtype=float)
-    lam = lam[:, None] if lam.ndim else lam
-    X, DX = field.with_jacobian(x.p)
-    mu, dmu = lam * X, lam[..., None] * DX
-    pdot = x.pdot
-    if law.form == "section5":
-        term = -difference_tensor(mu, dmu, pdot, e_v, form=law.tensor)
-    else:
-        T_d = difference_tensor(lam * ref.X_d, lam[..., None] * ref.DX_d, ref.v, ref.v, form=law.tensor)
-        term = T_d - difference_tensor(mu, dmu, pdot, pdot, form=law.tensor)
-    return u_f + (term if weight is None else weight[:, None] * term), e_q, e_v
-
-
-def hybrid_mode(ctrl: "Controller", x: State, ref: RefSample, memory: "Memory"):
+def hybrid_mode(ctrl: "Controller", x: State, ref: Reference, memory: "Memory"):
     """(on, weight) of the hybrid law at this sample; it starts Euclidean (off)."""
     switch = ctrl.law.switch
     B = len(x.p)
@@ -255,7 +133,7 @@ def thrust(nu: np.ndarray, R: np.ndarray, sat: Saturation) -> tuple[np.ndarray, 
     return f, (raw > sat.f_min) & (raw < sat.f_max)
 
 
-def analytic_rates(x: State, ref: RefSample, gains: Gains, nu, f, f_active):
+def analytic_rates(x: State, ref: Reference, gains: Gains, nu, f, f_active):
     """nu' and nu'' of the Euclidean law along the model p'' = f R e3 (Lee et al.'s chain)."""
     e_v = x.pdot - ref.v
     b3 = x.R[..., :, 2]
@@ -303,7 +181,7 @@ def torque_input(body: Body, M: np.ndarray, sat: Saturation) -> np.ndarray:
     return tau * np.minimum(1.0, sat.tau_max / np.maximum(norm, _TINY))[:, None]
 
 
-def control(ctrl: Controller, x: State, ref: RefSample, gains: Gains, memory: Memory):
+def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Memory):
     """One sample of the controller: (Command, the memory for the next sample)."""
     on = weight = None
     if ctrl.law.name == "hybrid":
@@ -325,7 +203,7 @@ def control(ctrl: Controller, x: State, ref: RefSample, gains: Gains, memory: Me
     return command, Memory(R_d, memory.R_d1, on, weight)
 
 
-def initial_memory(ctrl: Controller, x: State, ref: RefSample, gains: Gains) -> Memory:
+def initial_memory(ctrl: Controller, x: State, ref: Reference, gains: Gains) -> Memory:
     """R_d at t = -T, -2T as if the run had gone on before t = 0 under the input of t = 0:
     p(-s) = p - s p' + s^2/2 a and p'(-s) = p' - s a with a = f R e3 (the model), the
     reference along its Taylor polynomial. No start-up spike, and exact at zero error.

@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from rmp.geometry import Form, difference_tensor
+from rmp.geometry.metric import Form, difference_tensor
 
 DiagnosedLaw = Literal["euclidean", "section5", "full"]
 DIAGNOSED_LAWS: tuple[str, ...] = ("euclidean", "section5", "full")

@@ -1,0 +1,118 @@
+"""The translational laws of Sections IV-A and V: nu for the double integrator p'' = nu.
+
+The laws differ only in nu; everything after it (the desired attitude, Lee et al.'s moment,
+saturation) is one shared stage, rmp.control.controller. Arrays carry a leading batch axis
+B; reference samples broadcast.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Optional
+
+import numpy as np
+
+from rmp.geometry.metric import difference_tensor
+from rmp.world.body import State
+from rmp.world.fields import SmoothField
+from rmp.world.reference import Reference
+
+CONTROLLERS = ("euclidean", "preconditioned")   # the paper's two laws
+LAW_NAMES = CONTROLLERS + ("hybrid",)
+LAWS = ("section5", "full")
+
+
+@dataclass(frozen=True)
+class Gains:
+    """k_R, k_q, k_v, k_Omega, each (B,)."""
+
+    kR: np.ndarray
+    kq: np.ndarray
+    kv: np.ndarray
+    kOmega: np.ndarray
+
+    @classmethod
+    def of(cls, kR, kq, kv, kOmega) -> "Gains":
+        arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(k, dtype=float)) for k in (kR, kq, kv, kOmega)))
+        return cls(*arrays)
+
+    def __len__(self) -> int:
+        return len(self.kR)
+
+    def take(self, index) -> "Gains":
+        return Gains(self.kR[index], self.kq[index], self.kv[index], self.kOmega[index])
+
+
+@dataclass(frozen=True)
+class Switch:
+    """The hybrid law's hysteresis (Section V-A's proposal): the preconditioner turns on
+    when ||e_q|| < q_on and ||e_v|| < v_on, and off when ||e_q|| > q_off or ||e_v|| > v_off."""
+
+    q_on: float
+    q_off: float
+    v_on: float
+    v_off: float
+    ramp: float = 0.0   # seconds to fade the preconditioner in or out (0: at once)
+
+    def update(self, on: np.ndarray, e_q: np.ndarray, e_v: np.ndarray) -> np.ndarray:
+        """The mode (B,) after errors e_q, e_v (B, 3), from mode ``on``."""
+        q, v = np.sqrt(_dot(e_q, e_q)), np.sqrt(_dot(e_v, e_v))
+        return np.where(on, (q <= self.q_off) & (v <= self.v_off), (q < self.q_on) & (v < self.v_on))
+
+    def fade(self, weight: np.ndarray, on: np.ndarray, period: float) -> np.ndarray:
+        """The preconditioner's weight (B,) one control period later: towards 1 where on, 0 where off."""
+        if self.ramp <= 0:
+            return on.astype(float)
+        return np.clip(weight + np.where(on, period, -period) / self.ramp, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Law:
+    """How nu is formed: ``euclidean`` (Lee et al.), ``preconditioned`` with mu = lam X, or
+    ``hybrid``: Euclidean until the errors are small, then preconditioned (``switch``).
+
+    ``form``: ``section5`` is nu = u_f - T_{p'} e_v (Section V); ``full`` is eq.
+    preconditioned-control-rewrite, nu = u_f + T^{(p_d)}_{p_d'} p_d' - T^{(p)}_{p'} p'.
+    ``lam``: a number, or one per run (B,).
+    """
+
+    name: Literal["euclidean", "preconditioned", "hybrid"] = "euclidean"
+    form: Literal["section5", "full"] = "section5"
+    lam: float | np.ndarray = 1.0
+    tensor: Literal["exact", "as_printed"] = "exact"
+    switch: Optional[Switch] = None
+
+
+def _dot(a, b):
+    return np.sum(a * b, axis=-1)
+
+
+def tracking_errors(x: State, ref: Reference):
+    """e_q = p - p_d, e_v = p' - p_d'."""
+    return x.p - ref.p, x.pdot - ref.v
+
+
+def feedforward_pd(x: State, ref: Reference, gains: Gains):
+    """u_f = p_d'' - k_q e_q - k_v e_v (eq. old-control-rewrite), with e_q and e_v."""
+    e_q, e_v = tracking_errors(x, ref)
+    return ref.a - gains.kq[:, None] * e_q - gains.kv[:, None] * e_v, e_q, e_v
+
+
+def translational_command(law: Law, field: Optional[SmoothField], x: State, ref: Reference, gains: Gains,
+                          weight: Optional[np.ndarray] = None):
+    """(nu, e_q, e_v) for the law: Lee's PD, or the preconditioned law of Section V / eq.
+    preconditioned-control-rewrite, its term scaled by ``weight`` (B,) when given (hybrid)."""
+    u_f, e_q, e_v = feedforward_pd(x, ref, gains)
+    if law.name == "euclidean":
+        return u_f, e_q, e_v
+    lam = np.asarray(law.lam, dtype=float)
+    lam = lam[:, None] if lam.ndim else lam
+    X, DX = field.with_jacobian(x.p)
+    mu, dmu = lam * X, lam[..., None] * DX
+    pdot = x.pdot
+    if law.form == "section5":
+        term = -difference_tensor(mu, dmu, pdot, e_v, form=law.tensor)
+    else:
+        T_d = difference_tensor(lam * ref.X_d, lam[..., None] * ref.DX_d, ref.v, ref.v, form=law.tensor)
+        term = T_d - difference_tensor(mu, dmu, pdot, pdot, form=law.tensor)
+    return u_f + (term if weight is None else weight[:, None] * term), e_q, e_v

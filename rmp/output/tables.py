@@ -1,0 +1,218 @@
+"""Results as pandas DataFrames with the column names of the paper's figures, and the
+outputs of one command (tables and texts keyed by their path under the output folder).
+
+Each stage returns its outputs without writing; :func:`write_outputs` writes them once
+everything is computed, so bad input never leaves a half-written folder.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional, Sequence, Union
+
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig
+
+from rmp.output.files import write_csv, write_text
+from rmp.setup.build import build_maze, build_reference, closed_loop, reference_options
+from rmp.setup.compose import join_yaml, to_yaml
+from rmp.sim.result import Result
+from rmp.world.fields import SmoothField
+from rmp.world.maze import Maze
+from rmp.world.reference import IntegralCurve, Reference
+
+Output = Union[pd.DataFrame, str]
+
+# The two experiments' reference CSVs, as the paper's figures name them.
+REFERENCE_FILES = {"field": "trajectory.csv", "alt_field": "inexact_trajectory.csv"}
+TRAJECTORY_COLUMNS = ["t", "q_x", "q_y", "q_z"] + [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
+ERROR_COLUMNS = ["t", "pos_err", "vel_err", "u_norm", "f"]
+
+
+def _xyz(prefix: str, a: np.ndarray) -> dict[str, np.ndarray]:
+    return {f"{prefix}_{c}": a[:, i] for i, c in enumerate("xyz")}
+
+
+def reference_frame(ref: Reference) -> pd.DataFrame:
+    """trajectory.csv: t, q_ref_{x,y,z}, and the reference's velocity and acceleration."""
+    return pd.DataFrame({"t": ref.t, **_xyz("q_ref", ref.p), **_xyz("v_ref", ref.v), **_xyz("a_ref", ref.a)})
+
+
+def walls_frame(maze: Maze) -> pd.DataFrame:
+    """The maze's walls as maze_walls.csv: one segment x0, y0, x1, y1 per row."""
+    return pd.DataFrame(maze.walls, columns=["x0", "y0", "x1", "y1"])
+
+
+def vector_field_frame(field: SmoothField, maze: Maze, step: float, z: float) -> pd.DataFrame:
+    """vector_field.csv: x, y, u, v on a grid of spacing ``step`` at height z, inside the maze."""
+    lo = maze.walls.reshape(-1, 2).min(axis=0)
+    hi = maze.walls.reshape(-1, 2).max(axis=0)
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + step / 2, step), np.arange(lo[1], hi[1] + step / 2, step))
+    points = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], -1)
+    points = points[maze.clearance(points) > 0]
+    X = field(points)
+    return pd.DataFrame({"x": points[:, 0], "y": points[:, 1], "u": X[:, 0], "v": X[:, 1]})
+
+
+def reference_summary(name: str, curve: IntegralCurve, ref: Reference, maze: Maze) -> dict[str, float | str]:
+    """t_f, path length, speed range and minimum wall clearance of a sampled reference."""
+    speed = np.linalg.norm(ref.v, axis=-1)
+    return {
+        "reference": name,
+        "t_f": curve.t_f,
+        "path_length": curve.path_length,
+        "speed_min": float(speed.min()),
+        "speed_max": float(speed.max()),
+        "min_clearance": float(maze.clearance(ref.p).min()),
+        "max_jerk": float(np.linalg.norm(ref.jerk, axis=-1).max()),
+        "max_snap": float(np.linalg.norm(ref.snap, axis=-1).max()),
+    }
+
+
+def compare_references(a: IntegralCurve, b: IntegralCurve, maze: Maze, dt: float) -> pd.DataFrame:
+    """How far apart two references are, per corridor of ``a`` and overall.
+
+    mean |dx|, |dy| and |dp| at equal times on [0, min t_f] (Section V-B's "mean distance
+    in x and y"); the mean distance of b's path from a's path, ignoring timing; and the
+    largest jerk and snap of each inside the corridor.
+    """
+    t = np.arange(0.0, min(a.t_f, b.t_f), dt)
+    ra, rb = a.sample(t), b.sample(t)
+    path_a = a.position(np.linspace(0.0, a.t_f, 4000))[:, :2]
+    gap = np.linalg.norm(rb.p[:, None, :2] - path_a[None], axis=-1).min(axis=1)
+    d = np.abs(ra.p - rb.p)
+    index_a, index_b = maze.corridor_index(ra.p), maze.corridor_index(rb.p)
+    rows = []
+    for label, ma, mb in [("all", slice(None), slice(None))] + [
+        (str(i + 1), index_a == i, index_b == i) for i in range(len(maze.corridors))
+    ]:
+        rows.append({
+            "corridor": label,
+            "mean_abs_dx": d[ma, 0].mean(),
+            "mean_abs_dy": d[ma, 1].mean(),
+            "mean_dist": np.linalg.norm(ra.p - rb.p, axis=-1)[ma].mean(),
+            "mean_path_gap": gap[mb].mean(),
+            "max_jerk_a": np.linalg.norm(ra.jerk[ma], axis=-1).max(),
+            "max_jerk_b": np.linalg.norm(rb.jerk[mb], axis=-1).max(),
+            "max_snap_a": np.linalg.norm(ra.snap[ma], axis=-1).max(),
+            "max_snap_b": np.linalg.norm(rb.snap[mb], axis=-1).max(),
+        })
+    return pd.DataFrame(rows)
+
+
+def run_frame(result: Result, i: int) -> pd.DataFrame:
+    """Run i's samples up to its stop: t, q_*, pos_err, vel_err, u_norm (= ||tau||), f, ..."""
+    s, n = result.series, result.stop[i] + 1
+    xyz = "xyz"
+    cols = {"t": result.t[:n]}
+    cols |= {f"q_{c}": s.p[i, :n, k] for k, c in enumerate(xyz)}
+    cols |= {"pos_err": np.linalg.norm(s.e_q[i, :n], axis=-1),
+             "vel_err": np.linalg.norm(s.e_v[i, :n], axis=-1),
+             "u_norm": np.linalg.norm(s.tau[i, :n], axis=-1),
+             "f": s.f[i, :n]}
+    cols |= {f"v_{c}": s.pdot[i, :n, k] for k, c in enumerate(xyz)}
+    cols |= {f"omega_{c}": s.Omega[i, :n, k] for k, c in enumerate(xyz)}
+    cols |= {f"tau_{c}": s.tau[i, :n, k] for k, c in enumerate(xyz)}
+    cols |= {f"r{a + 1}{b + 1}": s.R[i, :n, a, b] for a in range(3) for b in range(3)}
+    if s.on is not None:
+        cols["precond_on"] = s.on[i, :n].astype(int)
+    return pd.DataFrame(cols)
+
+
+
+def run_summary(result: Result) -> pd.DataFrame:
+    """One row per run: gains, status, message and metrics."""
+    g = result.gains
+    rows = {"kR": g.kR, "kq": g.kq, "kv": g.kv, "kOmega": g.kOmega,
+            "status": list(result.status), "message": list(result.message),
+            "stop_time": result.t[result.stop]}
+    return pd.DataFrame(rows | {k: v for k, v in result.metrics.items()})
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A stage's outputs by relative path, and the tables it prints."""
+
+    outputs: dict[Path, Output]
+    printed: dict[str, pd.DataFrame]
+
+
+def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
+    """Write every output atomically under ``out``; CSV for frames, text otherwise."""
+    return [
+        write_csv(Path(out) / rel, item) if isinstance(item, pd.DataFrame) else write_text(Path(out) / rel, item)
+        for rel, item in outputs.items()
+    ]
+
+
+def reference_stage(cfg: DictConfig) -> Stage:
+    """Both references, the quiver grid of X, their comparison and the resolved config."""
+    maze = build_maze(cfg)
+    options = reference_options(cfg)
+    curves = {name: build_reference(cfg, name, maze) for name in REFERENCE_FILES}
+    outputs: dict[Path, Output] = {}
+    rows = []
+    for name, curve in curves.items():
+        ref = curve.sample(curve.grid(options["csv_dt"]))
+        outputs[Path("data") / REFERENCE_FILES[name]] = reference_frame(ref)
+        rows.append(reference_summary(name, curve, ref, maze))
+    outputs[Path("data") / "vector_field.csv"] = vector_field_frame(
+        curves["field"].field, maze, options["quiver_step"], options["quiver_z"]
+    )
+    outputs[Path("data") / "maze_walls.csv"] = walls_frame(maze)
+    comparison = compare_references(curves["field"], curves["alt_field"], maze, options["csv_dt"])
+    outputs[Path("data") / "reference_comparison.csv"] = comparison
+    outputs[Path("config.yaml")] = to_yaml(cfg)
+    return Stage(outputs, {"references": pd.DataFrame(rows), "comparison": comparison})
+
+
+def run_prefix(cfg: DictConfig) -> str:
+    """{experiment}_f{fmax:g}_u{taumax:g}_{controller}, the paper's file stem."""
+    s = cfg.saturation
+    return f"{cfg.experiment.name}_f{s.f_max:g}_u{s.tau_max:g}_{cfg.controller.name}"
+
+
+def _run_summary(result: Result) -> dict:
+    m = {k: float(v[0]) for k, v in result.metrics.items()}
+    return {"status": result.status[0], "message": result.message[0],
+            "stop_time": float(result.t[result.stop[0]])} | m
+
+
+def lower_error_fractions(a: pd.DataFrame, b: pd.DataFrame) -> dict[str, float]:
+    """Fraction of the common samples at which run a has the lower position / velocity error."""
+    n = min(len(a), len(b))
+    return {f"{col}_lower_fraction": float(np.mean(a[col].to_numpy()[:n] < b[col].to_numpy()[:n]))
+            for col in ("pos_err", "vel_err")}
+
+
+def simulate_stage(cfgs: Sequence[DictConfig], results: Optional[Sequence[Result]] = None,
+                   references: Optional[Stage] = None) -> Stage:
+    """The closed-loop runs of ``cfgs`` (one per controller; ``results`` if already run) with
+    the paper's CSVs, the references (``references`` if already built), config.yaml and
+    summary.json."""
+    stage = references or reference_stage(cfgs[0])
+    outputs = {k: v for k, v in stage.outputs.items() if k.name != "config.yaml"}
+    summary, frames, rows = {}, {}, []
+    for k, cfg in enumerate(cfgs):
+        result = closed_loop(cfg) if results is None else results[k]
+        frame = run_frame(result, 0)
+        prefix = run_prefix(cfg)
+        outputs[Path("data") / f"{prefix}_trajectory.csv"] = frame[TRAJECTORY_COLUMNS]
+        outputs[Path("data") / f"{prefix}_errors_control.csv"] = frame[ERROR_COLUMNS + [c for c in ("precond_on",) if c in frame]]
+        name = cfg.controller.name
+        frames[name] = frame
+        summary[name] = {"gains": {k: float(cfg.gains[k]) for k in cfg.gains}} | _run_summary(result)
+        rows.append({"controller": name} | {k: v for k, v in summary[name].items() if k != "gains"})
+    if "euclidean" in frames and len(frames) > 1:
+        # each law against the Euclidean one; the Euclidean against the preconditioned (or the other)
+        rival = "preconditioned" if "preconditioned" in frames else next(n for n in frames if n != "euclidean")
+        summary["comparison"] = {name: lower_error_fractions(frame, frames["euclidean" if name != "euclidean" else rival])
+                                 for name, frame in frames.items()}
+    outputs[Path("summary.json")] = json.dumps(summary, indent=2) + "\n"
+    outputs[Path("config.yaml")] = join_yaml(cfgs)   # one YAML document per controller
+    table = pd.DataFrame(rows)[["controller", "status", "pos_rms", "pos_max", "pos_final",
+                                 "vel_rms", "u2_l2", "u2_peak"]]
+    return Stage(outputs, {"runs": table})

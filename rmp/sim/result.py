@@ -1,0 +1,65 @@
+"""The outcome of a batch of closed-loop runs, as arrays: per run a status, a message and the
+index of its last valid sample, metrics and (when recorded) the time series."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field as dataclass_field
+from enum import StrEnum
+from typing import Optional
+
+import numpy as np
+
+from rmp.control.laws import Gains
+
+
+class Status(StrEnum):
+    """How a run ended."""
+
+    OK = "ok"
+    DIVERGED = "diverged"
+    COLLIDED = "collided"
+    LEFT_MAZE = "left_maze"
+
+
+@dataclass(frozen=True)
+class Series:
+    """Time series (B, N+1, ...) at the control samples."""
+
+    p: np.ndarray
+    pdot: np.ndarray
+    R: np.ndarray
+    Omega: np.ndarray
+    e_q: np.ndarray
+    e_v: np.ndarray
+    f: np.ndarray
+    tau: np.ndarray
+    on: Optional[np.ndarray] = None   # the hybrid law's mode (B, N+1)
+
+
+@dataclass(frozen=True)
+class Result:
+    """A batch of closed-loop runs, like scipy's OdeResult: per run a status and a message.
+
+    ``stop`` is the index of the last valid sample of each run (N when it ran to the end).
+    ``metrics`` holds per-run (B,) summaries over the valid samples.
+    """
+
+    t: np.ndarray
+    gains: Gains
+    status: tuple[str, ...]
+    message: tuple[str, ...]
+    stop: np.ndarray
+    metrics: dict[str, np.ndarray]
+    series: Optional[Series] = dataclass_field(default=None, repr=False)
+
+    def take(self, i: int) -> "Result":
+        """Run i alone, as a batch of one."""
+        k = slice(i, i + 1)
+        series = None if self.series is None else Series(
+            *(None if getattr(self.series, f) is None else getattr(self.series, f)[k] for f in Series.__dataclass_fields__))
+        return Result(self.t, self.gains.take([i]), self.status[k], self.message[k], self.stop[k],
+                      {name: v[k] for name, v in self.metrics.items()}, series)
+
+    @property
+    def success(self) -> np.ndarray:
+        return np.array([s == Status.OK for s in self.status])

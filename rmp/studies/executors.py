@@ -1,0 +1,92 @@
+"""Where many runs are computed: worker processes on this machine or a Dask cluster.
+
+A task is a plain dict; a worker function maps it to a result. Every study hands its tasks
+to a Mapper from :func:`connect` (or :func:`pool_mapper` on a pool it keeps open), which
+yields (task position, result) as they finish. Local workers are spawned processes with one
+BLAS thread each.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import Executor
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, Optional
+
+from rmp.errors import UserError
+
+EXECUTORS = ("local", "dask")
+BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+Mapper = Callable[..., Iterator[tuple[int, Any]]]   # (tasks, worker) -> (position, result)
+
+
+def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> Mapper:
+    """A function mapping chunk tasks to (position, rows) as they finish, on ``executor``.
+
+    ``local`` runs ``workers`` spawned processes (one BLAS thread each); ``dask`` connects
+    now to the scheduler at ``address``, so an unreachable one fails before anything runs.
+    """
+    if executor == "local":
+        return lambda tasks, worker: _local_map(tasks, workers, worker)
+    try:
+        from distributed import Client
+    except ImportError:
+        raise UserError("--executor dask needs dask.distributed: pip install 'rmp[dask]'") from None
+    try:
+        client = Client(address, timeout=10)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise UserError(f"--address {address}: cannot reach a Dask scheduler ({' '.join(str(exc).split())[:200]})") from None
+    return lambda tasks, worker: _dask_map(tasks, client, worker)
+
+
+@contextmanager
+def process_pool(workers: int) -> Iterator[Optional[Executor]]:
+    """``workers`` spawned processes with one BLAS thread each (None for a single worker)."""
+    if workers == 1:
+        yield None
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
+    os.environ.update({v: "1" for v in BLAS_THREAD_VARIABLES})
+    try:
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            yield pool
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+def pool_mapper(pool: Optional[Executor]) -> Mapper:
+    """A Mapper on an existing pool (in this process when ``pool`` is None)."""
+    return lambda tasks, worker: _pool_map(tasks, pool, worker)
+
+
+def _pool_map(tasks: list[dict], pool: Optional[Executor], worker: Callable) -> Iterator[tuple[int, list[dict]]]:
+    if pool is None:
+        for i, task in enumerate(tasks):
+            yield i, worker(task)
+        return
+    from concurrent.futures import as_completed
+
+    futures = {pool.submit(worker, task): i for i, task in enumerate(tasks)}
+    for future in as_completed(futures):
+        yield futures[future], future.result()
+
+
+def _local_map(tasks: list[dict], workers: int, worker: Callable) -> Iterator[tuple[int, list[dict]]]:
+    with process_pool(min(workers, len(tasks))) as pool:
+        yield from _pool_map(tasks, pool, worker)
+
+
+def _dask_map(tasks: list[dict], client, worker: Callable) -> Iterator[tuple[int, list[dict]]]:
+    from distributed import as_completed
+
+    with client:
+        futures = {client.submit(worker, task, pure=False): i for i, task in enumerate(tasks)}
+        for future in as_completed(futures):
+            yield futures[future], future.result()

@@ -1,0 +1,1 @@
+"""What the experiment is made of: the maze, vector fields, references and the rigid body."""
