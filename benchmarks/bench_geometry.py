@@ -6,8 +6,8 @@ import time
 
 import numpy as np
 
-from rmp.studies.erratum import RandomField
 from rmp.geometry.metric import christoffel_difference, difference_tensor
+from rmp.studies.erratum import RandomField
 
 
 def best_of(fn, repeat: int = 5) -> float:
@@ -21,7 +21,10 @@ def best_of(fn, repeat: int = 5) -> float:
 
 def main() -> None:
     rng = np.random.default_rng(0)
-    print(f"{'points':>8} {'exact [us/pt]':>14} {'printed [us/pt]':>16} {'christoffel [us/pt]':>20} {'ratio':>7}")
+    print(
+        f"{'points':>8} {'exact [us/pt]':>14} {'printed [us/pt]':>16} {'christoffel [us/pt]':>20} "
+        f"{'ratio':>7}"
+    )
     for points in (1, 625, 100_000):
         field = RandomField.draw(rng, 3, 1.0)
         p, x, y = (rng.normal(size=(points, 3)) for _ in range(3))

@@ -15,8 +15,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from rmp.setup.compose import compose  # noqa: E402
 from rmp.setup.build import closed_loop_batch  # noqa: E402
+from rmp.setup.compose import compose  # noqa: E402
 
 
 def main() -> None:
@@ -34,8 +34,11 @@ def main() -> None:
     alone = [closed_loop_batch(cfg, gains[:1], lam=[lam]) for lam in lams]
     one_by_one = time.perf_counter() - start
     diff = max(abs(batch.metrics["pos_rms"][i] - a.metrics["pos_rms"][0]) for i, a in enumerate(alone))
-    print(f"{len(lams)} lambdas, one core, {args.experiment}: batched {batched:.1f} s, one by one {one_by_one:.1f} s, "
-          f"{one_by_one / batched:.1f}x; largest difference of the RMS position error {diff:.1e} m")
+    print(
+        f"{len(lams)} lambdas, one core, {args.experiment}: batched {batched:.1f} s, one by one "
+        f"{one_by_one:.1f} s, "
+        f"{one_by_one / batched:.1f}x; largest difference of the RMS position error {diff:.1e} m"
+    )
 
 
 if __name__ == "__main__":

@@ -17,13 +17,22 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from rmp.setup.compose import compose  # noqa: E402
 from rmp.control.laws import Gains  # noqa: E402
-from rmp.setup.build import build_controller, build_gains, build_initial_state, build_maze, build_reference, build_sim  # noqa: E402
+from rmp.setup.build import (
+    build_controller,
+    build_gains,
+    build_initial_state,
+    build_maze,
+    build_reference,
+    build_sim,
+)  # noqa: E402
+from rmp.setup.compose import compose  # noqa: E402
 from rmp.sim.engine import simulate  # noqa: E402
 from rmp.studies.executors import connect  # noqa: E402
-from rmp.studies.sweep import plan  # noqa: E402
-from rmp.studies.sweep import run  # noqa: E402
+from rmp.studies.sweep import (
+    plan,  # noqa: E402
+    run,  # noqa: E402
+)
 
 
 def oracle_seconds_per_flight(cfg, runs: int) -> float:
@@ -44,8 +53,10 @@ def main() -> None:
     parser.add_argument("--experiment", default="exact")
     parser.add_argument("--oracle-runs", type=int, default=2)
     args = parser.parse_args()
-    print(f"{'controller':>15} {'1 worker [s]':>13} {'2 workers [s]':>14} {'speedup':>8} "
-          f"{'oracle [s/flight]':>18} {'vs oracle (2 workers)':>22}")
+    print(
+        f"{'controller':>15} {'1 worker [s]':>13} {'2 workers [s]':>14} {'speedup':>8} "
+        f"{'oracle [s/flight]':>18} {'vs oracle (2 workers)':>22}"
+    )
     for controller in ("euclidean", "preconditioned"):
         cfg = compose([f"experiment={args.experiment}", f"controller={controller}"])
         sweep = plan(cfg)
@@ -59,8 +70,10 @@ def main() -> None:
         same = tables[1].to_csv(index=False) == tables[2].to_csv(index=False)
         oracle = oracle_seconds_per_flight(cfg, args.oracle_runs)
         ratio = oracle * len(sweep.grid) / walls[2]
-        print(f"{controller:>15} {walls[1]:>13.1f} {walls[2]:>14.1f} {walls[1] / walls[2]:>7.2f}x "
-              f"{oracle:>18.2f} {ratio:>21.0f}x   identical tables: {same}")
+        print(
+            f"{controller:>15} {walls[1]:>13.1f} {walls[2]:>14.1f} {walls[1] / walls[2]:>7.2f}x "
+            f"{oracle:>18.2f} {ratio:>21.0f}x   identical tables: {same}"
+        )
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ def corridors(x, y, z, speed=0.5, centring=2.0, sharpness=12.0):
     left = (-speed + 0 * x, -centring * (y - 0.25))
     up3 = (-centring * (x + 0.75), speed + 0 * x)
     s = lambda u: 0.5 * (1 + np.tanh(sharpness * u))  # noqa: E731 - a smooth step
-    in_1 = s(0.05 - y)                 # before the first turn
-    in_3 = s(-0.6 - x) * (1 - in_1)    # past the second turn
+    in_1 = s(0.05 - y)  # before the first turn
+    in_3 = s(-0.6 - x) * (1 - in_1)  # past the second turn
     in_2 = (1 - in_1) * (1 - in_3)
     return tuple(in_1 * a + in_2 * b + in_3 * c for a, b, c in zip(up1, left, up3)) + (0 * z,)

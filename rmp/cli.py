@@ -11,8 +11,8 @@ from typing import Callable, List, Optional
 
 import typer
 
-from rmp.setup import compose as rconfig
 from rmp.errors import UserError
+from rmp.setup import compose as rconfig
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -20,7 +20,9 @@ app = typer.Typer(
     help="Riemannian metric preconditioning: experiments of the paper, from config to figures.",
 )
 
-OVERRIDES = typer.Argument(None, help="Hydra overrides, e.g. controller=preconditioned gains.kq=5", show_default=False)
+OVERRIDES = typer.Argument(
+    None, help="Hydra overrides, e.g. controller=preconditioned gains.kq=5", show_default=False
+)
 EXTRA = {"allow_extra_args": False, "ignore_unknown_options": True}
 OUT = typer.Option(None, "--out", help="Output folder (default: new under outputs/)")
 QUIET = typer.Option(False, "--quiet", help="Print nothing but errors")
@@ -122,9 +124,10 @@ def sweep(
     quiet: bool = QUIET,
 ) -> None:
     """Sweep a gain grid (Section V-A) in parallel; resumable; writes the table and the best gains."""
-    from rmp.studies import executors, sweep as rsweep
-    from rmp.studies.sweep import sweep_outputs
     from rmp.output.tables import write_outputs
+    from rmp.studies import executors
+    from rmp.studies import sweep as rsweep
+    from rmp.studies.sweep import sweep_outputs
 
     _check_workers(workers)
     if executor not in executors.EXECUTORS:
@@ -152,10 +155,23 @@ def _progress(quiet: bool, label: str):
         yield None
         return
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn())
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("eta"),
+        TimeRemainingColumn(),
+    )
     with Progress(*columns, console=Console(stderr=True), transient=False) as bar:
         task = bar.add_task(label, total=None)
 
@@ -170,13 +186,22 @@ app.add_typer(study_app, name="study")
 WORKERS = typer.Option(2, "--workers", help="Worker processes")
 
 
-def _study(name: str, overrides, default_controller: str, prepare: Callable, run: Callable, shown: Callable,
-           out: Optional[Path], workers: int, quiet: bool) -> None:
+def _study(
+    name: str,
+    overrides,
+    default_controller: str,
+    prepare: Callable,
+    run: Callable,
+    shown: Callable,
+    out: Optional[Path],
+    workers: int,
+    quiet: bool,
+) -> None:
     """Compose one config per experiment, ``prepare`` the study's work (refusing bad input
     before anything runs), ``run`` it on local workers, write its outputs and figures, print
     ``shown``."""
-    from rmp.output.tables import write_outputs
     from rmp.output.plots import plot_folder
+    from rmp.output.tables import write_outputs
     from rmp.setup.compose import study_configs
     from rmp.studies.executors import connect
 
@@ -204,9 +229,19 @@ def study_lambda(
     """lambda from study.lam.curve at the configured gains, and jointly with sweep.grid (study.lam.joint)."""
     from rmp.studies.lambda_study import lambda_plans, lambda_study
 
-    _study("lambda", overrides, "preconditioned", lambda_plans, lambda_study,
-           lambda o: o[Path("lambda_study.csv")][["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]],
-           out, workers, quiet)
+    _study(
+        "lambda",
+        overrides,
+        "preconditioned",
+        lambda_plans,
+        lambda_study,
+        lambda o: o[Path("lambda_study.csv")][
+            ["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]
+        ],
+        out,
+        workers,
+        quiet,
+    )
 
 
 @study_app.command("robustness", context_settings=EXTRA)
@@ -217,12 +252,21 @@ def study_robustness(
     workers: int = WORKERS,
     quiet: bool = QUIET,
 ) -> None:
-    """Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise, per law."""
+    """Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise, per
+    law."""
     from rmp.studies.robustness import robustness_study, robustness_tasks
 
-    _study("robustness", overrides, "euclidean", robustness_tasks,
-           lambda cfgs, tasks, folder, mapper, tick: robustness_study(cfgs, tasks, mapper, tick),
-           lambda o: o[Path("robustness_summary.csv")], out, workers, quiet)
+    _study(
+        "robustness",
+        overrides,
+        "euclidean",
+        robustness_tasks,
+        lambda cfgs, tasks, folder, mapper, tick: robustness_study(cfgs, tasks, mapper, tick),
+        lambda o: o[Path("robustness_summary.csv")],
+        out,
+        workers,
+        quiet,
+    )
 
 
 @app.command(context_settings=EXTRA)
@@ -240,10 +284,19 @@ def compare(
         tabs, text, _ = cp.run(cfgs, work, mapper, tick)
         return cp.outputs(tabs, text) | {Path("config.yaml"): rconfig.join_yaml(cfgs)}
 
-    _study("compare", overrides, "preconditioned", cp.tasks, run,
-           lambda o: o[Path(cp.FILES["paired"])].query("segment == 'all'")[
-               ["experiment", "gain_set", "tensor", "lam", "pos_rms_base", "pos_rms", "d_pos_rms", "verdict"]],
-           out, workers, quiet)
+    _study(
+        "compare",
+        overrides,
+        "preconditioned",
+        cp.tasks,
+        run,
+        lambda o: o[Path(cp.FILES["paired"])].query("segment == 'all'")[
+            ["experiment", "gain_set", "tensor", "lam", "pos_rms_base", "pos_rms", "d_pos_rms", "verdict"]
+        ],
+        out,
+        workers,
+        quiet,
+    )
 
 
 @app.command(context_settings=EXTRA)
@@ -254,9 +307,9 @@ def diagnose(
     quiet: bool = QUIET,
 ) -> None:
     """Frozen-time linearisation of the error dynamics along the reference, per law (Remark of Section IV)."""
-    from rmp.studies.diagnose import diagnose_stage
     from rmp.output.plots import plot_folder
     from rmp.setup.compose import study_configs
+    from rmp.studies.diagnose import diagnose_stage
 
     stage = diagnose_stage(study_configs(list(overrides or []), "preconditioned"))
     folder = out or new_output_dir("diagnose")
@@ -272,8 +325,8 @@ def erratum(
     out: Optional[Path] = typer.Option(None, "--out", help="Also write DIR/data/erratum.csv"),
 ) -> None:
     """Show the evidence of docs/erratum.md: printed vs corrected Lemma against Christoffel symbols."""
-    from rmp.studies.erratum import erratum_table
     from rmp.output.files import write_csv
+    from rmp.studies.erratum import erratum_table
 
     table = erratum_table()
     summary = table.groupby("lam")[[c for c in table.columns if c.endswith("rel_err")]].max()
@@ -296,8 +349,13 @@ def reproduce(
 
     _check_workers(workers)
     with _progress(quiet, "sweep runs") as tick:
-        timings = run(out, workers, say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
-                      tick=tick, hybrid=hybrid)
+        timings = run(
+            out,
+            workers,
+            say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
+            tick=tick,
+            hybrid=hybrid,
+        )
     if not quiet:
         typer.echo(f"wrote {out}/REPORT.md, {out}/manifest.json, {out}/data, {out}/figures")
         typer.echo("stage times:\n" + timings.table())
@@ -332,7 +390,9 @@ def animate(
 
 @app.command()
 @user_errors
-def verify(folder: Path = typer.Argument(Path("outputs/paper"), help="A folder written by rmp reproduce")) -> None:
+def verify(
+    folder: Path = typer.Argument(Path("outputs/paper"), help="A folder written by rmp reproduce"),
+) -> None:
     """Check a reproduction: the paper's CSV schema, figures, GIF, REPORT.md and manifest hashes."""
     from rmp.output.verify import verify_folder
 

@@ -3,3 +3,8 @@
 
 class UserError(ValueError):
     """A bad config value, override, argument or input file, described in one line."""
+
+
+def one_line(text: object) -> str:
+    """``text`` (an exception's message, say) with its white space folded onto one line."""
+    return " ".join(str(text).split())

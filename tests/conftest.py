@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from rmp.setup.compose import compose
 from rmp.setup.build import build_field, build_maze, build_reference
+from rmp.setup.compose import compose
 
 FD8 = ((1, 4 / 5), (2, -1 / 5), (3, 4 / 105), (4, -1 / 280))
 
@@ -47,8 +47,9 @@ def rng():
 def assert_refused(args, fragment, out):
     """``python -m rmp ARGS`` fails as a user error: exit 2, one line naming ``fragment``
     on stderr, no traceback, and nothing written to ``out``."""
-    proc = subprocess.run([sys.executable, "-m", "rmp", *args], capture_output=True, text=True,
-                          check=False, timeout=180)
+    proc = subprocess.run(
+        [sys.executable, "-m", "rmp", *args], capture_output=True, text=True, check=False, timeout=180
+    )
     assert proc.returncode == 2, proc.stderr
     assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert "Traceback" not in proc.stderr

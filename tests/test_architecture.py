@@ -31,11 +31,17 @@ def _imports(path: Path, module: str) -> set[str]:
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
-                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else []))
+                base = ".".join(
+                    package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else [])
+                )
             if base.split(".")[0] == "rmp":
-                found |= {f"{base}.{a.name}" if (ROOT.parent / f"{base}.{a.name}".replace(".", "/")).exists()
-                          or (ROOT.parent / (f"{base}.{a.name}".replace(".", "/") + ".py")).exists() else base
-                          for a in node.names}
+                found |= {
+                    f"{base}.{a.name}"
+                    if (ROOT.parent / f"{base}.{a.name}".replace(".", "/")).exists()
+                    or (ROOT.parent / (f"{base}.{a.name}".replace(".", "/") + ".py")).exists()
+                    else base
+                    for a in node.names
+                }
     return found
 
 
@@ -48,8 +54,12 @@ def test_every_module_belongs_to_a_layer():
 
 
 def test_imports_point_down_the_layers():
-    upward = [f"{m} ({LAYERS[_layer(m)]}) imports {t} ({LAYERS[_layer(t)]})"
-              for m, targets in GRAPH.items() for t in targets if _layer(t) > _layer(m)]
+    upward = [
+        f"{m} ({LAYERS[_layer(m)]}) imports {t} ({LAYERS[_layer(t)]})"
+        for m, targets in GRAPH.items()
+        for t in targets
+        if _layer(t) > _layer(m)
+    ]
     assert not upward, "\n".join(upward)
 
 
@@ -59,7 +69,7 @@ def test_no_import_cycles():
     def visit(m: str, path: tuple[str, ...]) -> None:
         state[m] = "open"
         for t in sorted(GRAPH.get(m, ())):
-            assert state.get(t) != "open", "cycle: " + " -> ".join(path[path.index(t):] + (t,))
+            assert state.get(t) != "open", "cycle: " + " -> ".join(path[path.index(t) :] + (t,))
             if t not in state:
                 visit(t, path + (t,))
         state[m] = "done"

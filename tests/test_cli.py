@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -22,13 +21,31 @@ RMP = [sys.executable, "-m", "rmp"]
 def test_help_lists_the_commands():
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
-    for command in ("config", "erratum", "reference", "simulate", "sweep", "plot", "animate", "reproduce", "verify"):
+    for command in (
+        "config",
+        "erratum",
+        "reference",
+        "simulate",
+        "sweep",
+        "plot",
+        "animate",
+        "reproduce",
+        "verify",
+    ):
         assert command in result.output
 
 
 def test_config_applies_overrides_and_picks_the_papers_gains():
-    result = runner.invoke(app, ["config", "controller=preconditioned", "controller.lam=2.5",
-                                 "controller.tensor=as_printed", "experiment=inexact"])
+    result = runner.invoke(
+        app,
+        [
+            "config",
+            "controller=preconditioned",
+            "controller.lam=2.5",
+            "controller.tensor=as_printed",
+            "experiment=inexact",
+        ],
+    )
     assert result.exit_code == 0, result.output
     cfg = yaml.safe_load(result.output)
     assert cfg["controller"]["lam"] == 2.5 and cfg["controller"]["tensor"] == "as_printed"
@@ -38,15 +55,24 @@ def test_config_applies_overrides_and_picks_the_papers_gains():
 @pytest.mark.parametrize(
     "override, fragment",
     [
-        ("saturation.bogus=1", "unknown key 'saturation.bogus'; keys under 'saturation': f_min, f_max, tau_max"),
+        (
+            "saturation.bogus=1",
+            "unknown key 'saturation.bogus'; keys under 'saturation': f_min, f_max, tau_max",
+        ),
         ("nosuch=1", "unknown key 'nosuch'"),
         ("saturation=nosuch", "unknown option 'nosuch' for 'saturation'; allowed: paper"),
         ("saturation.f_max==", "bad override"),
+        ("+gains.kr=50", "unknown key 'gains.kr'; keys under 'gains': kR, kq, kv, kOmega"),  # the schema
+        ("+sim.foo=1", "unknown key 'sim.foo'; keys under 'sim': control_rate"),
+        ("+field.speed=1", "unknown key 'field.speed'; keys under 'field': kind, v0"),
+        ("gains.kq=abc", "gains.kq: Value 'abc' of type 'str' could not be converted to Float"),
+        ("sim.substeps=1.5", "sim.substeps: Value '1.5' of type 'float' could not be converted to Integer"),
+        ("controller=hybrid +controller.switch.qq=3", "unknown key 'controller.switch.qq'"),
     ],
 )
 def test_bad_overrides_are_one_line_errors_with_exit_2(override, fragment, tmp_path):
     proc = subprocess.run(
-        RMP + ["config", override], capture_output=True, text=True, cwd=tmp_path, check=False
+        RMP + ["config", *override.split()], capture_output=True, text=True, cwd=tmp_path, check=False
     )
     assert proc.returncode == 2
     assert fragment in proc.stderr
@@ -60,7 +86,9 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
     hashes = {}
     for workers in (1, 2):
         out = tmp_path / f"w{workers}"
-        result = runner.invoke(app, ["reproduce", "--out", str(out), "--workers", str(workers)] + ["--hybrid"] * (workers == 2))
+        result = runner.invoke(
+            app, ["reproduce", "--out", str(out), "--workers", str(workers)] + ["--hybrid"] * (workers == 2)
+        )
         assert result.exit_code == 0, result.output
         assert "stage times:" in result.output and "total" in result.output
         verified = runner.invoke(app, ["verify", str(out)])
@@ -82,7 +110,15 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
 
 
 def test_module_entry_point_matches_console_script(tmp_path):
-    env = dict(os.environ)
-    proc = subprocess.run(RMP + ["--help"], capture_output=True, text=True, cwd=tmp_path, env=env)
-    assert proc.returncode == 0 and "reproduce" in proc.stdout
-    assert Path(sys.executable).with_name("rmp").exists()
+    """``python -m rmp`` and the installed ``rmp`` script are the same program."""
+    module = subprocess.run(
+        RMP + ["config", "controller=hybrid"], capture_output=True, text=True, cwd=tmp_path
+    )
+    script = subprocess.run(
+        [str(Path(sys.executable).with_name("rmp")), "config", "controller=hybrid"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert module.returncode == script.returncode == 0, module.stderr + script.stderr
+    assert module.stdout == script.stdout and "name: hybrid" in module.stdout

@@ -11,18 +11,35 @@ import pytest
 from typer.testing import CliRunner
 
 from rmp.cli import app
-from rmp.setup.compose import compose
 from rmp.control.laws import Gains
-from rmp.setup.build import closed_loop
-from rmp.setup.build import build_controller, build_initial_state, build_maze, build_reference, build_sim
+from rmp.setup.build import (
+    build_controller,
+    build_initial_state,
+    build_maze,
+    build_reference,
+    build_sim,
+    closed_loop,
+)
+from rmp.setup.compose import compose
 from rmp.sim.engine import simulate
 from tests.conftest import assert_refused
 
-ON_REFERENCE = ["experiment.initial.offset=[0,0,0]", "experiment.initial.attitude=desired",
-                "experiment.initial.velocity=reference", "experiment.initial.rates=desired",
-                "saturation.f_min=-1e9", "saturation.f_max=1e9", "saturation.tau_max=1e9"]
-LAWS = [["controller=euclidean"], ["controller=euclidean", "controller.omega_d=analytic"],
-        ["controller=preconditioned"], ["controller=preconditioned", "controller.law=full"], ["controller=hybrid"]]
+ON_REFERENCE = [
+    "experiment.initial.offset=[0,0,0]",
+    "experiment.initial.attitude=desired",
+    "experiment.initial.velocity=reference",
+    "experiment.initial.rates=desired",
+    "saturation.f_min=-1e9",
+    "saturation.f_max=1e9",
+    "saturation.tau_max=1e9",
+]
+LAWS = [
+    ["controller=euclidean"],
+    ["controller=euclidean", "controller.omega_d=analytic"],
+    ["controller=preconditioned"],
+    ["controller=preconditioned", "controller.law=full"],
+    ["controller=hybrid"],
+]
 
 
 def _parts(overrides):
@@ -84,16 +101,31 @@ def test_a_batch_equals_its_runs_one_by_one(controller):
     x0 = build_initial_state(cfg, ctrl, curve, GAIN_SETS, maze)
     batch = simulate(ctrl, curve, maze, GAIN_SETS, x0, opts)
     for i in range(len(GAIN_SETS)):
-        single = simulate(ctrl, curve, maze, GAIN_SETS.take([i]), build_initial_state(
-            cfg, ctrl, curve, GAIN_SETS.take([i]), maze), opts)
+        single = simulate(
+            ctrl,
+            curve,
+            maze,
+            GAIN_SETS.take([i]),
+            build_initial_state(cfg, ctrl, curve, GAIN_SETS.take([i]), maze),
+            opts,
+        )
         np.testing.assert_allclose(single.series.p[0], batch.series.p[i], rtol=0, atol=1e-12)
         np.testing.assert_allclose(single.series.tau[0], batch.series.tau[i], rtol=0, atol=1e-12)
 
 
 def test_diverging_gains_are_marked_and_write_no_nan(tmp_path):
     """An undamped discrete attitude loop (k_Omega T / J > 2, torque unsaturated) blows up."""
-    result = CliRunner().invoke(app, ["simulate", "--out", str(tmp_path), "controller=euclidean",
-                                      "gains.kOmega=500", "saturation.tau_max=1e12"])
+    result = CliRunner().invoke(
+        app,
+        [
+            "simulate",
+            "--out",
+            str(tmp_path),
+            "controller=euclidean",
+            "gains.kOmega=500",
+            "saturation.tau_max=1e12",
+        ],
+    )
     assert result.exit_code == 0, result.output
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["euclidean"]["status"] == "diverged"
@@ -103,7 +135,9 @@ def test_diverging_gains_are_marked_and_write_no_nan(tmp_path):
 
 
 def test_mixed_batch_keeps_the_good_runs_going():
-    cfg, maze, curve, ctrl, opts = _parts(["controller=euclidean", "saturation.tau_max=1e12", "sim.duration=3"])
+    cfg, maze, curve, ctrl, opts = _parts(
+        ["controller=euclidean", "saturation.tau_max=1e12", "sim.duration=3"]
+    )
     gains = Gains.of([5.75, 5.75], [5.75, 5.75], [7.525, 7.525], [2.575, 500.0])
     result = simulate(ctrl, curve, maze, gains, build_initial_state(cfg, ctrl, curve, gains, maze), opts)
     assert result.status == ("ok", "diverged")
@@ -120,12 +154,21 @@ def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_p
         assert run["status"] == "ok" and run["pos_final"] < 0.01, run
         traj = pd.read_csv(tmp_path / "data" / f"exact_f10_u100_{controller}_trajectory.csv")
         errs = pd.read_csv(tmp_path / "data" / f"exact_f10_u100_{controller}_errors_control.csv")
-        assert list(traj.columns) == ["t", "q_x", "q_y", "q_z"] + [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
+        assert list(traj.columns) == ["t", "q_x", "q_y", "q_z"] + [
+            f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)
+        ]
         assert list(errs.columns) == ["t", "pos_err", "vel_err", "u_norm", "f"]
         assert errs["t"].iloc[-1] == pytest.approx(summary[controller]["stop_time"])
         assert (errs["f"] >= 0).all() and (errs["f"] <= 10).all() and (errs["u_norm"] <= 100 + 1e-9).all()
     fractions = summary["comparison"]["preconditioned"]
-    assert 0 <= fractions["pos_err_lower_fraction"] <= 1
+    pre, euc = (
+        pd.read_csv(tmp_path / "data" / f"exact_f10_u100_{c}_errors_control.csv")
+        for c in ("preconditioned", "euclidean")
+    )
+    n = min(len(pre), len(euc))
+    assert fractions["pos_err_lower_fraction"] == np.mean(
+        pre["pos_err"][:n].to_numpy() < euc["pos_err"][:n].to_numpy()
+    )
     assert (tmp_path / "data" / "trajectory.csv").exists()
     assert "pos_rms" in result.output
 
@@ -133,14 +176,20 @@ def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_p
 @pytest.mark.parametrize(
     "override, fragment",
     [
-        ("controller=pid", "unknown option 'pid' for 'controller'; allowed: euclidean, hybrid, preconditioned"),
+        (
+            "controller=pid",
+            "unknown option 'pid' for 'controller'; allowed: euclidean, hybrid, preconditioned",
+        ),
         ("controller.law=other", "controller.law must be one of section5, full"),
         ("gains.kq=-1", "gains.kq must be >= 0"),
         ("saturation.f_max=0", "saturation.f_max must be > 0"),
         ("sim.control_rate=0", "sim.control_rate must be > 0"),
         ("sim.control_rate=0.01", "control period <= t_f"),
         ("sim.bogus=1", "unknown key 'sim.bogus'"),
-        ("controller.omega_d=analytic", "controller.omega_d must be finite_difference for the preconditioned"),
+        (
+            "controller.omega_d=analytic",
+            "controller.omega_d must be finite_difference for the preconditioned",
+        ),
         ("experiment.initial.offset=[5,0,0]", "outside the maze"),
     ],
 )

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rmp.studies import compare as cp
-from rmp.setup.compose import compose
 from rmp.setup.build import closed_loop
+from rmp.setup.compose import compose
+from rmp.studies import compare as cp
 from tests.conftest import assert_refused, run_rmp
 
 SHORT = ["sim.duration=1.0", "compare.lams=[1]", "compare.tensors=[exact]"]
@@ -32,13 +32,25 @@ def test_slow_root_and_fitted_decay_rate():
         assert cp.slow_rate(kq, kv) == pytest.approx(-roots.real.max())
     t = np.arange(0, 6, 0.002)
     assert cp.decay_rate(t, 0.3 * np.exp(-0.86 * t), (2.0, 5.0)) == pytest.approx(0.86)
-    assert np.isnan(cp.decay_rate(t[t < 4], np.exp(-t[t < 4]), (2.0, 5.0)))   # stopped before the window ends
+    assert np.isnan(cp.decay_rate(t[t < 4], np.exp(-t[t < 4]), (2.0, 5.0)))  # stopped before the window ends
 
 
 def _flight(pos, lam, gains=(1.0, 2.0, 3.0, 4.0), status="ok", period=0.01):
     n = len(pos)
-    return cp.Flight("exact", "exact", lam, gains, status, status, np.arange(n) * period, np.asarray(pos),
-                     np.asarray(pos) / 2, np.ones(n), np.repeat([1, 2], [n // 2, n - n // 2]), period)
+    return cp.Flight(
+        "exact",
+        "exact",
+        lam,
+        gains,
+        status,
+        status,
+        np.arange(n) * period,
+        np.asarray(pos),
+        np.asarray(pos) / 2,
+        np.ones(n),
+        np.repeat([1, 2], [n // 2, n - n // 2]),
+        period,
+    )
 
 
 def test_pairing_splits_transient_and_rest_and_judges_each():
@@ -69,11 +81,13 @@ def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
     (task,) = work
     result = cp.run_task(task)
     euclid = closed_loop(compose(["experiment=exact", "controller=euclidean", "sim.duration=1.0"]))
-    twin = cp.flown_result(work, {0: result}, "exact", [float(euclid.gains.__dict__[k][0]) for k in cp.GAIN_KEYS], 0.0, None)
+    twin = cp.flown_result(
+        work, {0: result}, "exact", [float(euclid.gains.__dict__[k][0]) for k in cp.GAIN_KEYS], 0.0, None
+    )
     for name in ("p", "R", "Omega", "f", "tau"):
         np.testing.assert_array_equal(getattr(twin.series, name), getattr(euclid.series, name))
     pre = cp.flown_result(work, {0: result}, "exact", task["sets"]["preconditioned"], 1.0, "exact")
-    assert np.abs(pre.series.p - twin.series.p).max() > 0   # lambda = 1 does fly another law
+    assert np.abs(pre.series.p - twin.series.p).max() > 0  # lambda = 1 does fly another law
 
 
 def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):
@@ -87,18 +101,21 @@ def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):
     whole = paired[(paired["segment"] == "all") & (paired["lam"] == 1.0)]
     assert set(whole["gain_set"]) == {"euclidean", "preconditioned"}
     text = (out / "COMPARE.md").read_text()
-    for r in whole.itertuples():   # each table cell of the verdict is the CSV's number
+    for r in whole.itertuples():  # each table cell of the verdict is the CSV's number
         assert f"{1000 * r.d_pos_rms:+.2f} mm ({cp._word(r.verdict)})" in text
     assert not paired.drop(columns=["message"]).isna().any().any()
 
 
-@pytest.mark.parametrize("override, fragment", [
-    ("compare.lams=[-1]", "compare.lams"),
-    ("compare.lams=[]", "compare.lams"),
-    ("compare.tensors=[exact,wrong]", "compare.tensors"),
-    ("compare.gain_sets=[mine]", "compare.gain_sets"),
-    ("controller=euclidean", "controller=preconditioned"),
-])
+@pytest.mark.parametrize(
+    "override, fragment",
+    [
+        ("compare.lams=[-1]", "compare.lams"),
+        ("compare.lams=[]", "compare.lams"),
+        ("compare.tensors=[exact,wrong]", "compare.tensors"),
+        ("compare.gain_sets=[mine]", "compare.gain_sets"),
+        ("controller=euclidean", "controller=preconditioned"),
+    ],
+)
 def test_bad_compare_input_is_refused_and_nothing_written(tmp_path, override, fragment):
     out = tmp_path / "cmp"
     assert_refused(["compare", override, "--out", str(out)], fragment, out)

@@ -5,13 +5,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rmp.setup.compose import compose
-from rmp.control.controller import Controller, Memory, Saturation, control, desired_attitude, finite_difference_rates
-from rmp.control.laws import Gains, Law
-from rmp.world.reference import Reference
-from rmp.world.body import Body, State
-from rmp.setup.build import closed_loop
+from rmp.control.controller import (
+    Controller,
+    Memory,
+    Saturation,
+    control,
+    desired_attitude,
+    finite_difference_rates,
+)
+from rmp.control.laws import REGISTRY, Gains, Law
 from rmp.geometry.so3 import vee
+from rmp.setup.build import closed_loop
+from rmp.setup.compose import compose
+from rmp.world.body import Body, State
+from rmp.world.reference import Reference
+from tests.conftest import assert_refused
 
 BODY = Body(np.array([0.082, 0.0845, 0.1377]))
 NO_LIMITS = Saturation(-1e9, 1e9, 1e9)
@@ -21,7 +29,9 @@ def test_desired_attitude_is_a_rotation_with_b3_along_nu(rng):
     nu = rng.normal(size=(500, 3))
     R = np.broadcast_to(np.eye(3), (500, 3, 3))
     R_d = desired_attitude(nu, R)[0]
-    np.testing.assert_allclose(np.swapaxes(R_d, -1, -2) @ R_d, np.broadcast_to(np.eye(3), R_d.shape), atol=1e-14)
+    np.testing.assert_allclose(
+        np.swapaxes(R_d, -1, -2) @ R_d, np.broadcast_to(np.eye(3), R_d.shape), atol=1e-14
+    )
     np.testing.assert_allclose(np.linalg.det(R_d), 1.0)
     np.testing.assert_allclose(R_d[..., 2], nu / np.linalg.norm(nu, axis=-1, keepdims=True))
     np.testing.assert_allclose(R_d[..., 0, 0], 0.0, atol=1e-15)  # b1 = e1 x b3 / |.| is orthogonal to e1
@@ -32,7 +42,9 @@ def test_desired_attitude_guards_its_singularities():
     R = np.broadcast_to(np.eye(3), (4, 3, 3))
     R_d = desired_attitude(nu, R)[0]
     assert np.isfinite(R_d).all()
-    np.testing.assert_allclose(np.swapaxes(R_d, -1, -2) @ R_d, np.broadcast_to(np.eye(3), R_d.shape), atol=1e-14)
+    np.testing.assert_allclose(
+        np.swapaxes(R_d, -1, -2) @ R_d, np.broadcast_to(np.eye(3), R_d.shape), atol=1e-14
+    )
     np.testing.assert_allclose(R_d[2:, :, 2], [[0, 0, 1], [0, 0, 1]])  # nu = 0: keep the body's own e3
 
 
@@ -82,7 +94,9 @@ def test_finite_difference_omega_d_converges_at_second_and_first_order(curves):
 def test_lambda_zero_gives_the_euclidean_law_exactly(law):
     common = ["sim.duration=2.0", "gains=exact_euclidean"]
     euclid = closed_loop(compose(common + ["controller=euclidean"]))
-    pre = closed_loop(compose(common + ["controller=preconditioned", f"controller.law={law}", "controller.lam=0"]))
+    pre = closed_loop(
+        compose(common + ["controller=preconditioned", f"controller.law={law}", "controller.lam=0"])
+    )
     for name in ("p", "R", "Omega", "f", "tau"):
         np.testing.assert_array_equal(getattr(pre.series, name), getattr(euclid.series, name))
     pre1 = closed_loop(compose(common + ["controller=preconditioned", f"controller.law={law}"]))
@@ -99,7 +113,7 @@ def test_attitude_error_is_lees_half_skew_part(rng):
     axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
     theta = rng.uniform(-3.0, 3.0, 200)
     R_d = exp(rng.normal(size=(200, 3)))
-    K = np.zeros((200, 3, 3))   # hat(axis), written out independently of rmp.lie.hat
+    K = np.zeros((200, 3, 3))  # hat(axis), written out independently of rmp.lie.hat
     K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
     K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = axis[:, 2], -axis[:, 1], axis[:, 0]
     rotation = np.eye(3) + np.sin(theta)[:, None, None] * K + (1 - np.cos(theta))[:, None, None] * K @ K
@@ -107,3 +121,48 @@ def test_attitude_error_is_lees_half_skew_part(rng):
     np.testing.assert_allclose(e_R, np.sin(theta)[:, None] * axis, atol=1e-14)
     small = 1e-4 * axis
     np.testing.assert_allclose(attitude_error(R_d @ exp(small), R_d), small, rtol=1e-8)
+
+
+@pytest.mark.parametrize("name, form", [(n, f) for n, s in REGISTRY.items() for f in s.forms or (None,)])
+def test_every_law_and_form_the_registry_allows_flies(name, form):
+    """Each combination flies; a hybrid law whose switch is always on from the start, with no
+    fade, is its preconditioned form exactly (so its full form gets X at p_d too)."""
+    law = [f"controller={name}", "sim.duration=0.5"] + ([f"controller.law={form}"] if form else [])
+    result = closed_loop(compose(law))
+    assert result.status == ("ok",) and np.isfinite(result.series.p).all()
+    if REGISTRY[name].switched:
+        always = [
+            "controller.switch.q_on=1e3",
+            "controller.switch.q_off=2e3",
+            "controller.switch.v_on=1e3",
+            "controller.switch.v_off=2e3",
+            "controller.switch.ramp=0",
+            "gains=exact_hybrid",
+        ]
+        pure = closed_loop(
+            compose(
+                [
+                    "controller=preconditioned",
+                    "sim.duration=0.5",
+                    f"controller.law={form}",
+                    "gains=exact_hybrid",
+                ]
+            )
+        )
+        np.testing.assert_array_equal(closed_loop(compose(law + always)).series.p, pure.series.p)
+
+
+@pytest.mark.parametrize(
+    "override, fragment",
+    [
+        (
+            "controller.law=full",
+            "controller.law is for the preconditioned and hybrid laws; the euclidean law has none",
+        ),
+        ("controller.lam=2", "controller.lam is for the preconditioned and hybrid laws"),
+        ("controller.tensor=exact", "controller.tensor is for the preconditioned and hybrid laws"),
+    ],
+)
+def test_what_the_registry_does_not_allow_is_refused(tmp_path, override, fragment):
+    out = tmp_path / "sim"
+    assert_refused(["simulate", "controller=euclidean", override, "--out", str(out)], fragment, out)

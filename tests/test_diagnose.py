@@ -10,10 +10,18 @@ from rmp.geometry.linearisation import added_stiffness_damping, eigenvalues, err
 from rmp.geometry.metric import F_lambda, F_lambda_prime, difference_tensor
 from tests.conftest import assert_refused, central_difference, run_rmp
 
+
 # A 1-D field with its derivatives by hand: X = 0.5 + 0.3 sin(2x) + 0.1 x
-X = lambda x: 0.5 + 0.3 * np.sin(2 * x) + 0.1 * x  # noqa: E731
-dX = lambda x: 0.6 * np.cos(2 * x) + 0.1  # noqa: E731
-ddX = lambda x: -1.2 * np.sin(2 * x)  # noqa: E731
+def X(x):
+    return 0.5 + 0.3 * np.sin(2 * x) + 0.1 * x
+
+
+def dX(x):
+    return 0.6 * np.cos(2 * x) + 0.1
+
+
+def ddX(x):
+    return -1.2 * np.sin(2 * x)
 
 
 def test_F_lambda_prime_is_the_derivative_of_F_lambda():
@@ -28,7 +36,7 @@ def test_one_dimensional_diagnostic_is_the_remarks_linearisation(lam):
     """Remark rm:preconditioner-gains-linearization: k_v -> k_v - 2 F v_d, k_x -> k_x - F' v_d^2
     (the full law); Section V's law changes the damping only, k_v -> k_v - F v_d."""
     x = np.linspace(-2, 2, 41)
-    v = 0.4 + 0.5 * np.cos(x)     # v_d, not the field's value: any nominal motion
+    v = 0.4 + 0.5 * np.cos(x)  # v_d, not the field's value: any nominal motion
     kx, kv = 5.75, 5.05
     mu, dmu, ddmu = lam * X(x)[:, None], lam * dX(x)[:, None, None], lam * ddX(x)[:, None, None, None]
     F, Fp = F_lambda(X(x), dX(x), lam), F_lambda_prime(X(x), dX(x), ddX(x), lam)
@@ -63,9 +71,12 @@ def test_three_dimensional_stiffness_is_the_derivative_of_T_along_the_field(X, r
         np.testing.assert_allclose(dK[:, :, k], numeric, rtol=1e-7, atol=1e-9)
     # the damping is T(v, .) + T(., v), a linear map: compare with T applied to a vector
     w = rng.normal(size=(6, 3))
-    np.testing.assert_allclose(np.einsum("bij,bj->bi", dD, w),
-                               difference_tensor(lam * F, lam * J, v, w) + difference_tensor(lam * F, lam * J, w, v),
-                               rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(
+        np.einsum("bij,bj->bi", dD, w),
+        difference_tensor(lam * F, lam * J, v, w) + difference_tensor(lam * F, lam * J, w, v),
+        rtol=1e-12,
+        atol=1e-14,
+    )
 
 
 def test_euclidean_error_matrix_has_the_pd_roots():
@@ -76,21 +87,38 @@ def test_euclidean_error_matrix_has_the_pd_roots():
 
 def test_diagnose_writes_tables_and_figures(tmp_path):
     out = tmp_path / "dg"
-    run_rmp(["diagnose", "--quiet", "--out", str(out), "experiment=exact", "diagnose.dt=0.05", "sim.duration=2"])
+    run_rmp(
+        ["diagnose", "--quiet", "--out", str(out), "experiment=exact", "diagnose.dt=0.05", "sim.duration=2"]
+    )
     table = pd.read_csv(out / "data" / "diagnose_exact.csv")
-    assert {"euclidean_abscissa", "section5_damping_t", "full_stiffness_t", "helps", "pos_err_euclidean"} <= set(table.columns)
+    assert {
+        "euclidean_abscissa",
+        "section5_damping_t",
+        "full_stiffness_t",
+        "helps",
+        "pos_err_euclidean",
+    } <= set(table.columns)
     assert np.isfinite(table.drop(columns=["corridor"]).to_numpy(float)).all()
-    np.testing.assert_allclose(table["euclidean_abscissa"], np.roots([1.0, 5.05, 5.75]).real.max(), rtol=1e-12)
+    np.testing.assert_allclose(
+        table["euclidean_abscissa"], np.roots([1.0, 5.05, 5.75]).real.max(), rtol=1e-12
+    )
     summary = pd.read_csv(out / "diagnose_summary.csv")
-    assert summary.loc[0, "corridor"] == "all" and 0 <= summary.loc[0, "helps"] <= 1
+    assert summary.loc[0, "corridor"] == "all" and summary.loc[0, "helps"] == pytest.approx(
+        table["helps"].mean()
+    )
+    corridor_2 = summary.set_index("corridor").loc["2"]
+    assert corridor_2["helps"] == pytest.approx(table.loc[table["corridor"] == 2, "helps"].mean())
     assert (out / "figures" / "diagnose_exact.png").stat().st_size > 0
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["diagnose.gains=mine"], "diagnose.gains must be one of same, own; got 'mine'"),
-    (["controller=euclidean"], "rmp diagnose needs controller=preconditioned"),
-    (["diagnose.simulate=maybe"], "diagnose.simulate must be one of true, false"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["diagnose.gains=mine"], "diagnose.gains must be one of same, own; got 'mine'"),
+        (["controller=euclidean"], "rmp diagnose needs controller=preconditioned"),
+        (["diagnose.simulate=maybe"], "diagnose.simulate: Value 'maybe' is not a valid bool"),
+    ],
+)
 def test_bad_diagnose_input_is_refused(tmp_path, args, fragment):
     out = tmp_path / "out"
     assert_refused(["diagnose", "--out", str(out)] + args, fragment, out)

@@ -50,7 +50,9 @@ def test_hessian_matches_finite_differences_of_the_jacobian_and_is_symmetric(X, 
     F, J, H = X.with_hessian(p)
     np.testing.assert_allclose(F, X(p), rtol=0, atol=1e-14)
     for k in range(3):
-        numeric = central_difference(lambda h: X.with_jacobian(p + h[:, None] * np.eye(3)[k])[1], np.zeros(len(p)), 1e-3)
+        numeric = central_difference(
+            lambda h: X.with_jacobian(p + h[:, None] * np.eye(3)[k])[1], np.zeros(len(p)), 1e-3
+        )
         np.testing.assert_allclose(H[..., k], numeric, rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(H, np.swapaxes(H, -1, -2), rtol=0, atol=1e-12)
 
@@ -63,8 +65,9 @@ def test_flow_derivatives_match_finite_differences_of_lower_ones(X, maze, rng):
     np.testing.assert_allclose(d[1], X(p), rtol=0, atol=1e-15)
     v = X(p)
     for k in range(1, 4):
-        fd = central_difference(lambda h: X.flow_derivatives(p + h[:, None] * v, order=k)[k],
-                                np.zeros(len(p)), 1e-3)
+        fd = central_difference(
+            lambda h: X.flow_derivatives(p + h[:, None] * v, order=k)[k], np.zeros(len(p)), 1e-3
+        )
         # along the flow the derivative of d^k is d^{k+1} (X does not depend on t)
         np.testing.assert_allclose(d[k + 1], fd, atol=1e-7 * 10**k)
 

@@ -139,11 +139,11 @@ def test_reward_metric_contracts_only_along_mu_sharp():
 @pytest.mark.parametrize(
     "shapes, fragment",
     [
-        (((5, 3), (5, 3, 3), (5, 2), (5, 3)), "x must have shape (..., 3)"),
-        (((5, 3), (5, 3, 2), (5, 3), (5, 3)), "dmu must have shape (..., 3, 3)"),
-        (((5, 3), (5, 3), (5, 3), (5, 3)), "dmu must have shape (..., 3, 3)"),
-        (((5, 3), (5, 3, 3), (5, 3), (5, 4)), "y must have shape (..., 3)"),
-        (((), (3, 3), (3,), (3,)), "mu must have shape"),
+        (((5, 3), (5, 3, 3), (5, 2), (5, 3)), "x must have shape (..., 3); got mu(5, 3), x(5, 2)"),
+        (((5, 3), (5, 3, 2), (5, 3), (5, 3)), "dmu must have shape (..., 3, 3); got dmu(5, 3, 2)"),
+        (((5, 3), (5, 3), (5, 3), (5, 3)), "dmu must have shape (..., 3, 3); got dmu(5, 3)"),
+        (((5, 3), (5, 3, 3), (5, 3), (5, 4)), "y must have shape (..., 3); got mu(5, 3), x(5, 3), y(5, 4)"),
+        (((), (3, 3), (3,), (3,)), "mu must have shape (..., n) with n >= 1; got mu()"),
     ],
 )
 def test_shape_errors_name_the_shapes(shapes, fragment):
@@ -151,7 +151,6 @@ def test_shape_errors_name_the_shapes(shapes, fragment):
     with pytest.raises(ValueError) as info:
         difference_tensor(*arrays)
     assert fragment in str(info.value)
-    assert str(shapes[0]) in str(info.value) or "dmu" in fragment
 
 
 def test_unknown_form_is_rejected():

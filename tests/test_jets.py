@@ -19,8 +19,13 @@ def _taylor_by_fit(f, t0, degree, h=0.02, points=10):
 
 
 def composite(t):
-    return (np.exp(np.sin(t)) * np.tanh(2 * t) / (1 + t * t) ** 0.25 + np.sqrt(t + 2)
-            - 3.0 / (t + 3) + np.cos(t) * np.square(t) - t)
+    return (
+        np.exp(np.sin(t)) * np.tanh(2 * t) / (1 + t * t) ** 0.25
+        + np.sqrt(t + 2)
+        - 3.0 / (t + 3)
+        + np.cos(t) * np.square(t)
+        - t
+    )
 
 
 def test_jet_derivatives_match_a_polynomial_fit():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -11,27 +12,51 @@ import pytest
 from matplotlib.colors import to_rgba
 from PIL import Image
 
+from rmp.errors import UserError
 from rmp.output.files import write_csv
 from rmp.output.plots import load_experiment, paper_figure, plot_folder, sweep_figure
 
 RMP = [sys.executable, "-m", "rmp"]
-WALLS = [[0, -2, 0, 0], [1, -2, 1, 0.5], [1, 0.5, -0.5, 0.5], [-0.5, 0.5, -0.5, 1.5], [0, 0, -1, 0], [-1, 0, -1, 1.5]]
+WALLS = [
+    [0, -2, 0, 0],
+    [1, -2, 1, 0.5],
+    [1, 0.5, -0.5, 0.5],
+    [-0.5, 0.5, -0.5, 1.5],
+    [0, 0, -1, 0],
+    [-1, 0, -1, 1.5],
+]
 
 
 def synthetic(folder, n=40):
     """A tiny data/ folder in the paper's schema, with distinct values per controller."""
     data = folder / "data"
     t = np.linspace(0, 2, n)
-    write_csv(data / "trajectory.csv", pd.DataFrame({"t": t, "q_ref_x": 0.5 + 0 * t, "q_ref_y": -1.8 + t, "q_ref_z": 1 + 0 * t}))
-    write_csv(data / "vector_field.csv", pd.DataFrame({"x": [0.5, 0.25], "y": [-1.0, -0.5], "u": [0.0, 0.1], "v": [0.4, 0.3]}))
+    write_csv(
+        data / "trajectory.csv",
+        pd.DataFrame({"t": t, "q_ref_x": 0.5 + 0 * t, "q_ref_y": -1.8 + t, "q_ref_z": 1 + 0 * t}),
+    )
+    write_csv(
+        data / "vector_field.csv",
+        pd.DataFrame({"x": [0.5, 0.25], "y": [-1.0, -0.5], "u": [0.0, 0.1], "v": [0.4, 0.3]}),
+    )
     write_csv(data / "maze_walls.csv", pd.DataFrame(WALLS, columns=["x0", "y0", "x1", "y1"]))
     for k, c in enumerate(("euclidean", "preconditioned")):
         R = np.tile(np.eye(3).ravel(), (n, 1))
         traj = pd.DataFrame({"t": t, "q_x": 0.6 + 0.1 * k + 0 * t, "q_y": -1.8 + t, "q_z": 1 + 0 * t})
         traj = traj.join(pd.DataFrame(R, columns=[f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]))
         write_csv(data / f"exact_f10_u100_{c}_trajectory.csv", traj)
-        write_csv(data / f"exact_f10_u100_{c}_errors_control.csv", pd.DataFrame(
-            {"t": t, "pos_err": (k + 1) * np.exp(-t), "vel_err": (k + 2) * np.exp(-t), "u_norm": (k + 3) + t, "f": (k + 4) + t}))
+        write_csv(
+            data / f"exact_f10_u100_{c}_errors_control.csv",
+            pd.DataFrame(
+                {
+                    "t": t,
+                    "pos_err": (k + 1) * np.exp(-t),
+                    "vel_err": (k + 2) * np.exp(-t),
+                    "u_norm": (k + 3) + t,
+                    "f": (k + 4) + t,
+                }
+            ),
+        )
     return data
 
 
@@ -41,7 +66,11 @@ def test_paper_figure_draws_every_panel_from_the_csvs(tmp_path):
     axes = fig.axes
     assert len(axes) == 5
     xy = axes[0]
-    lines = {tuple(np.round(to_rgba(line.get_color()), 3)): line for line in xy.lines if line.get_linestyle() != "None"}
+    lines = {
+        tuple(np.round(to_rgba(line.get_color()), 3)): line
+        for line in xy.lines
+        if line.get_linestyle() != "None"
+    }
     red, blue = lines[tuple(to_rgba("red"))], lines[tuple(to_rgba("blue"))]
     np.testing.assert_allclose(red.get_xdata(), 0.6)
     np.testing.assert_allclose(blue.get_xdata(), 0.7)
@@ -74,9 +103,20 @@ def test_rmp_plot_and_animate_write_files(tmp_path):
 def test_sweep_heatmap_marks_failures_and_the_choice():
     values = [1.0, 5.75]
     rows = []
-    for i, (kR, kq, kv, kO) in enumerate(np.array(np.meshgrid(values, values, values, values, indexing="ij")).reshape(4, -1).T):
-        rows.append({"index": i, "gains.kR": kR, "gains.kq": kq, "gains.kv": kv, "gains.kOmega": kO,
-                     "success": not (kR == 1.0 and kq == 1.0), "objective": 10 + kR + kq + kv + kO})
+    for i, (kR, kq, kv, kO) in enumerate(
+        np.array(np.meshgrid(values, values, values, values, indexing="ij")).reshape(4, -1).T
+    ):
+        rows.append(
+            {
+                "index": i,
+                "gains.kR": kR,
+                "gains.kq": kq,
+                "gains.kv": kv,
+                "gains.kOmega": kO,
+                "success": not (kR == 1.0 and kq == 1.0),
+                "objective": 10 + kR + kq + kv + kO,
+            }
+        )
     fig = sweep_figure(pd.DataFrame(rows), "sweep_test")
     assert len(fig.axes) == 4  # two heatmaps and their colour bars
     heat = fig.axes[0]
@@ -92,15 +132,26 @@ def test_sweep_heatmap_marks_failures_and_the_choice():
     "damage, fragment",
     [
         (lambda d: (d / "exact_f10_u100_preconditioned_errors_control.csv").unlink(), "missing"),
-        (lambda d: pd.read_csv(d / "vector_field.csv").drop(columns="u").to_csv(d / "vector_field.csv", index=False),
-         "vector_field.csv has no column 'u'"),
-        (lambda d: (d / "trajectory.csv").write_text("q_ref_x,q_ref_y\n0.5,abc\n"), "trajectory.csv: column 'q_ref_y' must hold finite numbers"),
+        (
+            lambda d: (
+                pd.read_csv(d / "vector_field.csv")
+                .drop(columns="u")
+                .to_csv(d / "vector_field.csv", index=False)
+            ),
+            "vector_field.csv has no column 'u'",
+        ),
+        (
+            lambda d: (d / "trajectory.csv").write_text("q_ref_x,q_ref_y\n0.5,abc\n"),
+            "trajectory.csv: column 'q_ref_y' must hold finite numbers",
+        ),
     ],
 )
 def test_missing_or_malformed_csvs_are_one_line_errors(tmp_path, damage, fragment):
     damage(synthetic(tmp_path))
     proc = subprocess.run(RMP + ["plot", str(tmp_path)], capture_output=True, text=True)
-    assert proc.returncode == 2 and fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert proc.returncode == 2 and fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, (
+        proc.stderr
+    )
     assert not (tmp_path / "figures").exists()
-    with pytest.raises(Exception):
+    with pytest.raises(UserError, match=re.escape(fragment)):
         plot_folder(tmp_path)

@@ -18,10 +18,10 @@ def test_reference_starts_ends_and_stays_inside(curves, maze, name):
     curve = curves[name]
     np.testing.assert_allclose(curve.position(np.array(0.0)), P0, atol=1e-15)
     end = curve.position(np.array(curve.t_f))
-    assert abs(end[1] - P_END[1]) < 1e-9           # on the end plane y = 5/4 ...
-    assert np.linalg.norm(end - P_END) < 0.1        # ... within end_radius of p_tf
+    assert abs(end[1] - P_END[1]) < 1e-9  # on the end plane y = 5/4 ...
+    assert np.linalg.norm(end - P_END) < 0.1  # ... within end_radius of p_tf
     before = curve.position(np.linspace(0, curve.t_f, 5000)[:-1])
-    assert (before[:, 1] < P_END[1]).all()          # t_f is the first crossing
+    assert (before[:, 1] < P_END[1]).all()  # t_f is the first crossing
     assert maze.clearance(curve.position(np.linspace(0, curve.t_f, 5000))).min() > CLEARANCE_MARGIN
 
 

@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rmp.setup.compose import compose
 from rmp.control.laws import Switch
 from rmp.setup.build import closed_loop_batch
+from rmp.setup.compose import compose
 from tests.conftest import assert_refused, run_rmp
 
 SHORT = ["sim.duration=2"]
@@ -34,16 +34,33 @@ def test_a_batch_of_lambdas_equals_each_lambda_alone():
     cfg = compose(["controller=preconditioned"] + SHORT)
     batch = closed_loop_batch(cfg, np.repeat(GAINS, 3, axis=0), record=True, lam=lams)
     for i, lam in enumerate(lams):
-        alone = closed_loop_batch(compose(["controller=preconditioned", f"controller.lam={lam}"] + SHORT), GAINS,
-                                  record=True)
+        alone = closed_loop_batch(
+            compose(["controller=preconditioned", f"controller.lam={lam}"] + SHORT), GAINS, record=True
+        )
         np.testing.assert_allclose(batch.series.p[i], alone.series.p[0], rtol=0, atol=1e-12)
 
 
 def test_lambda_study_writes_the_curve_with_lambda_zero_equal_to_euclidean(tmp_path):
     out = tmp_path / "lam"
-    run_rmp(["study", "lambda", "--quiet", "--workers", "1", "--out", str(out), "experiment=exact",
-             "study.lam.curve=0,2", "study.lam.joint=0,1", "sweep.grid.kR=5.75", "sweep.grid.kq=5.75,10.5",
-             "sweep.grid.kv=5.05", "sweep.grid.kOmega=5.05"] + SHORT)
+    run_rmp(
+        [
+            "study",
+            "lambda",
+            "--quiet",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "experiment=exact",
+            "study.lam.curve=0,2",
+            "study.lam.joint=0,1",
+            "sweep.grid.kR=5.75",
+            "sweep.grid.kq=5.75,10.5",
+            "sweep.grid.kv=5.05",
+            "sweep.grid.kOmega=5.05",
+        ]
+        + SHORT
+    )
     curve = pd.read_csv(out / "lambda_study.csv")
     joint = pd.read_csv(out / "lambda_joint.csv")
     assert list(curve["lam"]) == [0.0, 2.0] and len(joint) == 4
@@ -52,7 +69,8 @@ def test_lambda_study_writes_the_curve_with_lambda_zero_equal_to_euclidean(tmp_p
     assert curve.loc[0, "pos_rms"] == pytest.approx(euclidean.metrics["pos_rms"][0], rel=1e-12)
     assert curve.loc[0, "effort_l2"] == pytest.approx(euclidean.metrics["u2_l2"][0], rel=1e-12)
     best = pd.read_csv(out / "lambda_joint_best.csv")
-    assert list(best["lam"]) == [0.0, 1.0] and (best["successes"] <= 2).all()
+    assert list(best["lam"]) == [0.0, 1.0]
+    assert list(best["successes"]) == list(joint.groupby("lam")["success"].sum())
     assert (out / "figures" / "lambda_study.png").stat().st_size > 0
 
 
@@ -87,38 +105,75 @@ def test_hybrid_law_switches_once_and_matches_its_two_limits(tmp_path):
     on = hybrid.series.on[0]
     assert not on[0] and on[-1] and _switches(on) == 1
     never = ["controller=hybrid", "controller.switch.q_on=0"] + SHORT
-    always = ["controller=hybrid", "controller.switch.q_on=1e3", "controller.switch.q_off=2e3",
-              "controller.switch.v_on=1e3", "controller.switch.v_off=2e3", "controller.switch.ramp=0"] + SHORT
+    always = [
+        "controller=hybrid",
+        "controller.switch.q_on=1e3",
+        "controller.switch.q_off=2e3",
+        "controller.switch.v_on=1e3",
+        "controller.switch.v_off=2e3",
+        "controller.switch.ramp=0",
+    ] + SHORT
     run_rmp(["simulate", "--quiet", "--out", str(tmp_path / "sim"), "controller=hybrid"] + SHORT)
     errors = pd.read_csv(tmp_path / "sim" / "data" / "exact_f10_u100_hybrid_errors_control.csv")
     assert set(errors["precond_on"]) <= {0, 1}
     for overrides, law in ((never, "euclidean"), (always, "preconditioned")):
         pure = closed_loop_batch(compose([f"controller={law}"] + SHORT), GAINS, record=True)
-        assert np.array_equal(_series(closed_loop_batch(compose(overrides), GAINS, record=True)), _series(pure)), law
+        assert np.array_equal(
+            _series(closed_loop_batch(compose(overrides), GAINS, record=True)), _series(pure)
+        ), law
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["study", "lambda", "study.lam.curve=-1,1"], "controller.lam must be >= 0; got -1"),
-    (["study", "lambda", "controller=euclidean"], "needs controller=preconditioned or controller=hybrid"),
-    (["simulate", "controller=hybrid", "controller.lam=-0.5"], "controller.lam must be >= 0; got -0.5"),
-    (["simulate", "controller=hybrid", "controller.switch.q_on=0.1"], "controller.switch.q_on must be < controller.switch.q_off"),
-    (["simulate", "controller=hybrid", "controller.switch.v_off=0.01"], "controller.switch.v_on must be < controller.switch.v_off"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["study", "lambda", "study.lam.curve=-1,1"], "controller.lam must be >= 0; got -1"),
+        (["study", "lambda", "controller=euclidean"], "needs controller=preconditioned or controller=hybrid"),
+        (["simulate", "controller=hybrid", "controller.lam=-0.5"], "controller.lam must be >= 0; got -0.5"),
+        (
+            ["simulate", "controller=hybrid", "controller.switch.q_on=0.1"],
+            "controller.switch.q_on must be < controller.switch.q_off",
+        ),
+        (
+            ["simulate", "controller=hybrid", "controller.switch.v_off=0.01"],
+            "controller.switch.v_on must be < controller.switch.v_off",
+        ),
+    ],
+)
 def test_bad_study_and_hybrid_input_is_refused(tmp_path, args, fragment):
     out = tmp_path / "out"
-    assert_refused(args[:1 + (args[0] == "study")] + ["--out", str(out)] + args[1 + (args[0] == "study"):], fragment, out)
+    assert_refused(
+        args[: 1 + (args[0] == "study")] + ["--out", str(out)] + args[1 + (args[0] == "study") :],
+        fragment,
+        out,
+    )
 
 
-ROBUST = ["study.robustness.samples=4", "study.robustness.chunk_size=2", "sim.duration=1", "experiment=inexact",
-          "study.robustness.noise.position=1e-4"]
+ROBUST = [
+    "study.robustness.samples=4",
+    "study.robustness.chunk_size=2",
+    "sim.duration=1",
+    "experiment=inexact",
+    "study.robustness.noise.position=1e-4",
+]
 
 
 def test_robustness_is_identical_for_the_same_seed_and_any_worker_count(tmp_path):
     tables = {}
     for name, workers, seed in (("a", 2, 0), ("b", 2, 0), ("c", 1, 0), ("d", 1, 1)):
         out = tmp_path / name
-        run_rmp(["study", "robustness", "--quiet", "--workers", str(workers), "--out", str(out),
-                 f"study.robustness.seed={seed}"] + ROBUST)
+        run_rmp(
+            [
+                "study",
+                "robustness",
+                "--quiet",
+                "--workers",
+                str(workers),
+                "--out",
+                str(out),
+                f"study.robustness.seed={seed}",
+            ]
+            + ROBUST
+        )
         tables[name] = (out / "robustness.csv").read_text()
     assert tables["a"] == tables["b"] == tables["c"]
     assert tables["a"] != tables["d"]
@@ -137,39 +192,46 @@ def test_a_perturbation_of_nothing_is_the_nominal_run():
     from rmp.sim.engine import Noise, Perturbation
 
     cfg = compose(["controller=preconditioned"] + SHORT)
-    nothing = Perturbation(np.zeros((1, 3)), np.ones((1, 3)), np.ones(1), np.zeros((1, 3)), Noise((0, 0, 0, 0), np.array([5])))
+    nothing = Perturbation(
+        np.zeros((1, 3)), np.ones((1, 3)), np.ones(1), np.zeros((1, 3)), Noise((0, 0, 0, 0), np.array([5]))
+    )
     nominal = closed_loop_batch(cfg, GAINS, record=True)
     perturbed = closed_loop_batch(cfg, GAINS, record=True, perturbation=nothing)
     # equal up to rounding (R^T R v != v in the last bit), which the finite-difference Omega_d
     # (a second difference over T^2 = 4e-6 s^2) amplifies to about 1e-9
     np.testing.assert_allclose(_series(perturbed), _series(nominal), rtol=0, atol=1e-8)
     noisy = replace(nothing, noise=Noise((0, 0, 0.01, 0.002), np.array([5])))
-    assert not np.allclose(_series(closed_loop_batch(cfg, GAINS, record=True, perturbation=noisy)), _series(nominal))
+    assert not np.allclose(
+        _series(closed_loop_batch(cfg, GAINS, record=True, perturbation=noisy)), _series(nominal)
+    )
 
 
 def test_plant_errors_enter_the_equations_of_motion():
     """Zero torque and rates: v' = f / ratio e3 + R^T d exactly, so one RKMK4 step is exact."""
-    from rmp.world.body import Body, Input, State
-    from rmp.sim.dynamics import rkmk4_step
     from rmp.geometry.so3 import exp
+    from rmp.sim.dynamics import rkmk4_step
+    from rmp.world.body import Body, Input, State
 
     R = exp(np.array([[0.3, -0.2, 0.5]]))
     force, ratio, f, h = np.array([[0.2, -0.1, 0.4]]), np.array([1.25]), np.array([2.0]), 0.01
     body = Body(np.array([0.082, 0.0845, 0.1377]), "moment", ratio, force)
     x = State(R, np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)))
     y = rkmk4_step(body, x, Input(f, np.zeros((1, 3))), h)
-    acc = f[0] / ratio[0] * R[0, :, 2] + force[0]   # world frame
+    acc = f[0] / ratio[0] * R[0, :, 2] + force[0]  # world frame
     np.testing.assert_allclose(y.p[0], 0.5 * acc * h**2, rtol=1e-12)
     np.testing.assert_allclose(y.pdot[0], acc * h, rtol=1e-12)
 
 
-@pytest.mark.parametrize("override, fragment", [
-    ("study.robustness.samples=0", "study.robustness.samples must be > 0"),
-    ("study.robustness.mass=1.5", "study.robustness.mass must be <= 0.9"),
-    ("study.robustness.offset_radius=0.5", "puts the start of sample"),
-    ("study.robustness.controllers=[pid]", "study.robustness.controllers must list some of euclidean"),
-    ("study.robustness.noise.rates=-1", "study.robustness.noise.rates must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "override, fragment",
+    [
+        ("study.robustness.samples=0", "study.robustness.samples must be > 0"),
+        ("study.robustness.mass=1.5", "study.robustness.mass must be <= 0.9"),
+        ("study.robustness.offset_radius=0.5", "puts the start of sample"),
+        ("study.robustness.controllers=[pid]", "study.robustness.controllers must list some of euclidean"),
+        ("study.robustness.noise.rates=-1", "study.robustness.noise.rates must be >= 0"),
+    ],
+)
 def test_bad_robustness_input_is_refused(tmp_path, override, fragment):
     out = tmp_path / "out"
     assert_refused(["study", "robustness", "--out", str(out), override], fragment, out)
@@ -177,29 +239,56 @@ def test_bad_robustness_input_is_refused(tmp_path, override, fragment):
 
 def test_the_hybrid_law_is_sweepable_over_its_thresholds(tmp_path):
     out = tmp_path / "sw"
-    run_rmp(["sweep", "--quiet", "--workers", "1", "--out", str(out), "controller=hybrid", "sim.duration=1",
-             "sweep.grid.kR=5.75", "sweep.grid.kq=5.75", "sweep.grid.kv=5.05", "sweep.grid.kOmega=5.05",
-             "sweep.grid.q_on=0.01,0.3", "controller.switch.q_off=0.5",
-             "controller.switch.v_on=1", "controller.switch.v_off=2"])
+    run_rmp(
+        [
+            "sweep",
+            "--quiet",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "controller=hybrid",
+            "sim.duration=1",
+            "sweep.grid.kR=5.75",
+            "sweep.grid.kq=5.75",
+            "sweep.grid.kv=5.05",
+            "sweep.grid.kOmega=5.05",
+            "sweep.grid.q_on=0.01,0.3",
+            "controller.switch.q_off=0.5",
+            "controller.switch.v_on=1",
+            "controller.switch.v_off=2",
+        ]
+    )
     table = pd.read_csv(out / "sweep_exact_hybrid.csv")
     assert list(table["controller.switch.q_on"]) == [0.01, 0.3]
-    assert table["pos_rms"].iloc[0] != table["pos_rms"].iloc[1]   # the threshold matters
+    assert table["pos_rms"].iloc[0] != table["pos_rms"].iloc[1]  # the threshold matters
     bad = tmp_path / "bad"
-    assert_refused(["sweep", "--out", str(bad), "controller=hybrid", "sweep.grid.q_on=0.01,0.09"],
-                   "controller.switch.q_on must be < controller.switch.q_off", bad)
+    assert_refused(
+        ["sweep", "--out", str(bad), "controller=hybrid", "sweep.grid.q_on=0.01,0.09"],
+        "controller.switch.q_on must be < controller.switch.q_off",
+        bad,
+    )
 
 
 def test_perturbed_plant_agrees_with_the_scipy_oracle():
     from rmp.sim.engine import Noise, Perturbation
 
     cfg = compose(["controller=preconditioned", "sim.duration=0.5"])
-    perturbation = Perturbation(np.array([[0.02, -0.01, 0.03], [0.0, 0.04, -0.02]]), np.array([[1.1, 0.9, 1.2], [0.8, 1.0, 1.1]]),
-                                np.array([1.15, 0.85]), np.array([[0.3, -0.2, 0.1], [-0.1, 0.0, 0.4]]),
-                                Noise((0, 0, 0.01, 0.002), np.array([3, 4])))
+    perturbation = Perturbation(
+        np.array([[0.02, -0.01, 0.03], [0.0, 0.04, -0.02]]),
+        np.array([[1.1, 0.9, 1.2], [0.8, 1.0, 1.1]]),
+        np.array([1.15, 0.85]),
+        np.array([[0.3, -0.2, 0.1], [-0.1, 0.0, 0.4]]),
+        Noise((0, 0, 0.01, 0.002), np.array([3, 4])),
+    )
     gains = np.repeat(GAINS, 2, axis=0)
     batched = closed_loop_batch(cfg, gains, record=True, perturbation=perturbation)
-    oracle = closed_loop_batch(compose(["controller=preconditioned", "sim.duration=0.5", "sim.engine=scipy"]), gains,
-                               record=True, perturbation=perturbation)
+    oracle = closed_loop_batch(
+        compose(["controller=preconditioned", "sim.duration=0.5", "sim.engine=scipy"]),
+        gains,
+        record=True,
+        perturbation=perturbation,
+    )
     assert batched.status == oracle.status == ("ok", "ok")
     assert np.abs(batched.series.p - oracle.series.p).max() <= 1e-8
 

@@ -22,13 +22,26 @@ from rmp.studies.executors import connect
 from rmp.studies.sweep import expand_grid, plan, run
 from tests.conftest import assert_refused
 
-SMALL = ["sim.duration=1.5", "sweep.chunk_size=3", "sweep.success.settle_time=1.0", "sweep.success.settle_tol=0.5",
-         "sweep.success.settle_att_tol=1.5",
-         "sweep.success.final_tol=0.5",
-         "sweep.grid.kR=5.75,20", "sweep.grid.kq=5.75", "sweep.grid.kv=0.1,7.525", "sweep.grid.kOmega=2.575,10"]
+SMALL = [
+    "sim.duration=1.5",
+    "sweep.chunk_size=3",
+    "sweep.success.settle_time=1.0",
+    "sweep.success.settle_tol=0.5",
+    "sweep.success.settle_att_tol=1.5",
+    "sweep.success.final_tol=0.5",
+    "sweep.grid.kR=5.75,20",
+    "sweep.grid.kq=5.75",
+    "sweep.grid.kv=0.1,7.525",
+    "sweep.grid.kOmega=2.575,10",
+]
 RMP = [sys.executable, "-m", "rmp"]
 
-PAPER_GAINS = [(5.75, 5.75, 7.525, 2.575), (5.75, 5.75, 5.05, 5.05), (15.25, 5.75, 7.525, 5.05), (20.0, 5.75, 10.0, 7.525)]
+PAPER_GAINS = [
+    (5.75, 5.75, 7.525, 2.575),
+    (5.75, 5.75, 5.05, 5.05),
+    (15.25, 5.75, 7.525, 5.05),
+    (20.0, 5.75, 10.0, 7.525),
+]
 
 
 def test_the_paper_grid_has_625_points_and_the_reported_gains():
@@ -41,7 +54,9 @@ def test_the_paper_grid_has_625_points_and_the_reported_gains():
         assert gains in grid.points
 
 
-@pytest.mark.parametrize("axes", [["kq=1,5,9", "lam=range(0,5,0.5)"], ["kR=choice(1,2)", "kv=range(3)", "f_max=10"]])
+@pytest.mark.parametrize(
+    "axes", [["kq=1,5,9", "lam=range(0,5,0.5)"], ["kR=choice(1,2)", "kv=range(3)", "f_max=10"]]
+)
 def test_sweep_syntax_expands_as_hydras_basic_sweeper(axes):
     cfg = compose_sweep(["controller=preconditioned", "~sweep.grid"] + [f"sweep.grid.{a}" for a in axes])
     grid = expand_grid(cfg)
@@ -74,8 +89,12 @@ def test_killed_sweep_resumes_to_the_identical_csv(tmp_path):
     whole = tmp_path / "whole"
     subprocess.run(command + ["--out", str(whole)], check=True, capture_output=True)
     cut = tmp_path / "cut"
-    proc = subprocess.Popen(command + ["--out", str(cut)], start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        command + ["--out", str(cut)],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 120
     while time.time() < deadline and len(list((cut / ".sweep").glob("chunk_*.csv"))) < 1:
         time.sleep(0.05)
@@ -89,8 +108,19 @@ def test_killed_sweep_resumes_to_the_identical_csv(tmp_path):
 
 
 def test_diverging_gains_complete_and_carry_no_nan(tmp_path):
-    result = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path), "--workers", "1", *SMALL,
-                                      "sweep.grid.kOmega=2.575,500", "saturation.tau_max=1e12"])
+    result = CliRunner().invoke(
+        app,
+        [
+            "sweep",
+            "--out",
+            str(tmp_path),
+            "--workers",
+            "1",
+            *SMALL,
+            "sweep.grid.kOmega=2.575,500",
+            "saturation.tau_max=1e12",
+        ],
+    )
     assert result.exit_code == 0, result.output
     table = pd.read_csv(tmp_path / "sweep_exact_euclidean.csv")
     assert (table.loc[table["gains.kOmega"] == 500, "status"] == "diverged").all()
@@ -98,9 +128,19 @@ def test_diverging_gains_complete_and_carry_no_nan(tmp_path):
     assert not table.isna().any().any()
     best = yaml.safe_load((tmp_path / "best_exact_euclidean.yaml").read_text())
     assert best["kOmega"] == 2.575
-    again = CliRunner().invoke(app, ["simulate", "--out", str(tmp_path / "sim"), "--gains",
-                                     str(tmp_path / "best_exact_euclidean.yaml"), "controller=euclidean",
-                                     "sim.duration=1.5", "saturation.tau_max=1e12"])
+    again = CliRunner().invoke(
+        app,
+        [
+            "simulate",
+            "--out",
+            str(tmp_path / "sim"),
+            "--gains",
+            str(tmp_path / "best_exact_euclidean.yaml"),
+            "controller=euclidean",
+            "sim.duration=1.5",
+            "saturation.tau_max=1e12",
+        ],
+    )
     assert again.exit_code == 0, again.output
     row = table[table["success"]].sort_values("objective").iloc[0]
     summary = yaml.safe_load((tmp_path / "sim" / "summary.json").read_text())
@@ -108,8 +148,9 @@ def test_diverging_gains_complete_and_carry_no_nan(tmp_path):
 
 
 def test_another_config_into_the_same_folder_is_refused(tmp_path):
-    first = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path), "--workers", "1", *SMALL[:-1],
-                                     "sweep.grid.kOmega=2.575"])
+    first = CliRunner().invoke(
+        app, ["sweep", "--out", str(tmp_path), "--workers", "1", *SMALL[:-1], "sweep.grid.kOmega=2.575"]
+    )
     assert first.exit_code == 0, first.output
     second = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path), "--workers", "1", *SMALL])
     assert second.exit_code == 2 and "holds a sweep of another config" in second.output

@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rmp.setup.compose import compose
 from rmp.setup.build import build_field, build_maze, build_reference
+from rmp.setup.compose import compose
 from tests.conftest import assert_refused, central_difference, run_rmp
 
 USER = ["field=python", "field._target_=examples.maze_follower.corridors"]
@@ -32,13 +32,18 @@ def test_user_field_derivatives_are_exact(user_field, rng):
     # along the flow: a = DX X, and the jets' jerk is the derivative of a along the flow
     d = F.flow_derivatives(p, order=3)
     np.testing.assert_allclose(d[2], np.einsum("bij,bj->bi", J, value), rtol=1e-12, atol=1e-14)
-    accel = lambda q: np.einsum("bij,bj->bi", F.with_jacobian(q)[1], F(q))  # noqa: E731
+
+    def accel(q):
+        return np.einsum("bij,bj->bi", F.with_jacobian(q)[1], F(q))
+
     numeric = central_difference(lambda h: accel(p + h[:, None] * value), np.zeros(len(p)), 1e-3)
     np.testing.assert_allclose(d[3], numeric, atol=1e-8)
 
 
 def test_a_class_target_is_used_as_it_is():
-    cfg = compose(["field=python", "field._target_=tests.fields_for_tests.corridors_class", "~field._partial_"])
+    cfg = compose(
+        ["field=python", "field._target_=tests.fields_for_tests.corridors_class", "~field._partial_"]
+    )
     F = build_field(cfg, "field", build_maze(cfg))
     assert type(F).__name__ == "Corridors"
     curve = build_reference(cfg, "field", build_maze(cfg))
@@ -46,25 +51,55 @@ def test_a_class_target_is_used_as_it_is():
 
 
 def test_user_field_flies_simulate_sweep_and_diagnose(tmp_path):
-    run_rmp(["simulate", "--quiet", "--out", str(tmp_path / "sim"), "sim.duration=1", "+field.speed=0.6"] + USER)
+    run_rmp(
+        ["simulate", "--quiet", "--out", str(tmp_path / "sim"), "sim.duration=1", "+field.speed=0.6"] + USER
+    )
     frame = pd.read_csv(tmp_path / "sim" / "data" / "exact_f10_u100_preconditioned_trajectory.csv")
     assert len(frame) == 501 and np.isfinite(frame.to_numpy()).all()
     # two spawned workers import the user's module by themselves
-    run_rmp(["sweep", "--quiet", "--workers", "2", "--out", str(tmp_path / "sw"), "controller=preconditioned",
-             "sim.duration=1", "sweep.chunk_size=1", "sweep.grid.kR=5.75", "sweep.grid.kq=5.75,10",
-             "sweep.grid.kv=5.05", "sweep.grid.kOmega=5.05"] + USER)
+    run_rmp(
+        [
+            "sweep",
+            "--quiet",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path / "sw"),
+            "controller=preconditioned",
+            "sim.duration=1",
+            "sweep.chunk_size=1",
+            "sweep.grid.kR=5.75",
+            "sweep.grid.kq=5.75,10",
+            "sweep.grid.kv=5.05",
+            "sweep.grid.kOmega=5.05",
+        ]
+        + USER
+    )
     assert len(pd.read_csv(tmp_path / "sw" / "sweep_exact_preconditioned.csv")) == 2
-    run_rmp(["diagnose", "--quiet", "--out", str(tmp_path / "dg"), "experiment=exact", "diagnose.simulate=false",
-             "diagnose.dt=0.1"] + USER)
+    run_rmp(
+        [
+            "diagnose",
+            "--quiet",
+            "--out",
+            str(tmp_path / "dg"),
+            "experiment=exact",
+            "diagnose.simulate=false",
+            "diagnose.dt=0.1",
+        ]
+        + USER
+    )
     assert np.isfinite(pd.read_csv(tmp_path / "dg" / "data" / "diagnose_exact.csv")["full_stiffness_t"]).all()
 
 
-@pytest.mark.parametrize("target, fragment", [
-    ("nowhere.field", "field._target_ = nowhere.field: Error locating target 'nowhere.field'"),
-    ("math.sin", "field._target_ = math.sin cannot be evaluated on floats, complex steps and jets"),
-    ("tests.fields_for_tests.three_vectors", "cannot be evaluated"),
-    (None, "field._target_ must name an importable callable"),
-])
+@pytest.mark.parametrize(
+    "target, fragment",
+    [
+        ("nowhere.field", "field._target_ = nowhere.field: Error locating target 'nowhere.field'"),
+        ("math.sin", "field._target_ = math.sin cannot be evaluated on floats, complex steps and jets"),
+        ("tests.fields_for_tests.three_vectors", "cannot be evaluated"),
+        (None, "field._target_ must name an importable callable"),
+    ],
+)
 def test_bad_user_fields_are_refused(tmp_path, target, fragment):
     out = tmp_path / "out"
     args = ["simulate", "--out", str(out), "field=python"] + ([f"field._target_={target}"] if target else [])

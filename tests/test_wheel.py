@@ -38,7 +38,9 @@ def test_wheel_installs_and_finds_its_configs(tmp_path):
     # The dependencies come from this test run's environment, not from the checkout.
     site = subprocess.run(
         [str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-        check=True, capture_output=True, text=True,
+        check=True,
+        capture_output=True,
+        text=True,
     ).stdout.strip()
     Path(site, "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
 
@@ -47,12 +49,19 @@ def test_wheel_installs_and_finds_its_configs(tmp_path):
     rmp = env_dir / "bin" / "rmp"
     where = subprocess.run(
         [str(py), "-c", "import rmp, rmp.setup.compose as c; print(rmp.__file__); print(c.config_dir())"],
-        cwd=outside, check=True, capture_output=True, text=True,
+        cwd=outside,
+        check=True,
+        capture_output=True,
+        text=True,
     ).stdout.split()
     assert all(Path(p).is_relative_to(env_dir) for p in where), where
     help_ = subprocess.run([str(rmp), "--help"], cwd=outside, capture_output=True, text=True)
     assert help_.returncode == 0 and "config" in help_.stdout
-    cfg = subprocess.run([str(rmp), "config", "controller=preconditioned", "controller.lam=3"],
-                         cwd=outside, capture_output=True, text=True)
+    cfg = subprocess.run(
+        [str(rmp), "config", "controller=preconditioned", "controller.lam=3"],
+        cwd=outside,
+        capture_output=True,
+        text=True,
+    )
     assert cfg.returncode == 0, cfg.stderr
     assert yaml.safe_load(cfg.stdout)["controller"]["lam"] == 3

@@ -92,7 +92,9 @@ def _unit(w, dw=None, ddw=None):
     du = (dw - _dot(u, dw)[..., None] * u) / np.maximum(n, _TINY)
     if ddw is None:
         return u, du, None
-    ddu = (ddw - (_dot(du, dw) + _dot(u, ddw))[..., None] * u - 2 * _dot(u, dw)[..., None] * du) / np.maximum(n, _TINY)
+    ddu = (ddw - (_dot(du, dw) + _dot(u, ddw))[..., None] * u - 2 * _dot(u, dw)[..., None] * du) / np.maximum(
+        n, _TINY
+    )
     return u, du, ddu
 
 
@@ -169,8 +171,12 @@ def attitude_moment(body: Body, x: State, R_d, Omega_d, dOmega_d, gains: Gains):
     W_d = np.einsum("bij,bj->bi", RtRd, Omega_d)
     e_Omega = x.Omega - W_d
     J = body.inertia
-    M = (-gains.kR[:, None] * e_R - gains.kOmega[:, None] * e_Omega + cross(x.Omega, J * x.Omega)
-         - J * (cross(x.Omega, W_d) - np.einsum("bij,bj->bi", RtRd, dOmega_d)))
+    M = (
+        -gains.kR[:, None] * e_R
+        - gains.kOmega[:, None] * e_Omega
+        + cross(x.Omega, J * x.Omega)
+        - J * (cross(x.Omega, W_d) - np.einsum("bij,bj->bi", RtRd, dOmega_d))
+    )
     return M, e_R, e_Omega
 
 
@@ -184,7 +190,7 @@ def torque_input(body: Body, M: np.ndarray, sat: Saturation) -> np.ndarray:
 def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Memory):
     """One sample of the controller: (Command, the memory for the next sample)."""
     on = weight = None
-    if ctrl.law.name == "hybrid":
+    if ctrl.law.spec.switched:
         on, weight = hybrid_mode(ctrl, x, ref, memory)
     nu, e_q, e_v = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight)
     f, f_active = thrust(nu, x.R, ctrl.saturation)
@@ -208,7 +214,7 @@ def initial_memory(ctrl: Controller, x: State, ref: Reference, gains: Gains) -> 
     p(-s) = p - s p' + s^2/2 a and p'(-s) = p' - s a with a = f R e3 (the model), the
     reference along its Taylor polynomial. No start-up spike, and exact at zero error.
     The hybrid law's past uses the weight it takes at t = 0."""
-    weight = hybrid_mode(ctrl, x, ref, Memory(x.R, x.R))[1] if ctrl.law.name == "hybrid" else None
+    weight = hybrid_mode(ctrl, x, ref, Memory(x.R, x.R))[1] if ctrl.law.spec.switched else None
     nu0 = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight)[0]
     acc = thrust(nu0, x.R, ctrl.saturation)[0][:, None] * x.R[..., :, 2]
     past = []

@@ -17,9 +17,27 @@ from rmp.world.body import State
 from rmp.world.fields import SmoothField
 from rmp.world.reference import Reference
 
-CONTROLLERS = ("euclidean", "preconditioned")   # the paper's two laws
-LAW_NAMES = CONTROLLERS + ("hybrid",)
-LAWS = ("section5", "full")
+GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
+LAWS = ("section5", "full")  # the forms of the preconditioned term (Law.form)
+
+
+@dataclass(frozen=True)
+class LawSpec:
+    """What a law needs: ``preconditioned``, the term T (the metric's field X, lambda, a tensor
+    and a form; the full form also X at p_d); ``switched``, the hybrid switch."""
+
+    preconditioned: bool
+    switched: bool
+    forms: tuple[str, ...]
+
+
+REGISTRY = {
+    "euclidean": LawSpec(preconditioned=False, switched=False, forms=()),  # Lee et al.
+    "preconditioned": LawSpec(preconditioned=True, switched=False, forms=LAWS),  # Sections IV-A, V
+    "hybrid": LawSpec(preconditioned=True, switched=True, forms=LAWS),  # Section V-A's proposal
+}
+CONTROLLERS = ("euclidean", "preconditioned")  # the paper's two laws
+LAW_NAMES = tuple(REGISTRY)
 
 
 @dataclass(frozen=True)
@@ -33,7 +51,9 @@ class Gains:
 
     @classmethod
     def of(cls, kR, kq, kv, kOmega) -> "Gains":
-        arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(k, dtype=float)) for k in (kR, kq, kv, kOmega)))
+        arrays = np.broadcast_arrays(
+            *(np.atleast_1d(np.asarray(k, dtype=float)) for k in (kR, kq, kv, kOmega))
+        )
         return cls(*arrays)
 
     def __len__(self) -> int:
@@ -52,7 +72,7 @@ class Switch:
     q_off: float
     v_on: float
     v_off: float
-    ramp: float = 0.0   # seconds to fade the preconditioner in or out (0: at once)
+    ramp: float = 0.0  # seconds to fade the preconditioner in or out (0: at once)
 
     def update(self, on: np.ndarray, e_q: np.ndarray, e_v: np.ndarray) -> np.ndarray:
         """The mode (B,) after errors e_q, e_v (B, 3), from mode ``on``."""
@@ -82,6 +102,15 @@ class Law:
     tensor: Literal["exact", "as_printed"] = "exact"
     switch: Optional[Switch] = None
 
+    @property
+    def spec(self) -> LawSpec:
+        return REGISTRY[self.name]
+
+    @property
+    def needs_field_at_reference(self) -> bool:
+        """X and DX at p_d: the full preconditioned form's feedforward T^{(p_d)}_{p_d'} p_d'."""
+        return self.spec.preconditioned and self.form == "full"
+
 
 def _dot(a, b):
     return np.sum(a * b, axis=-1)
@@ -98,12 +127,18 @@ def feedforward_pd(x: State, ref: Reference, gains: Gains):
     return ref.a - gains.kq[:, None] * e_q - gains.kv[:, None] * e_v, e_q, e_v
 
 
-def translational_command(law: Law, field: Optional[SmoothField], x: State, ref: Reference, gains: Gains,
-                          weight: Optional[np.ndarray] = None):
+def translational_command(
+    law: Law,
+    field: Optional[SmoothField],
+    x: State,
+    ref: Reference,
+    gains: Gains,
+    weight: Optional[np.ndarray] = None,
+):
     """(nu, e_q, e_v) for the law: Lee's PD, or the preconditioned law of Section V / eq.
     preconditioned-control-rewrite, its term scaled by ``weight`` (B,) when given (hybrid)."""
     u_f, e_q, e_v = feedforward_pd(x, ref, gains)
-    if law.name == "euclidean":
+    if not law.spec.preconditioned:
         return u_f, e_q, e_v
     lam = np.asarray(law.lam, dtype=float)
     lam = lam[:, None] if lam.ndim else lam

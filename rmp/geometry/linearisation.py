@@ -33,12 +33,12 @@ def added_stiffness_damping(law: DiagnosedLaw, mu, dmu, ddmu, v_d, tensor: Form 
     if law == "euclidean":
         return np.zeros(shape), np.zeros(shape)
     eye = np.eye(n)
-    basis = eye.reshape((n,) + (1,) * (len(shape) - 2) + (n,))     # e_j on a leading axis
-    first = difference_tensor(mu, dmu, v_d, basis, form=tensor)    # (j, ..., i): T(v_d, e_j)
+    basis = eye.reshape((n,) + (1,) * (len(shape) - 2) + (n,))  # e_j on a leading axis
+    first = difference_tensor(mu, dmu, v_d, basis, form=tensor)  # (j, ..., i): T(v_d, e_j)
     if law == "section5":
         return np.zeros(shape), np.moveaxis(first, 0, -1)
     second = difference_tensor(mu, dmu, basis, v_d, form=tensor)
-    mu_c = mu + 1j * _STEP * np.moveaxis(dmu, -1, 0)               # (k, ..., i): mu(p + i h e_k)
+    mu_c = mu + 1j * _STEP * np.moveaxis(dmu, -1, 0)  # (k, ..., i): mu(p + i h e_k)
     dmu_c = dmu + 1j * _STEP * np.moveaxis(ddmu, -1, 0)
     dK = difference_tensor(mu_c, dmu_c, v_d, v_d, form=tensor).imag / _STEP
     return np.moveaxis(dK, 0, -1), np.moveaxis(first + second, 0, -1)

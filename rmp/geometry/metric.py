@@ -15,6 +15,10 @@ FORMS: tuple[str, ...] = ("exact", "as_printed")
 
 
 def _check_vectors(n: int, **arrays: np.ndarray) -> None:
+    first, a = next(iter(arrays.items()))
+    if a.ndim < 1 or n < 1:
+        shapes = ", ".join(f"{k}{v.shape}" for k, v in arrays.items())
+        raise ValueError(f"{first} must have shape (..., n) with n >= 1; got {shapes}")
     for name, a in arrays.items():
         if a.ndim < 1 or a.shape[-1] != n:
             shapes = ", ".join(f"{k}{v.shape}" for k, v in arrays.items())
@@ -155,10 +159,13 @@ def christoffel_difference(
         step = h or 1e-2
         coef = (4 / 5, -1 / 5, 4 / 105, -1 / 280)
         for l in range(n):
-            dG[..., l, :, :] = sum(
-                c * (metric(p + k * step * eye[l]) - metric(p - k * step * eye[l]))
-                for k, c in enumerate(coef, start=1)
-            ) / step
+            dG[..., l, :, :] = (
+                sum(
+                    c * (metric(p + k * step * eye[l]) - metric(p - k * step * eye[l]))
+                    for k, c in enumerate(coef, start=1)
+                )
+                / step
+            )
     else:
         raise ValueError(f"method must be one of complex, central; got {method!r}")
     w = (

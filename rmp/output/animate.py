@@ -24,13 +24,19 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
     data = Path(folder) / "data"
     stems = [s for s in experiment_stems(data) if s.startswith(experiment + "_")]
     if not stems:
-        raise UserError(f"{data} has no CSVs of experiment '{experiment}' (*_{{euclidean,preconditioned}}_trajectory.csv)")
+        raise UserError(
+            f"{data} has no CSVs of experiment '{experiment}' (*_{{euclidean,preconditioned}}_trajectory.csv)"
+        )
     d = load_experiment(data, stems[0])
-    tables = {c: read_table(data / f"{d.stem}_{c}_trajectory.csv", ("t", "q_x", "q_y", *ROTATION)) for c in d.runs}
+    tables = {
+        c: read_table(data / f"{d.stem}_{c}_trajectory.csv", ("t", "q_x", "q_y", *ROTATION)) for c in d.runs
+    }
     t_end = min(r.t.iloc[-1] for r in tables.values())
     times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)
-    runs = {c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))
-            for c, r in tables.items()}
+    runs = {
+        c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))
+        for c, r in tables.items()
+    }
     fig, ax = plt.subplots(figsize=(4.2, 6.0), dpi=80)
     for w in d.walls.itertuples():
         ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
@@ -42,8 +48,8 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
     fig.subplots_adjust(0.01, 0.01, 0.99, 0.94)
     artists = {}
     for c in runs:
-        trail, = ax.plot([], [], color=COLORS[c], lw=1.2, label=LABELS[c])
-        body, = ax.plot([], [], "o", color=COLORS[c], ms=5)
+        (trail,) = ax.plot([], [], color=COLORS[c], lw=1.2, label=LABELS[c])
+        (body,) = ax.plot([], [], "o", color=COLORS[c], ms=5)
         axes = [ax.plot([], [], color=col, lw=1.5)[0] for col in AXIS_COLORS]
         artists[c] = (trail, body, axes)
     ax.legend(loc="upper right", fontsize=7)
@@ -69,6 +75,12 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
     plt.close(fig)
     target = Path(folder) / "figures" / f"{d.stem}.gif"
     with atomic_path(target) as tmp:
-        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
-                       duration=int(round(1000 / fps)), loop=0)
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=int(round(1000 / fps)),
+            loop=0,
+        )
     return target

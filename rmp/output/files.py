@@ -55,4 +55,3 @@ def atomic_path(path: Path) -> Iterator[Path]:
 def write_csv(path: Path, frame: pd.DataFrame) -> Path:
     """Write ``frame`` as CSV (header row, no index; floats as their shortest exact repr) atomically."""
     return write_text(path, frame.to_csv(index=False, lineterminator="\n"))
-

@@ -14,15 +14,19 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from rmp.errors import UserError  # noqa: E402
+from rmp.errors import UserError, one_line  # noqa: E402
 
 COLORS = {"euclidean": "red", "preconditioned": "blue", "hybrid": "green"}
 LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond.", "hybrid": "Hybrid"}
-REQUIRED = ("euclidean", "preconditioned")   # hybrid: drawn when its CSVs are there
+REQUIRED = ("euclidean", "preconditioned")  # hybrid: drawn when its CSVs are there
 REFERENCE_CSV = {"exact": "trajectory.csv", "inexact": "inexact_trajectory.csv"}
 START, END = (0.5, -1.8), (-0.75, 1.25)
-PANELS = (("pos_err", r"Position error $\|p-p_d\|$"), ("vel_err", r"Velocity error $\|Rv-v_d\|$"),
-          ("u_norm", r"Body torque $\|\tau\|$"), ("f", "Thrust $f$"))
+PANELS = (
+    ("pos_err", r"Position error $\|p-p_d\|$"),
+    ("vel_err", r"Velocity error $\|Rv-v_d\|$"),
+    ("u_norm", r"Body torque $\|\tau\|$"),
+    ("f", "Thrust $f$"),
+)
 
 
 def read_table(path: Path, columns) -> pd.DataFrame:
@@ -32,10 +36,12 @@ def read_table(path: Path, columns) -> pd.DataFrame:
     try:
         frame = pd.read_csv(path)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise UserError(f"{path} is not a CSV table: {' '.join(str(exc).split())}") from None
+        raise UserError(f"{path} is not a CSV table: {one_line(exc)}") from None
     for column in columns:
         if column not in frame.columns:
-            raise UserError(f"{path} has no column '{column}' (columns: {', '.join(map(str, frame.columns))})")
+            raise UserError(
+                f"{path} has no column '{column}' (columns: {', '.join(map(str, frame.columns))})"
+            )
         values = pd.to_numeric(frame[column], errors="coerce")
         if values.isna().any() or not np.isfinite(values).all() or len(values) == 0:
             raise UserError(f"{path}: column '{column}' must hold finite numbers")
@@ -66,12 +72,21 @@ def experiment_stems(data: Path) -> list[str]:
 def load_experiment(data: Path, stem: str) -> ExperimentData:
     """Read and check the CSVs of one experiment's figure."""
     experiment = stem.split("_")[0]
-    runs = {c: (read_table(data / f"{stem}_{c}_trajectory.csv", ("t", "q_x", "q_y")),
-                read_table(data / f"{stem}_{c}_errors_control.csv", ("t",) + tuple(k for k, _ in PANELS)))
-            for c in COLORS if c in REQUIRED or (data / f"{stem}_{c}_trajectory.csv").is_file()}
-    return ExperimentData(stem, read_table(data / REFERENCE_CSV[experiment], ("q_ref_x", "q_ref_y")), runs,
-                          read_table(data / "vector_field.csv", ("x", "y", "u", "v")),
-                          read_table(data / "maze_walls.csv", ("x0", "y0", "x1", "y1")))
+    runs = {
+        c: (
+            read_table(data / f"{stem}_{c}_trajectory.csv", ("t", "q_x", "q_y")),
+            read_table(data / f"{stem}_{c}_errors_control.csv", ("t",) + tuple(k for k, _ in PANELS)),
+        )
+        for c in COLORS
+        if c in REQUIRED or (data / f"{stem}_{c}_trajectory.csv").is_file()
+    }
+    return ExperimentData(
+        stem,
+        read_table(data / REFERENCE_CSV[experiment], ("q_ref_x", "q_ref_y")),
+        runs,
+        read_table(data / "vector_field.csv", ("x", "y", "u", "v")),
+        read_table(data / "maze_walls.csv", ("x0", "y0", "x1", "y1")),
+    )
 
 
 def paper_figure(d: ExperimentData) -> plt.Figure:
@@ -81,8 +96,17 @@ def paper_figure(d: ExperimentData) -> plt.Figure:
     ax = fig.add_subplot(grid[:, 0])
     for w in d.walls.itertuples():
         ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
-    ax.quiver(d.quiver.x, d.quiver.y, d.quiver.u, d.quiver.v, color=(0.4, 0.4, 1.0, 0.6),
-              angles="xy", scale_units="xy", scale=4.0, width=0.004)
+    ax.quiver(
+        d.quiver.x,
+        d.quiver.y,
+        d.quiver.u,
+        d.quiver.v,
+        color=(0.4, 0.4, 1.0, 0.6),
+        angles="xy",
+        scale_units="xy",
+        scale=4.0,
+        width=0.004,
+    )
     ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=2.5, label="Desired")
     for c, (traj, _) in d.runs.items():
         ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, label=LABELS[c])
@@ -99,7 +123,9 @@ def paper_figure(d: ExperimentData) -> plt.Figure:
         axis.set_xlabel("t [s]")
         if i == 0:
             axis.legend(fontsize=8)
-    fig.suptitle(f"{'Tracking an integral curve of X' if d.stem.startswith('exact') else 'Tracking a curve that is not integral for X'} ({d.stem})")
+    exact = d.stem.startswith("exact")
+    title = "Tracking an integral curve of X" if exact else "Tracking a curve that is not integral for X"
+    fig.suptitle(f"{title} ({d.stem})")
     return fig
 
 
@@ -107,8 +133,9 @@ def sweep_figure(table: pd.DataFrame, name: str) -> plt.Figure:
     """Heatmaps of the least objective over (k_R, k_q) and (k_v, k_Omega); x: no success."""
     pairs = [("gains.kR", "gains.kq"), ("gains.kv", "gains.kOmega")]
     pairs = [p for p in pairs if all(k in table.columns for k in p)]
-    fig, axes = plt.subplots(1, max(len(pairs), 1), figsize=(5.5 * max(len(pairs), 1), 4.5), constrained_layout=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        1, max(len(pairs), 1), figsize=(5.5 * max(len(pairs), 1), 4.5), constrained_layout=True, squeeze=False
+    )
     ok = table[table["success"]]
     chosen = ok.sort_values(["objective", "index"]).head(1)
     for ax, (kx, ky) in zip(axes[0], pairs):
@@ -122,7 +149,9 @@ def sweep_figure(table: pd.DataFrame, name: str) -> plt.Figure:
                     ax.plot(ix, iy, "x", color="red", ms=10)
         if len(chosen):
             row = chosen.iloc[0]
-            ax.plot(list(xs).index(row[kx]), list(ys).index(row[ky]), "o", mfc="none", mec="white", ms=18, mew=2)
+            ax.plot(
+                list(xs).index(row[kx]), list(ys).index(row[ky]), "o", mfc="none", mec="white", ms=18, mew=2
+            )
         ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
         ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
         ax.set_xlabel(kx.split(".")[-1])
@@ -138,17 +167,29 @@ def lambda_figure(curve: pd.DataFrame, joint_best: pd.DataFrame | None) -> plt.F
     """Tracking error and control effort against lambda: at fixed gains and, if run, at the
     best gains of the joint sweep (lambda = 0 is the Euclidean law)."""
     rows = [("fixed", curve)] + ([("joint", joint_best)] if joint_best is not None else [])
-    fig, axes = plt.subplots(len(rows), 2, figsize=(10, 3.8 * len(rows)), constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(rows), 2, figsize=(10, 3.8 * len(rows)), constrained_layout=True, squeeze=False
+    )
     for (kind, table), row in zip(rows, axes):
         for e, part in table.groupby("experiment", sort=False):
             color, marker, label = EXPERIMENT_STYLE.get(e, ("gray", "x", e))
             part = part.sort_values("lam")
             for ax, column in zip(row, ("pos_rms", "effort_l2")):
-                ax.plot(part["lam"], pd.to_numeric(part[column], errors="coerce"), marker=marker, color=color, label=label)
+                ax.plot(
+                    part["lam"],
+                    pd.to_numeric(part[column], errors="coerce"),
+                    marker=marker,
+                    color=color,
+                    label=label,
+                )
                 if kind == "fixed" and "success" in part.columns:
                     failed = part[~part["success"].astype(bool)]
                     ax.plot(failed["lam"], failed[column], "x", color="red", ms=8)
-        what = "at the configured gains (x: fails the success test)" if kind == "fixed" else "at the best gains of the joint sweep"
+        what = (
+            "at the configured gains (x: fails the success test)"
+            if kind == "fixed"
+            else "at the best gains of the joint sweep"
+        )
         row[0].set_ylabel(r"RMS position error $\|e_q\|$ [m]")
         row[1].set_ylabel(r"$\|u\|^2_{L^2}$")
         for ax in row:
@@ -180,8 +221,10 @@ def plot_folder(folder: Path) -> list[Path]:
     sweeps = sorted(list(folder.glob("sweep_*.csv")) + list((folder / "sweeps").glob("*/sweep_*.csv")))
     studies = [f for f in STUDY_FIGURES if (folder / f).is_file()]
     if not stems and not sweeps and not studies:
-        raise UserError(f"{data} has no run CSVs (*_euclidean_trajectory.csv) and {folder} no sweep_*.csv "
-                        f"or {', '.join(STUDY_FIGURES)}")
+        raise UserError(
+            f"{data} has no run CSVs (*_euclidean_trajectory.csv) and {folder} no sweep_*.csv "
+            f"or {', '.join(STUDY_FIGURES)}"
+        )
     loaded = [load_experiment(data, stem) for stem in stems]
     tables = [(p.stem, read_table(p, ("objective", "index"))) for p in sweeps]
     written = []
@@ -199,8 +242,10 @@ def plot_folder(folder: Path) -> list[Path]:
 
 def _lambda_from(folder: Path) -> plt.Figure:
     joint = folder / "lambda_joint_best.csv"
-    return lambda_figure(read_table(folder / "lambda_study.csv", ("lam", "pos_rms", "effort_l2")),
-                         pd.read_csv(joint) if joint.is_file() else None)
+    return lambda_figure(
+        read_table(folder / "lambda_study.csv", ("lam", "pos_rms", "effort_l2")),
+        pd.read_csv(joint) if joint.is_file() else None,
+    )
 
 
 def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment: str, law: str) -> plt.Figure:
@@ -214,7 +259,9 @@ def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment:
             ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
     column = f"{law}_damping_t"
     limit = max(float(np.abs(table[column]).max()), 1e-6)
-    dots = ax.scatter(table["x"], table["y"], c=table[column], cmap="coolwarm_r", vmin=-limit, vmax=limit, s=6)
+    dots = ax.scatter(
+        table["x"], table["y"], c=table[column], cmap="coolwarm_r", vmin=-limit, vmax=limit, s=6
+    )
     fig.colorbar(dots, ax=ax, label="damping added along the motion [1/s] (blue: adds)", shrink=0.6)
     ax.set_aspect("equal")
     ax.set_title("(a) over the maze")
@@ -226,9 +273,11 @@ def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment:
     a1.set_title("(b) spectral abscissa of the 6x6 error matrix")
     a1.legend(fontsize=8)
     a2 = fig.add_subplot(grid[1, 1], sharex=a1)
-    for column, color, label in (("section5_damping_t", "blue", "damping, section5"),
-                                 ("full_damping_t", "tab:cyan", "damping, full"),
-                                 ("full_stiffness_t", "purple", "stiffness, full")):
+    for column, color, label in (
+        ("section5_damping_t", "blue", "damping, section5"),
+        ("full_damping_t", "tab:cyan", "damping, full"),
+        ("full_stiffness_t", "purple", "stiffness, full"),
+    ):
         a2.plot(t, table[column], color=color, lw=1.2, label=label)
     a2.axhline(0, color="gray", lw=0.8)
     a2.set_title("(c) added along the motion, t' dK t and t' dD t")
@@ -252,9 +301,15 @@ def _diagnose_from(folder: Path) -> list[tuple[str, plt.Figure]]:
     summary = read_table(folder / "diagnose_summary.csv", ("share_of_time",))
     figures = []
     for experiment, law in summary.groupby("experiment", sort=False)["law"].first().items():
-        table = read_table(folder / "data" / f"diagnose_{experiment}.csv", ("t", "x", "y", "helps", f"{law}_damping_t"))
-        figures.append((f"diagnose_{experiment}",
-                        diagnose_figure(table, pd.read_csv(walls) if walls.is_file() else None, experiment, law)))
+        table = read_table(
+            folder / "data" / f"diagnose_{experiment}.csv", ("t", "x", "y", "helps", f"{law}_damping_t")
+        )
+        figures.append(
+            (
+                f"diagnose_{experiment}",
+                diagnose_figure(table, pd.read_csv(walls) if walls.is_file() else None, experiment, law),
+            )
+        )
     return figures
 
 
@@ -262,15 +317,21 @@ def robustness_figure(table: pd.DataFrame) -> plt.Figure:
     """Per experiment: the distribution (empirical CDF) of the RMS position error and of the
     effort over the Monte-Carlo samples, one curve per law; failed runs end the curve early."""
     experiments = list(dict.fromkeys(table["experiment"]))
-    fig, axes = plt.subplots(len(experiments), 2, figsize=(10, 3.6 * len(experiments)), constrained_layout=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(experiments), 2, figsize=(10, 3.6 * len(experiments)), constrained_layout=True, squeeze=False
+    )
     for e, row in zip(experiments, axes):
         for c, part in table[table["experiment"] == e].groupby("controller", sort=False):
             n = len(part)
             for ax, column in zip(row, ("pos_rms", "u2_l2")):
                 values = np.sort(part.loc[part["status"] == "ok", column].to_numpy())
-                ax.step(values, np.arange(1, len(values) + 1) / n, where="post", color=COLORS.get(c, "gray"),
-                        label=f"{LABELS.get(c, c)} ({part['success'].mean():.0%} succeed)")
+                ax.step(
+                    values,
+                    np.arange(1, len(values) + 1) / n,
+                    where="post",
+                    color=COLORS.get(c, "gray"),
+                    label=f"{LABELS.get(c, c)} ({part['success'].mean():.0%} succeed)",
+                )
         row[0].set_xlabel(r"RMS position error [m]")
         row[1].set_xlabel(r"$\|u\|^2_{L^2}$")
         for ax in row:
@@ -287,31 +348,52 @@ def compare_figure(paired: pd.DataFrame) -> plt.Figure:
     as crosses on the top edge; grey: the absolute part of the tie band (RMS only)."""
     whole = paired[paired["segment"] == "all"]
     experiments = list(dict.fromkeys(whole["experiment"]))
-    fig, axes = plt.subplots(2, len(experiments), figsize=(5.5 * len(experiments), 8.5), layout="constrained",
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        2, len(experiments), figsize=(5.5 * len(experiments), 8.5), layout="constrained", squeeze=False
+    )
     sets = list(dict.fromkeys(whole["gain_set"]))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     styles = {"exact": "-", "as_printed": "--"}
     for col, e in enumerate(experiments):
-        for row, (column, label) in enumerate((("d_pos_rms", "ΔRMS ‖e_q‖ [mm]"), ("d_pos_int", r"Δ$\int\|e_q\|dt$ [mm s]"))):
+        for row, (column, label) in enumerate(
+            (("d_pos_rms", "ΔRMS ‖e_q‖ [mm]"), ("d_pos_int", r"Δ$\int\|e_q\|dt$ [mm s]"))
+        ):
             ax = axes[row, col]
             if row == 0 and "tie_position" in whole:
                 band = 1000 * float(whole["tie_position"].iloc[0])
                 ax.axhspan(-band, band, color="0.85", zorder=0)
             ax.axhline(0, color="black", lw=0.8)
             for k, name in enumerate(sets):
-                for tensor, part in whole[(whole["experiment"] == e) & (whole["gain_set"] == name)].groupby("tensor", sort=False):
+                for tensor, part in whole[(whole["experiment"] == e) & (whole["gain_set"] == name)].groupby(
+                    "tensor", sort=False
+                ):
                     ok = part[part["verdict"] != "failed"]
-                    ax.plot(ok["lam"], 1000 * ok[column], styles.get(tensor, ":"), marker="o", ms=3,
-                            color=colors[k % len(colors)], label=f"{name}, {tensor}")
+                    ax.plot(
+                        ok["lam"],
+                        1000 * ok[column],
+                        styles.get(tensor, ":"),
+                        marker="o",
+                        ms=3,
+                        color=colors[k % len(colors)],
+                        label=f"{name}, {tensor}",
+                    )
                     bad = part[part["verdict"] == "failed"]
                     if len(bad):
-                        ax.plot(bad["lam"], np.full(len(bad), 0.95), "x", ms=9, mew=2, color=colors[k % len(colors)],
-                                transform=ax.get_xaxis_transform())
+                        ax.plot(
+                            bad["lam"],
+                            np.full(len(bad), 0.95),
+                            "x",
+                            ms=9,
+                            mew=2,
+                            color=colors[k % len(colors)],
+                            transform=ax.get_xaxis_transform(),
+                        )
             ax.set_xscale("log")
             ax.set_xlabel("λ")
             ax.set_ylabel(label)
-            ax.set_title(f"{e}: preconditioned − λ = 0, same gains" + (" (×: failed)" if row == 0 else ""), fontsize=10)
+            ax.set_title(
+                f"{e}: preconditioned − λ = 0, same gains" + (" (×: failed)" if row == 0 else ""), fontsize=10
+            )
     legend = {}
     for ax in axes[0]:
         legend |= dict(zip(*reversed(ax.get_legend_handles_labels())))
@@ -320,9 +402,16 @@ def compare_figure(paired: pd.DataFrame) -> plt.Figure:
     return fig
 
 
-STUDY_FIGURES = {"robustness.csv": lambda folder: [("robustness", robustness_figure(
-                     read_table(folder / "robustness.csv", ("pos_rms", "u2_l2"))))],
-                 "lambda_study.csv": lambda folder: [("lambda_study", _lambda_from(folder))],
-                 "diagnose_summary.csv": _diagnose_from,
-                 "compare_paired.csv": lambda folder: [("compare_lambda", compare_figure(
-                     read_table(folder / "compare_paired.csv", ("lam", "d_pos_rms", "d_pos_int"))))]}
+STUDY_FIGURES = {
+    "robustness.csv": lambda folder: [
+        ("robustness", robustness_figure(read_table(folder / "robustness.csv", ("pos_rms", "u2_l2"))))
+    ],
+    "lambda_study.csv": lambda folder: [("lambda_study", _lambda_from(folder))],
+    "diagnose_summary.csv": _diagnose_from,
+    "compare_paired.csv": lambda folder: [
+        (
+            "compare_lambda",
+            compare_figure(read_table(folder / "compare_paired.csv", ("lam", "d_pos_rms", "d_pos_int"))),
+        )
+    ],
+}

@@ -7,8 +7,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rmp.setup.compose import compose
+from rmp.control.laws import GAIN_KEYS
 from rmp.setup.build import build_maze
+from rmp.setup.compose import compose
+from rmp.world.maze import corridor_masks
 
 # Section V: the sweeps' choices (k_R, k_q, k_v, k_Omega) and the reported fractions of time
 # in which the preconditioned law has the lower position error.
@@ -18,10 +20,11 @@ PAPER_GAINS = {
     ("inexact", "euclidean"): (15.25, 5.75, 7.525, 5.05),
     ("inexact", "preconditioned"): (20.0, 5.75, 10.0, 7.525),
 }
-PAPER_FRACTION = {"exact": "about 2/3 (higher during the first third)",
-                  "inexact": "about 75 %, the Euclidean law better along the second corridor"}
-PAPER_SHARES = {"exact": (2 / 3, "about 2/3"), "inexact": (0.75, "about 75 %")}   # the same, as numbers
-GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
+PAPER_FRACTION = {
+    "exact": "about 2/3 (higher during the first third)",
+    "inexact": "about 75 %, the Euclidean law better along the second corridor",
+}
+PAPER_SHARES = {"exact": (2 / 3, "about 2/3"), "inexact": (0.75, "about 75 %")}  # the same, as numbers
 
 
 def _gains(cfg) -> tuple[float, ...]:
@@ -37,13 +40,18 @@ def corridor_fractions(out: Path, stem: str) -> pd.DataFrame:
     euc = pd.read_csv(data / f"{stem}_euclidean_errors_control.csv")
     traj = pd.read_csv(data / f"{stem}_preconditioned_trajectory.csv")
     n = min(len(pre), len(euc))
-    corridor = maze.corridor_index(traj[["q_x", "q_y", "q_z"]].to_numpy()[:n])
+    corridor = maze.corridor_index(traj[["q_x", "q_y", "q_z"]].to_numpy()[:n]) + 1
     rows = []
-    for label, mask in [("all", np.ones(n, bool))] + [(str(i + 1), corridor == i) for i in range(3)]:
+    for label, mask in corridor_masks(corridor):
         if mask.any():
-            rows.append({"corridor": label, "share of time": mask.mean(),
-                         "precond. lower position error": np.mean((pre.pos_err[:n] < euc.pos_err[:n])[mask]),
-                         "precond. lower velocity error": np.mean((pre.vel_err[:n] < euc.vel_err[:n])[mask])})
+            rows.append(
+                {
+                    "corridor": label,
+                    "share of time": mask.mean(),
+                    "precond. lower position error": np.mean((pre.pos_err[:n] < euc.pos_err[:n])[mask]),
+                    "precond. lower velocity error": np.mean((pre.vel_err[:n] < euc.vel_err[:n])[mask]),
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -66,71 +74,155 @@ def _cell(v) -> str:
 
 def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verdict: str) -> str:
     """The text of REPORT.md; ``verdict``: the paired ablation's (rmp compare), which opens it."""
-    lines = ["# Reproduction of *Riemannian Metric Preconditioning for Trajectory Tracking*", "",
-             "Written by `rmp reproduce`. Every number below is computed from the files in this folder;",
-             "the choices behind them are in the project's `docs/`.", "",
-             "## Does preconditioning help? The paired ablation", "",
-             "Each gain set (the paper's and this sweep's, for both laws) is flown twice on each experiment:",
-             "with the preconditioner and without it (λ = 0, the Euclidean law), so that the preconditioner",
-             "is the only change (docs/compare.md; tables `compare_*.csv`, figure",
-             "`figures/compare_lambda.png`).", "", verdict, "",
-             "![paired ablation](figures/compare_lambda.png)", ""]
-    summary = pd.DataFrame([{"experiment": e, "paper": PAPER_SHARES[e][1],
-                             "here, selected gains": _pct(summaries[(e, 0)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]),
-                             "here, paper's gains": _pct(summaries[(e, 1)]["comparison"]["preconditioned"]["pos_err_lower_fraction"])}
-                            for e in ("exact", "inexact")])
-    lines += ["## The paper's protocol: each law with its own gains", "",
-              "This is how the paper compares the laws. It mixes two effects, the preconditioner and the",
-              "two gain sets, which the ablation above separates. Fraction of the flight in which the",
-              "preconditioned law has the lower position error (no tie band):", "",
-              _md(summary), "",
-              "Each experiment is flown with the gains this reproduction's sweep selects (the files of",
-              "`data/`, the figures) and with the gains the paper reports (`paper_gains/data/`). The set-up",
-              "behind them (fields, initial state, success test) is the project's own choice, as the",
-              "paper does not report it.", ""]
-    lines += ["## Selected gains", "",
-              "The sweep (Section V-A; docs/sweep.md) over the paper's 625-point grid, objective",
-              "‖u‖²_L2 + ¼ max‖u‖² over the successful runs:", ""]
+    lines = [
+        "# Reproduction of *Riemannian Metric Preconditioning for Trajectory Tracking*",
+        "",
+        "Written by `rmp reproduce`. Every number below is computed from the files in this folder;",
+        "the choices behind them are in the project's `docs/`.",
+        "",
+        "## Does preconditioning help? The paired ablation",
+        "",
+        "Each gain set (the paper's and this sweep's, for both laws) is flown twice on each experiment:",
+        "with the preconditioner and without it (λ = 0, the Euclidean law), so that the preconditioner",
+        "is the only change (docs/compare.md; tables `compare_*.csv`, figure",
+        "`figures/compare_lambda.png`).",
+        "",
+        verdict,
+        "",
+        "![paired ablation](figures/compare_lambda.png)",
+        "",
+    ]
+    summary = pd.DataFrame(
+        [
+            {
+                "experiment": e,
+                "paper": PAPER_SHARES[e][1],
+                "here, selected gains": _pct(
+                    summaries[(e, 0)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
+                ),
+                "here, paper's gains": _pct(
+                    summaries[(e, 1)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
+                ),
+            }
+            for e in ("exact", "inexact")
+        ]
+    )
+    lines += [
+        "## The paper's protocol: each law with its own gains",
+        "",
+        "This is how the paper compares the laws. It mixes two effects, the preconditioner and the",
+        "two gain sets, which the ablation above separates. Fraction of the flight in which the",
+        "preconditioned law has the lower position error (no tie band):",
+        "",
+        _md(summary),
+        "",
+        "Each experiment is flown with the gains this reproduction's sweep selects (the files of",
+        "`data/`, the figures) and with the gains the paper reports (`paper_gains/data/`). The set-up",
+        "behind them (fields, initial state, success test) is the project's own choice, as the",
+        "paper does not report it.",
+        "",
+    ]
+    lines += [
+        "## Selected gains",
+        "",
+        "The sweep (Section V-A; docs/sweep.md) over the paper's 625-point grid, objective",
+        "‖u‖²_L2 + ¼ max‖u‖² over the successful runs:",
+        "",
+    ]
     rows = []
     for (e, c), table in tables.items():
         cfg = next(f for f in finals[e] if f.controller.name == c)
-        rows.append({"experiment": e, "controller": c, "successful": f"{int(table['success'].sum())} / {len(table)}",
-                     "selected (kR, kq, kv, kΩ)": str(_gains(cfg)), "paper": str(PAPER_GAINS.get((e, c), "none"))})
+        rows.append(
+            {
+                "experiment": e,
+                "controller": c,
+                "successful": f"{int(table['success'].sum())} / {len(table)}",
+                "selected (kR, kq, kv, kΩ)": str(_gains(cfg)),
+                "paper": str(PAPER_GAINS.get((e, c), "none")),
+            }
+        )
     lines += [_md(pd.DataFrame(rows)), ""]
-    differ = [r for r in rows if (r["experiment"], r["controller"]) in PAPER_GAINS and r["selected (kR, kq, kv, kΩ)"] != r["paper"]]
+    differ = [
+        r
+        for r in rows
+        if (r["experiment"], r["controller"]) in PAPER_GAINS and r["selected (kR, kq, kv, kΩ)"] != r["paper"]
+    ]
     if differ:
-        lines += [f"The selection differs from the paper's in {len(differ)} of 4 sweeps. The paper does not state",
-                  "its success test, field parameters or initial state, all of which move the selection",
-                  "(docs/sweep.md, docs/experiment.md).", ""]
+        lines += [
+            f"The selection differs from the paper's in {len(differ)} of 4 sweeps. The paper does not state",
+            "its success test, field parameters or initial state, all of which move the selection",
+            "(docs/sweep.md, docs/experiment.md).",
+            "",
+        ]
     for e in ("exact", "inexact"):
         stem = f"{e}_f10_u100"
-        title = "Tracking an integral curve of X" if e == "exact" else "Tracking a curve that is not integral for X"
+        title = (
+            "Tracking an integral curve of X"
+            if e == "exact"
+            else "Tracking a curve that is not integral for X"
+        )
         lines += [f"## {title} (`{e}`)", "", f"![{stem}](figures/{stem}.png)", ""]
-        for which, folder, label in ((0, Path(out), "the selected gains"),
-                                     (1, Path(out) / "paper_gains", "the paper's gains (Section V), same set-up")):
+        for which, folder, label in (
+            (0, Path(out), "the selected gains"),
+            (1, Path(out) / "paper_gains", "the paper's gains (Section V), same set-up"),
+        ):
             s = summaries[(e, which)]
             frac = s["comparison"]["preconditioned"]
-            lines += [f"### With {label}", "",
-                      f"- Preconditioned law with the lower position error: **{_pct(frac['pos_err_lower_fraction'])}** "
-                      f"of the time (paper: {PAPER_FRACTION[e]}).",
-                      f"- Lower velocity error: **{_pct(frac['vel_err_lower_fraction'])}** of the time"
-                      f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.", ""]
+            lines += [
+                f"### With {label}",
+                "",
+                f"- Preconditioned law with the lower position error: "
+                f"**{_pct(frac['pos_err_lower_fraction'])}** "
+                f"of the time (paper: {PAPER_FRACTION[e]}).",
+                f"- Lower velocity error: **{_pct(frac['vel_err_lower_fraction'])}** of the time"
+                f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.",
+                "",
+            ]
             if "hybrid" in s["comparison"]:
-                lines += [f"- Hybrid law (docs/studies.md) with a lower position error than the Euclidean law: "
-                          f"{_pct(s['comparison']['hybrid']['pos_err_lower_fraction'])} of the time; preconditioner on "
-                          f"{_pct(s['hybrid']['precond_fraction'])} of the time, {int(s['hybrid']['switches'])} switch(es).", ""]
-            lines += ["By corridor (where the preconditioned body is):", "", _md(corridor_fractions(folder, stem)), ""]
-            effort = pd.DataFrame([{"controller": c, "gains": str(tuple(s[c]["gains"].values())), "status": s[c]["status"],
-                                    "RMS position error [m]": s[c]["pos_rms"], "final position error [m]": s[c]["pos_final"],
-                                    "RMS velocity error [m/s]": s[c]["vel_rms"], "‖u‖²_L2": s[c]["u2_l2"],
-                                    "max ‖u‖²": s[c]["u2_peak"], "‖τ‖²_L2": s[c]["tau2_l2"]}
-                                   for c in s if c != "comparison"])
+                lines += [
+                    f"- Hybrid law (docs/studies.md) with a lower position error than the Euclidean law: "
+                    f"{_pct(s['comparison']['hybrid']['pos_err_lower_fraction'])} of the time; "
+                    f"preconditioner on "
+                    f"{_pct(s['hybrid']['precond_fraction'])} of the time, "
+                    f"{int(s['hybrid']['switches'])} switch(es).",
+                    "",
+                ]
+            lines += [
+                "By corridor (where the preconditioned body is):",
+                "",
+                _md(corridor_fractions(folder, stem)),
+                "",
+            ]
+            effort = pd.DataFrame(
+                [
+                    {
+                        "controller": c,
+                        "gains": str(tuple(s[c]["gains"].values())),
+                        "status": s[c]["status"],
+                        "RMS position error [m]": s[c]["pos_rms"],
+                        "final position error [m]": s[c]["pos_final"],
+                        "RMS velocity error [m/s]": s[c]["vel_rms"],
+                        "‖u‖²_L2": s[c]["u2_l2"],
+                        "max ‖u‖²": s[c]["u2_peak"],
+                        "‖τ‖²_L2": s[c]["tau2_l2"],
+                    }
+                    for c in s
+                    if c != "comparison"
+                ]
+            )
             lines += ["Control effort and errors (‖u‖² = f² + ‖τ‖²):", "", _md(effort), ""]
     lines += ["## Sweeps", ""]
-    for (e, c) in tables:
+    for e, c in tables:
         lines += [f"![sweep {e} {c}](figures/sweep_{e}_{c}.png)", ""]
-    lines += ["## Animation", "", "![exact](figures/exact_f10_u100.gif)", "",
-              "## Erratum", "",
-              "The difference tensor of Lemma `lemma:new-levi-civita` is corrected (docs/erratum.md);",
-              "`data/erratum.csv` compares both forms with the Christoffel symbols of g_μ.", ""]
+    lines += [
+        "## Animation",
+        "",
+        "![exact](figures/exact_f10_u100.gif)",
+        "",
+        "## Erratum",
+        "",
+        "The difference tensor of Lemma `lemma:new-levi-civita` is corrected (docs/erratum.md);",
+        "`data/erratum.csv` compares both forms with the Christoffel symbols of g_μ.",
+        "",
+    ]
     return "\n".join(lines)

@@ -89,17 +89,19 @@ def compare_references(a: IntegralCurve, b: IntegralCurve, maze: Maze, dt: float
     for label, ma, mb in [("all", slice(None), slice(None))] + [
         (str(i + 1), index_a == i, index_b == i) for i in range(len(maze.corridors))
     ]:
-        rows.append({
-            "corridor": label,
-            "mean_abs_dx": d[ma, 0].mean(),
-            "mean_abs_dy": d[ma, 1].mean(),
-            "mean_dist": np.linalg.norm(ra.p - rb.p, axis=-1)[ma].mean(),
-            "mean_path_gap": gap[mb].mean(),
-            "max_jerk_a": np.linalg.norm(ra.jerk[ma], axis=-1).max(),
-            "max_jerk_b": np.linalg.norm(rb.jerk[mb], axis=-1).max(),
-            "max_snap_a": np.linalg.norm(ra.snap[ma], axis=-1).max(),
-            "max_snap_b": np.linalg.norm(rb.snap[mb], axis=-1).max(),
-        })
+        rows.append(
+            {
+                "corridor": label,
+                "mean_abs_dx": d[ma, 0].mean(),
+                "mean_abs_dy": d[ma, 1].mean(),
+                "mean_dist": np.linalg.norm(ra.p - rb.p, axis=-1)[ma].mean(),
+                "mean_path_gap": gap[mb].mean(),
+                "max_jerk_a": np.linalg.norm(ra.jerk[ma], axis=-1).max(),
+                "max_jerk_b": np.linalg.norm(rb.jerk[mb], axis=-1).max(),
+                "max_snap_a": np.linalg.norm(ra.snap[ma], axis=-1).max(),
+                "max_snap_b": np.linalg.norm(rb.snap[mb], axis=-1).max(),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -109,10 +111,12 @@ def run_frame(result: Result, i: int) -> pd.DataFrame:
     xyz = "xyz"
     cols = {"t": result.t[:n]}
     cols |= {f"q_{c}": s.p[i, :n, k] for k, c in enumerate(xyz)}
-    cols |= {"pos_err": np.linalg.norm(s.e_q[i, :n], axis=-1),
-             "vel_err": np.linalg.norm(s.e_v[i, :n], axis=-1),
-             "u_norm": np.linalg.norm(s.tau[i, :n], axis=-1),
-             "f": s.f[i, :n]}
+    cols |= {
+        "pos_err": np.linalg.norm(s.e_q[i, :n], axis=-1),
+        "vel_err": np.linalg.norm(s.e_v[i, :n], axis=-1),
+        "u_norm": np.linalg.norm(s.tau[i, :n], axis=-1),
+        "f": s.f[i, :n],
+    }
     cols |= {f"v_{c}": s.pdot[i, :n, k] for k, c in enumerate(xyz)}
     cols |= {f"omega_{c}": s.Omega[i, :n, k] for k, c in enumerate(xyz)}
     cols |= {f"tau_{c}": s.tau[i, :n, k] for k, c in enumerate(xyz)}
@@ -122,13 +126,18 @@ def run_frame(result: Result, i: int) -> pd.DataFrame:
     return pd.DataFrame(cols)
 
 
-
 def run_summary(result: Result) -> pd.DataFrame:
     """One row per run: gains, status, message and metrics."""
     g = result.gains
-    rows = {"kR": g.kR, "kq": g.kq, "kv": g.kv, "kOmega": g.kOmega,
-            "status": list(result.status), "message": list(result.message),
-            "stop_time": result.t[result.stop]}
+    rows = {
+        "kR": g.kR,
+        "kq": g.kq,
+        "kv": g.kv,
+        "kOmega": g.kOmega,
+        "status": list(result.status),
+        "message": list(result.message),
+        "stop_time": result.t[result.stop],
+    }
     return pd.DataFrame(rows | {k: v for k, v in result.metrics.items()})
 
 
@@ -143,7 +152,9 @@ class Stage:
 def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
     """Write every output atomically under ``out``; CSV for frames, text otherwise."""
     return [
-        write_csv(Path(out) / rel, item) if isinstance(item, pd.DataFrame) else write_text(Path(out) / rel, item)
+        write_csv(Path(out) / rel, item)
+        if isinstance(item, pd.DataFrame)
+        else write_text(Path(out) / rel, item)
         for rel, item in outputs.items()
     ]
 
@@ -177,19 +188,25 @@ def run_prefix(cfg: DictConfig) -> str:
 
 def _run_summary(result: Result) -> dict:
     m = {k: float(v[0]) for k, v in result.metrics.items()}
-    return {"status": result.status[0], "message": result.message[0],
-            "stop_time": float(result.t[result.stop[0]])} | m
+    return {
+        "status": result.status[0],
+        "message": result.message[0],
+        "stop_time": float(result.t[result.stop[0]]),
+    } | m
 
 
 def lower_error_fractions(a: pd.DataFrame, b: pd.DataFrame) -> dict[str, float]:
     """Fraction of the common samples at which run a has the lower position / velocity error."""
     n = min(len(a), len(b))
-    return {f"{col}_lower_fraction": float(np.mean(a[col].to_numpy()[:n] < b[col].to_numpy()[:n]))
-            for col in ("pos_err", "vel_err")}
+    return {
+        f"{col}_lower_fraction": float(np.mean(a[col].to_numpy()[:n] < b[col].to_numpy()[:n]))
+        for col in ("pos_err", "vel_err")
+    }
 
 
-def simulate_stage(cfgs: Sequence[DictConfig], results: Optional[Sequence[Result]] = None,
-                   references: Optional[Stage] = None) -> Stage:
+def simulate_stage(
+    cfgs: Sequence[DictConfig], results: Optional[Sequence[Result]] = None, references: Optional[Stage] = None
+) -> Stage:
     """The closed-loop runs of ``cfgs`` (one per controller; ``results`` if already run) with
     the paper's CSVs, the references (``references`` if already built), config.yaml and
     summary.json."""
@@ -201,18 +218,25 @@ def simulate_stage(cfgs: Sequence[DictConfig], results: Optional[Sequence[Result
         frame = run_frame(result, 0)
         prefix = run_prefix(cfg)
         outputs[Path("data") / f"{prefix}_trajectory.csv"] = frame[TRAJECTORY_COLUMNS]
-        outputs[Path("data") / f"{prefix}_errors_control.csv"] = frame[ERROR_COLUMNS + [c for c in ("precond_on",) if c in frame]]
+        outputs[Path("data") / f"{prefix}_errors_control.csv"] = frame[
+            ERROR_COLUMNS + [c for c in ("precond_on",) if c in frame]
+        ]
         name = cfg.controller.name
         frames[name] = frame
         summary[name] = {"gains": {k: float(cfg.gains[k]) for k in cfg.gains}} | _run_summary(result)
         rows.append({"controller": name} | {k: v for k, v in summary[name].items() if k != "gains"})
     if "euclidean" in frames and len(frames) > 1:
         # each law against the Euclidean one; the Euclidean against the preconditioned (or the other)
-        rival = "preconditioned" if "preconditioned" in frames else next(n for n in frames if n != "euclidean")
-        summary["comparison"] = {name: lower_error_fractions(frame, frames["euclidean" if name != "euclidean" else rival])
-                                 for name, frame in frames.items()}
+        rival = (
+            "preconditioned" if "preconditioned" in frames else next(n for n in frames if n != "euclidean")
+        )
+        summary["comparison"] = {
+            name: lower_error_fractions(frame, frames["euclidean" if name != "euclidean" else rival])
+            for name, frame in frames.items()
+        }
     outputs[Path("summary.json")] = json.dumps(summary, indent=2) + "\n"
-    outputs[Path("config.yaml")] = join_yaml(cfgs)   # one YAML document per controller
-    table = pd.DataFrame(rows)[["controller", "status", "pos_rms", "pos_max", "pos_final",
-                                 "vel_rms", "u2_l2", "u2_peak"]]
+    outputs[Path("config.yaml")] = join_yaml(cfgs)  # one YAML document per controller
+    table = pd.DataFrame(rows)[
+        ["controller", "status", "pos_rms", "pos_max", "pos_final", "vel_rms", "u2_l2", "u2_peak"]
+    ]
     return Stage(outputs, {"runs": table})

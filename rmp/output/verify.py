@@ -14,17 +14,40 @@ SCHEMA = {
     "trajectory.csv": ("q_ref_x", "q_ref_y"),
     "inexact_trajectory.csv": ("q_ref_x", "q_ref_y"),
     "vector_field.csv": ("x", "y", "u", "v"),
-    **{f"{e}_f10_u100_{c}_trajectory.csv": ("q_x", "q_y") for e in ("exact", "inexact")
-       for c in ("euclidean", "preconditioned")},
-    **{f"{e}_f10_u100_{c}_errors_control.csv": ("t",) + tuple(k for k, _ in PANELS)
-       for e in ("exact", "inexact") for c in ("euclidean", "preconditioned")},
+    **{
+        f"{e}_f10_u100_{c}_trajectory.csv": ("q_x", "q_y")
+        for e in ("exact", "inexact")
+        for c in ("euclidean", "preconditioned")
+    },
+    **{
+        f"{e}_f10_u100_{c}_errors_control.csv": ("t",) + tuple(k for k, _ in PANELS)
+        for e in ("exact", "inexact")
+        for c in ("euclidean", "preconditioned")
+    },
 }
-FIGURES = ("exact_f10_u100.png", "exact_f10_u100.pdf", "inexact_f10_u100.png", "inexact_f10_u100.pdf",
-           "exact_f10_u100.gif", "compare_lambda.png", "compare_lambda.pdf")
-ABLATION = {"compare_paired.csv": ("lam", "pos_rms", "pos_rms_base", "d_pos_rms", "pos_better", "pos_tie", "pos_worse"),
-            "compare_runs.csv": ("lam", "pos_rms", "u2_l2", "slow_rate"),
-            "compare_protocol.csv": ("lam", "lower_fraction", "better", "tie", "worse"),
-            "compare_why.csv": ("kq", "kv", "slow_rate", "added_damping_min", "added_damping_max")}
+FIGURES = (
+    "exact_f10_u100.png",
+    "exact_f10_u100.pdf",
+    "inexact_f10_u100.png",
+    "inexact_f10_u100.pdf",
+    "exact_f10_u100.gif",
+    "compare_lambda.png",
+    "compare_lambda.pdf",
+)
+ABLATION = {
+    "compare_paired.csv": (
+        "lam",
+        "pos_rms",
+        "pos_rms_base",
+        "d_pos_rms",
+        "pos_better",
+        "pos_tie",
+        "pos_worse",
+    ),
+    "compare_runs.csv": ("lam", "pos_rms", "u2_l2", "slow_rate"),
+    "compare_protocol.csv": ("lam", "lower_fraction", "better", "tie", "worse"),
+    "compare_why.csv": ("kq", "kv", "slow_rate", "added_damping_min", "added_damping_max"),
+}
 
 
 def verify_folder(folder: Path) -> list[str]:
@@ -50,10 +73,14 @@ def verify_folder(folder: Path) -> list[str]:
         raise UserError(f"{report} does not open with the paired ablation's verdict")
     found = re.findall(r"lower position error: \*\*(\d+) %\*\*", text)
     if len(found) != 4:
-        raise UserError(f"{report} lacks the four fractions of time with the lower position error "
-                        "(2 experiments x selected and paper gains)")
-    lines.append(f"REPORT.md: preconditioned lower position error {found[0]} % / {found[1]} % (exact, selected / "
-                 f"paper gains), {found[2]} % / {found[3]} % (inexact)")
+        raise UserError(
+            f"{report} lacks the four fractions of time with the lower position error "
+            "(2 experiments x selected and paper gains)"
+        )
+    lines.append(
+        f"REPORT.md: preconditioned lower position error {found[0]} % / {found[1]} % (exact, selected / "
+        f"paper gains), {found[2]} % / {found[3]} % (inexact)"
+    )
     manifest_path = folder / "manifest.json"
     try:
         manifest = json.loads(manifest_path.read_text())

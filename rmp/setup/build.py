@@ -10,8 +10,8 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from rmp.control.controller import OMEGA_D, Controller, Saturation
-from rmp.control.laws import LAW_NAMES, LAWS, Gains, Law, Switch
-from rmp.errors import UserError
+from rmp.control.laws import GAIN_KEYS, LAW_NAMES, REGISTRY, Gains, Law, Switch
+from rmp.errors import UserError, one_line
 from rmp.geometry.metric import FORMS
 from rmp.setup.compose import compose
 from rmp.sim.engine import ENGINES, INITIAL_OPTIONS, Perturbation, SimOptions, initial_state, simulate
@@ -23,12 +23,18 @@ from rmp.world.reference import IntegralCurve, integral_curve
 
 FIELD_KINDS = ("maze",)
 BLENDS = ("normalized", "sum")
-GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
 REFERENCE_FIELDS = ("field", "alt_field")
 
 
-def number(node: DictConfig, key: str, path: str, *, low: float | None = None,
-           strict: bool = True, high: float | None = None) -> float:
+def number(
+    node: DictConfig,
+    key: str,
+    path: str,
+    *,
+    low: float | None = None,
+    strict: bool = True,
+    high: float | None = None,
+) -> float:
     """node[key] as a finite float within the given bounds, else a UserError naming path.key."""
     value = node.get(key)
     name = f"{path}.{key}"
@@ -131,19 +137,23 @@ def user_field(node: DictConfig, path: str) -> SmoothField:
 
     target = node.get("_target_", None) if not OmegaConf.is_missing(node, "_target_") else None
     if not isinstance(target, str) or not target:
-        raise UserError(f"{path}._target_ must name an importable callable, e.g. mypackage.fields.swirl; got {target!r}")
+        raise UserError(
+            f"{path}._target_ must name an importable callable, e.g. mypackage.fields.swirl; got {target!r}"
+        )
     if os.getcwd() not in sys.path:
         sys.path.append(os.getcwd())
     try:
         made = instantiate(node)
     except InstantiationException as exc:
-        message = " ".join(str(exc).split()).split(", set env var HYDRA_FULL_ERROR")[0].split(" full_key:")[0]
+        message = one_line(exc).split(", set env var HYDRA_FULL_ERROR")[0].split(" full_key:")[0]
         raise UserError(f"{path}._target_ = {target}: {message}") from None
     if isinstance(made, functools.partial) and isinstance(made.func, type):
         made = made()
     if not isinstance(made, SmoothField):
         if not callable(made):
-            raise UserError(f"{path}._target_ = {target} gave {type(made).__name__}, not a SmoothField or a function")
+            raise UserError(
+                f"{path}._target_ = {target} gave {type(made).__name__}, not a SmoothField or a function"
+            )
         made = CoordinateField(made)
     probe = np.array([[0.1, 0.2, 0.3]])
     try:
@@ -151,11 +161,15 @@ def user_field(node: DictConfig, path: str) -> SmoothField:
         made.with_jacobian(probe)
         made.flow_derivatives(probe[0], order=2)
     except Exception as exc:  # noqa: BLE001 - the user's code: report what failed, in one line
-        raise UserError(f"{path}._target_ = {target} cannot be evaluated on floats, complex steps and jets "
-                        f"(use arithmetic and numpy's exp, sin, cos, tanh, sqrt): {type(exc).__name__}: "
-                        f"{' '.join(str(exc).split())[:200]}") from None
+        raise UserError(
+            f"{path}._target_ = {target} cannot be evaluated on floats, complex steps and jets "
+            f"(use arithmetic and numpy's exp, sin, cos, tanh, sqrt): {type(exc).__name__}: "
+            f"{one_line(exc)[:200]}"
+        ) from None
     if values.shape != (1, 3):
-        raise UserError(f"{path}._target_ = {target} must return three components; got shape {values.shape[1:]}")
+        raise UserError(
+            f"{path}._target_ = {target} must return three components; got shape {values.shape[1:]}"
+        )
     return made
 
 
@@ -173,8 +187,9 @@ def build_reference(cfg: DictConfig, field_name: str, maze: Maze) -> IntegralCur
     end_radius = number(node, "end_radius", path, low=0)
     field = build_field(cfg, field_name, maze)
     try:
-        curve = integral_curve(field, p0, p_end, maze.corridors[-1].tangent.tolist() + [0.0],
-                               end_radius, t_max, rtol, atol)
+        curve = integral_curve(
+            field, p0, p_end, maze.corridors[-1].tangent.tolist() + [0.0], end_radius, t_max, rtol, atol
+        )
     except UserError as exc:
         raise UserError(f"{field_name}: {exc}") from None
     t = curve.grid(min(0.01, curve.t_f / 100))
@@ -199,15 +214,33 @@ def build_controller(cfg: DictConfig, maze: Maze) -> Controller:
     """The controller of ``cfg.controller`` with ``body``, ``saturation`` and ``sim.control_rate``."""
     node, path = cfg.controller, "controller"
     name = choice(node, "name", path, LAW_NAMES)
+    spec = REGISTRY[name]
     omega_d = choice(node, "omega_d", path, OMEGA_D)
-    if name == "euclidean":
-        law = Law("euclidean")
+    unused = [k for k in ("law", "lam", "tensor") if not spec.preconditioned and node.get(k) is not None]
+    unused += ["switch"] if not spec.switched and node.get("switch") is not None else []
+    if unused:
+        users = [
+            n for n, s in REGISTRY.items() if (s.switched if unused[0] == "switch" else s.preconditioned)
+        ]
+        raise UserError(
+            f"{path}.{unused[0]} is for the {' and '.join(users)} law{'s' * (len(users) > 1)}; the "
+            f"{name} law has none"
+        )
+    if not spec.preconditioned:
+        law = Law(name)
     else:
         if omega_d == "analytic":
-            raise UserError(f"controller.omega_d must be finite_difference for the {name} law "
-                            "(the analytic chain is derived for the Euclidean law only)")
-        law = Law(name, choice(node, "law", path, LAWS), number(node, "lam", path, low=0, strict=False),
-                  choice(node, "tensor", path, FORMS), build_switch(cfg) if name == "hybrid" else None)
+            raise UserError(
+                f"controller.omega_d must be finite_difference for the {name} law "
+                "(the analytic chain is derived for the Euclidean law only)"
+            )
+        law = Law(
+            name,
+            choice(node, "law", path, spec.forms),
+            number(node, "lam", path, low=0, strict=False),
+            choice(node, "tensor", path, FORMS),
+            build_switch(cfg) if spec.switched else None,
+        )
     body_node = cfg.body
     inertia = array(body_node, "inertia", "body", (3,))
     if (inertia <= 0).any():
@@ -215,9 +248,11 @@ def build_controller(cfg: DictConfig, maze: Maze) -> Controller:
     body = Body(inertia, choice(body_node, "torque_input", "body", TORQUE_INPUTS))
     s = cfg.saturation
     f_max = number(s, "f_max", "saturation", low=0)
-    sat = Saturation(number(s, "f_min", "saturation", high=f_max), f_max, number(s, "tau_max", "saturation", low=0))
+    sat = Saturation(
+        number(s, "f_min", "saturation", high=f_max), f_max, number(s, "tau_max", "saturation", low=0)
+    )
     rate = number(cfg.sim, "control_rate", "sim", low=0)
-    field = build_field(cfg, "field", maze) if name != "euclidean" else None
+    field = build_field(cfg, "field", maze) if spec.preconditioned else None
     return Controller(law, field, body, sat, 1.0 / rate, omega_d)
 
 
@@ -226,11 +261,15 @@ def build_switch(cfg: DictConfig) -> Switch:
     node, path = cfg.controller.get("switch"), "controller.switch"
     if not isinstance(node, DictConfig):
         raise UserError(f"{path} must map q_on, q_off, v_on, v_off, ramp to numbers")
-    values = {k: number(node, k, path, low=0, strict=False) for k in ("q_on", "q_off", "v_on", "v_off", "ramp")}
+    values = {
+        k: number(node, k, path, low=0, strict=False) for k in ("q_on", "q_off", "v_on", "v_off", "ramp")
+    }
     for x in ("q", "v"):
         if not values[f"{x}_on"] < values[f"{x}_off"]:
-            raise UserError(f"{path}.{x}_on must be < {path}.{x}_off (the hysteresis band); "
-                            f"got {values[f'{x}_on']:g} and {values[f'{x}_off']:g}")
+            raise UserError(
+                f"{path}.{x}_on must be < {path}.{x}_off (the hysteresis band); "
+                f"got {values[f'{x}_on']:g} and {values[f'{x}_off']:g}"
+            )
     return Switch(**values)
 
 
@@ -261,8 +300,14 @@ def build_sim(cfg: DictConfig, t_f: float) -> SimOptions:
     )
 
 
-def build_initial_state(cfg: DictConfig, ctrl: Controller, curve: IntegralCurve, gains: Gains, maze: Maze,
-                        extra: Optional[np.ndarray] = None) -> State:
+def build_initial_state(
+    cfg: DictConfig,
+    ctrl: Controller,
+    curve: IntegralCurve,
+    gains: Gains,
+    maze: Maze,
+    extra: Optional[np.ndarray] = None,
+) -> State:
     """q0 = p0 + experiment.initial.offset (+ ``extra``, (B, 3), per run) with the attitude,
     velocity and rates options."""
     node, path = cfg.experiment.initial, "experiment.initial"
@@ -290,9 +335,14 @@ def closed_loop_from_container(container: dict, gains: Optional[list] = None) ->
     return closed_loop_batch(OmegaConf.create(container), gains, record=True)
 
 
-def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time: float = 0.0,
-                      record: Optional[bool] = None, lam: Optional[np.ndarray] = None,
-                      perturbation: Optional[Perturbation] = None) -> Result:
+def closed_loop_batch(
+    cfg: DictConfig,
+    gains: Optional[np.ndarray],
+    settle_time: float = 0.0,
+    record: Optional[bool] = None,
+    lam: Optional[np.ndarray] = None,
+    perturbation: Optional[Perturbation] = None,
+) -> Result:
     """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains)
     and, when given, one lambda and one perturbation (start, plant, noise) per run.
 
@@ -306,12 +356,15 @@ def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], settle_time:
         raise UserError("gains must be >= 0")
     if lam is not None:
         lam = np.broadcast_to(np.asarray(lam, dtype=float), (len(batch),))
-        if ctrl.law.name == "euclidean" or (lam < 0).any():
+        if not ctrl.law.spec.preconditioned or (lam < 0).any():
             raise UserError("controller.lam must be >= 0, for the preconditioned or hybrid law")
         ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
-    opts = replace(build_sim(cfg, curve.t_f), record=gains is None if record is None else record,
-                   settle_time=settle_time)
-    x0 = build_initial_state(cfg, ctrl, curve, batch, maze, None if perturbation is None else perturbation.offset)
+    opts = replace(
+        build_sim(cfg, curve.t_f), record=gains is None if record is None else record, settle_time=settle_time
+    )
+    x0 = build_initial_state(
+        cfg, ctrl, curve, batch, maze, None if perturbation is None else perturbation.offset
+    )
     if perturbation is None:
         return simulate(ctrl, curve, maze, batch, x0, opts)
     return simulate(ctrl, curve, maze, batch, x0, opts, perturbation.plant(ctrl.body), perturbation.noise)
@@ -324,6 +377,8 @@ def with_controller(cfg: DictConfig, controller: str, gains: Optional[DictConfig
         return cfg
     law = compose([f"experiment={cfg.experiment.name}", f"controller={controller}"])
     container = OmegaConf.to_container(cfg, resolve=True)
-    container |= {"controller": OmegaConf.to_container(law.controller, resolve=True),
-                  "gains": OmegaConf.to_container(law.gains if gains is None else gains, resolve=True)}
+    container |= {
+        "controller": OmegaConf.to_container(law.controller, resolve=True),
+        "gains": OmegaConf.to_container(law.gains if gains is None else gains, resolve=True),
+    }
     return OmegaConf.create(container)

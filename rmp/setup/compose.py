@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 from typing import Sequence
@@ -12,11 +13,13 @@ from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmp.errors import UserError
+from rmp.control.laws import GAIN_KEYS
+from rmp.errors import UserError, one_line
+from rmp.setup import schema
 
 _PACKAGE = Path(__file__).resolve().parent.parent
-EXPERIMENTS = ("exact", "inexact")   # Section V-A (an integral curve of X) and V-B (another curve)
-RAW_KEYS = ("study.lam.curve", "study.lam.joint")   # values in Hydra's sweep syntax, kept as strings
+EXPERIMENTS = ("exact", "inexact")  # Section V-A (an integral curve of X) and V-B (another curve)
+RAW_KEYS = ("study.lam.curve", "study.lam.joint")  # values in Hydra's sweep syntax, kept as strings
 
 
 def config_dir() -> Path:
@@ -29,16 +32,50 @@ def config_dir() -> Path:
 
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
     """The resolved config for ``overrides`` (Hydra override grammar); UserError on bad input."""
+    schema.register()
     try:
         with initialize_config_dir(version_base="1.3", config_dir=str(config_dir()), job_name="rmp"):
             cfg = hydra_compose(config_name=config_name, overrides=list(overrides))
         OmegaConf.resolve(cfg)
     except OverrideParseException as exc:
         raise UserError(f"bad override: {_one_line(exc)}") from None
+    except AssertionError as exc:  # Hydra's own check, e.g. a '+' key under a null node
+        raise UserError(
+            f"cannot apply the overrides {' '.join(overrides)}: {_one_line(exc)} "
+            "(a key under a section that is null for this choice?)"
+        ) from None
     except (HydraException, OmegaConfBaseException) as exc:
-        raise UserError(_explain(_one_line(exc), config_name)) from None
+        typed = isinstance(exc.__cause__, OmegaConfBaseException) and "Error merging override" in str(exc)
+        cause = exc.__cause__ if typed else exc
+        raise UserError(_explain(_one_line(cause), config_name, _full_key(cause))) from None
+    _check_keys(cfg, config_name)
     OmegaConf.set_readonly(cfg, True)
     return cfg
+
+
+def _check_keys(node: DictConfig, config_name: str, path: str = "") -> None:
+    """Refuse keys the schema does not have (Hydra's ``+key=value`` adds them past struct
+    mode); a field node of kind ``maze`` is held to MazeFieldConfig, a user field is free."""
+    kind = OmegaConf.get_type(node)
+    if kind is dict and isinstance(node.get("kind"), str) and node.get("kind") == "maze":
+        kind = schema.MazeFieldConfig
+    if dataclasses.is_dataclass(kind):
+        allowed = [f.name for f in dataclasses.fields(kind)]
+        extra = [k for k in node.keys() if k not in allowed]
+        if extra:
+            where = f"under '{path}'" if path else "at the top level"
+            raise UserError(
+                f"unknown key '{path + '.' if path else ''}{extra[0]}'; keys {where}: {', '.join(allowed)}"
+            )
+    for key in node.keys():
+        child = node._get_node(key)
+        if isinstance(child, DictConfig) and not child._is_none() and not child._is_missing():
+            _check_keys(child, config_name, f"{path}.{key}" if path else str(key))
+
+
+def _full_key(exc: BaseException) -> str | None:
+    found = re.search(r"full_key: (\S+)", str(exc))
+    return found.group(1) if found else None
 
 
 def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> DictConfig:
@@ -70,14 +107,16 @@ def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> DictConf
         if key == "~sweep.grid":
             grid = {}
         elif key.startswith("~"):
-            name = key[len("~sweep.grid."):]
+            name = key[len("~sweep.grid.") :]
             if name not in grid:
-                raise UserError(f"cannot remove sweep.grid.{name}: no such axis; axes: {', '.join(grid) or 'none'}")
+                raise UserError(
+                    f"cannot remove sweep.grid.{name}: no such axis; axes: {', '.join(grid) or 'none'}"
+                )
             del grid[name]
         elif value is None:
             raise UserError(f"{key} needs a value, e.g. {key}='1,5,9'")
         else:
-            grid[key[len("sweep.grid."):]] = value
+            grid[key[len("sweep.grid.") :]] = value
     container["sweep"]["grid"] = grid
     merged = OmegaConf.create(container)
     OmegaConf.set_readonly(merged, True)
@@ -100,7 +139,9 @@ def join_yaml(cfgs: Sequence[DictConfig]) -> str:
     return "---\n".join(to_yaml(c) for c in cfgs)
 
 
-def study_configs(overrides: Sequence[str], default_controller: str, raw: Sequence[str] = RAW_KEYS) -> list[DictConfig]:
+def study_configs(
+    overrides: Sequence[str], default_controller: str, raw: Sequence[str] = RAW_KEYS
+) -> list[DictConfig]:
     """One composed config per experiment (both unless ``experiment=`` is given), with
     ``controller=default_controller`` unless a controller is chosen."""
     chosen = chosen_option(overrides, "experiment")
@@ -110,24 +151,29 @@ def study_configs(overrides: Sequence[str], default_controller: str, raw: Sequen
 
 
 def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
+    text = one_line(exc)
     return text.split(" full_key:")[0]
 
 
-def _explain(message: str, config_name: str) -> str:
-    """Rewrite Hydra's messages for unknown keys and group options to name what is allowed."""
+def _explain(message: str, config_name: str, full_key: str | None = None) -> str:
+    """Rewrite Hydra's messages for unknown keys, wrong types and group options to name the key
+    and what is allowed."""
     key = re.match(r"Could not override '([^']+)'", message)
     if key:
         parent, _, leaf = key.group(1).rpartition(".")
-        node = compose((), config_name) if parent == "" else OmegaConf.select(compose((), config_name), parent)
+        node = (
+            compose((), config_name) if parent == "" else OmegaConf.select(compose((), config_name), parent)
+        )
         where = f"under '{parent}'" if parent else "at the top level"
         allowed = ", ".join(node.keys()) if isinstance(node, DictConfig) else "none (not a section)"
         return f"unknown key '{key.group(1)}'; keys {where}: {allowed}"
-    option = re.search(r"Could not find '([^']+)/([^']+)' Available options in '[^']+': (.*?) Config search", message)
+    option = re.search(
+        r"Could not find '([^']+)/([^']+)' Available options in '[^']+': (.*?) Config search", message
+    )
     if option:
         group, name, allowed = option.groups()
         return f"unknown option '{name}' for '{group}'; allowed: {', '.join(allowed.split())}"
-    return message
+    return f"{full_key}: {message}" if full_key else message
 
 
 def gains_overrides(path: Path) -> list[str]:
@@ -137,8 +183,8 @@ def gains_overrides(path: Path) -> list[str]:
     try:
         data = yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as exc:
-        raise UserError(f"--gains {path}: {' '.join(str(exc).split())}") from None
-    keys = ("kR", "kq", "kv", "kOmega")
+        raise UserError(f"--gains {path}: {one_line(exc)}") from None
+    keys = GAIN_KEYS
     if not isinstance(data, dict) or any(k not in data for k in keys):
         raise UserError(f"--gains {path} must map {', '.join(keys)} to numbers")
     extra = data.get("overrides") or []

@@ -13,6 +13,7 @@ import numpy as np
 from rmp.geometry.so3 import cross, dexpinv, exp, hat
 from rmp.world.body import E3, Body, Input, State
 
+
 def _rates(body: Body, R, v, Omega, u: Input):
     pdot = np.einsum("bij,bj->bi", R, v)
     f = u.f if body.mass_ratio is None else u.f / body.mass_ratio

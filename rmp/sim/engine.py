@@ -23,8 +23,11 @@ from rmp.world.maze import Maze
 from rmp.world.reference import IntegralCurve, Reference
 
 ENGINES = ("batched", "scipy")
-INITIAL_OPTIONS = {"attitude": ("identity", "desired"), "velocity": ("zero", "reference"),
-                   "rates": ("zero", "desired")}
+INITIAL_OPTIONS = {
+    "attitude": ("identity", "desired"),
+    "velocity": ("zero", "reference"),
+    "rates": ("zero", "desired"),
+}
 
 
 @dataclass(frozen=True)
@@ -34,13 +37,13 @@ class SimOptions:
     period: float = 0.002
     substeps: int = 2
     engine: Literal["batched", "scipy"] = "batched"
-    duration: Optional[float] = None        # None: up to the reference's t_f
-    bound: float = 1e3                      # |p|, |v| or |Omega| beyond this: diverged
-    body_radius: float = 0.0                # collided when closer than this to a wall
-    rtol: float = 1e-12                     # the scipy oracle's tolerances
+    duration: Optional[float] = None  # None: up to the reference's t_f
+    bound: float = 1e3  # |p|, |v| or |Omega| beyond this: diverged
+    body_radius: float = 0.0  # collided when closer than this to a wall
+    rtol: float = 1e-12  # the scipy oracle's tolerances
     atol: float = 1e-12
-    record: bool = True                     # keep the time series (else metrics only)
-    settle_time: float = 0.0                # pos_max_settled: the largest error from here on
+    record: bool = True  # keep the time series (else metrics only)
+    settle_time: float = 0.0  # pos_max_settled: the largest error from here on
 
 
 @dataclass(frozen=True)
@@ -55,7 +58,10 @@ class Noise:
     def draws(self, samples: int) -> np.ndarray:
         """(B, samples, 12) scaled draws, run i's from default_rng(seeds[i]) alone."""
         scale = np.repeat(np.asarray(self.std, dtype=float), 3)
-        return np.stack([np.random.default_rng(int(s)).standard_normal((samples, 12)) for s in self.seeds]) * scale
+        return (
+            np.stack([np.random.default_rng(int(s)).standard_normal((samples, 12)) for s in self.seeds])
+            * scale
+        )
 
     @staticmethod
     def measured(x: State, d: np.ndarray) -> State:
@@ -68,10 +74,10 @@ class Noise:
 class Perturbation:
     """Per-run departures from the nominal set-up that the controller does not know."""
 
-    offset: np.ndarray          # (B, 3) added to the start q0 [m]
-    inertia_scale: np.ndarray   # (B, 3) the plant's J = J_model * scale
-    mass_ratio: np.ndarray      # (B,) m / m_model
-    force: np.ndarray           # (B, 3) constant world-frame disturbance acceleration [m/s^2]
+    offset: np.ndarray  # (B, 3) added to the start q0 [m]
+    inertia_scale: np.ndarray  # (B, 3) the plant's J = J_model * scale
+    mass_ratio: np.ndarray  # (B,) m / m_model
+    force: np.ndarray  # (B, 3) constant world-frame disturbance acceleration [m/s^2]
     noise: Optional[Noise] = None
 
     def plant(self, model: Body) -> Body:
@@ -79,8 +85,15 @@ class Perturbation:
         return Body(model.inertia * self.inertia_scale, model.torque_input, self.mass_ratio, self.force)
 
 
-def initial_state(ctrl: Controller, curve: IntegralCurve, gains: Gains, offset: np.ndarray,
-                  attitude: str = "identity", velocity: str = "zero", rates: str = "zero") -> State:
+def initial_state(
+    ctrl: Controller,
+    curve: IntegralCurve,
+    gains: Gains,
+    offset: np.ndarray,
+    attitude: str = "identity",
+    velocity: str = "zero",
+    rates: str = "zero",
+) -> State:
     """The start q0 = p_d(0) + offset, one copy per gain set.
 
     attitude: ``identity`` or ``desired`` (R_d of the law at t = 0); velocity: ``zero`` or
@@ -113,7 +126,7 @@ def control_grid(t_f: float, opts: SimOptions) -> np.ndarray:
 def _reference_samples(ctrl: Controller, curve: IntegralCurve, t: np.ndarray) -> Reference:
     """The reference on the grid t, with X and DX at p_d where the law needs them."""
     refs = curve.sample(t)
-    return refs.with_field(ctrl.field) if ctrl.law.name == "preconditioned" and ctrl.law.form == "full" else refs
+    return refs.with_field(ctrl.field) if ctrl.law.needs_field_at_reference else refs
 
 
 class _Recorder:
@@ -121,9 +134,17 @@ class _Recorder:
 
     def __init__(self, B: int, N: int, period: float, record: bool, settle_index: int) -> None:
         self.period, self.record, self.settle_index = period, record, settle_index
-        shape = lambda *s: np.zeros((B, N + 1) + s)  # noqa: E731
-        self.series = Series(shape(3), shape(3), shape(3, 3), shape(3), shape(3), shape(3),
-                             np.zeros((B, N + 1)), shape(3)) if record else None
+
+        def shape(*s):
+            return np.zeros((B, N + 1) + s)
+
+        self.series = (
+            Series(
+                shape(3), shape(3), shape(3, 3), shape(3), shape(3), shape(3), np.zeros((B, N + 1)), shape(3)
+            )
+            if record
+            else None
+        )
         self.u2_l2, self.u2_peak = np.zeros(B), np.zeros(B)
         self.tau2_l2, self.tau2_peak = np.zeros(B), np.zeros(B)
         self.pos_settled, self.att_settled = np.zeros(B), np.zeros(B)
@@ -134,7 +155,9 @@ class _Recorder:
         self.clearance = np.full(B, np.inf)
         self.on, self.switches, self.on_count = None, np.zeros(B), np.zeros(B)
 
-    def add(self, k: int, active: np.ndarray, x: State, cmd: Command, clearance: np.ndarray, last: bool) -> None:
+    def add(
+        self, k: int, active: np.ndarray, x: State, cmd: Command, clearance: np.ndarray, last: bool
+    ) -> None:
         a = active
         pos = np.linalg.norm(cmd.e_q, axis=-1)
         vel = np.linalg.norm(cmd.e_v, axis=-1)
@@ -164,8 +187,16 @@ class _Recorder:
             self.on_count += a & cmd.on
         if self.record:
             s = self.series
-            for name, value in (("p", x.p), ("pdot", x.pdot), ("R", x.R), ("Omega", x.Omega),
-                                ("e_q", cmd.e_q), ("e_v", cmd.e_v), ("f", cmd.input.f), ("tau", cmd.input.tau)):
+            for name, value in (
+                ("p", x.p),
+                ("pdot", x.pdot),
+                ("R", x.R),
+                ("Omega", x.Omega),
+                ("e_q", cmd.e_q),
+                ("e_v", cmd.e_v),
+                ("f", cmd.input.f),
+                ("tau", cmd.input.tau),
+            ):
                 getattr(s, name)[:, k] = value
             if cmd.on is not None:
                 if s.on is None:
@@ -175,10 +206,18 @@ class _Recorder:
     def metrics(self) -> dict[str, np.ndarray]:
         n = np.maximum(self.count, 1)
         return {
-            "u2_l2": self.u2_l2, "u2_peak": self.u2_peak, "tau2_l2": self.tau2_l2, "tau2_peak": self.tau2_peak,
-            "pos_rms": np.sqrt(self.pos_sq / n), "pos_max": self.pos_max, "pos_final": self.pos_final,
-            "pos_max_settled": self.pos_settled, "att_max_settled": self.att_settled,
-            "vel_rms": np.sqrt(self.vel_sq / n), "vel_max": self.vel_max, "vel_final": self.vel_final,
+            "u2_l2": self.u2_l2,
+            "u2_peak": self.u2_peak,
+            "tau2_l2": self.tau2_l2,
+            "tau2_peak": self.tau2_peak,
+            "pos_rms": np.sqrt(self.pos_sq / n),
+            "pos_max": self.pos_max,
+            "pos_final": self.pos_final,
+            "pos_max_settled": self.pos_settled,
+            "att_max_settled": self.att_settled,
+            "vel_rms": np.sqrt(self.vel_sq / n),
+            "vel_max": self.vel_max,
+            "vel_final": self.vel_final,
             "min_clearance": self.clearance,
         } | ({} if self.on is None else {"switches": self.switches, "precond_fraction": self.on_count / n})
 
@@ -196,11 +235,15 @@ def _check(x: State, before: np.ndarray, clearance: np.ndarray, maze: Maze, opts
     near = np.linalg.norm(p - before, axis=-1) >= clearance
     if near.any():
         hit |= near & maze.crosses_wall(before, p)
-    code = np.where(~finite, Status.DIVERGED, np.where(hit, Status.COLLIDED, np.where(~inside, Status.LEFT_MAZE, "")))
+    code = np.where(
+        ~finite, Status.DIVERGED, np.where(hit, Status.COLLIDED, np.where(~inside, Status.LEFT_MAZE, ""))
+    )
     return code, distance
 
 
-def _advance(plant: Body, period: float, x: State, u: Input, t0: float, opts: SimOptions, active: np.ndarray) -> State:
+def _advance(
+    plant: Body, period: float, x: State, u: Input, t0: float, opts: SimOptions, active: np.ndarray
+) -> State:
     h = period / opts.substeps
     if opts.engine == "batched":
         for _ in range(opts.substeps):
@@ -210,14 +253,28 @@ def _advance(plant: Body, period: float, x: State, u: Input, t0: float, opts: Si
     out = y.copy()
     for i in np.flatnonzero(active):
         ui, body = Input(u.f[i : i + 1], u.tau[i : i + 1]), plant.take(i)
-        sol = solve_ivp(lambda _t, yi: vector_field(body, yi, ui), (t0, t0 + period), y[i],
-                        method="DOP853", rtol=opts.rtol, atol=opts.atol)
+        sol = solve_ivp(
+            lambda _t, yi: vector_field(body, yi, ui),
+            (t0, t0 + period),
+            y[i],
+            method="DOP853",
+            rtol=opts.rtol,
+            atol=opts.atol,
+        )
         out[i] = sol.y[:, -1]
     return unflatten(out)
 
 
-def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x0: State,
-             opts: SimOptions, plant: Optional[Body] = None, noise: Optional[Noise] = None) -> Result:
+def simulate(
+    ctrl: Controller,
+    curve: IntegralCurve,
+    maze: Maze,
+    gains: Gains,
+    x0: State,
+    opts: SimOptions,
+    plant: Optional[Body] = None,
+    noise: Optional[Noise] = None,
+) -> Result:
     """Run the closed loop from x0 (B runs, one per gain set) along the reference ``curve``.
 
     ``plant``: the body that flies (default the controller's model, ``ctrl.body``);
@@ -258,7 +315,9 @@ def simulate(ctrl: Controller, curve: IntegralCurve, maze: Maze, gains: Gains, x
             if not active.any():
                 break
     message = tuple(
-        "reached the end of the reference" if s == Status.OK else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s"
+        "reached the end of the reference"
+        if s == Status.OK
+        else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s"
         for s, i in zip(status, stop)
     )
     return Result(t, gains, tuple(Status(s) for s in status), message, stop, rec.metrics(), rec.series)

@@ -3,7 +3,8 @@ index of its last valid sample, metrics and (when recorded) the time series."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field as dataclass_field
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 from enum import StrEnum
 from typing import Optional
 
@@ -33,7 +34,7 @@ class Series:
     e_v: np.ndarray
     f: np.ndarray
     tau: np.ndarray
-    on: Optional[np.ndarray] = None   # the hybrid law's mode (B, N+1)
+    on: Optional[np.ndarray] = None  # the hybrid law's mode (B, N+1)
 
 
 @dataclass(frozen=True)
@@ -55,10 +56,25 @@ class Result:
     def take(self, i: int) -> "Result":
         """Run i alone, as a batch of one."""
         k = slice(i, i + 1)
-        series = None if self.series is None else Series(
-            *(None if getattr(self.series, f) is None else getattr(self.series, f)[k] for f in Series.__dataclass_fields__))
-        return Result(self.t, self.gains.take([i]), self.status[k], self.message[k], self.stop[k],
-                      {name: v[k] for name, v in self.metrics.items()}, series)
+        series = (
+            None
+            if self.series is None
+            else Series(
+                *(
+                    None if getattr(self.series, f) is None else getattr(self.series, f)[k]
+                    for f in Series.__dataclass_fields__
+                )
+            )
+        )
+        return Result(
+            self.t,
+            self.gains.take([i]),
+            self.status[k],
+            self.message[k],
+            self.stop[k],
+            {name: v[k] for name, v in self.metrics.items()},
+            series,
+        )
 
     @property
     def success(self) -> np.ndarray:

@@ -17,10 +17,11 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
+from rmp.world.maze import corridor_masks
 
-GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
-GAIN_SOURCES = ("euclidean", "preconditioned", "configured")   # compare.gain_sets: whose gains
+GAIN_SOURCES = ("euclidean", "preconditioned", "configured")  # compare.gain_sets: whose gains
 SEGMENTS = ("all", "transient", "rest", "corridor 1", "corridor 2", "corridor 3")
 VERDICTS = ("better", "tie", "worse")
 
@@ -29,13 +30,15 @@ VERDICTS = ("better", "tie", "worse")
 class TieBand:
     """Two errors a, b tie when |a - b| <= max(absolute, relative * max(|a|, |b|))."""
 
-    position: float   # [m]
-    velocity: float   # [m/s]
+    position: float  # [m]
+    velocity: float  # [m/s]
     relative: float
 
     def text(self) -> str:
-        return (f"max({1000 * self.position:g} mm, {100 * self.relative:g} %) in position, "
-                f"max({100 * self.velocity:g} cm/s, {100 * self.relative:g} %) in velocity")
+        return (
+            f"max({1000 * self.position:g} mm, {100 * self.relative:g} %) in position, "
+            f"max({100 * self.velocity:g} cm/s, {100 * self.relative:g} %) in velocity"
+        )
 
 
 @dataclass(frozen=True)
@@ -43,7 +46,7 @@ class CompareSettings:
     """``compare``, validated: the lambdas (0 first, the law's own among them), tensors, gain sets."""
 
     lams: tuple[float, ...]
-    lam: float                  # the law's configured lambda, the verdict's lead
+    lam: float  # the law's configured lambda, the verdict's lead
     tensors: tuple[str, ...]
     gain_sets: tuple[str, ...]
     tie: TieBand
@@ -59,21 +62,35 @@ def settings(cfg: DictConfig) -> CompareSettings:
     node, path = cfg.compare, "compare"
     lams = node.get("lams")
     values = list(OmegaConf.to_container(lams)) if OmegaConf.is_list(lams) else None
-    if not values or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0
-                         for v in values):
-        raise UserError(f"compare.lams must be a non-empty list of numbers > 0 (lambda = 0 is always flown); got {lams!r}")
+    if not values or any(
+        isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0 for v in values
+    ):
+        raise UserError(
+            f"compare.lams must be a non-empty list of numbers > 0 (lambda = 0 is always flown); got {lams!r}"
+        )
     lam = number(cfg.controller, "lam", "controller", low=0, strict=False)
     tensors = _names(node, "tensors", path, FORMS)
     gain_sets = _names(node, "gain_sets", path, GAIN_SOURCES)
     tie = node.get("tie")
     if not isinstance(tie, DictConfig):
         raise UserError("compare.tie must map position, velocity, relative to numbers")
-    band = TieBand(*(number(tie, k, "compare.tie", low=0, strict=False) for k in ("position", "velocity", "relative")))
+    band = TieBand(
+        *(number(tie, k, "compare.tie", low=0, strict=False) for k in ("position", "velocity", "relative"))
+    )
     window = array(node, "fit_window", path, (2,))
     if not 0 <= window[0] < window[1]:
-        raise UserError(f"compare.fit_window must be [start, end] with 0 <= start < end; got {window.tolist()}")
-    return CompareSettings(tuple(sorted({0.0, lam, *map(float, values)})), lam, tensors, gain_sets, band,
-                           number(node, "transient_tol", path, low=0), (float(window[0]), float(window[1])))
+        raise UserError(
+            f"compare.fit_window must be [start, end] with 0 <= start < end; got {window.tolist()}"
+        )
+    return CompareSettings(
+        tuple(sorted({0.0, lam, *map(float, values)})),
+        lam,
+        tensors,
+        gain_sets,
+        band,
+        number(node, "transient_tol", path, low=0),
+        (float(window[0]), float(window[1])),
+    )
 
 
 def _names(node: DictConfig, key: str, path: str, allowed: Sequence[str]) -> tuple[str, ...]:
@@ -126,8 +143,16 @@ def tasks(cfgs: Sequence[DictConfig], extra: Optional[dict[str, dict[str, tuple]
             validate(OmegaConf.create(container), reference=k == 0)
             lams = s.lams if k == 0 else tuple(lam for lam in s.lams if lam > 0)
             rows = [(list(g), lam) for g in distinct for lam in lams]
-            out.append({"config": container, "experiment": e, "tensor": tensor, "sets": {n: list(g) for n, g in sets.items()},
-                        "gains": [r[0] for r in rows], "lams": [r[1] for r in rows]})
+            out.append(
+                {
+                    "config": container,
+                    "experiment": e,
+                    "tensor": tensor,
+                    "sets": {n: list(g) for n, g in sets.items()},
+                    "gains": [r[0] for r in rows],
+                    "lams": [r[1] for r in rows],
+                }
+            )
     return out
 
 
@@ -135,8 +160,9 @@ def run_task(task: dict):
     """Worker entry point: fly one batch, recorded (a Result)."""
     from rmp.setup.build import closed_loop_batch
 
-    return closed_loop_batch(OmegaConf.create(task["config"]), np.array(task["gains"]), record=True,
-                             lam=np.array(task["lams"]))
+    return closed_loop_batch(
+        OmegaConf.create(task["config"]), np.array(task["gains"]), record=True, lam=np.array(task["lams"])
+    )
 
 
 @dataclass(frozen=True)
@@ -150,10 +176,10 @@ class Flight:
     status: str
     message: str
     t: np.ndarray
-    pos: np.ndarray        # ||e_q|| [m]
-    vel: np.ndarray        # ||e_v|| [m/s]
-    u2: np.ndarray         # f^2 + ||tau||^2
-    corridor: np.ndarray   # 1, 2, 3: the corridor of p_d
+    pos: np.ndarray  # ||e_q|| [m]
+    vel: np.ndarray  # ||e_v|| [m/s]
+    u2: np.ndarray  # f^2 + ||tau||^2
+    corridor: np.ndarray  # 1, 2, 3: the corridor of p_d
     period: float
 
 
@@ -164,14 +190,28 @@ def flights(task: dict, result, maze) -> list[Flight]:
     for i, (g, lam) in enumerate(zip(task["gains"], task["lams"])):
         n = result.stop[i] + 1
         p_d = s.p[i, :n] - s.e_q[i, :n]
-        out.append(Flight(task["experiment"], task["tensor"], float(lam), tuple(g), result.status[i], result.message[i],
-                          result.t[:n], np.linalg.norm(s.e_q[i, :n], axis=-1), np.linalg.norm(s.e_v[i, :n], axis=-1),
-                          s.f[i, :n] ** 2 + np.sum(s.tau[i, :n] ** 2, -1), maze.corridor_index(p_d) + 1,
-                          float(result.t[1] - result.t[0])))
+        out.append(
+            Flight(
+                task["experiment"],
+                task["tensor"],
+                float(lam),
+                tuple(g),
+                result.status[i],
+                result.message[i],
+                result.t[:n],
+                np.linalg.norm(s.e_q[i, :n], axis=-1),
+                np.linalg.norm(s.e_v[i, :n], axis=-1),
+                s.f[i, :n] ** 2 + np.sum(s.tau[i, :n] ** 2, -1),
+                maze.corridor_index(p_d) + 1,
+                float(result.t[1] - result.t[0]),
+            )
+        )
     return out
 
 
-def clear_shares(a: np.ndarray, b: np.ndarray, absolute: float, relative: float) -> tuple[float, float, float]:
+def clear_shares(
+    a: np.ndarray, b: np.ndarray, absolute: float, relative: float
+) -> tuple[float, float, float]:
     """Shares of samples at which a is clearly below b, ties with it, is clearly above it."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     band = np.maximum(absolute, relative * np.maximum(np.abs(a), np.abs(b)))
@@ -205,7 +245,7 @@ def _segments(base: Flight, n: int, tol: float) -> tuple[float, dict[str, np.nda
     below = np.flatnonzero(base.pos[:n] < tol)
     split = float(t[below[0]]) if len(below) else float(t[-1]) + base.period
     masks = {"all": np.ones(n, bool), "transient": t < split, "rest": t >= split}
-    masks |= {f"corridor {c}": base.corridor[:n] == c for c in (1, 2, 3)}
+    masks |= {f"corridor {c}": mask for c, mask in corridor_masks(base.corridor[:n])[1:]}
     return split, masks
 
 
@@ -213,18 +253,32 @@ def _label(sets: dict[str, list], gains: tuple) -> str:
     return "+".join(name for name, g in sets.items() if tuple(g) == tuple(gains))
 
 
-def tables(all_flights: list[Flight], sets: dict[str, dict[str, list]], s: CompareSettings) -> dict[str, pd.DataFrame]:
+def tables(
+    all_flights: list[Flight], sets: dict[str, dict[str, list]], s: CompareSettings
+) -> dict[str, pd.DataFrame]:
     """``runs`` (one row per flight), ``paired`` (per flight with lambda > 0 and segment, against
     its lambda = 0 twin), ``protocol`` (the paper's: each law with its own gains) and ``why``."""
     base = {(f.experiment, f.gains): f for f in all_flights if f.lam == 0}
     runs, paired = [], []
     for f in all_flights:
         label = _label(sets[f.experiment], f.gains)
-        runs.append({"experiment": f.experiment, "gain_set": label, **dict(zip(GAIN_KEYS, f.gains)),
-                     "tensor": "none" if f.lam == 0 else f.tensor, "lam": f.lam, "status": f.status, "message": f.message,
-                     "stop_time": float(f.t[-1]), "pos_rms": _rms(f.pos), "vel_rms": _rms(f.vel),
-                     "u2_l2": float(np.sum(f.u2[:-1]) * f.period),
-                     "decay_rate": decay_rate(f.t, f.pos, s.fit_window), "slow_rate": slow_rate(f.gains[1], f.gains[2])})
+        runs.append(
+            {
+                "experiment": f.experiment,
+                "gain_set": label,
+                **dict(zip(GAIN_KEYS, f.gains)),
+                "tensor": "none" if f.lam == 0 else f.tensor,
+                "lam": f.lam,
+                "status": f.status,
+                "message": f.message,
+                "stop_time": float(f.t[-1]),
+                "pos_rms": _rms(f.pos),
+                "vel_rms": _rms(f.vel),
+                "u2_l2": float(np.sum(f.u2[:-1]) * f.period),
+                "decay_rate": decay_rate(f.t, f.pos, s.fit_window),
+                "slow_rate": slow_rate(f.gains[1], f.gains[2]),
+            }
+        )
         if f.lam == 0:
             continue
         b = base[(f.experiment, f.gains)]
@@ -233,24 +287,57 @@ def tables(all_flights: list[Flight], sets: dict[str, dict[str, list]], s: Compa
         for segment, mask in masks.items():
             if not mask.any():
                 continue
-            row = {"experiment": f.experiment, "gain_set": label, **dict(zip(GAIN_KEYS, f.gains)), "tensor": f.tensor,
-                   "lam": f.lam, "segment": segment, "t_from": float(b.t[:n][mask][0]), "t_to": float(b.t[:n][mask][-1]),
-                   "split_time": split, "status": f.status, "message": f.message, "base_status": b.status}
-            for name, x, y, band in (("pos", f.pos, b.pos, s.tie.position), ("vel", f.vel, b.vel, s.tie.velocity)):
+            row = {
+                "experiment": f.experiment,
+                "gain_set": label,
+                **dict(zip(GAIN_KEYS, f.gains)),
+                "tensor": f.tensor,
+                "lam": f.lam,
+                "segment": segment,
+                "t_from": float(b.t[:n][mask][0]),
+                "t_to": float(b.t[:n][mask][-1]),
+                "split_time": split,
+                "status": f.status,
+                "message": f.message,
+                "base_status": b.status,
+            }
+            for name, x, y, band in (
+                ("pos", f.pos, b.pos, s.tie.position),
+                ("vel", f.vel, b.vel, s.tie.velocity),
+            ):
                 x, y = x[:n][mask], y[:n][mask]
-                row |= {f"{name}_rms_base": _rms(y), f"{name}_rms": _rms(x), f"d_{name}_rms": _rms(x) - _rms(y),
-                        f"{name}_int_base": float(y.sum() * f.period), f"{name}_int": float(x.sum() * f.period),
-                        f"d_{name}_int": float((x.sum() - y.sum()) * f.period)}
-                row |= dict(zip((f"{name}_better", f"{name}_tie", f"{name}_worse"), clear_shares(x, y, band, s.tie.relative)))
+                row |= {
+                    f"{name}_rms_base": _rms(y),
+                    f"{name}_rms": _rms(x),
+                    f"d_{name}_rms": _rms(x) - _rms(y),
+                    f"{name}_int_base": float(y.sum() * f.period),
+                    f"{name}_int": float(x.sum() * f.period),
+                    f"d_{name}_int": float((x.sum() - y.sum()) * f.period),
+                }
+                row |= dict(
+                    zip(
+                        (f"{name}_better", f"{name}_tie", f"{name}_worse"),
+                        clear_shares(x, y, band, s.tie.relative),
+                    )
+                )
             ux, uy = f.u2[:n][mask], b.u2[:n][mask]
-            row |= {"u2_l2_base": float(uy.sum() * f.period), "u2_l2": float(ux.sum() * f.period),
-                    "d_u2_l2": float((ux.sum() - uy.sum()) * f.period)}
+            row |= {
+                "u2_l2_base": float(uy.sum() * f.period),
+                "u2_l2": float(ux.sum() * f.period),
+                "d_u2_l2": float((ux.sum() - uy.sum()) * f.period),
+            }
             row["tie_position"] = s.tie.position
-            row["verdict"] = ("failed" if f.status != "ok" else
-                              verdict(row["pos_rms"], row["pos_rms_base"], s.tie.position, s.tie.relative))
+            row["verdict"] = (
+                "failed"
+                if f.status != "ok"
+                else verdict(row["pos_rms"], row["pos_rms_base"], s.tie.position, s.tie.relative)
+            )
             paired.append(row)
-    return {"runs": pd.DataFrame(runs), "paired": pd.DataFrame(paired),
-            "protocol": protocol(all_flights, sets, s)}
+    return {
+        "runs": pd.DataFrame(runs),
+        "paired": pd.DataFrame(paired),
+        "protocol": protocol(all_flights, sets, s),
+    }
 
 
 def _rms(x: np.ndarray) -> float:
@@ -265,7 +352,9 @@ def protocol(all_flights: list[Flight], sets: dict[str, dict[str, list]], s: Com
     rows = []
     for e, named in sets.items():
         for name, g in named.items():
-            partner = name[: -len("preconditioned")] + "euclidean" if name.endswith("preconditioned") else None
+            partner = (
+                name[: -len("preconditioned")] + "euclidean" if name.endswith("preconditioned") else None
+            )
             if partner not in named:
                 continue
             euclid = find[(e, tuple(named[partner]), 0.0, None)]
@@ -273,10 +362,21 @@ def protocol(all_flights: list[Flight], sets: dict[str, dict[str, list]], s: Com
                 f = find[(e, tuple(g), lam, s.tensors[0] if lam else None)]
                 n = min(len(f.t), len(euclid.t))
                 better, tie, worse = clear_shares(f.pos[:n], euclid.pos[:n], s.tie.position, s.tie.relative)
-                rows.append({"experiment": e, "precond_gains": name, "euclid_gains": partner, "lam": lam,
-                             "status": f.status, "lower_fraction": float(np.mean(f.pos[:n] < euclid.pos[:n])),
-                             "better": better, "tie": tie, "worse": worse,
-                             "pos_rms": _rms(f.pos[:n]), "pos_rms_euclid": _rms(euclid.pos[:n])})
+                rows.append(
+                    {
+                        "experiment": e,
+                        "precond_gains": name,
+                        "euclid_gains": partner,
+                        "lam": lam,
+                        "status": f.status,
+                        "lower_fraction": float(np.mean(f.pos[:n] < euclid.pos[:n])),
+                        "better": better,
+                        "tie": tie,
+                        "worse": worse,
+                        "pos_rms": _rms(f.pos[:n]),
+                        "pos_rms_euclid": _rms(euclid.pos[:n]),
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -297,7 +397,7 @@ def why(cfgs: Sequence[DictConfig], runs: pd.DataFrame, s_of: dict[str, CompareS
         ref = curve.sample(curve.grid(0.01))
         if law.form == "full":
             X, DX, H = field.with_hessian(ref.p)
-        else:   # Section V's law adds no stiffness: no second derivatives needed
+        else:  # Section V's law adds no stiffness: no second derivatives needed
             X, DX = field.with_jacobian(ref.p)
             H = np.zeros(DX.shape + (3,))
         lam = s.lam
@@ -305,14 +405,28 @@ def why(cfgs: Sequence[DictConfig], runs: pd.DataFrame, s_of: dict[str, CompareS
         damping, stiffness = dg.tangential(dD, ref.v), dg.tangential(dK, ref.v)
         part = runs[runs["experiment"] == e]
         for label, group in part.groupby("gain_set", sort=False):
-            at = lambda lam_: group[(group["lam"] == lam_) & (group["tensor"].isin(["none", s.tensors[0]]))].iloc[0]  # noqa: E731
-            r0, r1 = at(0.0), at(lam)
-            rows.append({"experiment": e, "gain_set": label, "kq": r0["kq"], "kv": r0["kv"], "slow_rate": r0["slow_rate"],
-                         "decay_rate_lam0": r0["decay_rate"], "lam": lam, "decay_rate": r1["decay_rate"],
-                         "added_damping_min": float(damping.min()), "added_damping_median": float(np.median(damping)),
-                         "added_damping_max": float(damping.max()),
-                         "added_damping_max_over_kv": float(np.abs(damping).max() / r0["kv"]) if r0["kv"] else np.inf,
-                         "added_stiffness_min": float(stiffness.min()), "added_stiffness_max": float(stiffness.max())})
+            flown = group[group["tensor"].isin(["none", s.tensors[0]])].set_index("lam")
+            r0, r1 = flown.loc[0.0], flown.loc[lam]
+            rows.append(
+                {
+                    "experiment": e,
+                    "gain_set": label,
+                    "kq": r0["kq"],
+                    "kv": r0["kv"],
+                    "slow_rate": r0["slow_rate"],
+                    "decay_rate_lam0": r0["decay_rate"],
+                    "lam": lam,
+                    "decay_rate": r1["decay_rate"],
+                    "added_damping_min": float(damping.min()),
+                    "added_damping_median": float(np.median(damping)),
+                    "added_damping_max": float(damping.max()),
+                    "added_damping_max_over_kv": float(np.abs(damping).max() / r0["kv"])
+                    if r0["kv"]
+                    else np.inf,
+                    "added_stiffness_min": float(stiffness.min()),
+                    "added_stiffness_max": float(stiffness.max()),
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -340,13 +454,18 @@ def overall_lambdas(paired: pd.DataFrame, tensor: str) -> dict[str, dict[str, li
         by = {"better": [], "tie": [], "worse": [], "mixed": [], "failed": []}
         for lam, rows in part.groupby("lam"):
             kinds = set(rows["verdict"])
-            by["failed" if "failed" in kinds else kinds.pop() if len(kinds) == 1 else "mixed"].append(float(lam))
+            by["failed" if "failed" in kinds else kinds.pop() if len(kinds) == 1 else "mixed"].append(
+                float(lam)
+            )
         out[e] = by
     return out
 
 
-def verdict_text(tabs: dict[str, pd.DataFrame], s_of: dict[str, CompareSettings],
-                 paper: Optional[dict[str, tuple[float, str]]] = None) -> str:
+def verdict_text(
+    tabs: dict[str, pd.DataFrame],
+    s_of: dict[str, CompareSettings],
+    paper: Optional[dict[str, tuple[float, str]]] = None,
+) -> str:
     """The verdict in markdown; every number and every claim is read off the tables.
     ``paper``: per experiment, the paper's share of time with the lower error and its wording."""
     paired, protocol_t, why_t = tabs["paired"], tabs["protocol"], tabs["why"]
@@ -354,29 +473,46 @@ def verdict_text(tabs: dict[str, pd.DataFrame], s_of: dict[str, CompareSettings]
     any_s = next(iter(s_of.values()))
     first = any_s.tensors[0]
     summary = overall_lambdas(paired, first)
-    lead = [f"**Verdict.** Flown with the same gains, with the preconditioner at λ and without it (λ = 0), "
-            f"compared by the RMS position error with a tie band of {any_s.tie.text()} (the sampled-data "
-            f"loop's own error is about 0.5 mm at 500 Hz):"]
+    lead = [
+        f"**Verdict.** Flown with the same gains, with the preconditioner at λ and without it (λ = 0), "
+        f"compared by the RMS position error with a tie band of {any_s.tie.text()} (the sampled-data "
+        f"loop's own error is about 0.5 mm at 500 Hz):"
+    ]
     for e, by in summary.items():
         lam = s_of[e].lam
         at = next((k for k, v in by.items() if lam in v), "tie")
-        parts = [f"at the law's λ = {lam:g} the preconditioner is **{_word(at)}** for every gain set" if at != "mixed"
-                 else f"at the law's λ = {lam:g} the gain sets disagree"]
+        parts = [
+            f"at the law's λ = {lam:g} the preconditioner is **{_word(at)}** for every gain set"
+            if at != "mixed"
+            else f"at the law's λ = {lam:g} the gain sets disagree"
+        ]
         for kind in ("better", "worse", "mixed", "failed"):
             if by[kind]:
                 parts.append(f"{_lead_word(kind)} at λ = {_lams(by[kind])}")
         lead.append(f"- on {TITLES.get(e, e)} (`{e}`): " + "; ".join(parts) + ".")
     for tensor in any_s.tensors[1:]:
         for e, by in overall_lambdas(paired, tensor).items():
-            parts = [f"{_lead_word(kind)} at λ = {_lams(by[kind])}" for kind in ("better", "worse", "mixed", "failed") if by[kind]]
-            lead.append(f"- with the {tensor} tensor on `{e}`: " + ("; ".join(parts) if parts else "tied at every λ") + ".")
+            parts = [
+                f"{_lead_word(kind)} at λ = {_lams(by[kind])}"
+                for kind in ("better", "worse", "mixed", "failed")
+                if by[kind]
+            ]
+            lead.append(
+                f"- with the {tensor} tensor on `{e}`: "
+                + ("; ".join(parts) if parts else "tied at every λ")
+                + "."
+            )
     lines += lead + [""]
     for e, s in s_of.items():
         part = paired[paired["experiment"] == e]
         whole = part[part["segment"] == "all"]
         title = TITLES.get(e, e)
         lines += [f"### {title[0].upper() + title[1:]} (`{e}`)", ""]
-        lines += ["ΔRMS position error (preconditioned − λ = 0, whole flight) and verdict, by gain set, tensor and λ:", ""]
+        lines += [
+            "ΔRMS position error (preconditioned − λ = 0, whole flight) and verdict, by gain set, "
+            "tensor and λ:",
+            "",
+        ]
         lams = sorted(whole["lam"].unique())
         head = "| gain set (kR, kq, kv, kΩ) | tensor | " + " | ".join(f"λ = {v:g}" for v in lams) + " |"
         rows_md = [head, "|" + "---|" * (2 + len(lams))]
@@ -385,73 +521,119 @@ def verdict_text(tabs: dict[str, pd.DataFrame], s_of: dict[str, CompareSettings]
             cells = []
             for v in lams:
                 r = group[group["lam"] == v]
-                cells.append("" if r.empty else f"{_mm(r.iloc[0]['d_pos_rms'])} ({_word(r.iloc[0]['verdict'])})")
+                cells.append(
+                    "" if r.empty else f"{_mm(r.iloc[0]['d_pos_rms'])} ({_word(r.iloc[0]['verdict'])})"
+                )
             rows_md.append(f"| {label} {_gains(g)} | {tensor} | " + " | ".join(cells) + " |")
         lines += rows_md + [""]
         failed = whole[whole["verdict"] == "failed"]
         for r in failed.itertuples():
-            lines.append(f"- {r.gain_set} gains, {r.tensor} tensor, λ = {r.lam:g}: **{r.status}** ({r.message}).")
+            lines.append(
+                f"- {r.gain_set} gains, {r.tensor} tensor, λ = {r.lam:g}: **{r.status}** ({r.message})."
+            )
         rest = part[(part["segment"] == "rest") & (part["lam"] == s.lam) & (part["tensor"] == first)]
         for r in rest.itertuples():
-            lines.append(f"- {r.gain_set} gains at λ = {s.lam:g}, after the transient (from t = {r.split_time:.2f} s, when "
-                         f"the λ = 0 flight's ‖e_q‖ first falls below {1000 * s.transient_tol:g} mm): the preconditioned "
-                         f"flight is clearly better {_pct(r.pos_better)}, tied {_pct(r.pos_tie)}, clearly worse "
-                         f"{_pct(r.pos_worse)} of the time (ΔRMS {_mm(r.d_pos_rms)}).")
-        corridors = part[part["segment"].str.startswith("corridor") & (part["lam"] == s.lam) & (part["tensor"] == first)]
+            lines.append(
+                f"- {r.gain_set} gains at λ = {s.lam:g}, after the transient (from t = "
+                f"{r.split_time:.2f} s, when "
+                f"the λ = 0 flight's ‖e_q‖ first falls below {1000 * s.transient_tol:g} mm): the "
+                f"preconditioned "
+                f"flight is clearly better {_pct(r.pos_better)}, tied {_pct(r.pos_tie)}, clearly worse "
+                f"{_pct(r.pos_worse)} of the time (ΔRMS {_mm(r.d_pos_rms)})."
+            )
+        corridors = part[
+            part["segment"].str.startswith("corridor") & (part["lam"] == s.lam) & (part["tensor"] == first)
+        ]
         for label, group in corridors.groupby("gain_set", sort=False):
-            lines.append(f"- {label} gains at λ = {s.lam:g}, ΔRMS by corridor of p_d: " + ", ".join(
-                f"{r.segment[-1]}: {_mm(r.d_pos_rms)} ({_word(r.verdict)})" for r in group.itertuples()) + ".")
+            lines.append(
+                f"- {label} gains at λ = {s.lam:g}, ΔRMS by corridor of p_d: "
+                + ", ".join(
+                    f"{r.segment[-1]}: {_mm(r.d_pos_rms)} ({_word(r.verdict)})" for r in group.itertuples()
+                )
+                + "."
+            )
         for r in protocol_t[protocol_t["experiment"] == e].groupby("precond_gains", sort=False):
             label, group = r
             own, bare = group[group["lam"] == s.lam].iloc[0], group[group["lam"] == 0].iloc[0]
-            tie_here = whole[(whole["gain_set"].str.split("+").apply(lambda names: label in names))
-                             & (whole["lam"] == s.lam) & (whole["tensor"] == first)]
+            tie_here = whole[
+                (whole["gain_set"].str.split("+").apply(lambda names: label in names))
+                & (whole["lam"] == s.lam)
+                & (whole["tensor"] == first)
+            ]
             same = not tie_here.empty and tie_here.iloc[0]["verdict"] == "tie"
             shared = bare.pos_rms == bare.pos_rms_euclid and bare.lower_fraction == 0
-            sentence = (f"- The paper's protocol, each law with its own gains ({label} against {own.euclid_gains}): the "
-                        f"preconditioned law has the lower position error {_pct(own.lower_fraction)} of the time "
-                        f"(clearly lower {_pct(own.better)}, tied {_pct(own.tie)}, clearly higher {_pct(own.worse)})")
+            sentence = (
+                f"- The paper's protocol, each law with its own gains ({label} against "
+                f"{own.euclid_gains}): the "
+                f"preconditioned law has the lower position error {_pct(own.lower_fraction)} of the time "
+                f"(clearly lower {_pct(own.better)}, tied {_pct(own.tie)}, clearly higher {_pct(own.worse)})"
+            )
             if paper and e in paper:
                 sentence += f"; the paper reports {paper[e][1]}"
             if shared:
-                sentence += (f". Both laws' {label.split('_')[0]} gains are the same here, so the protocol compares "
-                             "the preconditioner alone")
+                sentence += (
+                    f". Both laws' {label.split('_')[0]} gains are the same here, so the protocol compares "
+                    "the preconditioner alone"
+                )
             else:
-                sentence += (f". With the same {label} gains and no preconditioner (λ = 0) the share is "
-                             f"{_pct(bare.lower_fraction)}")
-                sentence += (f": λ = {s.lam:g} and λ = 0 tie, so this share measures the two gain sets, not the "
-                             "preconditioner" if same else
-                             f"; the preconditioner itself moves the RMS error by {_mm(own.pos_rms - bare.pos_rms)}")
+                sentence += (
+                    f". With the same {label} gains and no preconditioner (λ = 0) the share is "
+                    f"{_pct(bare.lower_fraction)}"
+                )
+                sentence += (
+                    f": λ = {s.lam:g} and λ = 0 tie, so this share measures the two gain sets, not the "
+                    "preconditioner"
+                    if same
+                    else f"; the preconditioner itself moves the RMS error by "
+                    f"{_mm(own.pos_rms - bare.pos_rms)}"
+                )
             if own.tie >= 0.5:
-                sentence += (f"; the flights tie {_pct(own.tie)} of the time, where 'lower' records differences below "
-                             "the tie band")
+                sentence += (
+                    f"; the flights tie {_pct(own.tie)} of the time, where 'lower' records differences below "
+                    "the tie band"
+                )
             sentence += "."
             if paper and e in paper and abs(own.lower_fraction - paper[e][0]) > 0.1:
-                sentence += (f" This differs from the paper's share by {100 * abs(own.lower_fraction - paper[e][0]):.0f} "
-                             f"percentage points; with ties removed the preconditioned law is clearly better "
-                             f"{_pct(own.better)} of the time. The set-up the paper does not report (fields, success "
-                             "test, start) is this project's own (docs/experiment.md).")
+                sentence += (
+                    f" This differs from the paper's share by "
+                    f"{100 * abs(own.lower_fraction - paper[e][0]):.0f} "
+                    f"percentage points; with ties removed the preconditioned law is clearly better "
+                    f"{_pct(own.better)} of the time. The set-up the paper does not report (fields, success "
+                    "test, start) is this project's own (docs/experiment.md)."
+                )
             lines.append(sentence)
         for r in why_t[why_t["experiment"] == e].itertuples():
-            lines.append(f"- Why, {r.gain_set} gains: along the reference the preconditioner at λ = {r.lam:g} adds damping "
-                         f"from {r.added_damping_min:+.3f} to {r.added_damping_max:+.3f} /s (median "
-                         f"{r.added_damping_median:+.3f}), at most {_pct(r.added_damping_max_over_kv)} of k_v = {r.kv:g}; "
-                         f"the slow root of s² + k_v s + k_q decays at {r.slow_rate:.3f} /s, and log‖e_q‖ on "
-                         f"{s.fit_window[0]:g}–{s.fit_window[1]:g} s decays at {_rate(r.decay_rate_lam0)} (λ = 0) and "
-                         f"{_rate(r.decay_rate)} (λ = {r.lam:g}).")
+            lines.append(
+                f"- Why, {r.gain_set} gains: along the reference the preconditioner at λ = {r.lam:g} "
+                f"adds damping "
+                f"from {r.added_damping_min:+.3f} to {r.added_damping_max:+.3f} /s (median "
+                f"{r.added_damping_median:+.3f}), at most {_pct(r.added_damping_max_over_kv)} of k_v = "
+                f"{r.kv:g}; "
+                f"the slow root of s² + k_v s + k_q decays at {r.slow_rate:.3f} /s, and log‖e_q‖ on "
+                f"{s.fit_window[0]:g}–{s.fit_window[1]:g} s decays at {_rate(r.decay_rate_lam0)} (λ = 0) and "
+                f"{_rate(r.decay_rate)} (λ = {r.lam:g})."
+            )
         lines.append("")
     return "\n".join(lines)
 
 
 def _word(kind: str) -> str:
-    return {"better": "clearly better", "tie": "tied", "worse": "clearly worse", "mixed": "mixed",
-            "failed": "failed"}[kind]
+    return {
+        "better": "clearly better",
+        "tie": "tied",
+        "worse": "clearly worse",
+        "mixed": "mixed",
+        "failed": "failed",
+    }[kind]
 
 
 def _lead_word(kind: str) -> str:
-    return {"better": "clearly better for every gain set", "worse": "clearly worse for every gain set",
-            "mixed": "better for some gain sets, tied or worse for others",
-            "failed": "at least one flight fails (collides, leaves the maze or diverges)"}[kind]
+    return {
+        "better": "clearly better for every gain set",
+        "worse": "clearly worse for every gain set",
+        "mixed": "better for some gain sets, tied or worse for others",
+        "failed": "at least one flight fails (collides, leaves the maze or diverges)",
+    }[kind]
 
 
 def _gains(g) -> str:
@@ -462,8 +644,13 @@ def _rate(x: float) -> str:
     return "— (not flown there)" if not np.isfinite(x) else f"{x:.3f} /s"
 
 
-def run(cfgs: Sequence[DictConfig], work: list[dict], mapper, progress=None,
-        paper: Optional[dict[str, tuple[float, str]]] = None):
+def run(
+    cfgs: Sequence[DictConfig],
+    work: list[dict],
+    mapper,
+    progress=None,
+    paper: Optional[dict[str, tuple[float, str]]] = None,
+):
     """Fly the :func:`tasks` ``work`` with ``mapper`` and build the tables and the verdict:
     (tables by name, verdict markdown, the Results by task position)."""
     from rmp.setup.build import build_maze
@@ -476,7 +663,9 @@ def run(cfgs: Sequence[DictConfig], work: list[dict], mapper, progress=None,
         if progress:
             progress(done, sum(len(t["lams"]) for t in work))
     mazes = {cfg.experiment.name: build_maze(cfg) for cfg in cfgs}
-    all_flights = [f for i, task in enumerate(work) for f in flights(task, results[i], mazes[task["experiment"]])]
+    all_flights = [
+        f for i, task in enumerate(work) for f in flights(task, results[i], mazes[task["experiment"]])
+    ]
     sets = {task["experiment"]: task["sets"] for task in work}
     tabs = tables(all_flights, sets, next(iter(s_of.values())))
     tabs["why"] = why(cfgs, tabs["runs"], s_of)
@@ -492,17 +681,25 @@ def flown_result(work: list[dict], results: dict, experiment: str, gains, lam: f
         for j, (g, value) in enumerate(zip(task["gains"], task["lams"])):
             if value == lam and tuple(g) == tuple(gains):
                 return results[i].take(j)
-    raise UserError(f"the ablation did not fly {experiment} with gains {tuple(gains)} at lambda = {lam:g}"
-                    + ("" if lam == 0 else f" ({tensor} tensor); add it to compare.lams / compare.tensors"))
+    raise UserError(
+        f"the ablation did not fly {experiment} with gains {tuple(gains)} at lambda = {lam:g}"
+        + ("" if lam == 0 else f" ({tensor} tensor); add it to compare.lams / compare.tensors")
+    )
 
 
-FILES = {"runs": "compare_runs.csv", "paired": "compare_paired.csv", "protocol": "compare_protocol.csv",
-         "why": "compare_why.csv"}
+FILES = {
+    "runs": "compare_runs.csv",
+    "paired": "compare_paired.csv",
+    "protocol": "compare_protocol.csv",
+    "why": "compare_why.csv",
+}
 
 
 def outputs(tabs: dict[str, pd.DataFrame], text: str) -> dict[Path, object]:
     """The ablation's files: its four tables and COMPARE.md."""
     out: dict[Path, object] = {Path(name): tabs[key] for key, name in FILES.items()}
-    out[Path("COMPARE.md")] = "# Does preconditioning help? The paired ablation\n\nWritten by `rmp compare` " \
+    out[Path("COMPARE.md")] = (
+        "# Does preconditioning help? The paired ablation\n\nWritten by `rmp compare` "
         "(docs/compare.md); every number is computed from the CSVs beside this file.\n\n" + text + "\n"
+    )
     return out

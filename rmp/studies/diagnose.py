@@ -13,9 +13,22 @@ from omegaconf import DictConfig
 from rmp.errors import UserError
 from rmp.geometry import linearisation as dg
 from rmp.output.tables import Output, Stage, run_frame, walls_frame
-from rmp.setup.build import (build_controller, build_field, build_gains, build_maze, build_reference, choice, closed_loop,
-                             flag, number, reference_name, with_controller)
+from rmp.setup.build import (
+    build_controller,
+    build_field,
+    build_gains,
+    build_maze,
+    build_reference,
+    choice,
+    closed_loop,
+    flag,
+    number,
+    reference_name,
+    with_controller,
+)
 from rmp.setup.compose import join_yaml
+from rmp.world.maze import corridor_masks
+
 
 def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
     """The frozen-time diagnostic (docs/studies.md) along each experiment's reference, with the
@@ -36,12 +49,20 @@ def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
         field = build_field(cfg, "field", maze)
         e = cfg.experiment.name
         euclid_cfg = with_controller(cfg, "euclidean", cfg.gains if mode == "same" else None)
-        gains = {"euclidean": build_gains(euclid_cfg)} | {name: build_gains(cfg) for name in ("section5", "full")}
+        gains = {"euclidean": build_gains(euclid_cfg)} | {
+            name: build_gains(cfg) for name in ("section5", "full")
+        }
         ref = curve.sample(curve.grid(dt))
         X, DX, H = field.with_hessian(ref.p)
         lam = float(law.lam)
-        cols: dict[str, np.ndarray] = {"t": ref.t, "x": ref.p[:, 0], "y": ref.p[:, 1], "z": ref.p[:, 2],
-                                       "corridor": maze.corridor_index(ref.p) + 1, "speed": np.linalg.norm(ref.v, axis=-1)}
+        cols: dict[str, np.ndarray] = {
+            "t": ref.t,
+            "x": ref.p[:, 0],
+            "y": ref.p[:, 1],
+            "z": ref.p[:, 2],
+            "corridor": maze.corridor_index(ref.p) + 1,
+            "speed": np.linalg.norm(ref.v, axis=-1),
+        }
         abscissa = {}
         for name in dg.DIAGNOSED_LAWS:
             dK, dD = dg.added_stiffness_damping(name, lam * X, lam * DX, lam * H, ref.v, law.tensor)
@@ -53,16 +74,29 @@ def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
             if name != "euclidean":
                 lo, hi = dg.symmetric_range(dK)
                 dlo, dhi = dg.symmetric_range(dD)
-                cols |= {f"{name}_stiffness_t": dg.tangential(dK, ref.v), f"{name}_stiffness_min": lo,
-                         f"{name}_stiffness_max": hi, f"{name}_damping_t": dg.tangential(dD, ref.v),
-                         f"{name}_damping_min": dlo, f"{name}_damping_max": dhi}
-            cols |= {f"{name}_eig{k + 1}_{part}": getattr(w[:, k], part) for k in range(6) for part in ("real", "imag")}
+                cols |= {
+                    f"{name}_stiffness_t": dg.tangential(dK, ref.v),
+                    f"{name}_stiffness_min": lo,
+                    f"{name}_stiffness_max": hi,
+                    f"{name}_damping_t": dg.tangential(dD, ref.v),
+                    f"{name}_damping_min": dlo,
+                    f"{name}_damping_max": dhi,
+                }
+            cols |= {
+                f"{name}_eig{k + 1}_{part}": getattr(w[:, k], part)
+                for k in range(6)
+                for part in ("real", "imag")
+            }
         flown = law.form
         damping, stiffness = cols[f"{flown}_damping_t"], cols[f"{flown}_stiffness_t"]
         delta = abscissa[flown] - abscissa["euclidean"]
-        cols |= {"helps": ((damping > tol) & (stiffness > -tol)).astype(int),
-                 "hurts": ((damping < -tol) | (stiffness < -tol)).astype(int),
-                 "abscissa_change": delta, "slower": (delta > tol).astype(int), "faster": (delta < -tol).astype(int)}
+        cols |= {
+            "helps": ((damping > tol) & (stiffness > -tol)).astype(int),
+            "hurts": ((damping < -tol) | (stiffness < -tol)).astype(int),
+            "abscissa_change": delta,
+            "slower": (delta > tol).astype(int),
+            "faster": (delta < -tol).astype(int),
+        }
         if fly:
             for name, run_cfg in (("euclidean", euclid_cfg), ("preconditioned", cfg)):
                 frame = run_frame(closed_loop(run_cfg), 0)
@@ -82,20 +116,34 @@ def _diagnose_summary(experiment: str, law: str, table: pd.DataFrame, fly: bool)
     and stiffness along the motion, as the Remark's conditions), makes the slowest mode slower or
     faster, and (when flown) how that lines up with the simulations."""
     rows = []
-    groups = [("all", np.ones(len(table), bool))] + [(str(c), (table["corridor"] == c).to_numpy()) for c in sorted(table["corridor"].unique())]
-    for label, mask in groups:
+    for label, mask in corridor_masks(table["corridor"].to_numpy()):
         part = table[mask]
-        row = {"experiment": experiment, "law": law, "corridor": label, "share_of_time": mask.mean(),
-               "helps": part["helps"].mean(), "hurts": part["hurts"].mean(),
-               "slower": part["slower"].mean(), "faster": part["faster"].mean()}
+        row = {
+            "experiment": experiment,
+            "law": law,
+            "corridor": label,
+            "share_of_time": mask.mean(),
+            "helps": part["helps"].mean(),
+            "hurts": part["hurts"].mean(),
+            "slower": part["slower"].mean(),
+            "faster": part["faster"].mean(),
+        }
         if fly:
             lower = (part["pos_err_preconditioned"] < part["pos_err_euclidean"]).to_numpy()
             ratio = np.log(table["pos_err_preconditioned"].to_numpy() / table["pos_err_euclidean"].to_numpy())
             gaining = (np.gradient(ratio, table["t"].to_numpy()) < 0)[mask]
             helps, hurts = part["helps"].to_numpy() == 1, part["hurts"].to_numpy() == 1
-            share = lambda event, given: float(event[given].mean()) if given.any() else np.nan  # noqa: E731
-            row |= {"precond_lower_error": lower.mean(), "precond_gaining": gaining.mean(),
-                    "gaining_where_helps": share(gaining, helps), "gaining_where_hurts": share(gaining, hurts),
-                    "lower_where_helps": share(lower, helps), "lower_where_hurts": share(lower, hurts)}
+
+            def share(event, given):
+                return float(event[given].mean()) if given.any() else np.nan
+
+            row |= {
+                "precond_lower_error": lower.mean(),
+                "precond_gaining": gaining.mean(),
+                "gaining_where_helps": share(gaining, helps),
+                "gaining_where_hurts": share(gaining, hurts),
+                "lower_where_helps": share(lower, helps),
+                "lower_where_hurts": share(lower, hurts),
+            }
         rows.append(row)
     return pd.DataFrame(rows)

@@ -55,7 +55,11 @@ def erratum_table(
             p, x, y = (rng.normal(size=(points, n)) for _ in range(3))
             reference = christoffel_difference(field.metric, p, x, y)
             scale = np.linalg.norm(reference, axis=-1)
-            row = {"lam": lam, "seed": seed, "mean_norm_mu": float(np.mean(np.linalg.norm(field(p), axis=-1)))}
+            row = {
+                "lam": lam,
+                "seed": seed,
+                "mean_norm_mu": float(np.mean(np.linalg.norm(field(p), axis=-1))),
+            }
             for form in FORMS:
                 T = difference_tensor(field(p), field.jacobian(p), x, y, form=form)
                 rel = np.linalg.norm(T - reference, axis=-1) / scale

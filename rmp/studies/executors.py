@@ -13,11 +13,11 @@ from concurrent.futures import Executor
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Optional
 
-from rmp.errors import UserError
+from rmp.errors import UserError, one_line
 
 EXECUTORS = ("local", "dask")
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-Mapper = Callable[..., Iterator[tuple[int, Any]]]   # (tasks, worker) -> (position, result)
+Mapper = Callable[..., Iterator[tuple[int, Any]]]  # (tasks, worker) -> (position, result)
 
 
 def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> Mapper:
@@ -35,7 +35,9 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
     try:
         client = Client(address, timeout=10)
     except (OSError, TimeoutError, ValueError) as exc:
-        raise UserError(f"--address {address}: cannot reach a Dask scheduler ({' '.join(str(exc).split())[:200]})") from None
+        raise UserError(
+            f"--address {address}: cannot reach a Dask scheduler ({one_line(exc)[:200]})"
+        ) from None
     return lambda tasks, worker: _dask_map(tasks, client, worker)
 
 
@@ -66,7 +68,9 @@ def pool_mapper(pool: Optional[Executor]) -> Mapper:
     return lambda tasks, worker: _pool_map(tasks, pool, worker)
 
 
-def _pool_map(tasks: list[dict], pool: Optional[Executor], worker: Callable) -> Iterator[tuple[int, list[dict]]]:
+def _pool_map(
+    tasks: list[dict], pool: Optional[Executor], worker: Callable
+) -> Iterator[tuple[int, list[dict]]]:
     if pool is None:
         for i, task in enumerate(tasks):
             yield i, worker(task)

@@ -16,9 +16,10 @@ from omegaconf import DictConfig, OmegaConf
 from rmp.errors import UserError
 from rmp.setup.compose import join_yaml
 from rmp.studies.executors import Mapper
-from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, SweepPlan, best, plan, run as run_sweep
+from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, SweepPlan, best, plan
+from rmp.studies.sweep import run as run_sweep
 
-Progress = Optional[Callable[[int, int], None]]   # (runs done, runs in all)
+Progress = Optional[Callable[[int, int], None]]  # (runs done, runs in all)
 
 
 def _with_grid(cfg: DictConfig, axes: dict[str, str], keep_gain_grid: bool) -> DictConfig:
@@ -26,7 +27,9 @@ def _with_grid(cfg: DictConfig, axes: dict[str, str], keep_gain_grid: bool) -> D
     container = OmegaConf.to_container(cfg, resolve=True)
     grid = dict(container["sweep"].get("grid") or {}) if keep_gain_grid else {}
     container["sweep"]["grid"] = {**axes, **grid}
-    container["sweep"]["chunk_size"] = cfg.study.lam.chunk_size if not keep_gain_grid else cfg.sweep.chunk_size
+    container["sweep"]["chunk_size"] = (
+        cfg.study.lam.chunk_size if not keep_gain_grid else cfg.sweep.chunk_size
+    )
     merged = OmegaConf.create(container)
     OmegaConf.set_readonly(merged, True)
     return merged
@@ -38,23 +41,40 @@ def lambda_plans(cfgs: Sequence[DictConfig]) -> list[tuple[str, str, SweepPlan]]
     plans = []
     for cfg in cfgs:
         if cfg.controller.name == "euclidean":
-            raise UserError("the lambda study needs controller=preconditioned or controller=hybrid; got euclidean")
+            raise UserError(
+                "the lambda study needs controller=preconditioned or controller=hybrid; got euclidean"
+            )
         e = cfg.experiment.name
-        plans.append((e, "curve", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.curve}, keep_gain_grid=False))))
+        plans.append(
+            (e, "curve", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.curve}, keep_gain_grid=False)))
+        )
         if cfg.study.lam.joint not in (None, ""):
-            plans.append((e, "joint", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.joint}, keep_gain_grid=True))))
+            plans.append(
+                (e, "joint", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.joint}, keep_gain_grid=True)))
+            )
     return plans
 
 
-def lambda_study(cfgs: Sequence[DictConfig], plans: list[tuple[str, str, SweepPlan]], out: Path, mapper: Mapper,
-                 progress: Progress = None) -> dict[Path, object]:
-    """Run the :func:`lambda_plans` of ``cfgs`` (checkpoints under ``out``/sweeps); return the tables to write."""
+def lambda_study(
+    cfgs: Sequence[DictConfig],
+    plans: list[tuple[str, str, SweepPlan]],
+    out: Path,
+    mapper: Mapper,
+    progress: Progress = None,
+) -> dict[Path, object]:
+    """Run the :func:`lambda_plans` of ``cfgs`` (checkpoints under ``out``/sweeps); return the tables to
+    write."""
     parts: dict[str, list[pd.DataFrame]] = {"curve": [], "joint": []}
     best_rows = []
     total, before = sum(len(p.grid) for *_, p in plans), 0
     for e, kind, sweep in plans:
-        table = run_sweep(sweep, out / "sweeps" / f"lambda_{kind}_{e}", mapper, stale="restart",
-                          progress=None if progress is None else (lambda d, n, b=before: progress(b + d, total)))
+        table = run_sweep(
+            sweep,
+            out / "sweeps" / f"lambda_{kind}_{e}",
+            mapper,
+            stale="restart",
+            progress=None if progress is None else (lambda d, n, b=before: progress(b + d, total)),
+        )
         before += len(sweep.grid)
         cfg = sweep.cfg
         gains = {} if kind == "joint" else {a: float(OmegaConf.select(cfg, a)) for a in GAIN_AXES}
@@ -63,10 +83,14 @@ def lambda_study(cfgs: Sequence[DictConfig], plans: list[tuple[str, str, SweepPl
             for lam, rows in table.groupby(LAMBDA_AXIS, sort=True):
                 top = best(rows)
                 pick = top.iloc[0] if len(top) else None
-                best_rows.append({"experiment": e, "lam": lam, "successes": int(rows["success"].sum()), "runs": len(rows)}
-                                 | {a.split(".")[1]: (np.nan if pick is None else pick[a]) for a in GAIN_AXES}
-                                 | {k: (np.nan if pick is None else pick[k])
-                                    for k in ("objective", "effort_l2", "pos_rms", "pos_final")})
+                best_rows.append(
+                    {"experiment": e, "lam": lam, "successes": int(rows["success"].sum()), "runs": len(rows)}
+                    | {a.split(".")[1]: (np.nan if pick is None else pick[a]) for a in GAIN_AXES}
+                    | {
+                        k: (np.nan if pick is None else pick[k])
+                        for k in ("objective", "effort_l2", "pos_rms", "pos_final")
+                    }
+                )
     outputs: dict[Path, object] = {}
     for kind, name in (("curve", "lambda_study.csv"), ("joint", "lambda_joint.csv")):
         if parts[kind]:

@@ -3,7 +3,8 @@
 erratum evidence -> the four sweeps (2 experiments x 2 laws) -> the paired ablation
 (rmp compare, with the paper's and the selected gains; its flights are also the runs of the
 paper's CSVs) -> references and the paper's CSVs -> figures, heatmaps, animation ->
-REPORT.md (opening with the ablation's verdict) and manifest.json. Sweeps checkpoint in DIR/sweeps, so a second run is quick.
+REPORT.md (opening with the ablation's verdict) and manifest.json. Sweeps checkpoint in
+DIR/sweeps, so a second run is quick.
 """
 
 from __future__ import annotations
@@ -22,18 +23,17 @@ from typing import Callable, Iterator, Optional
 from omegaconf import DictConfig, OmegaConf
 
 from rmp import __version__
-from rmp.studies import compare
-from rmp.setup.compose import compose, gains_overrides
-from rmp.control.laws import CONTROLLERS
-from rmp.studies.erratum import erratum_table
-from rmp.setup.compose import EXPERIMENTS
-from rmp.setup.build import closed_loop_from_container
-from rmp.output.tables import reference_stage, simulate_stage, write_outputs
-from rmp.studies.sweep import sweep_outputs
+from rmp.control.laws import CONTROLLERS, GAIN_KEYS
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
-from rmp.studies.sweep import plan, run as run_sweep
+from rmp.output.tables import reference_stage, simulate_stage, write_outputs
+from rmp.setup.build import closed_loop_from_container
+from rmp.setup.compose import EXPERIMENTS, compose, gains_overrides
+from rmp.studies import compare
+from rmp.studies.erratum import erratum_table
 from rmp.studies.executors import pool_mapper, process_pool
+from rmp.studies.sweep import plan, sweep_outputs
+from rmp.studies.sweep import run as run_sweep
 
 PACKAGES = ("rmp", "numpy", "scipy", "pandas", "matplotlib", "hydra-core", "omegaconf", "typer", "pillow")
 
@@ -59,8 +59,13 @@ def _stage(timings: Timings, name: str, say: Callable[[str], None]) -> Iterator[
     timings.stages[name] = time.perf_counter() - start
 
 
-def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None,
-        tick: Optional[Callable[[int, int], None]] = None, hybrid: bool = False) -> Timings:
+def run(
+    out: Path,
+    workers: int = 2,
+    say: Callable[[str], None] = lambda s: None,
+    tick: Optional[Callable[[int, int], None]] = None,
+    hybrid: bool = False,
+) -> Timings:
     """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs;
     ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown."""
     out = Path(out)
@@ -78,39 +83,67 @@ def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None
         for (e, c), sweep in plans.items():
             with _stage(timings, f"sweep {e} {c} ({len(sweep.grid)} runs)", say):
                 folder = out / "sweeps" / f"{e}_{c}"
-                table = run_sweep(sweep, folder, mapper, stale="restart",
-                                  progress=None if tick is None else (lambda d, n, o=done: tick(o + d, total)))
+                table = run_sweep(
+                    sweep,
+                    folder,
+                    mapper,
+                    stale="restart",
+                    progress=None if tick is None else (lambda d, n, o=done: tick(o + d, total)),
+                )
                 outputs, _ = sweep_outputs(sweep, table)
                 write_outputs(folder, outputs)
                 tables[(e, c)] = table
                 done += len(sweep.grid)
         with _stage(timings, "paired ablation and the paper's runs", say):
-            finals = {e: [_with_best(base[e][c], out / "sweeps" / f"{e}_{c}" / f"best_{e}_{c}.yaml")
-                          for c in laws] for e in EXPERIMENTS}
+            finals = {
+                e: [_with_best(base[e][c], out / "sweeps" / f"{e}_{c}" / f"best_{e}_{c}.yaml") for c in laws]
+                for e in EXPERIMENTS
+            }
             # one batch per experiment and tensor: all four gain sets at every lambda; the
             # Euclidean runs are its lambda = 0 flights, the preconditioned ones its lambda = 1
             pre_cfgs = [base[e]["preconditioned"] for e in EXPERIMENTS]
-            selected = {e: {f"selected_{c}": _gain_row(cfg) for c, cfg in zip(laws, finals[e]) if c in CONTROLLERS}
-                        for e in EXPERIMENTS}
+            selected = {
+                e: {f"selected_{c}": _gain_row(cfg) for c, cfg in zip(laws, finals[e]) if c in CONTROLLERS}
+                for e in EXPERIMENTS
+            }
             work = compare.tasks(pre_cfgs, selected)
             tabs, verdict, flown = compare.run(pre_cfgs, work, mapper, paper=PAPER_SHARES)
             write_outputs(out, compare.outputs(tabs, verdict))
             hybrid_runs = {}
             if hybrid:
-                jobs = [(OmegaConf.to_container(finals[e][-1]), [_gain_row(finals[e][-1]), _gain_row(base[e]["hybrid"])])
-                        for e in EXPERIMENTS]
-                done = list(pool.map(closed_loop_from_container, *zip(*jobs)) if pool else
-                            (closed_loop_from_container(*job) for job in jobs))
+                jobs = [
+                    (
+                        OmegaConf.to_container(finals[e][-1]),
+                        [_gain_row(finals[e][-1]), _gain_row(base[e]["hybrid"])],
+                    )
+                    for e in EXPERIMENTS
+                ]
+                done = list(
+                    pool.map(closed_loop_from_container, *zip(*jobs))
+                    if pool
+                    else (closed_loop_from_container(*job) for job in jobs)
+                )
                 hybrid_runs = dict(zip(EXPERIMENTS, done))
             references = reference_stage(base[EXPERIMENTS[0]][CONTROLLERS[0]])
             summaries = {}
             for e in EXPERIMENTS:
-                for folder, cfgs, which in ((out, finals[e], 0), (out / "paper_gains", [base[e][c] for c in laws], 1)):
-                    results = [hybrid_runs[e].take(which) if cfg.controller.name == "hybrid" else
-                               compare.flown_result(work, flown, e, _gain_row(cfg),
-                                                    0.0 if cfg.controller.name == "euclidean" else float(cfg.controller.lam),
-                                                    cfg.controller.get("tensor"))
-                               for cfg in cfgs]
+                for folder, cfgs, which in (
+                    (out, finals[e], 0),
+                    (out / "paper_gains", [base[e][c] for c in laws], 1),
+                ):
+                    results = [
+                        hybrid_runs[e].take(which)
+                        if cfg.controller.name == "hybrid"
+                        else compare.flown_result(
+                            work,
+                            flown,
+                            e,
+                            _gain_row(cfg),
+                            0.0 if cfg.controller.name == "euclidean" else float(cfg.controller.lam),
+                            cfg.controller.get("tensor"),
+                        )
+                        for cfg in cfgs
+                    ]
                     stage = simulate_stage(cfgs, results, references)
                     outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
                     outputs[Path(f"summary_{e}.json")] = stage.outputs[Path("summary.json")]
@@ -132,14 +165,16 @@ def run(out: Path, workers: int = 2, say: Callable[[str], None] = lambda s: None
 
 
 def _gain_row(cfg: DictConfig) -> list[float]:
-    return [float(cfg.gains[k]) for k in ("kR", "kq", "kv", "kOmega")]
+    return [float(cfg.gains[k]) for k in GAIN_KEYS]
 
 
 def _with_best(cfg: DictConfig, best: Path) -> DictConfig:
     """``cfg`` with the sweep's selected gains, or the paper's when no point succeeded."""
     if not best.exists():
         return cfg
-    return compose([f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"] + gains_overrides(best))
+    return compose(
+        [f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"] + gains_overrides(best)
+    )
 
 
 def _sha256(path: Path) -> str:
@@ -148,8 +183,13 @@ def _sha256(path: Path) -> str:
 
 def _git_commit() -> Optional[str]:
     try:
-        proc = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False,
-                              cwd=Path(__file__).resolve().parent)
+        proc = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=False,
+            cwd=Path(__file__).resolve().parent,
+        )
     except OSError:
         return None
     return proc.stdout.strip() or None
@@ -167,9 +207,16 @@ def manifest(out: Path, base, finals) -> dict:
     return {
         "rmp_version": __version__,
         "git_commit": _git_commit(),
-        "platform": {"python": platform.python_version(), "system": platform.platform(), "machine": platform.machine()},
+        "platform": {
+            "python": platform.python_version(),
+            "system": platform.platform(),
+            "machine": platform.machine(),
+        },
         "packages": versions,
-        "configs": {f"{cfg.experiment.name}_{cfg.controller.name}": OmegaConf.to_container(cfg)
-                    for e in EXPERIMENTS for cfg in finals[e]},
+        "configs": {
+            f"{cfg.experiment.name}_{cfg.controller.name}": OmegaConf.to_container(cfg)
+            for e in EXPERIMENTS
+            for cfg in finals[e]
+        },
         "csv_sha256": {str(p.relative_to(out)): _sha256(p) for p in csvs},
     }

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
 from rmp.setup.build import with_controller
 from rmp.setup.compose import join_yaml
@@ -17,8 +18,17 @@ from rmp.studies.executors import Mapper
 from rmp.studies.lambda_study import Progress
 from rmp.studies.sweep import success_test, validate
 
-ROBUSTNESS_COLUMNS = ("pos_rms", "pos_max", "pos_final", "pos_max_settled", "att_max_settled", "vel_rms",
-                      "u2_l2", "u2_peak", "min_clearance")
+ROBUSTNESS_COLUMNS = (
+    "pos_rms",
+    "pos_max",
+    "pos_final",
+    "pos_max_settled",
+    "att_max_settled",
+    "vel_rms",
+    "u2_l2",
+    "u2_peak",
+    "min_clearance",
+)
 
 
 def robustness_settings(cfg: DictConfig) -> dict:
@@ -27,7 +37,10 @@ def robustness_settings(cfg: DictConfig) -> dict:
     from rmp.setup.build import number
 
     node, path = cfg.study.robustness, "study.robustness"
-    whole = lambda key: _whole(number(node, key, path, low=0), f"{path}.{key}")  # noqa: E731
+
+    def whole(key):
+        return _whole(number(node, key, path, low=0), f"{path}.{key}")
+
     noise = node.get("noise")
     if not isinstance(noise, DictConfig):
         raise UserError(f"{path}.noise must map position, velocity, rates, attitude to numbers")
@@ -36,13 +49,18 @@ def robustness_settings(cfg: DictConfig) -> dict:
     if not controllers or bad:
         raise UserError(f"{path}.controllers must list some of {', '.join(LAW_NAMES)}; got {controllers!r}")
     return {
-        "samples": whole("samples"), "seed": _whole(number(node, "seed", path, low=0, strict=False), f"{path}.seed"),
-        "chunk_size": whole("chunk_size"), "controllers": controllers,
+        "samples": whole("samples"),
+        "seed": _whole(number(node, "seed", path, low=0, strict=False), f"{path}.seed"),
+        "chunk_size": whole("chunk_size"),
+        "controllers": controllers,
         "offset_radius": number(node, "offset_radius", path, low=0, strict=False),
         "mass": number(node, "mass", path, low=0, strict=False, high=0.9),
         "inertia": number(node, "inertia", path, low=0, strict=False, high=0.9),
         "force": number(node, "force", path, low=0, strict=False),
-        "noise": [number(noise, k, f"{path}.noise", low=0, strict=False) for k in ("position", "velocity", "rates", "attitude")],
+        "noise": [
+            number(noise, k, f"{path}.noise", low=0, strict=False)
+            for k in ("position", "velocity", "rates", "attitude")
+        ],
     }
 
 
@@ -62,9 +80,14 @@ def draw(settings: dict, sample: int) -> dict:
     inertia = 1.0 + settings["inertia"] * rng.uniform(-1, 1, 3)
     direction = rng.standard_normal(3)
     force = direction / np.linalg.norm(direction) * settings["force"] * rng.uniform()
-    return {"sample": sample, **{f"offset_{c}": v for c, v in zip("xyz", offset)}, "mass_ratio": mass,
-            **{f"inertia_scale_{c}": v for c, v in zip("xyz", inertia)},
-            **{f"force_{c}": v for c, v in zip("xyz", force)}, "noise_seed": int(rng.integers(2**62))}
+    return {
+        "sample": sample,
+        **{f"offset_{c}": v for c, v in zip("xyz", offset)},
+        "mass_ratio": mass,
+        **{f"inertia_scale_{c}": v for c, v in zip("xyz", inertia)},
+        **{f"force_{c}": v for c, v in zip("xyz", force)},
+        "noise_seed": int(rng.integers(2**62)),
+    }
 
 
 def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
@@ -81,16 +104,26 @@ def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
             law_cfg = with_controller(cfg, c)
             maze, curve = validate(law_cfg, reference=k == 0)
             if k == 0:
-                start = curve.position(np.zeros(1))[0] + array(cfg.experiment.initial, "offset", "experiment.initial", (3,))
-                starts = start + np.array([[draw(settings, j)[f"offset_{x}"] for x in "xyz"] for j in range(settings["samples"])])
+                start = curve.position(np.zeros(1))[0] + array(
+                    cfg.experiment.initial, "offset", "experiment.initial", (3,)
+                )
+                starts = start + np.array(
+                    [[draw(settings, j)[f"offset_{x}"] for x in "xyz"] for j in range(settings["samples"])]
+                )
                 outside = ~maze.inside(starts) | (maze.clearance(starts) <= 0)
                 if outside.any():
-                    raise UserError(f"study.robustness.offset_radius = {settings['offset_radius']:g} puts the start of sample "
-                                    f"{int(np.argmax(outside))} ({starts[np.argmax(outside)].round(3).tolist()}) outside the maze")
+                    raise UserError(
+                        f"study.robustness.offset_radius = {settings['offset_radius']:g} puts the start "
+                        f"of sample "
+                        f"{int(np.argmax(outside))} ({starts[np.argmax(outside)].round(3).tolist()}) "
+                        f"outside the maze"
+                    )
             container = OmegaConf.to_container(law_cfg, resolve=True)
             for first in range(0, settings["samples"], settings["chunk_size"]):
                 samples = list(range(first, min(first + settings["chunk_size"], settings["samples"])))
-                tasks.append({"config": container, "samples": samples, "settings": settings, "success": success})
+                tasks.append(
+                    {"config": container, "samples": samples, "settings": settings, "success": success}
+                )
     return tasks
 
 
@@ -98,30 +131,39 @@ def run_robustness_chunk(task: dict) -> list[dict]:
     """Worker entry point: fly one chunk of Monte-Carlo samples as one batch."""
     from rmp.setup.build import closed_loop_batch
     from rmp.sim.engine import Noise, Perturbation
-    from rmp.studies.sweep import SuccessTest, judge
+    from rmp.studies.sweep import SuccessTest, score_batch
 
     cfg = OmegaConf.create(task["config"])
     settings = task["settings"]
     draws = [draw(settings, s) for s in task["samples"]]
-    column = lambda *names: np.array([[d[n] for n in names] for d in draws])  # noqa: E731
-    xyz = lambda prefix: column(*(f"{prefix}_{c}" for c in "xyz"))  # noqa: E731
-    perturbation = Perturbation(xyz("offset"), xyz("inertia_scale"), column("mass_ratio")[:, 0], xyz("force"),
-                                Noise(tuple(settings["noise"]), column("noise_seed")[:, 0]))
-    gains = np.tile([[float(cfg.gains[k]) for k in ("kR", "kq", "kv", "kOmega")]], (len(draws), 1))
+
+    def column(*names):
+        return np.array([[d[n] for n in names] for d in draws])
+
+    def xyz(prefix):
+        return column(*(f"{prefix}_{c}" for c in "xyz"))
+
+    perturbation = Perturbation(
+        xyz("offset"),
+        xyz("inertia_scale"),
+        column("mass_ratio")[:, 0],
+        xyz("force"),
+        Noise(tuple(settings["noise"]), column("noise_seed")[:, 0]),
+    )
+    gains = np.tile([[float(cfg.gains[k]) for k in GAIN_KEYS]], (len(draws), 1))
     test = SuccessTest(**task["success"])
     result = closed_loop_batch(cfg, gains, settle_time=test.settle_time, perturbation=perturbation)
-    rows = []
-    for j, d in enumerate(draws):
-        m = {k: float(v[j]) for k, v in result.metrics.items()}
-        ok, reason = judge(result.status[j], result.message[j], m, test)
-        rows.append({"experiment": cfg.experiment.name, "controller": cfg.controller.name, **d,
-                     "status": result.status[j], "success": ok, "reason": reason,
-                     "stop_time": float(result.t[result.stop[j]]), **{k: m[k] for k in ROBUSTNESS_COLUMNS}})
-    return rows
+    head = {"experiment": cfg.experiment.name, "controller": cfg.controller.name}
+    columns = ("status", "success", "reason", "stop_time") + ROBUSTNESS_COLUMNS
+    return [
+        head | d | {k: s[k] for k in columns}
+        for d, s in zip(draws, score_batch(result, test, "thrust_and_torque"))
+    ]
 
 
-def robustness_study(cfgs: Sequence[DictConfig], tasks: list[dict], mapper: Mapper,
-                     progress: Progress = None) -> dict[Path, object]:
+def robustness_study(
+    cfgs: Sequence[DictConfig], tasks: list[dict], mapper: Mapper, progress: Progress = None
+) -> dict[Path, object]:
     """Run the :func:`robustness_tasks` of ``cfgs`` (the Monte-Carlo of docs/studies.md): every
     sample under every law and experiment; returns the per-run table, the summary and the
     resolved config."""
@@ -132,8 +174,11 @@ def robustness_study(cfgs: Sequence[DictConfig], tasks: list[dict], mapper: Mapp
         if progress:
             progress(done, total)
     table = pd.DataFrame([row for i in sorted(chunks) for row in chunks[i]])
-    return {Path("robustness.csv"): table, Path("robustness_summary.csv"): robustness_summary(table),
-            Path("config.yaml"): join_yaml(cfgs)}
+    return {
+        Path("robustness.csv"): table,
+        Path("robustness_summary.csv"): robustness_summary(table),
+        Path("config.yaml"): join_yaml(cfgs),
+    }
 
 
 def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:
@@ -142,16 +187,28 @@ def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for (e, c), part in table.groupby(["experiment", "controller"], sort=False):
         ok = part[part["status"] == "ok"]
-        row = {"experiment": e, "controller": c, "samples": len(part), "success_rate": part["success"].mean(),
-               "diverged": int((part["status"] == "diverged").sum()), "collided": int((part["status"] == "collided").sum()),
-               "left_maze": int((part["status"] == "left_maze").sum())}
+        row = {
+            "experiment": e,
+            "controller": c,
+            "samples": len(part),
+            "success_rate": part["success"].mean(),
+            "diverged": int((part["status"] == "diverged").sum()),
+            "collided": int((part["status"] == "collided").sum()),
+            "left_maze": int((part["status"] == "left_maze").sum()),
+        }
         for column in ("pos_rms", "pos_final", "u2_l2"):
             values = ok[column]
-            row |= {f"{column}_median": values.median(), f"{column}_p90": values.quantile(0.9)} if len(values) else {}
+            row |= (
+                {f"{column}_median": values.median(), f"{column}_p90": values.quantile(0.9)}
+                if len(values)
+                else {}
+            )
         base = table[(table["experiment"] == e) & (table["controller"] == "euclidean")].set_index("sample")
         if c != "euclidean" and len(base):
             mine = part.set_index("sample")
             both = mine.index.intersection(base.index)
-            row["lower_pos_rms_than_euclidean"] = float((mine.loc[both, "pos_rms"] < base.loc[both, "pos_rms"]).mean())
+            row["lower_pos_rms_than_euclidean"] = float(
+                (mine.loc[both, "pos_rms"] < base.loc[both, "pos_rms"]).mean()
+            )
         rows.append(row)
     return pd.DataFrame(rows)

@@ -21,20 +21,40 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from rmp.errors import UserError
+from rmp.control.laws import GAIN_KEYS
+from rmp.errors import UserError, one_line
 from rmp.output.files import write_csv, write_text
 from rmp.output.tables import Output
-from rmp.setup.build import (build_controller, build_gains, build_maze, build_reference, build_sim, choice,
-                             closed_loop_batch, number, reference_name)
+from rmp.setup.build import (
+    build_controller,
+    build_gains,
+    build_maze,
+    build_reference,
+    build_sim,
+    choice,
+    closed_loop_batch,
+    number,
+    reference_name,
+)
 from rmp.setup.compose import to_yaml
 from rmp.studies.executors import Mapper, connect
 
-GAIN_AXES = ("gains.kR", "gains.kq", "gains.kv", "gains.kOmega")
-LAMBDA_AXIS = "controller.lam"   # batched like the gains: one simulation for many lambdas
+GAIN_AXES = tuple(f"gains.{k}" for k in GAIN_KEYS)
+LAMBDA_AXIS = "controller.lam"  # batched like the gains: one simulation for many lambdas
 EFFORTS = ("thrust_and_torque", "torque")
 REFERENCE_SECTIONS = ("field", "alt_field", "reference", "maze", "experiment")
-METRIC_COLUMNS = ("objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_max", "pos_final",
-                  "pos_max_settled", "att_max_settled", "min_clearance", "stop_time")
+METRIC_COLUMNS = (
+    "objective",
+    "effort_l2",
+    "effort_peak_quarter",
+    "pos_rms",
+    "pos_max",
+    "pos_final",
+    "pos_max_settled",
+    "att_max_settled",
+    "min_clearance",
+    "stop_time",
+)
 
 
 @dataclass(frozen=True)
@@ -82,7 +102,7 @@ def parse_axis(key: str, spec: Any) -> list[float]:
             override = OverridesParser.create().parse_override(f"{key}={spec}")
             values = list(override.sweep_iterator()) if override.is_sweep_override() else [override.value()]
         except HydraException as exc:
-            raise UserError(f"sweep.grid.{key}: {' '.join(str(exc).split())}") from None
+            raise UserError(f"sweep.grid.{key}: {one_line(exc)}") from None
     if not values:
         raise UserError(f"sweep.grid.{key} is empty")
     bad = [v for v in values if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)]
@@ -108,19 +128,23 @@ def expand_grid(cfg: DictConfig) -> Grid:
 class SuccessTest:
     """What "successfully solve the tracking problem" means (docs/sweep.md)."""
 
-    final_tol: float        # final position error [m]
-    settle_time: float      # from this time on ...
-    settle_tol: float       # ... the position error stays below this [m]
-    settle_att_tol: float   # ... and the attitude error ||e_R|| below this
-    body_radius: float      # never closer than this to a wall [m]
+    final_tol: float  # final position error [m]
+    settle_time: float  # from this time on ...
+    settle_tol: float  # ... the position error stays below this [m]
+    settle_att_tol: float  # ... and the attitude error ||e_R|| below this
+    body_radius: float  # never closer than this to a wall [m]
 
 
 def success_test(cfg: DictConfig) -> SuccessTest:
 
     node, path = cfg.sweep.success, "sweep.success"
-    return SuccessTest(number(node, "final_tol", path, low=0), number(node, "settle_time", path, low=0, strict=False),
-                       number(node, "settle_tol", path, low=0), number(node, "settle_att_tol", path, low=0),
-                       number(node, "body_radius", path, low=0, strict=False))
+    return SuccessTest(
+        number(node, "final_tol", path, low=0),
+        number(node, "settle_time", path, low=0, strict=False),
+        number(node, "settle_tol", path, low=0),
+        number(node, "settle_att_tol", path, low=0),
+        number(node, "body_radius", path, low=0, strict=False),
+    )
 
 
 def judge(status: str, message: str, metrics: dict[str, float], test: SuccessTest) -> tuple[bool, str]:
@@ -128,12 +152,21 @@ def judge(status: str, message: str, metrics: dict[str, float], test: SuccessTes
     if status != "ok":
         return False, message
     if metrics["min_clearance"] < test.body_radius:
-        return False, f"came within {metrics['min_clearance']:.3g} m of a wall (body radius {test.body_radius:g})"
+        return (
+            False,
+            f"came within {metrics['min_clearance']:.3g} m of a wall (body radius {test.body_radius:g})",
+        )
     if metrics["pos_max_settled"] > test.settle_tol:
-        return False, f"position error {metrics['pos_max_settled']:.3g} m > {test.settle_tol:g} after t = {test.settle_time:g} s"
+        return (
+            False,
+            f"position error {metrics['pos_max_settled']:.3g} m > {test.settle_tol:g} after t = "
+            f"{test.settle_time:g} s",
+        )
     if metrics["att_max_settled"] > test.settle_att_tol:
-        return False, (f"attitude error {metrics['att_max_settled']:.3g} > {test.settle_att_tol:g} "
-                       f"after t = {test.settle_time:g} s")
+        return False, (
+            f"attitude error {metrics['att_max_settled']:.3g} > {test.settle_att_tol:g} "
+            f"after t = {test.settle_time:g} s"
+        )
     if metrics["pos_final"] > test.final_tol:
         return False, f"final position error {metrics['pos_final']:.3g} m > {test.final_tol:g}"
     return True, "ok"
@@ -160,27 +193,53 @@ def run_chunk(task: dict) -> list[dict]:
         run_cfg = OmegaConf.create(task["config"])
         for key, value in zip(other, setting):
             OmegaConf.update(run_cfg, key, value, merge=False)
-        gains = np.array([[values.get(a, OmegaConf.select(run_cfg, a)) for a in GAIN_AXES] for _, values in members])
+        gains = np.array(
+            [[values.get(a, OmegaConf.select(run_cfg, a)) for a in GAIN_AXES] for _, values in members]
+        )
         lam = np.array([values[LAMBDA_AXIS] for _, values in members]) if LAMBDA_AXIS in axes else None
         try:
             result = closed_loop_batch(run_cfg, gains, settle_time=test.settle_time, lam=lam)
         except UserError as exc:  # this grid point's config cannot run: no metrics, infinitely bad
             bad = dict.fromkeys(METRIC_COLUMNS, np.inf) | {"min_clearance": -np.inf, "stop_time": 0.0}
             for index, values in members:
-                rows[index] = {"index": index, **values, "success": False, "reason": str(exc),
-                               "status": "invalid", **bad}
+                rows[index] = {
+                    "index": index,
+                    **values,
+                    "success": False,
+                    "reason": str(exc),
+                    "status": "invalid",
+                    **bad,
+                }
             continue
-        for j, (index, values) in enumerate(members):
-            m = {k: float(v[j]) for k, v in result.metrics.items()}
-            ok, reason = judge(result.status[j], result.message[j], m, test)
-            l2, peak = objective_parts(m, task["effort"])
-            rows[index] = {"index": index, **values, "success": ok, "reason": reason, "status": result.status[j],
-                           "objective": l2 + peak, "effort_l2": l2, "effort_peak_quarter": peak,
-                           "pos_rms": m["pos_rms"], "pos_max": m["pos_max"], "pos_final": m["pos_final"],
-                           "pos_max_settled": m["pos_max_settled"], "att_max_settled": m["att_max_settled"],
-                           "min_clearance": m["min_clearance"],
-                           "stop_time": float(result.t[result.stop[j]])}
+        for (index, values), scored in zip(members, score_batch(result, test, task["effort"])):
+            rows[index] = {"index": index, **values} | {k: scored[k] for k in SCORE_COLUMNS}
     return [rows[i] for i in sorted(rows)]
+
+
+SCORE_COLUMNS = ("success", "reason", "status") + METRIC_COLUMNS
+
+
+def score_batch(result, test: SuccessTest, effort: str) -> list[dict]:
+    """Per run of ``result``: success and reason by ``test``, status, stop time, the objective
+    and its parts, and every metric."""
+    rows = []
+    for j in range(len(result.status)):
+        m = {k: float(v[j]) for k, v in result.metrics.items()}
+        ok, reason = judge(result.status[j], result.message[j], m, test)
+        l2, peak = objective_parts(m, effort)
+        rows.append(
+            {
+                "success": ok,
+                "reason": reason,
+                "status": result.status[j],
+                "objective": l2 + peak,
+                "effort_l2": l2,
+                "effort_peak_quarter": peak,
+                "stop_time": float(result.t[result.stop[j]]),
+            }
+            | m
+        )
+    return rows
 
 
 def source_hash() -> str:
@@ -214,9 +273,16 @@ class SweepPlan:
         out = []
         for start in range(0, len(self.grid), self.chunk_size):
             idx = list(range(start, min(start + self.chunk_size, len(self.grid))))
-            out.append({"config": container, "axes": list(self.grid.axes), "indices": idx,
-                        "points": [list(self.grid.points[i]) for i in idx],
-                        "success": self.success.__dict__, "effort": self.effort})
+            out.append(
+                {
+                    "config": container,
+                    "axes": list(self.grid.axes),
+                    "indices": idx,
+                    "points": [list(self.grid.points[i]) for i in idx],
+                    "success": self.success.__dict__,
+                    "effort": self.effort,
+                }
+            )
         return out
 
 
@@ -248,8 +314,13 @@ def validate(cfg: DictConfig, reference: bool):
     return maze, curve
 
 
-def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,
-        progress: Optional[Callable[[int, int], None]] = None, stale: str = "refuse") -> pd.DataFrame:
+def run(
+    sweep: SweepPlan,
+    out: Path,
+    mapper: Optional[Mapper] = None,
+    progress: Optional[Callable[[int, int], None]] = None,
+    stale: str = "refuse",
+) -> pd.DataFrame:
     """Run the chunks not yet checkpointed in ``out`` with ``mapper`` (default: 2 local
     workers); return the full table in grid order. Checkpoints of another config or rmp
     version are refused (``stale="refuse"``) or discarded (``"restart"``)."""
@@ -260,7 +331,9 @@ def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,
     key = fingerprint(sweep.cfg) + f":{sweep.chunk_size}"
     if stamp.exists() and stamp.read_text().strip() != key:
         if stale != "restart":
-            raise UserError(f"{out} holds a sweep of another config or rmp version; use another --out or remove {out}")
+            raise UserError(
+                f"{out} holds a sweep of another config or rmp version; use another --out or remove {out}"
+            )
         for old in state.glob("chunk_*.csv"):
             old.unlink()
     tasks = sweep.tasks()
@@ -277,7 +350,9 @@ def run(sweep: SweepPlan, out: Path, mapper: Optional[Mapper] = None,
             finished += len(rows)
             if progress:
                 progress(finished, len(sweep.grid))
-    table = pd.concat([pd.read_csv(state / f"chunk_{i:05d}.csv") for i in range(len(tasks))], ignore_index=True)
+    table = pd.concat(
+        [pd.read_csv(state / f"chunk_{i:05d}.csv") for i in range(len(tasks))], ignore_index=True
+    )
     return table.sort_values("index").reset_index(drop=True)
 
 
@@ -308,7 +383,9 @@ def sweep_outputs(plan, table: pd.DataFrame) -> tuple[dict[Path, Output], pd.Dat
     outputs: dict[Path, Output] = {Path(f"sweep_{name}.csv"): table[columns]}
     top = best(table, 5)
     if len(top):
-        outputs[Path(f"best_{name}.yaml")] = best_yaml(top.iloc[0], plan.grid.axes, plan.cfg, f"sweep_{name}.csv")
+        outputs[Path(f"best_{name}.yaml")] = best_yaml(
+            top.iloc[0], plan.grid.axes, plan.cfg, f"sweep_{name}.csv"
+        )
     outputs[Path("config.yaml")] = to_yaml(plan.cfg)
     shown = top[[*plan.grid.axes, "objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_final"]]
     return outputs, shown

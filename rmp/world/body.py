@@ -34,6 +34,7 @@ class Body:
 
     def take(self, i: int) -> "Body":
         """Run i's body, as a batch of one."""
+
         def one(a, batched_ndim):
             return a if a is None or np.ndim(a) < batched_ndim else a[i : i + 1]
 
@@ -63,8 +64,12 @@ class State:
     def where(self, keep: np.ndarray, other: "State") -> "State":
         """This state where ``keep`` (B,) is true, else ``other``'s."""
         k1, k2 = keep[:, None], keep[:, None, None]
-        return State(np.where(k2, self.R, other.R), np.where(k1, self.p, other.p),
-                     np.where(k1, self.v, other.v), np.where(k1, self.Omega, other.Omega))
+        return State(
+            np.where(k2, self.R, other.R),
+            np.where(k1, self.p, other.p),
+            np.where(k1, self.v, other.v),
+            np.where(k1, self.Omega, other.Omega),
+        )
 
 
 @dataclass(frozen=True)

@@ -55,8 +55,10 @@ class SmoothField:
         directions = np.eye(3)[dep].reshape((len(dep),) + (1,) * (p.ndim - 1) + (3,))
         for k in dep:
             probe = np.broadcast_to(p + 1j * _COMPLEX_STEP * np.eye(3)[k], directions.shape[:1] + p.shape)
-            jets = [Jet(np.stack([probe[..., i], np.broadcast_to(directions[..., i], probe.shape[:-1])]))
-                    for i in range(3)]
+            jets = [
+                Jet(np.stack([probe[..., i], np.broadcast_to(directions[..., i], probe.shape[:-1])]))
+                for i in range(3)
+            ]
             slopes = [_coefficients(c, 2)[1] for c in self.components(*jets)]
             out = np.stack(np.broadcast_arrays(*slopes), -1)  # (j, ..., i)
             H[..., dep, k] = np.moveaxis(out.imag / _COMPLEX_STEP, 0, -1)
@@ -135,13 +137,23 @@ class MazeField(SmoothField):
     def _corridors(self) -> dict[str, np.ndarray]:
         """Corridor constants stacked along a last axis, so one pass evaluates all of them."""
         cs = self.maze.corridors
-        stack = lambda f: np.array([f(c) for c in cs], dtype=float)  # noqa: E731
+
+        def stack(f):
+            return np.array([f(c) for c in cs], dtype=float)
+
         gates = np.array(self.gates, dtype=float)
-        return {"ox": stack(lambda c: c.origin[0]), "oy": stack(lambda c: c.origin[1]),
-                "tx": stack(lambda c: c.tangent[0]), "ty": stack(lambda c: c.tangent[1]),
-                "nx": stack(lambda c: c.normal[0]), "ny": stack(lambda c: c.normal[1]),
-                "arc": stack(lambda c: c.arc_start), "s_min": gates[:, 0], "s_max": gates[:, 1],
-                "offset": np.array(self.offsets, dtype=float)}
+        return {
+            "ox": stack(lambda c: c.origin[0]),
+            "oy": stack(lambda c: c.origin[1]),
+            "tx": stack(lambda c: c.tangent[0]),
+            "ty": stack(lambda c: c.tangent[1]),
+            "nx": stack(lambda c: c.normal[0]),
+            "ny": stack(lambda c: c.normal[1]),
+            "arc": stack(lambda c: c.arc_start),
+            "s_min": gates[:, 0],
+            "s_max": gates[:, 1],
+            "offset": np.array(self.offsets, dtype=float),
+        }
 
     def components(self, x, y, z):
         ndim = (x.c.ndim - 1) if isinstance(x, Jet) else np.ndim(x)

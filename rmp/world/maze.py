@@ -108,3 +108,10 @@ class Maze:
             gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
             outside = np.minimum(outside, np.linalg.norm(gap, axis=-1))
         return np.where(self.inside(p), self.wall_distance(p), -outside)
+
+
+def corridor_masks(corridor: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """("all", every sample) and, for each corridor number c (1, 2, ...) that occurs in
+    ``corridor``, (str(c), its samples): the one per-corridor split of every table."""
+    corridor = np.asarray(corridor)
+    return [("all", np.ones(corridor.shape, bool))] + [(str(c), corridor == c) for c in np.unique(corridor)]

@@ -106,8 +106,14 @@ def integral_curve(
     reached_end.terminal = True
     reached_end.direction = 1.0
     sol = solve_ivp(
-        rhs, (0.0, t_max), np.append(np.asarray(p0, dtype=float), 0.0), method="DOP853",
-        rtol=rtol, atol=atol, events=reached_end, dense_output=True,
+        rhs,
+        (0.0, t_max),
+        np.append(np.asarray(p0, dtype=float), 0.0),
+        method="DOP853",
+        rtol=rtol,
+        atol=atol,
+        events=reached_end,
+        dense_output=True,
     )
     if sol.status == -1:
         raise UserError(f"integration of the reference failed: {sol.message}")
