@@ -87,11 +87,11 @@ def reference(
 def _finish(stage, out: Path, quiet: bool) -> None:
     from rmp.output.tables import write_outputs
 
-    files = write_outputs(out, stage.outputs)
+    written = write_outputs(out, stage.outputs)
     if not quiet:
         for title, frame in stage.printed.items():
             typer.echo(f"{title}:\n{_table(frame)}\n")
-        typer.echo(f"wrote {len(files)} files under {out}")
+        typer.echo(f"wrote {len(written)} files under {out}")
 
 
 @app.command(context_settings=EXTRA)
@@ -278,11 +278,12 @@ def compare(
     quiet: bool = QUIET,
 ) -> None:
     """The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0."""
+    from rmp.output import files
     from rmp.studies import compare as cp
 
     def run(cfgs, work, folder, mapper, tick):
         tabs, text, _ = cp.run(cfgs, work, mapper, tick)
-        return cp.outputs(tabs, text) | {Path("config.yaml"): rconfig.join_yaml(cfgs)}
+        return cp.outputs(tabs, text) | {Path(files.CONFIG): rconfig.join_yaml(cfgs)}
 
     _study(
         "compare",

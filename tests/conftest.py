@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -45,14 +42,17 @@ def rng():
 
 
 def assert_refused(args, fragment, out):
-    """``python -m rmp ARGS`` fails as a user error: exit 2, one line naming ``fragment``
-    on stderr, no traceback, and nothing written to ``out``."""
-    proc = subprocess.run(
-        [sys.executable, "-m", "rmp", *args], capture_output=True, text=True, check=False, timeout=180
-    )
-    assert proc.returncode == 2, proc.stderr
-    assert fragment in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-    assert "Traceback" not in proc.stderr
+    """``rmp ARGS`` fails as a user error: exit 2, one line naming ``fragment`` on stderr, no
+    traceback, and nothing written to ``out``. Run in this process (fast); the contract of a
+    real process, exit code and stderr, is tests/test_cli.py's."""
+    from typer.testing import CliRunner
+
+    from rmp.cli import app
+
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    assert result.exit_code == 2, (result.output, result.exception)
+    assert fragment in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert "Traceback" not in result.output
     assert not out.exists()
 
 

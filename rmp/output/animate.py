@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from rmp.errors import UserError  # noqa: E402
+from rmp.output import files  # noqa: E402
 from rmp.output.files import atomic_path  # noqa: E402
 from rmp.output.plots import COLORS, END, LABELS, START, experiment_stems, load_experiment, read_table  # noqa: E402
 
@@ -29,7 +30,8 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
         )
     d = load_experiment(data, stems[0])
     tables = {
-        c: read_table(data / f"{d.stem}_{c}_trajectory.csv", ("t", "q_x", "q_y", *ROTATION)) for c in d.runs
+        c: read_table(data / files.run_csv(d.stem, c, files.TRAJECTORY), ("t", "q_x", "q_y", *ROTATION))
+        for c in d.runs
     }
     t_end = min(r.t.iloc[-1] for r in tables.values())
     times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)

@@ -1,4 +1,9 @@
-"""Atomic writes: every output goes to a temporary file in its folder, then is renamed."""
+"""Every file rmp writes: its name and columns, in one place, and its atomic write (a temporary
+file in its folder, then a rename).
+
+The paper's pgfplots figures read the run and reference CSVs by these names and columns
+(data/{exact,inexact}_f10_u100_{law}_{trajectory,errors_control}.csv).
+"""
 
 from __future__ import annotations
 
@@ -55,3 +60,77 @@ def atomic_path(path: Path) -> Iterator[Path]:
 def write_csv(path: Path, frame: pd.DataFrame) -> Path:
     """Write ``frame`` as CSV (header row, no index; floats as their shortest exact repr) atomically."""
     return write_text(path, frame.to_csv(index=False, lineterminator="\n"))
+
+
+# ---- names and columns (README: Outputs) ----
+
+DATA, FIGURES, SWEEPS, PAPER_GAINS = Path("data"), Path("figures"), Path("sweeps"), Path("paper_gains")
+CONFIG, SUMMARY, REPORT, MANIFEST = "config.yaml", "summary.json", "REPORT.md", "manifest.json"
+
+# references (rmp reference), by the field whose integral curve they are, and by experiment
+REFERENCE_FILES = {"field": "trajectory.csv", "alt_field": "inexact_trajectory.csv"}
+REFERENCE_BY_EXPERIMENT = {"exact": "trajectory.csv", "inexact": "inexact_trajectory.csv"}
+REFERENCE_COLUMNS = ("q_ref_x", "q_ref_y")
+VECTOR_FIELD, WALLS, REFERENCE_COMPARISON, ERRATUM = (
+    "vector_field.csv",
+    "maze_walls.csv",
+    "reference_comparison.csv",
+    "erratum.csv",
+)
+VECTOR_FIELD_COLUMNS, WALL_COLUMNS = ("x", "y", "u", "v"), ("x0", "y0", "x1", "y1")
+
+# runs (rmp simulate): {experiment}_f{f_max}_u{tau_max}_{law}_{trajectory,errors_control}.csv
+TRAJECTORY_COLUMNS = ["t", "q_x", "q_y", "q_z"] + [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
+ERROR_COLUMNS = ["t", "pos_err", "vel_err", "u_norm", "f"]
+TRAJECTORY, ERRORS = "trajectory", "errors_control"
+
+
+def run_stem(experiment: str, f_max: float, tau_max: float) -> str:
+    """{experiment}_f{f_max:g}_u{tau_max:g}, the paper's file stem of one experiment's runs."""
+    return f"{experiment}_f{f_max:g}_u{tau_max:g}"
+
+
+def run_csv(stem: str, law: str, kind: str) -> str:
+    """The CSV of one law's run: ``kind`` is TRAJECTORY or ERRORS."""
+    return f"{stem}_{law}_{kind}.csv"
+
+
+PAPER_STEMS = tuple(run_stem(e, 10, 100) for e in ("exact", "inexact"))  # Section V's saturation
+
+# sweeps (rmp sweep): the table, the best gains, checkpoints
+CHECKPOINTS, FINGERPRINT = ".sweep", "fingerprint"
+
+
+def sweep_csv(name: str) -> str:
+    return f"sweep_{name}.csv"
+
+
+def best_gains(name: str) -> str:
+    return f"best_{name}.yaml"
+
+
+def chunk_csv(i: int) -> str:
+    return f"chunk_{i:05d}.csv"
+
+
+# studies
+LAMBDA_STUDY, LAMBDA_JOINT, LAMBDA_JOINT_BEST = (
+    "lambda_study.csv",
+    "lambda_joint.csv",
+    "lambda_joint_best.csv",
+)
+ROBUSTNESS, ROBUSTNESS_SUMMARY = "robustness.csv", "robustness_summary.csv"
+DIAGNOSE_SUMMARY = "diagnose_summary.csv"
+
+
+def diagnose_csv(experiment: str) -> str:
+    return f"diagnose_{experiment}.csv"
+
+
+COMPARE_FILES = {
+    "runs": "compare_runs.csv",
+    "paired": "compare_paired.csv",
+    "protocol": "compare_protocol.csv",
+    "why": "compare_why.csv",
+}
+COMPARE_MD = "COMPARE.md"

@@ -15,11 +15,11 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from rmp.errors import UserError, one_line  # noqa: E402
+from rmp.output import files  # noqa: E402
 
 COLORS = {"euclidean": "red", "preconditioned": "blue", "hybrid": "green"}
 LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond.", "hybrid": "Hybrid"}
 REQUIRED = ("euclidean", "preconditioned")  # hybrid: drawn when its CSVs are there
-REFERENCE_CSV = {"exact": "trajectory.csv", "inexact": "inexact_trajectory.csv"}
 START, END = (0.5, -1.8), (-0.75, 1.25)
 PANELS = (
     ("pos_err", r"Position error $\|p-p_d\|$"),
@@ -62,8 +62,9 @@ class ExperimentData:
 def experiment_stems(data: Path) -> list[str]:
     """{experiment}_f{f}_u{u} stems that have both controllers' CSVs in ``data``."""
     stems = set()
-    for path in data.glob("*_euclidean_trajectory.csv"):
-        stem = path.name[: -len("_euclidean_trajectory.csv")]
+    suffix = files.run_csv("", "euclidean", files.TRAJECTORY)
+    for path in data.glob(f"*{suffix}"):
+        stem = path.name[: -len(suffix)]
         if re.fullmatch(r"(exact|inexact)_f[^_]+_u[^_]+", stem):
             stems.add(stem)
     return sorted(stems)
@@ -74,18 +75,18 @@ def load_experiment(data: Path, stem: str) -> ExperimentData:
     experiment = stem.split("_")[0]
     runs = {
         c: (
-            read_table(data / f"{stem}_{c}_trajectory.csv", ("t", "q_x", "q_y")),
-            read_table(data / f"{stem}_{c}_errors_control.csv", ("t",) + tuple(k for k, _ in PANELS)),
+            read_table(data / files.run_csv(stem, c, files.TRAJECTORY), ("t", "q_x", "q_y")),
+            read_table(data / files.run_csv(stem, c, files.ERRORS), ("t",) + tuple(k for k, _ in PANELS)),
         )
         for c in COLORS
-        if c in REQUIRED or (data / f"{stem}_{c}_trajectory.csv").is_file()
+        if c in REQUIRED or (data / files.run_csv(stem, c, files.TRAJECTORY)).is_file()
     }
     return ExperimentData(
         stem,
-        read_table(data / REFERENCE_CSV[experiment], ("q_ref_x", "q_ref_y")),
+        read_table(data / files.REFERENCE_BY_EXPERIMENT[experiment], ("q_ref_x", "q_ref_y")),
         runs,
-        read_table(data / "vector_field.csv", ("x", "y", "u", "v")),
-        read_table(data / "maze_walls.csv", ("x0", "y0", "x1", "y1")),
+        read_table(data / files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS),
+        read_table(data / files.WALLS, files.WALL_COLUMNS),
     )
 
 
@@ -218,7 +219,8 @@ def plot_folder(folder: Path) -> list[Path]:
     folder = Path(folder)
     data = folder / "data"
     stems = experiment_stems(data)
-    sweeps = sorted(list(folder.glob("sweep_*.csv")) + list((folder / "sweeps").glob("*/sweep_*.csv")))
+    pattern = files.sweep_csv("*")
+    sweeps = sorted(list(folder.glob(pattern)) + list((folder / files.SWEEPS).glob(f"*/{pattern}")))
     studies = [f for f in STUDY_FIGURES if (folder / f).is_file()]
     if not stems and not sweeps and not studies:
         raise UserError(
@@ -241,9 +243,9 @@ def plot_folder(folder: Path) -> list[Path]:
 
 
 def _lambda_from(folder: Path) -> plt.Figure:
-    joint = folder / "lambda_joint_best.csv"
+    joint = folder / files.LAMBDA_JOINT_BEST
     return lambda_figure(
-        read_table(folder / "lambda_study.csv", ("lam", "pos_rms", "effort_l2")),
+        read_table(folder / files.LAMBDA_STUDY, ("lam", "pos_rms", "effort_l2")),
         pd.read_csv(joint) if joint.is_file() else None,
     )
 
@@ -297,12 +299,12 @@ def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment:
 
 
 def _diagnose_from(folder: Path) -> list[tuple[str, plt.Figure]]:
-    walls = folder / "data" / "maze_walls.csv"
-    summary = read_table(folder / "diagnose_summary.csv", ("share_of_time",))
+    walls = folder / files.DATA / files.WALLS
+    summary = read_table(folder / files.DIAGNOSE_SUMMARY, ("share_of_time",))
     figures = []
     for experiment, law in summary.groupby("experiment", sort=False)["law"].first().items():
         table = read_table(
-            folder / "data" / f"diagnose_{experiment}.csv", ("t", "x", "y", "helps", f"{law}_damping_t")
+            folder / files.DATA / files.diagnose_csv(experiment), ("t", "x", "y", "helps", f"{law}_damping_t")
         )
         figures.append(
             (
@@ -403,15 +405,17 @@ def compare_figure(paired: pd.DataFrame) -> plt.Figure:
 
 
 STUDY_FIGURES = {
-    "robustness.csv": lambda folder: [
-        ("robustness", robustness_figure(read_table(folder / "robustness.csv", ("pos_rms", "u2_l2"))))
+    files.ROBUSTNESS: lambda folder: [
+        ("robustness", robustness_figure(read_table(folder / files.ROBUSTNESS, ("pos_rms", "u2_l2"))))
     ],
-    "lambda_study.csv": lambda folder: [("lambda_study", _lambda_from(folder))],
-    "diagnose_summary.csv": _diagnose_from,
-    "compare_paired.csv": lambda folder: [
+    files.LAMBDA_STUDY: lambda folder: [("lambda_study", _lambda_from(folder))],
+    files.DIAGNOSE_SUMMARY: _diagnose_from,
+    files.COMPARE_FILES["paired"]: lambda folder: [
         (
             "compare_lambda",
-            compare_figure(read_table(folder / "compare_paired.csv", ("lam", "d_pos_rms", "d_pos_int"))),
+            compare_figure(
+                read_table(folder / files.COMPARE_FILES["paired"], ("lam", "d_pos_rms", "d_pos_int"))
+            ),
         )
     ],
 }

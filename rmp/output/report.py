@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from rmp.control.laws import GAIN_KEYS
+from rmp.output import files
 from rmp.setup.build import build_maze
 from rmp.setup.compose import compose
 from rmp.world.maze import corridor_masks
@@ -35,10 +36,10 @@ def corridor_fractions(out: Path, stem: str) -> pd.DataFrame:
     """Per corridor (of the preconditioned body's position): fraction of samples with the
     lower position and velocity error for the preconditioned law."""
     maze = build_maze(compose([]))
-    data = Path(out) / "data"
-    pre = pd.read_csv(data / f"{stem}_preconditioned_errors_control.csv")
-    euc = pd.read_csv(data / f"{stem}_euclidean_errors_control.csv")
-    traj = pd.read_csv(data / f"{stem}_preconditioned_trajectory.csv")
+    data = Path(out) / files.DATA
+    pre = pd.read_csv(data / files.run_csv(stem, "preconditioned", files.ERRORS))
+    euc = pd.read_csv(data / files.run_csv(stem, "euclidean", files.ERRORS))
+    traj = pd.read_csv(data / files.run_csv(stem, "preconditioned", files.TRAJECTORY))
     n = min(len(pre), len(euc))
     corridor = maze.corridor_index(traj[["q_x", "q_y", "q_z"]].to_numpy()[:n]) + 1
     rows = []
@@ -154,8 +155,7 @@ def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verd
             "(docs/sweep.md, docs/experiment.md).",
             "",
         ]
-    for e in ("exact", "inexact"):
-        stem = f"{e}_f10_u100"
+    for e, stem in zip(("exact", "inexact"), files.PAPER_STEMS):
         title = (
             "Tracking an integral curve of X"
             if e == "exact"
@@ -164,7 +164,7 @@ def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verd
         lines += [f"## {title} (`{e}`)", "", f"![{stem}](figures/{stem}.png)", ""]
         for which, folder, label in (
             (0, Path(out), "the selected gains"),
-            (1, Path(out) / "paper_gains", "the paper's gains (Section V), same set-up"),
+            (1, Path(out) / files.PAPER_GAINS, "the paper's gains (Section V), same set-up"),
         ):
             s = summaries[(e, which)]
             frac = s["comparison"]["preconditioned"]
@@ -217,7 +217,7 @@ def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verd
     lines += [
         "## Animation",
         "",
-        "![exact](figures/exact_f10_u100.gif)",
+        f"![exact](figures/{files.PAPER_STEMS[0]}.gif)",
         "",
         "## Erratum",
         "",

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
+from rmp.output import files
 from rmp.output.files import write_csv, write_text
 from rmp.setup.build import build_maze, build_reference, closed_loop, reference_options
 from rmp.setup.compose import join_yaml, to_yaml
@@ -27,9 +28,6 @@ from rmp.world.reference import IntegralCurve, Reference
 Output = Union[pd.DataFrame, str]
 
 # The two experiments' reference CSVs, as the paper's figures name them.
-REFERENCE_FILES = {"field": "trajectory.csv", "alt_field": "inexact_trajectory.csv"}
-TRAJECTORY_COLUMNS = ["t", "q_x", "q_y", "q_z"] + [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
-ERROR_COLUMNS = ["t", "pos_err", "vel_err", "u_norm", "f"]
 
 
 def _xyz(prefix: str, a: np.ndarray) -> dict[str, np.ndarray]:
@@ -163,27 +161,26 @@ def reference_stage(cfg: DictConfig) -> Stage:
     """Both references, the quiver grid of X, their comparison and the resolved config."""
     maze = build_maze(cfg)
     options = reference_options(cfg)
-    curves = {name: build_reference(cfg, name, maze) for name in REFERENCE_FILES}
+    curves = {name: build_reference(cfg, name, maze) for name in files.REFERENCE_FILES}
     outputs: dict[Path, Output] = {}
     rows = []
     for name, curve in curves.items():
         ref = curve.sample(curve.grid(options["csv_dt"]))
-        outputs[Path("data") / REFERENCE_FILES[name]] = reference_frame(ref)
+        outputs[files.DATA / files.REFERENCE_FILES[name]] = reference_frame(ref)
         rows.append(reference_summary(name, curve, ref, maze))
-    outputs[Path("data") / "vector_field.csv"] = vector_field_frame(
+    outputs[files.DATA / files.VECTOR_FIELD] = vector_field_frame(
         curves["field"].field, maze, options["quiver_step"], options["quiver_z"]
     )
-    outputs[Path("data") / "maze_walls.csv"] = walls_frame(maze)
+    outputs[files.DATA / files.WALLS] = walls_frame(maze)
     comparison = compare_references(curves["field"], curves["alt_field"], maze, options["csv_dt"])
-    outputs[Path("data") / "reference_comparison.csv"] = comparison
-    outputs[Path("config.yaml")] = to_yaml(cfg)
+    outputs[files.DATA / files.REFERENCE_COMPARISON] = comparison
+    outputs[Path(files.CONFIG)] = to_yaml(cfg)
     return Stage(outputs, {"references": pd.DataFrame(rows), "comparison": comparison})
 
 
-def run_prefix(cfg: DictConfig) -> str:
-    """{experiment}_f{fmax:g}_u{taumax:g}_{controller}, the paper's file stem."""
-    s = cfg.saturation
-    return f"{cfg.experiment.name}_f{s.f_max:g}_u{s.tau_max:g}_{cfg.controller.name}"
+def run_stem(cfg: DictConfig) -> str:
+    """The paper's file stem of ``cfg``'s runs, {experiment}_f{f_max:g}_u{tau_max:g}."""
+    return files.run_stem(cfg.experiment.name, cfg.saturation.f_max, cfg.saturation.tau_max)
 
 
 def _run_summary(result: Result) -> dict:
@@ -211,17 +208,16 @@ def simulate_stage(
     the paper's CSVs, the references (``references`` if already built), config.yaml and
     summary.json."""
     stage = references or reference_stage(cfgs[0])
-    outputs = {k: v for k, v in stage.outputs.items() if k.name != "config.yaml"}
+    outputs = {k: v for k, v in stage.outputs.items() if k.name != files.CONFIG}
     summary, frames, rows = {}, {}, []
     for k, cfg in enumerate(cfgs):
         result = closed_loop(cfg) if results is None else results[k]
         frame = run_frame(result, 0)
-        prefix = run_prefix(cfg)
-        outputs[Path("data") / f"{prefix}_trajectory.csv"] = frame[TRAJECTORY_COLUMNS]
-        outputs[Path("data") / f"{prefix}_errors_control.csv"] = frame[
-            ERROR_COLUMNS + [c for c in ("precond_on",) if c in frame]
+        stem, name = run_stem(cfg), cfg.controller.name
+        outputs[files.DATA / files.run_csv(stem, name, files.TRAJECTORY)] = frame[files.TRAJECTORY_COLUMNS]
+        outputs[files.DATA / files.run_csv(stem, name, files.ERRORS)] = frame[
+            files.ERROR_COLUMNS + [c for c in ("precond_on",) if c in frame]
         ]
-        name = cfg.controller.name
         frames[name] = frame
         summary[name] = {"gains": {k: float(cfg.gains[k]) for k in cfg.gains}} | _run_summary(result)
         rows.append({"controller": name} | {k: v for k, v in summary[name].items() if k != "gains"})
@@ -234,8 +230,8 @@ def simulate_stage(
             name: lower_error_fractions(frame, frames["euclidean" if name != "euclidean" else rival])
             for name, frame in frames.items()
         }
-    outputs[Path("summary.json")] = json.dumps(summary, indent=2) + "\n"
-    outputs[Path("config.yaml")] = join_yaml(cfgs)  # one YAML document per controller
+    outputs[Path(files.SUMMARY)] = json.dumps(summary, indent=2) + "\n"
+    outputs[Path(files.CONFIG)] = join_yaml(cfgs)  # one YAML document per controller
     table = pd.DataFrame(rows)[
         ["controller", "status", "pos_rms", "pos_max", "pos_final", "vel_rms", "u2_l2", "u2_peak"]
     ]

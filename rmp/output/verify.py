@@ -8,34 +8,28 @@ import re
 from pathlib import Path
 
 from rmp.errors import UserError
+from rmp.output import files
 from rmp.output.plots import PANELS, read_table
 
+LAWS = ("euclidean", "preconditioned")
 SCHEMA = {
-    "trajectory.csv": ("q_ref_x", "q_ref_y"),
-    "inexact_trajectory.csv": ("q_ref_x", "q_ref_y"),
-    "vector_field.csv": ("x", "y", "u", "v"),
+    **{name: files.REFERENCE_COLUMNS for name in files.REFERENCE_FILES.values()},
+    files.VECTOR_FIELD: files.VECTOR_FIELD_COLUMNS,
+    **{files.run_csv(stem, c, files.TRAJECTORY): ("q_x", "q_y") for stem in files.PAPER_STEMS for c in LAWS},
     **{
-        f"{e}_f10_u100_{c}_trajectory.csv": ("q_x", "q_y")
-        for e in ("exact", "inexact")
-        for c in ("euclidean", "preconditioned")
-    },
-    **{
-        f"{e}_f10_u100_{c}_errors_control.csv": ("t",) + tuple(k for k, _ in PANELS)
-        for e in ("exact", "inexact")
-        for c in ("euclidean", "preconditioned")
+        files.run_csv(stem, c, files.ERRORS): ("t",) + tuple(k for k, _ in PANELS)
+        for stem in files.PAPER_STEMS
+        for c in LAWS
     },
 }
 FIGURES = (
-    "exact_f10_u100.png",
-    "exact_f10_u100.pdf",
-    "inexact_f10_u100.png",
-    "inexact_f10_u100.pdf",
-    "exact_f10_u100.gif",
+    *(f"{stem}.{ext}" for stem in files.PAPER_STEMS for ext in ("png", "pdf")),
+    f"{files.PAPER_STEMS[0]}.gif",
     "compare_lambda.png",
     "compare_lambda.pdf",
 )
 ABLATION = {
-    "compare_paired.csv": (
+    files.COMPARE_FILES["paired"]: (
         "lam",
         "pos_rms",
         "pos_rms_base",
@@ -44,9 +38,9 @@ ABLATION = {
         "pos_tie",
         "pos_worse",
     ),
-    "compare_runs.csv": ("lam", "pos_rms", "u2_l2", "slow_rate"),
-    "compare_protocol.csv": ("lam", "lower_fraction", "better", "tie", "worse"),
-    "compare_why.csv": ("kq", "kv", "slow_rate", "added_damping_min", "added_damping_max"),
+    files.COMPARE_FILES["runs"]: ("lam", "pos_rms", "u2_l2", "slow_rate"),
+    files.COMPARE_FILES["protocol"]: ("lam", "lower_fraction", "better", "tie", "worse"),
+    files.COMPARE_FILES["why"]: ("kq", "kv", "slow_rate", "added_damping_min", "added_damping_max"),
 }
 
 
@@ -55,17 +49,17 @@ def verify_folder(folder: Path) -> list[str]:
     folder = Path(folder)
     lines = []
     for name, columns in SCHEMA.items():
-        read_table(folder / "data" / name, columns)
+        read_table(folder / files.DATA / name, columns)
     lines.append(f"data: {len(SCHEMA)} CSVs of the paper's figures, with their columns, finite")
     for name, columns in ABLATION.items():
         read_table(folder / name, columns)
     lines.append(f"ablation: {', '.join(ABLATION)}, with their columns, finite")
     for name in FIGURES:
-        path = folder / "figures" / name
+        path = folder / files.FIGURES / name
         if not path.is_file() or path.stat().st_size == 0:
             raise UserError(f"missing or empty {path}")
     lines.append(f"figures: {', '.join(FIGURES)}")
-    report = folder / "REPORT.md"
+    report = folder / files.REPORT
     if not report.is_file():
         raise UserError(f"missing {report}")
     text = report.read_text()
@@ -81,7 +75,7 @@ def verify_folder(folder: Path) -> list[str]:
         f"REPORT.md: preconditioned lower position error {found[0]} % / {found[1]} % (exact, selected / "
         f"paper gains), {found[2]} % / {found[3]} % (inexact)"
     )
-    manifest_path = folder / "manifest.json"
+    manifest_path = folder / files.MANIFEST
     try:
         manifest = json.loads(manifest_path.read_text())
         hashes = manifest["csv_sha256"]
@@ -91,7 +85,7 @@ def verify_folder(folder: Path) -> list[str]:
         path = folder / rel
         if not path.is_file() or hashlib.sha256(path.read_bytes()).hexdigest() != digest:
             raise UserError(f"{path} does not match its sha256 in {manifest_path}")
-    missing = {f"data/{name}" for name in SCHEMA} - set(hashes)
+    missing = {str(files.DATA / name) for name in SCHEMA} - set(hashes)
     if missing:
         raise UserError(f"{manifest_path} has no sha256 of {sorted(missing)[0]}")
     lines.append(f"manifest.json: {len(hashes)} CSV hashes match")

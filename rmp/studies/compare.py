@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
+from rmp.output import files
 from rmp.world.maze import corridor_masks
 
 GAIN_SOURCES = ("euclidean", "preconditioned", "configured")  # compare.gain_sets: whose gains
@@ -687,18 +688,13 @@ def flown_result(work: list[dict], results: dict, experiment: str, gains, lam: f
     )
 
 
-FILES = {
-    "runs": "compare_runs.csv",
-    "paired": "compare_paired.csv",
-    "protocol": "compare_protocol.csv",
-    "why": "compare_why.csv",
-}
+FILES = files.COMPARE_FILES
 
 
 def outputs(tabs: dict[str, pd.DataFrame], text: str) -> dict[Path, object]:
     """The ablation's files: its four tables and COMPARE.md."""
     out: dict[Path, object] = {Path(name): tabs[key] for key, name in FILES.items()}
-    out[Path("COMPARE.md")] = (
+    out[Path(files.COMPARE_MD)] = (
         "# Does preconditioning help? The paired ablation\n\nWritten by `rmp compare` "
         "(docs/compare.md); every number is computed from the CSVs beside this file.\n\n" + text + "\n"
     )

@@ -12,6 +12,7 @@ from omegaconf import DictConfig
 
 from rmp.errors import UserError
 from rmp.geometry import linearisation as dg
+from rmp.output import files
 from rmp.output.tables import Output, Stage, run_frame, walls_frame
 from rmp.setup.build import (
     build_controller,
@@ -102,12 +103,12 @@ def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
                 frame = run_frame(closed_loop(run_cfg), 0)
                 cols[f"pos_err_{name}"] = np.interp(ref.t, frame["t"], frame["pos_err"])
         table = pd.DataFrame(cols)
-        outputs[Path("data") / f"diagnose_{e}.csv"] = table
+        outputs[files.DATA / files.diagnose_csv(e)] = table
         summaries.append(_diagnose_summary(e, flown, table, fly))
     summary = pd.concat(summaries, ignore_index=True)
-    outputs[Path("data") / "maze_walls.csv"] = walls_frame(maze)
-    outputs[Path("diagnose_summary.csv")] = summary
-    outputs[Path("config.yaml")] = join_yaml(cfgs)
+    outputs[files.DATA / files.WALLS] = walls_frame(maze)
+    outputs[Path(files.DIAGNOSE_SUMMARY)] = summary
+    outputs[Path(files.CONFIG)] = join_yaml(cfgs)
     return Stage(outputs, {"frozen-time diagnostic (fractions of time)": summary})
 
 

@@ -14,6 +14,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from rmp.errors import UserError
+from rmp.output import files
 from rmp.setup.compose import join_yaml
 from rmp.studies.executors import Mapper
 from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, SweepPlan, best, plan
@@ -92,12 +93,12 @@ def lambda_study(
                     }
                 )
     outputs: dict[Path, object] = {}
-    for kind, name in (("curve", "lambda_study.csv"), ("joint", "lambda_joint.csv")):
+    for kind, name in (("curve", files.LAMBDA_STUDY), ("joint", files.LAMBDA_JOINT)):
         if parts[kind]:
             outputs[Path(name)] = _tidy(pd.concat(parts[kind], ignore_index=True))
     if best_rows:
-        outputs[Path("lambda_joint_best.csv")] = pd.DataFrame(best_rows)  # empty cells where none succeeded
-    outputs[Path("config.yaml")] = join_yaml(cfgs)
+        outputs[Path(files.LAMBDA_JOINT_BEST)] = pd.DataFrame(best_rows)  # empty cells where none succeeded
+    outputs[Path(files.CONFIG)] = join_yaml(cfgs)
     return outputs
 
 

@@ -24,6 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp import __version__
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
+from rmp.output import files
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
 from rmp.output.tables import reference_stage, simulate_stage, write_outputs
@@ -75,14 +76,14 @@ def run(
     plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
     total = sum(len(p.grid) for p in plans.values())
     with _stage(timings, "erratum evidence", say):
-        write_csv(out / "data" / "erratum.csv", erratum_table())
+        write_csv(out / files.DATA / files.ERRATUM, erratum_table())
     tables = {}
     with process_pool(workers) as pool:
         mapper = pool_mapper(pool)
         done = 0
         for (e, c), sweep in plans.items():
             with _stage(timings, f"sweep {e} {c} ({len(sweep.grid)} runs)", say):
-                folder = out / "sweeps" / f"{e}_{c}"
+                folder = out / files.SWEEPS / f"{e}_{c}"
                 table = run_sweep(
                     sweep,
                     folder,
@@ -96,7 +97,10 @@ def run(
                 done += len(sweep.grid)
         with _stage(timings, "paired ablation and the paper's runs", say):
             finals = {
-                e: [_with_best(base[e][c], out / "sweeps" / f"{e}_{c}" / f"best_{e}_{c}.yaml") for c in laws]
+                e: [
+                    _with_best(base[e][c], out / files.SWEEPS / f"{e}_{c}" / files.best_gains(f"{e}_{c}"))
+                    for c in laws
+                ]
                 for e in EXPERIMENTS
             }
             # one batch per experiment and tensor: all four gain sets at every lambda; the
@@ -129,7 +133,7 @@ def run(
             for e in EXPERIMENTS:
                 for folder, cfgs, which in (
                     (out, finals[e], 0),
-                    (out / "paper_gains", [base[e][c] for c in laws], 1),
+                    (out / files.PAPER_GAINS, [base[e][c] for c in laws], 1),
                 ):
                     results = [
                         hybrid_runs[e].take(which)
@@ -146,10 +150,10 @@ def run(
                     ]
                     stage = simulate_stage(cfgs, results, references)
                     outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
-                    outputs[Path(f"summary_{e}.json")] = stage.outputs[Path("summary.json")]
-                    outputs[Path(f"config_{e}.yaml")] = stage.outputs[Path("config.yaml")]
+                    outputs[Path(f"summary_{e}.json")] = stage.outputs[Path(files.SUMMARY)]
+                    outputs[Path(f"config_{e}.yaml")] = stage.outputs[Path(files.CONFIG)]
                     write_outputs(folder, outputs)
-                    summaries[(e, which)] = json.loads(stage.outputs[Path("summary.json")])
+                    summaries[(e, which)] = json.loads(stage.outputs[Path(files.SUMMARY)])
     with _stage(timings, "figures and heatmaps", say):
         from rmp.output.plots import plot_folder
 
@@ -159,8 +163,8 @@ def run(
 
         animate(out, "exact")
     with _stage(timings, "REPORT.md and manifest.json", say):
-        write_text(out / "REPORT.md", report_markdown(out, summaries, tables, finals, verdict))
-        write_text(out / "manifest.json", json.dumps(manifest(out, base, finals), indent=2) + "\n")
+        write_text(out / files.REPORT, report_markdown(out, summaries, tables, finals, verdict))
+        write_text(out / files.MANIFEST, json.dumps(manifest(out, base, finals), indent=2) + "\n")
     return timings
 
 
@@ -203,7 +207,7 @@ def manifest(out: Path, base, finals) -> dict:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
-    csvs = sorted(p for p in out.rglob("*.csv") if ".sweep" not in p.parts)
+    csvs = sorted(p for p in out.rglob("*.csv") if files.CHECKPOINTS not in p.parts)
     return {
         "rmp_version": __version__,
         "git_commit": _git_commit(),

@@ -12,6 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
+from rmp.output import files
 from rmp.setup.build import with_controller
 from rmp.setup.compose import join_yaml
 from rmp.studies.executors import Mapper
@@ -175,9 +176,9 @@ def robustness_study(
             progress(done, total)
     table = pd.DataFrame([row for i in sorted(chunks) for row in chunks[i]])
     return {
-        Path("robustness.csv"): table,
-        Path("robustness_summary.csv"): robustness_summary(table),
-        Path("config.yaml"): join_yaml(cfgs),
+        Path(files.ROBUSTNESS): table,
+        Path(files.ROBUSTNESS_SUMMARY): robustness_summary(table),
+        Path(files.CONFIG): join_yaml(cfgs),
     }
 
 

@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError, one_line
+from rmp.output import files
 from rmp.output.files import write_csv, write_text
 from rmp.output.tables import Output
 from rmp.setup.build import (
@@ -326,18 +327,18 @@ def run(
     version are refused (``stale="refuse"``) or discarded (``"restart"``)."""
 
     out = Path(out)
-    state = out / ".sweep"
-    stamp = state / "fingerprint"
+    state = out / files.CHECKPOINTS
+    stamp = state / files.FINGERPRINT
     key = fingerprint(sweep.cfg) + f":{sweep.chunk_size}"
     if stamp.exists() and stamp.read_text().strip() != key:
         if stale != "restart":
             raise UserError(
                 f"{out} holds a sweep of another config or rmp version; use another --out or remove {out}"
             )
-        for old in state.glob("chunk_*.csv"):
+        for old in state.glob(files.chunk_csv(0).replace("00000", "*")):
             old.unlink()
     tasks = sweep.tasks()
-    done = {i for i in range(len(tasks)) if (state / f"chunk_{i:05d}.csv").exists()}
+    done = {i for i in range(len(tasks)) if (state / files.chunk_csv(i)).exists()}
     if progress:
         progress(sum(len(tasks[i]["indices"]) for i in done), len(sweep.grid))
     todo = [i for i in range(len(tasks)) if i not in done]
@@ -346,13 +347,11 @@ def run(
         mapped = (mapper or connect("local"))([tasks[i] for i in todo], run_chunk)
         finished = sum(len(tasks[i]["indices"]) for i in done)
         for j, rows in mapped:
-            write_csv(state / f"chunk_{todo[j]:05d}.csv", pd.DataFrame(rows))
+            write_csv(state / files.chunk_csv(todo[j]), pd.DataFrame(rows))
             finished += len(rows)
             if progress:
                 progress(finished, len(sweep.grid))
-    table = pd.concat(
-        [pd.read_csv(state / f"chunk_{i:05d}.csv") for i in range(len(tasks))], ignore_index=True
-    )
+    table = pd.concat([pd.read_csv(state / files.chunk_csv(i)) for i in range(len(tasks))], ignore_index=True)
     return table.sort_values("index").reset_index(drop=True)
 
 
@@ -380,12 +379,12 @@ def sweep_outputs(plan, table: pd.DataFrame) -> tuple[dict[Path, Output], pd.Dat
     """The sweep table, the best gains file and config.yaml; and the best five rows."""
     name = f"{plan.cfg.experiment.name}_{plan.cfg.controller.name}"
     columns = ["index", *plan.grid.axes, "success", "reason", "status", *METRIC_COLUMNS]
-    outputs: dict[Path, Output] = {Path(f"sweep_{name}.csv"): table[columns]}
+    outputs: dict[Path, Output] = {Path(files.sweep_csv(name)): table[columns]}
     top = best(table, 5)
     if len(top):
-        outputs[Path(f"best_{name}.yaml")] = best_yaml(
-            top.iloc[0], plan.grid.axes, plan.cfg, f"sweep_{name}.csv"
+        outputs[Path(files.best_gains(name))] = best_yaml(
+            top.iloc[0], plan.grid.axes, plan.cfg, files.sweep_csv(name)
         )
-    outputs[Path("config.yaml")] = to_yaml(plan.cfg)
+    outputs[Path(files.CONFIG)] = to_yaml(plan.cfg)
     shown = top[[*plan.grid.axes, "objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_final"]]
     return outputs, shown
