@@ -11,7 +11,7 @@ from typing import Callable, List, Optional
 
 import typer
 
-from rmp.errors import UserError
+from rmp.errors import RunError, UserError
 from rmp.setup import compose as rconfig
 
 app = typer.Typer(
@@ -38,6 +38,12 @@ def user_errors(fn: Callable) -> Callable:
         except UserError as exc:
             typer.echo(f"rmp: error: {exc}", err=True)
             raise typer.Exit(2) from None
+        except RunError as exc:
+            typer.echo(f"rmp: error: {exc}", err=True)
+            raise typer.Exit(1) from None
+        except KeyboardInterrupt:
+            typer.echo("rmp: interrupted; what finished is kept (the same command resumes a sweep)", err=True)
+            raise typer.Exit(130) from None
 
     return wrapper
 
@@ -47,6 +53,13 @@ def user_errors(fn: Callable) -> Callable:
 def config(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """Print the resolved config (like Hydra's --cfg job)."""
     typer.echo(rconfig.to_yaml(rconfig.compose(overrides or [])), nl=False)
+
+
+def output_folder(out: Optional[Path], command: str) -> Path:
+    """``--out``, checked at once (a folder, writable), or a new folder under outputs/."""
+    from rmp.output.files import ensure_folder
+
+    return ensure_folder(out) if out is not None else new_output_dir(command)
 
 
 def new_output_dir(command: str) -> Path:
@@ -80,8 +93,8 @@ def reference(
     """Write both references, the quiver grid of X and config.yaml (Section V)."""
     from rmp.output.tables import reference_stage
 
-    stage = reference_stage(rconfig.compose(overrides or []))
-    _finish(stage, out or new_output_dir("reference"), quiet)
+    folder = output_folder(out, "reference")
+    _finish(reference_stage(rconfig.compose(overrides or [])), folder, quiet)
 
 
 def _finish(stage, out: Path, quiet: bool) -> None:
@@ -106,11 +119,12 @@ def simulate(
     from rmp.control.laws import CONTROLLERS
     from rmp.output.tables import simulate_stage
 
+    folder = output_folder(out, "simulate")
     overrides = (rconfig.gains_overrides(gains) if gains else []) + list(overrides or [])
     chosen = rconfig.chosen_option(overrides, "controller") is not None
     runs = [overrides] if chosen else [overrides + [f"controller={c}"] for c in CONTROLLERS]
     stage = simulate_stage([rconfig.compose(o) for o in runs])
-    _finish(stage, out or new_output_dir("simulate"), quiet)
+    _finish(stage, folder, quiet)
 
 
 @app.command(context_settings=EXTRA)
@@ -137,9 +151,11 @@ def sweep(
     cfg = rconfig.compose_sweep(list(overrides or []))
     plan = rsweep.plan(cfg)
     mapper = executors.connect(executor, workers, address)
-    folder = out or new_output_dir("sweep")
+    folder = output_folder(out, "sweep")
     with _progress(quiet, f"sweep {cfg.experiment.name} {cfg.controller.name}") as tick:
-        table = rsweep.run(plan, folder, mapper, progress=tick)
+        table = rsweep.run(
+            plan, folder, mapper, progress=tick, say=lambda line: typer.echo(f"rmp: {line}", err=True)
+        )
     outputs, top = sweep_outputs(plan, table)
     write_outputs(folder, outputs)
     if not quiet:
@@ -208,7 +224,7 @@ def _study(
     cfgs = study_configs(list(overrides or []), default_controller)
     work = prepare(cfgs)
     mapper = connect("local", _check_workers(workers))
-    folder = out or new_output_dir(f"study_{name}")
+    folder = output_folder(out, f"study_{name}")
     with _progress(quiet, f"{name} study") as tick:
         outputs = run(cfgs, work, folder, mapper, tick)
     write_outputs(folder, outputs)
@@ -312,8 +328,8 @@ def diagnose(
     from rmp.setup.compose import study_configs
     from rmp.studies.diagnose import diagnose_stage
 
+    folder = output_folder(out, "diagnose")
     stage = diagnose_stage(study_configs(list(overrides or []), "preconditioned"))
-    folder = out or new_output_dir("diagnose")
     _finish(stage, folder, quiet)
     figures = plot_folder(folder)
     if not quiet:
@@ -326,15 +342,17 @@ def erratum(
     out: Optional[Path] = typer.Option(None, "--out", help="Also write DIR/data/erratum.csv"),
 ) -> None:
     """Show the evidence of docs/erratum.md: printed vs corrected Lemma against Christoffel symbols."""
-    from rmp.output.files import write_csv
+    from rmp.output import files
     from rmp.studies.erratum import erratum_table
 
+    if out is not None:
+        files.ensure_folder(out)
     table = erratum_table()
     summary = table.groupby("lam")[[c for c in table.columns if c.endswith("rel_err")]].max()
     typer.echo("relative error of T against the Christoffel symbols of g_mu (200 points; worst of 3 fields):")
     typer.echo(summary.to_string(float_format=lambda v: f"{v:.2e}"))
     if out is not None:
-        write_csv(out / "data" / "erratum.csv", table)
+        files.write_csv(files.under(out, files.DATA / files.ERRATUM), table)
 
 
 @app.command()
@@ -349,6 +367,7 @@ def reproduce(
     from rmp.studies.reproduce import run
 
     _check_workers(workers)
+    output_folder(out, "reproduce")
     with _progress(quiet, "sweep runs") as tick:
         timings = run(
             out,
@@ -402,5 +421,12 @@ def verify(
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point. SIGTERM (what timeout, kill and batch schedulers send) is
+    handled like Ctrl-C: workers are ended, finished work kept."""
+    import signal
+
+    def interrupted(_signum, _frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupted)
     sys.exit(app())

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rmp.world.fields import SmoothField
+
 
 @dataclass(frozen=True)
 class GradientField:
@@ -27,18 +29,21 @@ class GradientField:
         return -self.lam * np.einsum("...k,ki,kj->...ij", s, self.a, self.a)
 
 
-def corridors_class():
+class Corridors(SmoothField):
     """A SmoothField subclass for the `_target_` tests: the example field, as a class."""
-    from examples.maze_follower import corridors
-    from rmp.world.fields import SmoothField
 
-    class Corridors(SmoothField):
-        def components(self, x, y, z):
-            return corridors(x, y, z)
+    def components(self, x, y, z):
+        from examples.maze_follower import corridors
 
-    return Corridors()
+        return corridors(x, y, z)
 
 
 def three_vectors(x, y, z):
     """Not a field: returns one array, not three components."""
     return x + y + z
+
+
+def nan_field(x, y, z):
+    """Not a field: NaN once past x = 0.6 (the reference's start is at x = 0.5)."""
+    with np.errstate(invalid="ignore"):
+        return 0.1 * np.sqrt(0.6 - x) / np.sqrt(0.6 - x), 0.5 + 0.0 * y, 0.0 * z

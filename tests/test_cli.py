@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -105,6 +106,14 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
     assert "data/exact_f10_u100_hybrid_errors_control.csv" in hybrid
     assert hashes[1] == {k: v for k, v in hashes[2].items() if k not in hybrid}
     assert "Hybrid law (docs/studies.md)" in (tmp_path / "w2" / "REPORT.md").read_text()
+    damaged = tmp_path / "damaged"
+    shutil.copytree(tmp_path / "w1", damaged)
+    (damaged / "figures" / "exact_f10_u100.png").write_bytes(b"\x89PNG junk")
+    assert "does not decode as an image" in runner.invoke(app, ["verify", str(damaged)]).stderr
+    shutil.copy(tmp_path / "w1" / "figures" / "exact_f10_u100.png", damaged / "figures")
+    (damaged / "manifest.json").write_text('{"csv_sha256": ["data/trajectory.csv"]}')
+    refused = runner.invoke(app, ["verify", str(damaged)])
+    assert refused.exit_code == 2 and "csv_sha256 must map file paths" in refused.stderr
     report = (tmp_path / "w1" / "REPORT.md").read_text()
     assert "lower position error: **" in report and "figures/exact_f10_u100.png" in report
 

@@ -22,7 +22,7 @@ from rmp.setup.build import (
 )
 from rmp.setup.compose import compose
 from rmp.sim.engine import simulate
-from tests.conftest import assert_refused
+from tests.conftest import assert_refused, run_rmp
 
 ON_REFERENCE = [
     "experiment.initial.offset=[0,0,0]",
@@ -197,3 +197,14 @@ def test_bad_simulate_input_is_refused_and_nothing_written(tmp_path, override, f
     out = tmp_path / "run"
     extra = [] if override.startswith("controller=") else ["controller=preconditioned"]
     assert_refused(["simulate", "--out", str(out), override] + extra, fragment, out)
+
+
+@pytest.mark.parametrize("gains", [["gains.kR=1e160"], ["gains.kOmega=1e200", "gains.kR=1e200"]])
+def test_an_overflowing_command_is_diverged_not_ok(tmp_path, gains):
+    """||tau|| overflowing to inf would scale tau to exactly 0 and fly on unsteered: the run
+    must be reported diverged, and its CSVs finite."""
+    result = closed_loop(compose(["controller=euclidean", "sim.duration=1", *gains]))
+    assert result.status == ("diverged",), result.message
+    run_rmp(["simulate", "--quiet", "--out", str(tmp_path), "controller=euclidean", "sim.duration=1", *gains])
+    errors = pd.read_csv(tmp_path / "data" / "exact_f10_u100_euclidean_errors_control.csv")
+    assert np.isfinite(errors.to_numpy()).all() and len(errors) >= 1

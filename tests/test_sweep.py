@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -174,15 +175,30 @@ def test_bad_sweep_input_is_refused_and_nothing_written(tmp_path, args, fragment
     assert_refused(["sweep", "--out", str(out), "sim.duration=1"] + args, fragment, out)
 
 
-def test_a_grid_point_that_cannot_run_is_a_failed_row_without_nan(tmp_path):
-    """The period must not exceed t_f: known only once the reference is built, in the worker."""
-    cfg = compose_sweep(SMALL + ["~sweep.grid.kR", "~sweep.grid.kv", "sweep.grid.control_rate=0.01,500"])
-    table = run(plan(cfg), tmp_path, connect("local", 1))
-    bad = table[table["sim.control_rate"] == 0.01]
-    assert len(bad) == 2 and (bad["status"] == "invalid").all() and not bad["success"].any()
-    assert bad["reason"].str.contains("control period <= t_f").all()
-    assert table[table["sim.control_rate"] == 500]["success"].all()
-    assert not table.isna().any().any()
+@pytest.mark.parametrize(
+    "axes, fragment",
+    [
+        # the period must not exceed t_f: known only with the reference, which plan() builds once
+        (["~sweep.grid.kR", "~sweep.grid.kv", "sweep.grid.control_rate=0.01,500"], "control period <= t_f"),
+        (["sweep.grid.substeps=1,1.5,2"], "sim.substeps must be a positive integer; got 1.5"),
+        (
+            ["controller=hybrid", "sweep.grid.q_on=0.01,0.3", "sweep.grid.q_off=0.2,0.5"],
+            "controller.switch.q_on must be < controller.switch.q_off",
+        ),
+        (
+            ["sweep.grid.kq=range(0,2e6)"],
+            "points, about 88.9 h of flights at 20 ms each on one core; sweep.max_runs is",
+        ),
+    ],
+)
+def test_every_grid_point_is_checked_before_anything_runs(tmp_path, axes, fragment):
+    """Not only each axis's least and largest value: an interior substeps of 1.5 and a hybrid
+    point with q_on >= q_off (q_on = 0.3, q_off = 0.2: both inside their axes' ranges) are refused."""
+    from rmp.errors import UserError
+
+    with pytest.raises(UserError, match=re.escape(fragment)):
+        plan(compose_sweep(SMALL + axes))
+    assert not list(tmp_path.iterdir())
 
 
 def test_stale_checkpoints_are_refused_or_restarted(tmp_path):

@@ -41,9 +41,7 @@ def test_user_field_derivatives_are_exact(user_field, rng):
 
 
 def test_a_class_target_is_used_as_it_is():
-    cfg = compose(
-        ["field=python", "field._target_=tests.fields_for_tests.corridors_class", "~field._partial_"]
-    )
+    cfg = compose(["field=python", "field._target_=tests.fields_for_tests.Corridors"])
     F = build_field(cfg, "field", build_maze(cfg))
     assert type(F).__name__ == "Corridors"
     curve = build_reference(cfg, "field", build_maze(cfg))
@@ -94,13 +92,54 @@ def test_user_field_flies_simulate_sweep_and_diagnose(tmp_path):
 @pytest.mark.parametrize(
     "target, fragment",
     [
-        ("nowhere.field", "field._target_ = nowhere.field: Error locating target 'nowhere.field'"),
-        ("math.sin", "field._target_ = math.sin cannot be evaluated on floats, complex steps and jets"),
+        ("nowhere.field", "field._target_ = nowhere.field: cannot import it"),
+        (
+            "math.sin",
+            "field._target_ = math.sin is builtin_function_or_method; it must name a plain Python function",
+        ),
         ("tests.fields_for_tests.three_vectors", "cannot be evaluated"),
-        (None, "field._target_ must name an importable callable"),
+        (None, "field._target_ must name a function"),
     ],
 )
 def test_bad_user_fields_are_refused(tmp_path, target, fragment):
     out = tmp_path / "out"
     args = ["simulate", "--out", str(out), "field=python"] + ([f"field._target_={target}"] if target else [])
     assert_refused(args, fragment, out)
+
+
+@pytest.mark.parametrize(
+    "overrides, fragment",
+    [
+        (
+            ["field._target_=builtins.open", "field._partial_=false", "+field._args_=[{path},w]"],
+            "field._partial_",
+        ),
+        (
+            ["field._target_=builtins.open", "+field.file={path}", "+field.mode=w"],
+            "field.file must be a number",
+        ),
+        (
+            ["field._target_=pathlib.Path.write_text", "+field.data=1"],
+            "pathlib.Path.write_text: cannot import it",
+        ),
+        (["field._target_=tests.fields_for_tests.Corridors.components"], "cannot import it"),
+        (["field._target_=pathlib.Path", "+field.x=1"], "is a class; it must name a plain Python function"),
+        (
+            ["field._target_=shutil.copyfile", "+field.src=/etc/hostname", "+field.dst={path}"],
+            "must be a number",
+        ),
+        (["field._target_=numpy.savetxt", "+field.fname={path}"], "field.fname must be a number"),
+        (["field._target_=os.makedirs", "+field.name={path}"], "field.name must be a number"),
+        (
+            ["field._target_=tests.fields_for_tests.corridors", "+field.extra.nested._target_=os.system"],
+            "field.extra must be a number",
+        ),
+    ],
+)
+def test_a_config_cannot_run_other_code_or_write_files(tmp_path, overrides, fragment):
+    """The trust model (README): a config names the user's own field function, called with the
+    coordinates and numbers only; nothing a config names can create a file."""
+    victim, out = tmp_path / "victim", tmp_path / "out"
+    args = ["simulate", "--out", str(out), "field=python"] + [o.format(path=victim) for o in overrides]
+    assert_refused(args, fragment, out)
+    assert not victim.exists()

@@ -7,3 +7,4 @@ bound: 1000.0           # |p|, |v| or |Omega| beyond this marks a run diverged
 body_radius: 0.0        # a run collides when closer than this to a wall [m]
 rtol: 1.0e-12           # the scipy engine's DOP853 tolerances
 atol: 1.0e-12
+max_memory_gb: 4.0      # refuse a run, batch or table that would hold more float64 arrays than this

@@ -73,6 +73,7 @@ class Command:
     e_R: np.ndarray
     e_Omega: np.ndarray
     on: Optional[np.ndarray] = None
+    finite: Optional[np.ndarray] = None  # (B,): every intermediate finite (else the run diverged)
 
 
 def hybrid_mode(ctrl: "Controller", x: State, ref: Reference, memory: "Memory"):
@@ -180,11 +181,12 @@ def attitude_moment(body: Body, x: State, R_d, Omega_d, dOmega_d, gains: Gains):
     return M, e_R, e_Omega
 
 
-def torque_input(body: Body, M: np.ndarray, sat: Saturation) -> np.ndarray:
-    """The input tau for moment M (tau = M, or J^{-1} M for ``acceleration``), ||tau|| <= tau_max."""
+def torque_input(body: Body, M: np.ndarray, sat: Saturation) -> tuple[np.ndarray, np.ndarray]:
+    """The input tau for moment M (tau = M, or J^{-1} M for ``acceleration``), ||tau|| <= tau_max,
+    and where ||tau|| was finite (an overflow would scale tau to 0 and hide the failure)."""
     tau = M if body.torque_input == "moment" else M / body.inertia
     norm = np.sqrt(_dot(tau, tau))
-    return tau * np.minimum(1.0, sat.tau_max / np.maximum(norm, _TINY))[:, None]
+    return tau * np.minimum(1.0, sat.tau_max / np.maximum(norm, _TINY))[:, None], np.isfinite(norm)
 
 
 def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Memory):
@@ -204,8 +206,10 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
         R_d = desired_attitude(nu, x.R)[0]
         Omega_d, dOmega_d = finite_difference_rates(R_d, memory, ctrl.period)
     M, e_R, e_Omega = attitude_moment(ctrl.body, x, R_d, Omega_d, dOmega_d, gains)
-    tau = torque_input(ctrl.body, M, ctrl.saturation)
-    command = Command(Input(f, tau), nu, e_q, e_v, R_d, Omega_d, dOmega_d, e_R, e_Omega, on)
+    tau, finite = torque_input(ctrl.body, M, ctrl.saturation)
+    for a in (nu, Omega_d, dOmega_d, tau):
+        finite = finite & np.isfinite(a).all(axis=-1)
+    command = Command(Input(f, tau), nu, e_q, e_v, R_d, Omega_d, dOmega_d, e_R, e_Omega, on, finite)
     return command, Memory(R_d, memory.R_d1, on, weight)
 
 

@@ -15,6 +15,8 @@ from typing import Iterator
 
 import pandas as pd
 
+from rmp.errors import UserError
+
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
@@ -55,6 +57,29 @@ def atomic_path(path: Path) -> Iterator[Path]:
         os.replace(tmp, path)
     finally:
         Path(tmp).unlink(missing_ok=True)
+
+
+def under(out: Path, rel: Path) -> Path:
+    """``out / rel``, refused unless it stays inside ``out`` (no absolute or ``..`` escape)."""
+    base = Path(out).resolve()
+    path = (base / rel).resolve()
+    if not path.is_relative_to(base):
+        raise UserError(f"refusing to write {path}: it is outside the output folder {base}")
+    return path
+
+
+def ensure_folder(out: Path, option: str = "--out") -> Path:
+    """``out`` as an output folder: refused at once if it exists and is not a folder, or cannot
+    be written (so that no run is flown in vain)."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{option} {out} exists and is not a folder")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise UserError(f"{option} {out}: cannot write in {probe}")
+    return out
 
 
 def write_csv(path: Path, frame: pd.DataFrame) -> Path:

@@ -227,6 +227,8 @@ def plot_folder(folder: Path) -> list[Path]:
             f"{data} has no run CSVs (*_euclidean_trajectory.csv) and {folder} no sweep_*.csv "
             f"or {', '.join(STUDY_FIGURES)}"
         )
+    if (folder / files.FIGURES).exists() and not (folder / files.FIGURES).is_dir():
+        raise UserError(f"{folder / files.FIGURES} exists and is not a folder: nowhere to draw")
     loaded = [load_experiment(data, stem) for stem in stems]
     tables = [(p.stem, read_table(p, ("objective", "index"))) for p in sweeps]
     written = []

@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 
 from rmp.output import files
 from rmp.output.files import write_csv, write_text
-from rmp.setup.build import build_maze, build_reference, closed_loop, reference_options
+from rmp.setup.build import build_maze, build_reference, check_memory, closed_loop, reference_options
 from rmp.setup.compose import join_yaml, to_yaml
 from rmp.sim.result import Result
 from rmp.world.fields import SmoothField
@@ -87,6 +87,8 @@ def compare_references(a: IntegralCurve, b: IntegralCurve, maze: Maze, dt: float
     for label, ma, mb in [("all", slice(None), slice(None))] + [
         (str(i + 1), index_a == i, index_b == i) for i in range(len(maze.corridors))
     ]:
+        if label != "all" and not (ma.any() and mb.any()):
+            continue  # a corridor one of the references never enters: nothing to compare
         rows.append(
             {
                 "corridor": label,
@@ -148,11 +150,11 @@ class Stage:
 
 
 def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
-    """Write every output atomically under ``out``; CSV for frames, text otherwise."""
+    """Write every output atomically under ``out``; CSV for frames, text otherwise. Every path
+    is checked to stay under ``out`` before anything is written."""
+    paths = {rel: files.under(out, rel) for rel in outputs}
     return [
-        write_csv(Path(out) / rel, item)
-        if isinstance(item, pd.DataFrame)
-        else write_text(Path(out) / rel, item)
+        write_csv(paths[rel], item) if isinstance(item, pd.DataFrame) else write_text(paths[rel], item)
         for rel, item in outputs.items()
     ]
 
@@ -165,6 +167,7 @@ def reference_stage(cfg: DictConfig) -> Stage:
     outputs: dict[Path, Output] = {}
     rows = []
     for name, curve in curves.items():
+        check_memory(cfg, "reference.csv_dt", curve.t_f / options["csv_dt"] * 16)
         ref = curve.sample(curve.grid(options["csv_dt"]))
         outputs[files.DATA / files.REFERENCE_FILES[name]] = reference_frame(ref)
         rows.append(reference_summary(name, curve, ref, maze))

@@ -7,7 +7,7 @@ import json
 import re
 from pathlib import Path
 
-from rmp.errors import UserError
+from rmp.errors import UserError, one_line
 from rmp.output import files
 from rmp.output.plots import PANELS, read_table
 
@@ -55,9 +55,7 @@ def verify_folder(folder: Path) -> list[str]:
         read_table(folder / name, columns)
     lines.append(f"ablation: {', '.join(ABLATION)}, with their columns, finite")
     for name in FIGURES:
-        path = folder / files.FIGURES / name
-        if not path.is_file() or path.stat().st_size == 0:
-            raise UserError(f"missing or empty {path}")
+        _check_figure(folder / files.FIGURES / name)
     lines.append(f"figures: {', '.join(FIGURES)}")
     report = folder / files.REPORT
     if not report.is_file():
@@ -79,10 +77,16 @@ def verify_folder(folder: Path) -> list[str]:
     try:
         manifest = json.loads(manifest_path.read_text())
         hashes = manifest["csv_sha256"]
-    except (OSError, ValueError, KeyError) as exc:
+    except (OSError, ValueError, KeyError, TypeError) as exc:
         raise UserError(f"{manifest_path} is missing or malformed: {exc}") from None
+    if not isinstance(hashes, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in hashes.items()
+    ):
+        raise UserError(f"{manifest_path}: csv_sha256 must map file paths to sha256 strings")
     for rel, digest in hashes.items():
         path = folder / rel
+        if not path.resolve().is_relative_to(folder.resolve()):
+            raise UserError(f"{manifest_path} names {rel}, outside {folder}")
         if not path.is_file() or hashlib.sha256(path.read_bytes()).hexdigest() != digest:
             raise UserError(f"{path} does not match its sha256 in {manifest_path}")
     missing = {str(files.DATA / name) for name in SCHEMA} - set(hashes)
@@ -90,3 +94,21 @@ def verify_folder(folder: Path) -> list[str]:
         raise UserError(f"{manifest_path} has no sha256 of {sorted(missing)[0]}")
     lines.append(f"manifest.json: {len(hashes)} CSV hashes match")
     return lines
+
+
+def _check_figure(path: Path) -> None:
+    """A figure that exists and decodes: PNG and GIF by Pillow, PDF by its header and trailer."""
+    if not path.is_file() or path.stat().st_size == 0:
+        raise UserError(f"missing or empty {path}")
+    if path.suffix == ".pdf":
+        data = path.read_bytes()
+        if not data.startswith(b"%PDF-") or b"%%EOF" not in data[-1024:]:
+            raise UserError(f"{path} is not a PDF")
+        return
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as image:
+            image.load()
+    except (OSError, UnidentifiedImageError, SyntaxError) as exc:
+        raise UserError(f"{path} does not decode as an image: {one_line(exc)}") from None

@@ -3,7 +3,14 @@ raise UserError naming the key. With rmp.setup.compose, the only code that reads
 
 from __future__ import annotations
 
+import functools
+import importlib
+import importlib.util
+import inspect
+import os
+import sys
 from dataclasses import replace
+from pathlib import Path
 from typing import Any, Iterable, Optional
 
 import numpy as np
@@ -125,36 +132,41 @@ def build_field(cfg: DictConfig, name: str, maze: Maze) -> SmoothField:
 
 
 def user_field(node: DictConfig, path: str) -> SmoothField:
-    """``node`` instantiated by Hydra: a SmoothField, or a function fn(x, y, z) -> 3 components
-    (``_partial_: true`` passes the other keys as its keyword arguments). Modules are looked up
-    from the working directory too. Checked once on real, complex and jet arguments."""
-    import functools
-    import os
-    import sys
-
-    from hydra.errors import InstantiationException
-    from hydra.utils import instantiate
-
+    """The user's field ``node._target_``: a plain Python function fn(x, y, z) -> 3 components or
+    a SmoothField subclass, imported by rmp (from the working directory too) and called with the
+    coordinates and the node's other keys, which must be numbers (the trust model, README).
+    Checked once on real, complex and jet arguments."""
     target = node.get("_target_", None) if not OmegaConf.is_missing(node, "_target_") else None
     if not isinstance(target, str) or not target:
-        raise UserError(
-            f"{path}._target_ must name an importable callable, e.g. mypackage.fields.swirl; got {target!r}"
+        raise UserError(f"{path}._target_ must name a function, e.g. mypackage.fields.swirl; got {target!r}")
+    kwargs = {}
+    for key in node.keys():
+        value = node.get(key)
+        if key == "_partial_" and value is True or key == "_target_":
+            continue
+        if key.startswith("_"):
+            raise UserError(f"{path}.{key}: a field takes only _target_ and numeric keyword arguments")
+        plain = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
+        if not _numeric(plain):
+            raise UserError(f"{path}.{key} must be a number or a list of numbers; got {plain!r}")
+        kwargs[key] = plain
+    made = _imported(target, path)
+    if isinstance(made, type) and issubclass(made, SmoothField):
+        made = made(**kwargs)
+    elif inspect.isfunction(made) and made.__qualname__ == made.__name__:
+        made = CoordinateField(functools.partial(made, **kwargs))
+    else:
+        kind = (
+            "a class"
+            if isinstance(made, type)
+            else "a method"
+            if inspect.isfunction(made)
+            else type(made).__name__
         )
-    if os.getcwd() not in sys.path:
-        sys.path.append(os.getcwd())
-    try:
-        made = instantiate(node)
-    except InstantiationException as exc:
-        message = one_line(exc).split(", set env var HYDRA_FULL_ERROR")[0].split(" full_key:")[0]
-        raise UserError(f"{path}._target_ = {target}: {message}") from None
-    if isinstance(made, functools.partial) and isinstance(made.func, type):
-        made = made()
-    if not isinstance(made, SmoothField):
-        if not callable(made):
-            raise UserError(
-                f"{path}._target_ = {target} gave {type(made).__name__}, not a SmoothField or a function"
-            )
-        made = CoordinateField(made)
+        raise UserError(
+            f"{path}._target_ = {target} is {kind}; it must name a plain Python function "
+            "fn(x, y, z) or a subclass of rmp.world.fields.SmoothField"
+        )
     probe = np.array([[0.1, 0.2, 0.3]])
     try:
         values = made(probe)
@@ -171,6 +183,38 @@ def user_field(node: DictConfig, path: str) -> SmoothField:
             f"{path}._target_ = {target} must return three components; got shape {values.shape[1:]}"
         )
     return made
+
+
+def _numeric(value) -> bool:
+    if isinstance(value, list):
+        return all(_numeric(v) for v in value)
+    return isinstance(value, (int, float, bool))
+
+
+def _imported(target: str, path: str):
+    """The object ``target`` (module.attribute) names, imported by rmp; the working directory
+    is searched too."""
+    if os.getcwd() not in sys.path:
+        sys.path.append(os.getcwd())
+    module, _, name = target.rpartition(".")
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise UserError(f"{path}._target_ = {target}: cannot import it ({one_line(exc)[:200]})") from None
+
+
+def user_modules(cfg: DictConfig) -> list[Path]:
+    """The source files of the user modules the fields of ``cfg`` name (for checkpoint keys)."""
+    files = []
+    for name in ("field", "alt_field"):
+        target = cfg[name].get("_target_") if "_target_" in cfg[name] else None
+        if isinstance(target, str) and "." in target:
+            if os.getcwd() not in sys.path:
+                sys.path.append(os.getcwd())
+            spec = importlib.util.find_spec(target.rpartition(".")[0])
+            if spec is not None and spec.origin and Path(spec.origin).is_file():
+                files.append(Path(spec.origin))
+    return sorted(set(files))
 
 
 def build_reference(cfg: DictConfig, field_name: str, maze: Maze) -> IntegralCurve:
@@ -320,6 +364,18 @@ def build_initial_state(
     return x0
 
 
+def check_memory(cfg: DictConfig, key: str, floats: float) -> None:
+    """Refuse work that would hold more than ``sim.max_memory_gb`` of float64 values, naming
+    the key that makes it large and the estimate."""
+    need, limit = floats * 8 / 1e9, number(cfg.sim, "max_memory_gb", "sim", low=0)
+    if need > limit:
+        value = OmegaConf.select(cfg, key)
+        raise UserError(
+            f"{key} = {value:g} would need about {need:.3g} GB of arrays; sim.max_memory_gb is "
+            f"{limit:g}: raise it (sim.max_memory_gb={need * 1.5:.3g}) to go ahead"
+        )
+
+
 def reference_name(cfg: DictConfig) -> str:
     """Which field's integral curve the experiment tracks (field or alt_field)."""
     return choice(cfg.experiment, "reference_field", "experiment", REFERENCE_FIELDS)
@@ -361,6 +417,9 @@ def closed_loop_batch(
         ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
     opts = replace(
         build_sim(cfg, curve.t_f), record=gains is None if record is None else record, settle_time=settle_time
+    )
+    check_memory(
+        cfg, "sim.control_rate", len(batch) * (curve.t_f / opts.period + 1) * (28 if opts.record else 1)
     )
     x0 = build_initial_state(
         cfg, ctrl, curve, batch, maze, None if perturbation is None else perturbation.offset

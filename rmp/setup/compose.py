@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from pathlib import Path
 from typing import Sequence
@@ -19,6 +20,7 @@ from rmp.setup import schema
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 EXPERIMENTS = ("exact", "inexact")  # Section V-A (an integral curve of X) and V-B (another curve)
+PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 RAW_KEYS = ("study.lam.curve", "study.lam.joint")  # values in Hydra's sweep syntax, kept as strings
 
 
@@ -49,6 +51,12 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictC
         cause = exc.__cause__ if typed else exc
         raise UserError(_explain(_one_line(cause), config_name, _full_key(cause))) from None
     _check_keys(cfg, config_name)
+    name = cfg.experiment.get("name")
+    if not isinstance(name, str) or not PLAIN_NAME.fullmatch(name):
+        raise UserError(
+            f"experiment.name becomes part of file names: it must be a plain name "
+            f"(letters, digits, _ and -); got {name!r}"
+        )
     OmegaConf.set_readonly(cfg, True)
     return cfg
 
@@ -177,15 +185,30 @@ def _explain(message: str, config_name: str, full_key: str | None = None) -> str
 
 
 def gains_overrides(path: Path) -> list[str]:
-    """Overrides from a gains file (kR, kq, kv, kOmega and an optional ``overrides`` list)."""
+    """The gains of a gains file as overrides. A gains file is data: kR, kq, kv, kOmega (finite
+    numbers) and an optional ``provenance`` mapping of names to numbers or text, which is
+    reported, never applied (README: trust model)."""
     import yaml
 
     try:
         data = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise UserError(f"--gains {path}: {one_line(exc)}") from None
-    keys = GAIN_KEYS
-    if not isinstance(data, dict) or any(k not in data for k in keys):
-        raise UserError(f"--gains {path} must map {', '.join(keys)} to numbers")
-    extra = data.get("overrides") or []
-    return [f"gains.{k}={data[k]!r}" for k in keys] + [str(o) for o in extra]
+    if not isinstance(data, dict) or any(k not in data for k in GAIN_KEYS):
+        raise UserError(f"--gains {path} must map {', '.join(GAIN_KEYS)} to numbers")
+    extra = [k for k in data if k not in GAIN_KEYS + ("provenance",)]
+    if extra:
+        raise UserError(
+            f"--gains {path}: unknown key {extra[0]!r}; a gains file holds "
+            f"{', '.join(GAIN_KEYS)} and provenance only"
+        )
+    bad = [k for k in GAIN_KEYS if isinstance(data[k], bool) or not isinstance(data[k], (int, float))]
+    bad += [k for k in GAIN_KEYS if k not in bad and not math.isfinite(data[k])]
+    if bad:
+        raise UserError(f"--gains {path}: {bad[0]} must be a finite number; got {data[bad[0]]!r}")
+    provenance = data.get("provenance", {})
+    if not isinstance(provenance, dict) or not all(
+        isinstance(v, (int, float, str)) for v in provenance.values()
+    ):
+        raise UserError(f"--gains {path}: provenance must map names to numbers or text")
+    return [f"gains.{k}={float(data[k])!r}" for k in GAIN_KEYS]

@@ -129,6 +129,7 @@ class SimConfig:
     body_radius: float = MISSING
     rtol: float = MISSING
     atol: float = MISSING
+    max_memory_gb: float = 4.0
 
 
 @dataclass
@@ -144,6 +145,7 @@ class SuccessConfig:
 class SweepConfig:
     grid: Dict[str, Any] = dc_field(default_factory=dict)
     chunk_size: int = MISSING
+    max_runs: int = 1_000_000
     effort: str = MISSING
     success: SuccessConfig = dc_field(default_factory=SuccessConfig)
 

@@ -299,6 +299,17 @@ def simulate(
         for k in range(N + 1):
             ref = refs.at(k)
             cmd, memory = control(ctrl, seen(k, x), ref, gains, memory)
+            broken = active & ~cmd.finite  # a non-finite command: diverged, before it acts
+            if broken.any():
+                status[broken], stop[broken] = Status.DIVERGED, max(k - 1, 0)
+                active &= ~broken
+                safe = cmd.finite
+                cmd = replace(
+                    cmd,
+                    input=Input(
+                        np.where(safe, cmd.input.f, 0.0), np.where(safe[:, None], cmd.input.tau, 0.0)
+                    ),
+                )
             if noise is not None:
                 e_q, e_v = tracking_errors(x, ref)
                 cmd = replace(cmd, e_q=e_q, e_v=e_v, e_R=attitude_error(x.R, cmd.R_d))

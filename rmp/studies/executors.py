@@ -9,11 +9,13 @@ BLAS thread each.
 from __future__ import annotations
 
 import os
+import signal
+import sys
 from concurrent.futures import Executor
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Optional
 
-from rmp.errors import UserError, one_line
+from rmp.errors import RunError, UserError, one_line
 
 EXECUTORS = ("local", "dask")
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -53,7 +55,8 @@ def process_pool(workers: int) -> Iterator[Optional[Executor]]:
     saved = {v: os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
     os.environ.update({v: "1" for v in BLAS_THREAD_VARIABLES})
     try:
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_started) as pool:
             yield pool
     finally:
         for v, old in saved.items():
@@ -61,6 +64,26 @@ def process_pool(workers: int) -> Iterator[Optional[Executor]]:
                 os.environ.pop(v, None)
             else:
                 os.environ[v] = old
+
+
+def _worker_started() -> None:
+    """In each worker: leave Ctrl-C to the parent, and die with the parent (Linux: the kernel
+    sends SIGTERM when the parent exits, even by SIGKILL), so that no worker is orphaned."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:  # the parent died before the request took effect
+            os._exit(1)
+
+
+def _stop(pool: Executor) -> None:
+    """Cancel what has not started and end the workers now (not after their running tasks)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # the executor's own handles
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
 
 
 def pool_mapper(pool: Optional[Executor]) -> Mapper:
@@ -76,10 +99,30 @@ def _pool_map(
             yield i, worker(task)
         return
     from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
 
     futures = {pool.submit(worker, task): i for i, task in enumerate(tasks)}
-    for future in as_completed(futures):
-        yield futures[future], future.result()
+    given = set()
+    try:
+        for future in as_completed(futures):
+            given.add(future)
+            yield futures[future], future.result()
+    except GeneratorExit:  # the caller stopped reading (its own interrupt): end the workers now
+        _stop(pool)
+        raise
+    except (KeyboardInterrupt, BrokenProcessPool) as exc:
+        finished = [
+            f for f in futures if f not in given and f.done() and not f.cancelled() and f.exception() is None
+        ]
+        _stop(pool)
+        for future in finished:  # finished before the interrupt: the caller keeps them
+            yield futures[future], future.result()
+        if isinstance(exc, BrokenProcessPool):
+            raise RunError(
+                f"a worker process died ({len(given) + len(finished)} of {len(tasks)} tasks finished "
+                "and kept); run the same command again to resume"
+            ) from None
+        raise
 
 
 def _local_map(tasks: list[dict], workers: int, worker: Callable) -> Iterator[tuple[int, list[dict]]]:

@@ -90,6 +90,7 @@ def run(
                     mapper,
                     stale="restart",
                     progress=None if tick is None else (lambda d, n, o=done: tick(o + d, total)),
+                    say=say,
                 )
                 outputs, _ = sweep_outputs(sweep, table)
                 write_outputs(folder, outputs)

@@ -32,10 +32,12 @@ from rmp.setup.build import (
     build_maze,
     build_reference,
     build_sim,
+    check_memory,
     choice,
     closed_loop_batch,
     number,
     reference_name,
+    user_modules,
 )
 from rmp.setup.compose import to_yaml
 from rmp.studies.executors import Mapper, connect
@@ -122,6 +124,12 @@ def expand_grid(cfg: DictConfig) -> Grid:
     if len(set(axes)) != len(axes):
         raise UserError(f"sweep.grid names a key twice: {', '.join(axes)}")
     values = [parse_axis(key, spec) for key, spec in items]
+    size, limit = int(np.prod([len(v) for v in values], dtype=float)), cfg.sweep.max_runs
+    if size > limit:
+        raise UserError(
+            f"sweep.grid has {size:.3g} points, about {size * 0.02 / 3600:.3g} h of flights at 20 ms each on "
+            f"one core; sweep.max_runs is {limit}: raise it (sweep.max_runs={size}) to go ahead"
+        )
     return Grid(axes, tuple(itertools.product(*values)))
 
 
@@ -198,20 +206,7 @@ def run_chunk(task: dict) -> list[dict]:
             [[values.get(a, OmegaConf.select(run_cfg, a)) for a in GAIN_AXES] for _, values in members]
         )
         lam = np.array([values[LAMBDA_AXIS] for _, values in members]) if LAMBDA_AXIS in axes else None
-        try:
-            result = closed_loop_batch(run_cfg, gains, settle_time=test.settle_time, lam=lam)
-        except UserError as exc:  # this grid point's config cannot run: no metrics, infinitely bad
-            bad = dict.fromkeys(METRIC_COLUMNS, np.inf) | {"min_clearance": -np.inf, "stop_time": 0.0}
-            for index, values in members:
-                rows[index] = {
-                    "index": index,
-                    **values,
-                    "success": False,
-                    "reason": str(exc),
-                    "status": "invalid",
-                    **bad,
-                }
-            continue
+        result = closed_loop_batch(run_cfg, gains, settle_time=test.settle_time, lam=lam)
         for (index, values), scored in zip(members, score_batch(result, test, task["effort"])):
             rows[index] = {"index": index, **values} | {k: scored[k] for k in SCORE_COLUMNS}
     return [rows[i] for i in sorted(rows)]
@@ -253,9 +248,13 @@ def source_hash() -> str:
 
 
 def fingerprint(cfg: DictConfig) -> str:
-    """A hash of the resolved config (the sweep section included) and of rmp's source."""
-    text = json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True)
-    return hashlib.sha256((text + source_hash()).encode()).hexdigest()
+    """A hash of the resolved config (the sweep section included), of rmp's source and of every
+    user module the config's fields import (editing your field invalidates the checkpoints)."""
+    digest = hashlib.sha256(json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True).encode())
+    digest.update(source_hash().encode())
+    for path in user_modules(cfg):
+        digest.update(str(path).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -295,23 +294,36 @@ def plan(cfg: DictConfig) -> SweepPlan:
     size = number(node, "chunk_size", "sweep", low=0)
     if size != int(size):
         raise UserError(f"sweep.chunk_size must be a positive integer; got {size:g}")
-    probe = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-    for axis, values in zip(grid.axes, zip(*grid.points)):
-        for value in (min(values), max(values)):
-            OmegaConf.update(probe, axis, value, merge=False)
-            validate(probe, reference=axis.split(".")[0] in REFERENCE_SECTIONS)
+    container = OmegaConf.to_container(cfg, resolve=True)
+    batched = [i for i, a in enumerate(grid.axes) if a in GAIN_AXES + (LAMBDA_AXIS,)]
+    other = [i for i in range(len(grid.axes)) if i not in batched]
+    moves_reference = any(grid.axes[i].split(".")[0] in REFERENCE_SECTIONS for i in other)
+    extremes = [(min(v), max(v)) for v in zip(*grid.points)]
+    t_f = None
+    for setting in dict.fromkeys(tuple(p[i] for i in other) for p in grid.points):  # every setting
+        for end in (0, 1):  # the batched axes (gains, lambda) at their least and largest values
+            probe = OmegaConf.create(container)
+            for i, value in zip(other, setting):
+                OmegaConf.update(probe, grid.axes[i], value, merge=False)
+            for i in batched:
+                OmegaConf.update(probe, grid.axes[i], extremes[i][end], merge=False)
+            fly_reference = end == 0 and (moves_reference or t_f is None)
+            curve = validate(probe, reference=fly_reference, t_f=None if fly_reference else t_f)[1]
+            t_f = curve.t_f if curve is not None else t_f
     return SweepPlan(cfg, grid, int(size), choice(node, "effort", "sweep", EFFORTS), success_test(cfg))
 
 
-def validate(cfg: DictConfig, reference: bool):
-    """Raise the UserError a run of ``cfg`` would raise (the reference only when asked);
-    return the maze and the reference (None when not asked)."""
-
+def validate(cfg: DictConfig, reference: bool, t_f: Optional[float] = None):
+    """Raise the UserError a run of ``cfg`` would raise (the reference only when asked, else
+    with the reference's known ``t_f``); return the maze and the reference (None when not asked)."""
     maze = build_maze(cfg)
     build_controller(cfg, maze)
     build_gains(cfg)
     curve = build_reference(cfg, reference_name(cfg), maze) if reference else None
-    build_sim(cfg, np.inf if curve is None else curve.t_f)
+    t_f = curve.t_f if curve is not None else t_f
+    opts = build_sim(cfg, np.inf if t_f is None else t_f)
+    if t_f is not None and "sweep" in cfg:
+        check_memory(cfg, "sim.control_rate", cfg.sweep.chunk_size * (t_f / opts.period + 1))
     return maze, curve
 
 
@@ -321,24 +333,28 @@ def run(
     mapper: Optional[Mapper] = None,
     progress: Optional[Callable[[int, int], None]] = None,
     stale: str = "refuse",
+    say: Callable[[str], None] = lambda line: None,
 ) -> pd.DataFrame:
     """Run the chunks not yet checkpointed in ``out`` with ``mapper`` (default: 2 local
-    workers); return the full table in grid order. Checkpoints of another config or rmp
-    version are refused (``stale="refuse"``) or discarded (``"restart"``)."""
-
+    workers); return the full table in grid order. Checkpoints of another config, rmp version
+    or field module are refused (``stale="refuse"``) or discarded (``"restart"``); a checkpoint
+    that does not match its record (rows, sha256, grid points) is recomputed, and ``say`` says so."""
     out = Path(out)
     state = out / files.CHECKPOINTS
     stamp = state / files.FINGERPRINT
     key = fingerprint(sweep.cfg) + f":{sweep.chunk_size}"
-    if stamp.exists() and stamp.read_text().strip() != key:
+    pattern = files.chunk_csv(0).replace("00000", "*")
+    found = stamp.read_text().strip() if stamp.exists() else None
+    if found != key and (found is not None or list(state.glob(pattern))):
         if stale != "restart":
             raise UserError(
-                f"{out} holds a sweep of another config or rmp version; use another --out or remove {out}"
+                f"{out} holds a sweep of another config, rmp version or field module; "
+                f"use another --out or remove {out}"
             )
-        for old in state.glob(files.chunk_csv(0).replace("00000", "*")):
+        for old in list(state.glob(pattern)) + list(state.glob(pattern + ".json")):
             old.unlink()
     tasks = sweep.tasks()
-    done = {i for i in range(len(tasks)) if (state / files.chunk_csv(i)).exists()}
+    done = {i for i in range(len(tasks)) if _checkpoint_ok(state, i, tasks[i], say)}
     if progress:
         progress(sum(len(tasks[i]["indices"]) for i in done), len(sweep.grid))
     todo = [i for i in range(len(tasks)) if i not in done]
@@ -347,12 +363,47 @@ def run(
         mapped = (mapper or connect("local"))([tasks[i] for i in todo], run_chunk)
         finished = sum(len(tasks[i]["indices"]) for i in done)
         for j, rows in mapped:
-            write_csv(state / files.chunk_csv(todo[j]), pd.DataFrame(rows))
+            _checkpoint(state, todo[j], tasks[todo[j]], pd.DataFrame(rows))
             finished += len(rows)
             if progress:
                 progress(finished, len(sweep.grid))
     table = pd.concat([pd.read_csv(state / files.chunk_csv(i)) for i in range(len(tasks))], ignore_index=True)
     return table.sort_values("index").reset_index(drop=True)
+
+
+def _task_hash(task: dict) -> str:
+    return hashlib.sha256(json.dumps([task["indices"], task["points"]]).encode()).hexdigest()
+
+
+def _checkpoint(state: Path, i: int, task: dict, rows: pd.DataFrame) -> None:
+    """Chunk i's rows, and beside them its record: row count, sha256 and its grid points."""
+    path = write_csv(state / files.chunk_csv(i), rows)
+    record = {
+        "rows": len(rows),
+        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "task": _task_hash(task),
+    }
+    write_text(state / (files.chunk_csv(i) + ".json"), json.dumps(record) + "\n")
+
+
+def _checkpoint_ok(state: Path, i: int, task: dict, say: Callable[[str], None]) -> bool:
+    """Whether chunk i's checkpoint is there and matches its record; a damaged one is removed."""
+    path, record_path = state / files.chunk_csv(i), state / (files.chunk_csv(i) + ".json")
+    if not path.exists():
+        return False
+    try:
+        record = json.loads(record_path.read_text())
+        ok = (
+            record["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+            and record["task"] == _task_hash(task)
+            and record["rows"] == len(task["indices"]) == len(pd.read_csv(path))
+        )
+    except (OSError, ValueError, KeyError, TypeError, pd.errors.ParserError):
+        ok = False
+    if not ok:
+        say(f"checkpoint {path} does not match its record: recomputing it")
+        path.unlink()
+    return ok
 
 
 def best(table: pd.DataFrame, count: int = 1) -> pd.DataFrame:
@@ -362,16 +413,15 @@ def best(table: pd.DataFrame, count: int = 1) -> pd.DataFrame:
 
 
 def best_yaml(row: pd.Series, axes: Iterable[str], cfg: DictConfig, source: str) -> str:
-    """A gains file for ``rmp simulate --gains FILE``: kR..kOmega, plus other swept keys."""
+    """A gains file for ``rmp simulate --gains FILE``: kR..kOmega, and as provenance (recorded,
+    never applied: pass them as overrides) the other swept keys of the best point."""
     axes = list(axes)
     lines = [f"# best of {source}: objective {row['objective']:.6g}"]
     for axis in GAIN_AXES:
         value = row[axis] if axis in axes else OmegaConf.select(cfg, axis)
         lines.append(f"{axis.split('.')[1]}: {float(value)!r}")
-    others = [a for a in axes if a not in GAIN_AXES]
-    if others:
-        lines.append("overrides:")
-        lines += [f"  - {a}={float(row[a])!r}" for a in others]
+    lines += ["provenance:", f"  source: {source}", f"  objective: {float(row['objective'])!r}"]
+    lines += [f"  {a}: {float(row[a])!r}" for a in axes if a not in GAIN_AXES]
     return "\n".join(lines) + "\n"
 
 

@@ -96,8 +96,12 @@ def integral_curve(
     p_end = np.asarray(p_end, dtype=float)
     normal = np.asarray(end_tangent, dtype=float)
 
-    def rhs(_t, q):
+    def rhs(t, q):
         x = field(q[None, :3])[0]
+        if not np.all(np.isfinite(x)):
+            raise UserError(
+                f"the field is not finite at p = {np.round(q[:3], 4).tolist()} (t = {t:.4g} s): {x.tolist()}"
+            )
         return np.append(x, np.linalg.norm(x))
 
     def reached_end(_t, q):
