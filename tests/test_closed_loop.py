@@ -208,3 +208,21 @@ def test_an_overflowing_command_is_diverged_not_ok(tmp_path, gains):
     run_rmp(["simulate", "--quiet", "--out", str(tmp_path), "controller=euclidean", "sim.duration=1", *gains])
     errors = pd.read_csv(tmp_path / "data" / "exact_f10_u100_euclidean_errors_control.csv")
     assert np.isfinite(errors.to_numpy()).all() and len(errors) >= 1
+
+
+def test_rmp_simulate_builds_each_reference_once(monkeypatch):
+    """Two laws on one experiment: the references stage builds both curves, the flights reuse them."""
+    import rmp.output.tables as tables
+    import rmp.setup.build as build
+
+    calls, real = [], build.build_reference
+
+    def counted(cfg, name, maze):
+        calls.append(name)
+        return real(cfg, name, maze)
+
+    monkeypatch.setattr(build, "build_reference", counted)
+    monkeypatch.setattr(tables, "build_reference", counted)
+    cfgs = [compose([f"controller={c}", "sim.duration=0.2"]) for c in ("euclidean", "preconditioned")]
+    tables.simulate_stage(cfgs)
+    assert sorted(calls) == ["alt_field", "field"]

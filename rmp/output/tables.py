@@ -9,16 +9,24 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from dataclasses import field as dc_field
 from pathlib import Path
 from typing import Optional, Sequence, Union
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from rmp.output import files
 from rmp.output.files import write_csv, write_text
-from rmp.setup.build import build_maze, build_reference, check_memory, closed_loop, reference_options
+from rmp.setup.build import (
+    build_maze,
+    build_reference,
+    check_memory,
+    closed_loop,
+    reference_name,
+    reference_options,
+)
 from rmp.setup.compose import join_yaml, to_yaml
 from rmp.sim.result import Result
 from rmp.world.fields import SmoothField
@@ -26,6 +34,7 @@ from rmp.world.maze import Maze
 from rmp.world.reference import IntegralCurve, Reference
 
 Output = Union[pd.DataFrame, str]
+REFERENCE_KEYS = ("maze", "field", "alt_field", "reference")  # what a reference is made of
 
 # The two experiments' reference CSVs, as the paper's figures name them.
 
@@ -143,10 +152,12 @@ def run_summary(result: Result) -> pd.DataFrame:
 
 @dataclass(frozen=True)
 class Stage:
-    """A stage's outputs by relative path, and the tables it prints."""
+    """A stage's outputs by relative path, the tables it prints, and the references it built
+    (by field name), for the stages after it."""
 
     outputs: dict[Path, Output]
     printed: dict[str, pd.DataFrame]
+    curves: dict[str, IntegralCurve] = dc_field(default_factory=dict)
 
 
 def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
@@ -178,7 +189,12 @@ def reference_stage(cfg: DictConfig) -> Stage:
     comparison = compare_references(curves["field"], curves["alt_field"], maze, options["csv_dt"])
     outputs[files.DATA / files.REFERENCE_COMPARISON] = comparison
     outputs[Path(files.CONFIG)] = to_yaml(cfg)
-    return Stage(outputs, {"references": pd.DataFrame(rows), "comparison": comparison})
+    return Stage(outputs, {"references": pd.DataFrame(rows), "comparison": comparison}, curves)
+
+
+def _same_references(a: DictConfig, b: DictConfig) -> bool:
+    """Whether two configs make the same references (so one build serves both)."""
+    return all(OmegaConf.to_container(a[k]) == OmegaConf.to_container(b[k]) for k in REFERENCE_KEYS)
 
 
 def run_stem(cfg: DictConfig) -> str:
@@ -214,7 +230,8 @@ def simulate_stage(
     outputs = {k: v for k, v in stage.outputs.items() if k.name != files.CONFIG}
     summary, frames, rows = {}, {}, []
     for k, cfg in enumerate(cfgs):
-        result = closed_loop(cfg) if results is None else results[k]
+        built = stage.curves.get(reference_name(cfg)) if _same_references(cfg, cfgs[0]) else None
+        result = closed_loop(cfg, built) if results is None else results[k]
         frame = run_frame(result, 0)
         stem, name = run_stem(cfg), cfg.controller.name
         outputs[files.DATA / files.run_csv(stem, name, files.TRAJECTORY)] = frame[files.TRAJECTORY_COLUMNS]

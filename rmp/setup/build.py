@@ -381,9 +381,10 @@ def reference_name(cfg: DictConfig) -> str:
     return choice(cfg.experiment, "reference_field", "experiment", REFERENCE_FIELDS)
 
 
-def closed_loop(cfg: DictConfig) -> Result:
-    """One controller of ``cfg`` on its experiment's reference, with ``cfg.gains``."""
-    return closed_loop_batch(cfg, None)
+def closed_loop(cfg: DictConfig, curve: Optional[IntegralCurve] = None) -> Result:
+    """One controller of ``cfg`` on its experiment's reference (``curve`` if already built),
+    with ``cfg.gains``."""
+    return closed_loop_batch(cfg, None, curve=curve)
 
 
 def closed_loop_from_container(container: dict, gains: Optional[list] = None) -> Result:
@@ -398,6 +399,7 @@ def closed_loop_batch(
     record: Optional[bool] = None,
     lam: Optional[np.ndarray] = None,
     perturbation: Optional[Perturbation] = None,
+    curve: Optional[IntegralCurve] = None,
 ) -> Result:
     """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains)
     and, when given, one lambda and one perturbation (start, plant, noise) per run.
@@ -405,7 +407,7 @@ def closed_loop_batch(
     Time series are kept when ``record`` (default: only for cfg.gains, a batch of one).
     """
     maze = build_maze(cfg)
-    curve = build_reference(cfg, reference_name(cfg), maze)
+    curve = curve or build_reference(cfg, reference_name(cfg), maze)
     ctrl = build_controller(cfg, maze)
     batch = build_gains(cfg) if gains is None else Gains.of(*np.asarray(gains, dtype=float).T)
     if gains is not None and (np.asarray(gains) < 0).any():
