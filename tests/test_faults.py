@@ -16,10 +16,11 @@ GRID = [
     "sim.duration=4",
     "sweep.chunk_size=2",
     "sweep.grid.kR=5.75",
-    "sweep.grid.kq=5.75",
+    "sweep.grid.kq=5.75,10.5",
     "sweep.grid.kv=5.05,7.525,10",
     "sweep.grid.kOmega=2.575,5.05,7.525,10",
-]  # 12 points, 6 chunks
+]  # 24 points, 12 chunks: several rounds of work remain when the first chunk is in
+POINTS = 24
 
 
 def _start(out):
@@ -51,7 +52,7 @@ def _resumes(out):
     )
     assert done.returncode == 0, done.stderr
     table = pd.read_csv(next(out.glob("sweep_*.csv")))
-    assert len(table) == 12 and list(table["index"]) == list(range(12))
+    assert len(table) == POINTS and list(table["index"]) == list(range(POINTS))
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
