@@ -134,6 +134,9 @@ def best_gains(name: str) -> str:
     return f"best_{name}.yaml"
 
 
+CHUNKS = "chunk_*.csv"  # every chunk_csv
+
+
 def chunk_csv(i: int) -> str:
     return f"chunk_{i:05d}.csv"
 

@@ -56,7 +56,7 @@ def corridor_fractions(out: Path, stem: str) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _pct(x: float) -> str:
+def pct(x: float) -> str:
     return f"{100 * x:.0f} %"
 
 
@@ -98,10 +98,10 @@ def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verd
             {
                 "experiment": e,
                 "paper": PAPER_SHARES[e][1],
-                "here, selected gains": _pct(
+                "here, selected gains": pct(
                     summaries[(e, 0)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
                 ),
-                "here, paper's gains": _pct(
+                "here, paper's gains": pct(
                     summaries[(e, 1)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
                 ),
             }
@@ -172,18 +172,18 @@ def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verd
                 f"### With {label}",
                 "",
                 f"- Preconditioned law with the lower position error: "
-                f"**{_pct(frac['pos_err_lower_fraction'])}** "
+                f"**{pct(frac['pos_err_lower_fraction'])}** "
                 f"of the time (paper: {PAPER_FRACTION[e]}).",
-                f"- Lower velocity error: **{_pct(frac['vel_err_lower_fraction'])}** of the time"
+                f"- Lower velocity error: **{pct(frac['vel_err_lower_fraction'])}** of the time"
                 f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.",
                 "",
             ]
             if "hybrid" in s["comparison"]:
                 lines += [
                     f"- Hybrid law (docs/studies.md) with a lower position error than the Euclidean law: "
-                    f"{_pct(s['comparison']['hybrid']['pos_err_lower_fraction'])} of the time; "
+                    f"{pct(s['comparison']['hybrid']['pos_err_lower_fraction'])} of the time; "
                     f"preconditioner on "
-                    f"{_pct(s['hybrid']['precond_fraction'])} of the time, "
+                    f"{pct(s['hybrid']['precond_fraction'])} of the time, "
                     f"{int(s['hybrid']['switches'])} switch(es).",
                     "",
                 ]

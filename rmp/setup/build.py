@@ -191,11 +191,16 @@ def _numeric(value) -> bool:
     return isinstance(value, (int, float, bool))
 
 
+def _search_working_directory() -> None:
+    """User modules are looked up from the working directory too."""
+    if os.getcwd() not in sys.path:
+        sys.path.append(os.getcwd())
+
+
 def _imported(target: str, path: str):
     """The object ``target`` (module.attribute) names, imported by rmp; the working directory
     is searched too."""
-    if os.getcwd() not in sys.path:
-        sys.path.append(os.getcwd())
+    _search_working_directory()
     module, _, name = target.rpartition(".")
     try:
         return getattr(importlib.import_module(module), name)
@@ -209,8 +214,7 @@ def user_modules(cfg: DictConfig) -> list[Path]:
     for name in ("field", "alt_field"):
         target = cfg[name].get("_target_") if "_target_" in cfg[name] else None
         if isinstance(target, str) and "." in target:
-            if os.getcwd() not in sys.path:
-                sys.path.append(os.getcwd())
+            _search_working_directory()
             spec = importlib.util.find_spec(target.rpartition(".")[0])
             if spec is not None and spec.origin and Path(spec.origin).is_file():
                 files.append(Path(spec.origin))

@@ -20,11 +20,10 @@ from omegaconf import DictConfig, OmegaConf
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
 from rmp.output import files
+from rmp.output.report import pct
 from rmp.world.maze import corridor_masks
 
 GAIN_SOURCES = ("euclidean", "preconditioned", "configured")  # compare.gain_sets: whose gains
-SEGMENTS = ("all", "transient", "rest", "corridor 1", "corridor 2", "corridor 3")
-VERDICTS = ("better", "tie", "worse")
 
 
 @dataclass(frozen=True)
@@ -442,10 +441,6 @@ def _mm(x: float) -> str:
     return f"{1000 * x:+.2f} mm"
 
 
-def _pct(x: float) -> str:
-    return f"{100 * x:.0f} %"
-
-
 def overall_lambdas(paired: pd.DataFrame, tensor: str) -> dict[str, dict[str, list[float]]]:
     """Per experiment: the lambdas at which every gain set's verdict (whole flight) is better,
     tie or worse, those where they differ (``mixed``), and those where some flight failed."""
@@ -539,8 +534,8 @@ def verdict_text(
                 f"{r.split_time:.2f} s, when "
                 f"the λ = 0 flight's ‖e_q‖ first falls below {1000 * s.transient_tol:g} mm): the "
                 f"preconditioned "
-                f"flight is clearly better {_pct(r.pos_better)}, tied {_pct(r.pos_tie)}, clearly worse "
-                f"{_pct(r.pos_worse)} of the time (ΔRMS {_mm(r.d_pos_rms)})."
+                f"flight is clearly better {pct(r.pos_better)}, tied {pct(r.pos_tie)}, clearly worse "
+                f"{pct(r.pos_worse)} of the time (ΔRMS {_mm(r.d_pos_rms)})."
             )
         corridors = part[
             part["segment"].str.startswith("corridor") & (part["lam"] == s.lam) & (part["tensor"] == first)
@@ -566,8 +561,8 @@ def verdict_text(
             sentence = (
                 f"- The paper's protocol, each law with its own gains ({label} against "
                 f"{own.euclid_gains}): the "
-                f"preconditioned law has the lower position error {_pct(own.lower_fraction)} of the time "
-                f"(clearly lower {_pct(own.better)}, tied {_pct(own.tie)}, clearly higher {_pct(own.worse)})"
+                f"preconditioned law has the lower position error {pct(own.lower_fraction)} of the time "
+                f"(clearly lower {pct(own.better)}, tied {pct(own.tie)}, clearly higher {pct(own.worse)})"
             )
             if paper and e in paper:
                 sentence += f"; the paper reports {paper[e][1]}"
@@ -579,7 +574,7 @@ def verdict_text(
             else:
                 sentence += (
                     f". With the same {label} gains and no preconditioner (λ = 0) the share is "
-                    f"{_pct(bare.lower_fraction)}"
+                    f"{pct(bare.lower_fraction)}"
                 )
                 sentence += (
                     f": λ = {s.lam:g} and λ = 0 tie, so this share measures the two gain sets, not the "
@@ -590,7 +585,7 @@ def verdict_text(
                 )
             if own.tie >= 0.5:
                 sentence += (
-                    f"; the flights tie {_pct(own.tie)} of the time, where 'lower' records differences below "
+                    f"; the flights tie {pct(own.tie)} of the time, where 'lower' records differences below "
                     "the tie band"
                 )
             sentence += "."
@@ -599,7 +594,7 @@ def verdict_text(
                     f" This differs from the paper's share by "
                     f"{100 * abs(own.lower_fraction - paper[e][0]):.0f} "
                     f"percentage points; with ties removed the preconditioned law is clearly better "
-                    f"{_pct(own.better)} of the time. The set-up the paper does not report (fields, success "
+                    f"{pct(own.better)} of the time. The set-up the paper does not report (fields, success "
                     "test, start) is this project's own (docs/experiment.md)."
                 )
             lines.append(sentence)
@@ -608,7 +603,7 @@ def verdict_text(
                 f"- Why, {r.gain_set} gains: along the reference the preconditioner at λ = {r.lam:g} "
                 f"adds damping "
                 f"from {r.added_damping_min:+.3f} to {r.added_damping_max:+.3f} /s (median "
-                f"{r.added_damping_median:+.3f}), at most {_pct(r.added_damping_max_over_kv)} of k_v = "
+                f"{r.added_damping_median:+.3f}), at most {pct(r.added_damping_max_over_kv)} of k_v = "
                 f"{r.kv:g}; "
                 f"the slow root of s² + k_v s + k_q decays at {r.slow_rate:.3f} /s, and log‖e_q‖ on "
                 f"{s.fit_window[0]:g}–{s.fit_window[1]:g} s decays at {_rate(r.decay_rate_lam0)} (λ = 0) and "

@@ -310,6 +310,7 @@ def plan(cfg: DictConfig) -> SweepPlan:
             fly_reference = end == 0 and (moves_reference or t_f is None)
             curve = validate(probe, reference=fly_reference, t_f=None if fly_reference else t_f)[1]
             t_f = curve.t_f if curve is not None else t_f
+            check_memory(probe, "sim.control_rate", size * (t_f * float(probe.sim.control_rate) + 1))
     return SweepPlan(cfg, grid, int(size), choice(node, "effort", "sweep", EFFORTS), success_test(cfg))
 
 
@@ -320,10 +321,7 @@ def validate(cfg: DictConfig, reference: bool, t_f: Optional[float] = None):
     build_controller(cfg, maze)
     build_gains(cfg)
     curve = build_reference(cfg, reference_name(cfg), maze) if reference else None
-    t_f = curve.t_f if curve is not None else t_f
-    opts = build_sim(cfg, np.inf if t_f is None else t_f)
-    if t_f is not None and "sweep" in cfg:
-        check_memory(cfg, "sim.control_rate", cfg.sweep.chunk_size * (t_f / opts.period + 1))
+    build_sim(cfg, curve.t_f if curve is not None else np.inf if t_f is None else t_f)
     return maze, curve
 
 
@@ -343,7 +341,7 @@ def run(
     state = out / files.CHECKPOINTS
     stamp = state / files.FINGERPRINT
     key = fingerprint(sweep.cfg) + f":{sweep.chunk_size}"
-    pattern = files.chunk_csv(0).replace("00000", "*")
+    pattern = files.CHUNKS
     found = stamp.read_text().strip() if stamp.exists() else None
     if found != key and (found is not None or list(state.glob(pattern))):
         if stale != "restart":
