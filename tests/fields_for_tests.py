@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rmp.geometry.arrays import namespace
 from rmp.world.fields import SmoothField
 
 
@@ -45,5 +46,6 @@ def three_vectors(x, y, z):
 
 def nan_field(x, y, z):
     """Not a field: NaN once past x = 0.6 (the reference's start is at x = 0.5)."""
+    xp = namespace(x)
     with np.errstate(invalid="ignore"):
-        return 0.1 * np.sqrt(0.6 - x) / np.sqrt(0.6 - x), 0.5 + 0.0 * y, 0.0 * z
+        return 0.1 * xp.sqrt(0.6 - x) / xp.sqrt(0.6 - x), 0.5 + 0.0 * y, 0.0 * z

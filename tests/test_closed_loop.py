@@ -95,9 +95,14 @@ def test_batched_engine_agrees_with_the_scipy_oracle(controller):
     assert np.abs(batched.series.p - oracle.series.p).max() <= 1e-6
 
 
+@pytest.mark.parametrize("engine, atol", [("numpy", 1e-12), ("jax", 1e-9)])
 @pytest.mark.parametrize("controller", ["euclidean", "preconditioned"])
-def test_a_batch_equals_its_runs_one_by_one(controller):
-    cfg, maze, curve, ctrl, opts = _parts([f"controller={controller}", "sim.duration=3"])
+def test_a_batch_equals_its_runs_one_by_one(controller, engine, atol):
+    """Runs never interact. Under jax a batch compiles to another program than a single run, so
+    equal up to rounding (XLA vectorises by shape), not bitwise."""
+    cfg, maze, curve, ctrl, opts = _parts(
+        [f"controller={controller}", "sim.duration=3", f"sim.engine={engine}"]
+    )
     x0 = build_initial_state(cfg, ctrl, curve, GAIN_SETS, maze)
     batch = simulate(ctrl, curve, maze, GAIN_SETS, x0, opts)
     for i in range(len(GAIN_SETS)):
@@ -109,8 +114,8 @@ def test_a_batch_equals_its_runs_one_by_one(controller):
             build_initial_state(cfg, ctrl, curve, GAIN_SETS.take([i]), maze),
             opts,
         )
-        np.testing.assert_allclose(single.series.p[0], batch.series.p[i], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(single.series.tau[0], batch.series.tau[i], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(single.series.p[0], batch.series.p[i], rtol=0, atol=atol)
+        np.testing.assert_allclose(single.series.tau[0], batch.series.tau[i], rtol=0, atol=1e3 * atol)
 
 
 def test_diverging_gains_are_marked_and_write_no_nan(tmp_path):
@@ -188,7 +193,7 @@ def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_p
         ("sim.bogus=1", "unknown key 'sim.bogus'"),
         (
             "controller.omega_d=analytic",
-            "controller.omega_d must be finite_difference for the preconditioned",
+            "controller.omega_d must be finite_difference or autodiff for the preconditioned",
         ),
         ("experiment.initial.offset=[5,0,0]", "outside the maze"),
     ],

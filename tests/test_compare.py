@@ -76,11 +76,15 @@ def test_pairing_splits_transient_and_rest_and_judges_each():
 
 
 def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
-    cfg = compose(["experiment=exact", "controller=preconditioned", *SHORT])
+    """Exactly: T vanishes with mu. On the numpy engine, where both laws run the same operations;
+    under jax the two laws compile to different programs (equal to rounding)."""
+    cfg = compose(["experiment=exact", "controller=preconditioned", "sim.engine=numpy", *SHORT])
     work = cp.tasks([cfg])
     (task,) = work
     result = cp.run_task(task)
-    euclid = closed_loop(compose(["experiment=exact", "controller=euclidean", "sim.duration=1.0"]))
+    euclid = closed_loop(
+        compose(["experiment=exact", "controller=euclidean", "sim.engine=numpy", "sim.duration=1.0"])
+    )
     twin = cp.flown_result(
         work, {0: result}, "exact", [float(euclid.gains.__dict__[k][0]) for k in cp.GAIN_KEYS], 0.0, None
     )

@@ -97,7 +97,7 @@ def test_user_field_flies_simulate_sweep_and_diagnose(tmp_path):
             "math.sin",
             "field._target_ = math.sin is builtin_function_or_method; it must name a plain Python function",
         ),
-        ("tests.fields_for_tests.three_vectors", "cannot be evaluated"),
+        ("tests.fields_for_tests.three_vectors", "cannot be differentiated"),
         (None, "field._target_ must name a function"),
     ],
 )

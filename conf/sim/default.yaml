@@ -1,7 +1,7 @@
 # The sampled-data closed loop (docs/closed-loop.md).
 control_rate: 500.0     # controller samples per second; input held in between
-substeps: 2             # RKMK4 steps of the plant per control period (batched engine)
-engine: batched         # batched | scipy (the per-run solve_ivp oracle)
+substeps: 2             # RKMK4 steps of the plant per control period (jax and numpy engines)
+engine: jax             # jax (compiled, autodiff) | numpy (the readable reference) | scipy (the per-run solve_ivp oracle)
 duration: null          # seconds to simulate; null: up to the reference's t_f
 bound: 1000.0           # |p|, |v| or |Omega| beyond this marks a run diverged
 body_radius: 0.0        # a run collides when closer than this to a wall [m]

@@ -12,13 +12,14 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from rmp.control.laws import Gains, Law, _dot, tracking_errors, translational_command
+from rmp.control.laws import Gains, Law, tracking_errors, translational_command
+from rmp.geometry.arrays import dot, matmul, matvec, namespace, tmatvec, transpose
 from rmp.geometry.so3 import cross, log, vee
 from rmp.world.body import E3, Body, Input, State
 from rmp.world.fields import SmoothField
 from rmp.world.reference import Reference
 
-OMEGA_D = ("finite_difference", "analytic")
+OMEGA_D = ("finite_difference", "analytic", "autodiff")
 E1, E2 = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
 _TINY = 1e-9
 
@@ -37,7 +38,8 @@ class Controller:
     """A law with what it needs: the metric's field X, the body model and the limits.
 
     ``omega_d``: ``finite_difference`` (any law) differentiates R_d over the last two
-    control samples; ``analytic`` (Euclidean only) is Lee et al.'s chain rule.
+    control samples; ``analytic`` (Euclidean only) is Lee et al.'s chain rule; ``autodiff``
+    (any law, jax engine) differentiates R_d(nu) along the model's flow by jax.jvp.
     """
 
     law: Law
@@ -45,7 +47,7 @@ class Controller:
     body: Body
     saturation: Saturation
     period: float
-    omega_d: Literal["finite_difference", "analytic"] = "finite_difference"
+    omega_d: Literal["finite_difference", "analytic", "autodiff"] = "finite_difference"
 
 
 @dataclass(frozen=True)
@@ -77,25 +79,25 @@ class Command:
 
 
 def hybrid_mode(ctrl: "Controller", x: State, ref: Reference, memory: "Memory"):
-    """(on, weight) of the hybrid law at this sample; it starts Euclidean (off)."""
-    switch = ctrl.law.switch
+    """(on, weight) of the hybrid law at this sample, from the mode and weight in ``memory``
+    (none yet: off, as at the start)."""
+    switch, xp = ctrl.law.switch, namespace(x.p)
     B = len(x.p)
-    on = switch.update(np.zeros(B, dtype=bool) if memory.on is None else memory.on, *tracking_errors(x, ref))
-    return on, switch.fade(np.zeros(B) if memory.weight is None else memory.weight, on, ctrl.period)
+    on = switch.update(xp.zeros(B, dtype=bool) if memory.on is None else memory.on, *tracking_errors(x, ref))
+    return on, switch.fade(xp.zeros(B) if memory.weight is None else memory.weight, on, ctrl.period)
 
 
 def _unit(w, dw=None, ddw=None):
     """u = w/|w| and, when given derivatives of w, u' and u''."""
-    n = np.sqrt(_dot(w, w))[..., None]
-    u = w / np.maximum(n, _TINY)
+    xp = namespace(w)
+    n = xp.maximum(xp.sqrt(dot(w, w))[..., None], _TINY)
+    u = w / n
     if dw is None:
         return u, None, None
-    du = (dw - _dot(u, dw)[..., None] * u) / np.maximum(n, _TINY)
+    du = (dw - dot(u, dw)[..., None] * u) / n
     if ddw is None:
         return u, du, None
-    ddu = (ddw - (_dot(du, dw) + _dot(u, ddw))[..., None] * u - 2 * _dot(u, dw)[..., None] * du) / np.maximum(
-        n, _TINY
-    )
+    ddu = (ddw - (dot(du, dw) + dot(u, ddw))[..., None] * u - 2 * dot(u, dw)[..., None] * du) / n
     return u, du, ddu
 
 
@@ -106,47 +108,77 @@ def desired_attitude(nu, R, dnu=None, ddnu=None):
     current R e3; where |e1 x b3| < 1e-6 (b3 = +-e1, the construction's singularity), b1 is
     built from e2 instead. Both keep R_d in SO(3) and free of NaN.
     """
-    small_nu = np.sqrt(_dot(nu, nu)) < _TINY
-    nu = np.where(small_nu[..., None], R[..., :, 2], nu)
+    xp = namespace(nu, R)
+    small_nu = (xp.sqrt(dot(nu, nu)) < _TINY)[..., None]
+    nu = xp.where(small_nu, R[..., :, 2], nu)
     if dnu is not None:
-        dnu = np.where(small_nu[..., None], 0.0, dnu)
-        ddnu = None if ddnu is None else np.where(small_nu[..., None], 0.0, ddnu)
+        dnu = xp.where(small_nu, 0.0, dnu)
+        ddnu = None if ddnu is None else xp.where(small_nu, 0.0, ddnu)
     b3, db3, ddb3 = _unit(nu, dnu, ddnu)
-    c1 = cross(np.broadcast_to(E1, b3.shape), b3)
-    axis = np.where((_dot(c1, c1) < 1e-12)[..., None], E2, E1)
-    c = cross(np.broadcast_to(axis, b3.shape), b3)
-    dc = None if db3 is None else cross(np.broadcast_to(axis, b3.shape), db3)
-    ddc = None if ddb3 is None else cross(np.broadcast_to(axis, b3.shape), ddb3)
+    c1 = cross(xp.broadcast_to(E1, b3.shape), b3)
+    axis = xp.broadcast_to(xp.where((dot(c1, c1) < 1e-12)[..., None], E2, E1), b3.shape)
+    c = cross(axis, b3)
+    dc = None if db3 is None else cross(axis, db3)
+    ddc = None if ddb3 is None else cross(axis, ddb3)
     b1, db1, ddb1 = _unit(c, dc, ddc)
     b2 = cross(b3, b1)
-    R_d = np.stack([b1, b2, b3], -1)
+    R_d = xp.stack([b1, b2, b3], -1)
     if db3 is None:
         return R_d, None, None
-    dR_d = np.stack([db1, cross(db3, b1) + cross(b3, db1), db3], -1)
+    dR_d = xp.stack([db1, cross(db3, b1) + cross(b3, db1), db3], -1)
     if ddb3 is None:
         return R_d, dR_d, None
     ddb2 = cross(ddb3, b1) + 2 * cross(db3, db1) + cross(b3, ddb1)
-    return R_d, dR_d, np.stack([ddb1, ddb2, ddb3], -1)
+    return R_d, dR_d, xp.stack([ddb1, ddb2, ddb3], -1)
 
 
-def thrust(nu: np.ndarray, R: np.ndarray, sat: Saturation) -> tuple[np.ndarray, np.ndarray]:
+def thrust(nu, R, sat: Saturation):
     """(f, active): f = nu . R e3 clipped to [f_min, f_max]; active where it is not clipped."""
-    raw = _dot(nu, R[..., :, 2])
-    f = np.clip(raw, sat.f_min, sat.f_max)
+    raw = dot(nu, R[..., :, 2])
+    f = namespace(raw).clip(raw, sat.f_min, sat.f_max)
     return f, (raw > sat.f_min) & (raw < sat.f_max)
 
 
-def analytic_rates(x: State, ref: Reference, gains: Gains, nu, f, f_active):
-    """nu' and nu'' of the Euclidean law along the model p'' = f R e3 (Lee et al.'s chain)."""
-    e_v = x.pdot - ref.v
+def _model_jerk(x: State, nu, dnu, f, f_active):
+    """(p'', p''') of the model p'' = f R e3 with f = nu . R e3 (unclipped) and R' = R hat(Omega)."""
+    xp = namespace(nu)
     b3 = x.R[..., :, 2]
-    acc = f[:, None] * b3
-    dnu = ref.jerk - gains.kq[:, None] * e_v - gains.kv[:, None] * (acc - ref.a)
-    db3 = np.einsum("bij,bj->bi", x.R, cross(x.Omega, np.broadcast_to(E3, x.Omega.shape)))
-    df = np.where(f_active, _dot(dnu, b3) + _dot(nu, db3), 0.0)
-    jerk = df[:, None] * b3 + f[:, None] * db3
+    db3 = matvec(x.R, cross(x.Omega, xp.broadcast_to(E3, x.Omega.shape)))
+    df = xp.where(f_active, dot(dnu, b3) + dot(nu, db3), 0.0)
+    return f[:, None] * b3, df[:, None] * b3 + f[:, None] * db3
+
+
+def analytic_rates(ctrl: "Controller", x: State, ref: Reference, gains: Gains, weight, nu, f, f_active):
+    """nu' and nu'' of the Euclidean law along the model p'' = f R e3 (Lee et al.'s chain)."""
+    acc = f[:, None] * x.R[..., :, 2]
+    dnu = ref.jerk - gains.kq[:, None] * (x.pdot - ref.v) - gains.kv[:, None] * (acc - ref.a)
+    jerk = _model_jerk(x, nu, dnu, f, f_active)[1]
     ddnu = ref.snap - gains.kq[:, None] * (acc - ref.a) - gains.kv[:, None] * (jerk - ref.jerk)
     return dnu, ddnu
+
+
+def autodiff_rates(ctrl: "Controller", x: State, ref: Reference, gains: Gains, weight, nu, f, f_active):
+    """nu' and nu'' of any law along the same model, the reference along its Taylor polynomial,
+    by jax.jvp: Lee et al.'s chain generalised to every law (jax arrays only)."""
+    import jax
+
+    xp = namespace(nu)
+    acc = f[:, None] * x.R[..., :, 2]
+
+    def nu_along(s, jerk):
+        """nu at time s on the flow with p''(0) = acc and p'''(0) = ``jerk`` (second order in s)."""
+        pdot = x.pdot + s * acc + 0.5 * s * s * jerk
+        xs = State(x.R, x.p + s * x.pdot + 0.5 * s * s * acc, tmatvec(x.R, pdot), x.Omega)
+        return translational_command(ctrl.law, ctrl.field, xs, ref.shifted(s, ctrl.field), gains, weight)[0]
+
+    zero, one = xp.zeros(()), xp.ones(())
+    dnu = jax.jvp(lambda s: nu_along(s, xp.zeros_like(acc)), (zero,), (one,))[1]
+    jerk = _model_jerk(x, nu, dnu, f, f_active)[1]
+    ddnu = jax.jvp(lambda s: jax.jvp(lambda r: nu_along(r, jerk), (s,), (one,))[1], (zero,), (one,))[1]
+    return dnu, ddnu
+
+
+RATES = {"analytic": analytic_rates, "autodiff": autodiff_rates}
 
 
 def finite_difference_rates(R_d, memory: Memory, period: float):
@@ -154,61 +186,63 @@ def finite_difference_rates(R_d, memory: Memory, period: float):
 
     xi_j = log(R_d(t)^T R_d(t - jT)) = -jT Omega_d + (jT)^2/2 Omega_d' + O(T^3).
     """
-    xi1 = log(np.swapaxes(R_d, -1, -2) @ memory.R_d1)
-    xi2 = log(np.swapaxes(R_d, -1, -2) @ memory.R_d2)
+    xi1 = log(matmul(transpose(R_d), memory.R_d1))
+    xi2 = log(matmul(transpose(R_d), memory.R_d2))
     return (xi2 - 4 * xi1) / (2 * period), (xi2 - 2 * xi1) / period**2
 
 
-def attitude_error(R: np.ndarray, R_d: np.ndarray) -> np.ndarray:
+def attitude_error(R, R_d):
     """e_R = 1/2 (R_d^T R - R^T R_d)^vee (Lee et al.), which is vee(R_d^T R) as vee takes the skew part."""
-    return vee(np.swapaxes(R_d, -1, -2) @ R)
+    return vee(matmul(transpose(R_d), R))
 
 
 def attitude_moment(body: Body, x: State, R_d, Omega_d, dOmega_d, gains: Gains):
     """Lee et al.'s moment: -k_R e_R - k_Omega e_Omega + Omega x J Omega
     - J (hat(Omega) R^T R_d Omega_d - R^T R_d Omega_d'); returns (M, e_R, e_Omega)."""
-    RtRd = np.swapaxes(x.R, -1, -2) @ R_d
+    RtRd = matmul(transpose(x.R), R_d)
     e_R = attitude_error(x.R, R_d)
-    W_d = np.einsum("bij,bj->bi", RtRd, Omega_d)
+    W_d = matvec(RtRd, Omega_d)
     e_Omega = x.Omega - W_d
     J = body.inertia
     M = (
         -gains.kR[:, None] * e_R
         - gains.kOmega[:, None] * e_Omega
         + cross(x.Omega, J * x.Omega)
-        - J * (cross(x.Omega, W_d) - np.einsum("bij,bj->bi", RtRd, dOmega_d))
+        - J * (cross(x.Omega, W_d) - matvec(RtRd, dOmega_d))
     )
     return M, e_R, e_Omega
 
 
-def torque_input(body: Body, M: np.ndarray, sat: Saturation) -> tuple[np.ndarray, np.ndarray]:
+def torque_input(body: Body, M, sat: Saturation):
     """The input tau for moment M (tau = M, or J^{-1} M for ``acceleration``), ||tau|| <= tau_max,
     and where ||tau|| was finite (an overflow would scale tau to 0 and hide the failure)."""
+    xp = namespace(M)
     tau = M if body.torque_input == "moment" else M / body.inertia
-    norm = np.sqrt(_dot(tau, tau))
-    return tau * np.minimum(1.0, sat.tau_max / np.maximum(norm, _TINY))[:, None], np.isfinite(norm)
+    norm = xp.sqrt(dot(tau, tau))
+    return tau * xp.minimum(1.0, sat.tau_max / xp.maximum(norm, _TINY))[:, None], xp.isfinite(norm)
 
 
 def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Memory):
     """One sample of the controller: (Command, the memory for the next sample)."""
+    xp = namespace(x.p)
     on = weight = None
     if ctrl.law.spec.switched:
         on, weight = hybrid_mode(ctrl, x, ref, memory)
     nu, e_q, e_v = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight)
     f, f_active = thrust(nu, x.R, ctrl.saturation)
-    if ctrl.omega_d == "analytic":
-        dnu, ddnu = analytic_rates(x, ref, gains, nu, f, f_active)
-        R_d, dR_d, ddR_d = desired_attitude(nu, x.R, dnu, ddnu)
-        R_dt = np.swapaxes(R_d, -1, -2)
-        Omega_d = vee(R_dt @ dR_d)
-        dOmega_d = vee(np.swapaxes(dR_d, -1, -2) @ dR_d + R_dt @ ddR_d)
-    else:
+    if ctrl.omega_d == "finite_difference":
         R_d = desired_attitude(nu, x.R)[0]
         Omega_d, dOmega_d = finite_difference_rates(R_d, memory, ctrl.period)
+    else:
+        dnu, ddnu = RATES[ctrl.omega_d](ctrl, x, ref, gains, weight, nu, f, f_active)
+        R_d, dR_d, ddR_d = desired_attitude(nu, x.R, dnu, ddnu)
+        R_dt = transpose(R_d)
+        Omega_d = vee(matmul(R_dt, dR_d))
+        dOmega_d = vee(matmul(transpose(dR_d), dR_d) + matmul(R_dt, ddR_d))
     M, e_R, e_Omega = attitude_moment(ctrl.body, x, R_d, Omega_d, dOmega_d, gains)
     tau, finite = torque_input(ctrl.body, M, ctrl.saturation)
     for a in (nu, Omega_d, dOmega_d, tau):
-        finite = finite & np.isfinite(a).all(axis=-1)
+        finite = finite & xp.isfinite(a).all(axis=-1)
     command = Command(Input(f, tau), nu, e_q, e_v, R_d, Omega_d, dOmega_d, e_R, e_Omega, on, finite)
     return command, Memory(R_d, memory.R_d1, on, weight)
 
@@ -225,7 +259,10 @@ def initial_memory(ctrl: Controller, x: State, ref: Reference, gains: Gains) -> 
     for j in (1, 2):
         s = j * ctrl.period
         pdot = x.pdot - s * acc
-        xj = State(x.R, x.p - s * x.pdot + 0.5 * s * s * acc, np.einsum("bji,bj->bi", x.R, pdot), x.Omega)
+        xj = State(x.R, x.p - s * x.pdot + 0.5 * s * s * acc, tmatvec(x.R, pdot), x.Omega)
         nu = translational_command(ctrl.law, ctrl.field, xj, ref.shifted(-s, ctrl.field), gains, weight)[0]
         past.append(desired_attitude(nu, x.R)[0])
-    return Memory(*past)
+    if not ctrl.law.spec.switched:
+        return Memory(*past)
+    xp = namespace(x.p)
+    return Memory(*past, xp.zeros(len(x.p), dtype=bool), xp.zeros(len(x.p)))  # it starts off

@@ -12,6 +12,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
+from rmp.geometry.arrays import dot, namespace
 from rmp.geometry.metric import difference_tensor
 from rmp.world.body import State
 from rmp.world.fields import SmoothField
@@ -76,14 +77,16 @@ class Switch:
 
     def update(self, on: np.ndarray, e_q: np.ndarray, e_v: np.ndarray) -> np.ndarray:
         """The mode (B,) after errors e_q, e_v (B, 3), from mode ``on``."""
-        q, v = np.sqrt(_dot(e_q, e_q)), np.sqrt(_dot(e_v, e_v))
-        return np.where(on, (q <= self.q_off) & (v <= self.v_off), (q < self.q_on) & (v < self.v_on))
+        xp = namespace(e_q)
+        q, v = xp.sqrt(dot(e_q, e_q)), xp.sqrt(dot(e_v, e_v))
+        return xp.where(on, (q <= self.q_off) & (v <= self.v_off), (q < self.q_on) & (v < self.v_on))
 
     def fade(self, weight: np.ndarray, on: np.ndarray, period: float) -> np.ndarray:
         """The preconditioner's weight (B,) one control period later: towards 1 where on, 0 where off."""
+        xp = namespace(weight, on)
         if self.ramp <= 0:
-            return on.astype(float)
-        return np.clip(weight + np.where(on, period, -period) / self.ramp, 0.0, 1.0)
+            return xp.where(on, 1.0, 0.0)
+        return xp.clip(weight + xp.where(on, period, -period) / self.ramp, 0.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -112,10 +115,6 @@ class Law:
         return self.spec.preconditioned and self.form == "full"
 
 
-def _dot(a, b):
-    return np.sum(a * b, axis=-1)
-
-
 def tracking_errors(x: State, ref: Reference):
     """e_q = p - p_d, e_v = p' - p_d'."""
     return x.p - ref.p, x.pdot - ref.v
@@ -140,7 +139,7 @@ def translational_command(
     u_f, e_q, e_v = feedforward_pd(x, ref, gains)
     if not law.spec.preconditioned:
         return u_f, e_q, e_v
-    lam = np.asarray(law.lam, dtype=float)
+    lam = namespace(law.lam).asarray(law.lam, dtype=float)
     lam = lam[:, None] if lam.ndim else lam
     X, DX = field.with_jacobian(x.p)
     mu, dmu = lam * X, lam[..., None] * DX

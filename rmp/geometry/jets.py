@@ -52,6 +52,10 @@ class Jet:
         c[0] = other
         return c
 
+    def sum(self, axis: int) -> "Jet":
+        """The sum over ``axis`` of the jet's value shape."""
+        return Jet(self.c.sum(axis=axis + 1 if axis >= 0 else axis))
+
     def __getitem__(self, key) -> "Jet":
         key = key if isinstance(key, tuple) else (key,)
         return Jet(self.c[(slice(None),) + key])

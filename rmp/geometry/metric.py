@@ -1,7 +1,7 @@
 """The reward metric g_mu of Section III, its Levi-Civita difference tensor, and checks.
 
-Pure array functions on R^n; nothing here knows about rigid bodies. Leading axes of
-every argument are batch axes and broadcast against each other.
+Pure array functions on R^n (numpy or jax); nothing here knows about rigid bodies. Leading
+axes of every argument are batch axes and broadcast against each other.
 """
 
 from __future__ import annotations
@@ -10,11 +10,13 @@ from typing import Callable, Literal
 
 import numpy as np
 
+from rmp.geometry.arrays import dot, matvec, namespace, transpose
+
 Form = Literal["exact", "as_printed"]
 FORMS: tuple[str, ...] = ("exact", "as_printed")
 
 
-def _check_vectors(n: int, **arrays: np.ndarray) -> None:
+def _check_vectors(n: int, **arrays) -> None:
     first, a = next(iter(arrays.items()))
     if a.ndim < 1 or n < 1:
         shapes = ", ".join(f"{k}{v.shape}" for k, v in arrays.items())
@@ -25,65 +27,58 @@ def _check_vectors(n: int, **arrays: np.ndarray) -> None:
             raise ValueError(f"{name} must have shape (..., {n}); got {shapes}")
 
 
-def _check_matrix(name: str, a: np.ndarray, n: int) -> None:
+def _check_matrix(name: str, a, n: int) -> None:
     if a.ndim < 2 or a.shape[-2:] != (n, n):
         raise ValueError(f"{name} must have shape (..., {n}, {n}); got {name}{a.shape}")
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)
+def _arrays(*arrays):
+    xp = namespace(*arrays)
+    return xp, [xp.asarray(a) + 0.0 for a in arrays]  # floats, complex steps kept
 
 
-def _matvec(a: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return np.einsum("...ij,...j->...i", a, v)
-
-
-def sharp(g: np.ndarray, mu: np.ndarray) -> np.ndarray:
+def sharp(g, mu):
     """mu^# = g^{-1} mu (Section II, musical isomorphism)."""
-    g, mu = np.asarray(g, dtype=float), np.asarray(mu)
+    xp, (g, mu) = _arrays(g, mu)
     _check_matrix("g", g, mu.shape[-1])
-    gb, mub = np.broadcast_arrays(g, mu[..., None])
-    return np.linalg.solve(gb, mub)[..., 0]
+    gb, mub = xp.broadcast_arrays(g, mu[..., None])
+    return xp.linalg.solve(gb, mub)[..., 0]
 
 
-def norm(g: np.ndarray, v: np.ndarray) -> np.ndarray:
+def norm(g, v):
     """||v||_g = sqrt(g(v, v))."""
-    g, v = np.asarray(g), np.asarray(v)
+    xp, (g, v) = _arrays(g, v)
     _check_matrix("g", g, v.shape[-1])
-    return np.sqrt(_dot(v, _matvec(g, v)))
+    return xp.sqrt(dot(v, matvec(g, v)))
 
 
-def reward_metric(g: np.ndarray, mu: np.ndarray) -> np.ndarray:
+def reward_metric(g, mu):
     """g_mu = g - mu (x) mu / (1 + ||mu^#||_g^2)  (Section III, Sherman-Morrison)."""
-    g, mu = np.asarray(g, dtype=float), np.asarray(mu)
-    lam = 1.0 + _dot(mu, sharp(g, mu))
+    xp, (g, mu) = _arrays(g, mu)
+    lam = 1.0 + dot(mu, sharp(g, mu))
     return g - mu[..., :, None] * mu[..., None, :] / lam[..., None, None]
 
 
-def reward_cometric(g: np.ndarray, mu: np.ndarray) -> np.ndarray:
+def reward_cometric(g, mu):
     """g_mu^* = g^* + mu^# (x) mu^#, the penalty cometric dual to g_mu (Section III)."""
-    g, mu = np.asarray(g, dtype=float), np.asarray(mu)
+    xp, (g, mu) = _arrays(g, mu)
     m = sharp(g, mu)
-    return np.linalg.inv(g) + m[..., :, None] * m[..., None, :]
+    return xp.linalg.inv(g) + m[..., :, None] * m[..., None, :]
 
 
-def F_lambda(X: np.ndarray, dX: np.ndarray, lam: float) -> np.ndarray:
+def F_lambda(X, dX, lam: float):
     """F_lambda = lam^2 X X' / (1 + lam^2 X^2), Remark rm:preconditioner-gains-linearization."""
-    X, dX = np.asarray(X), np.asarray(dX)
     return lam**2 * X * dX / (1.0 + lam**2 * X**2)
 
 
-def F_lambda_prime(X: np.ndarray, dX: np.ndarray, ddX: np.ndarray, lam: float) -> np.ndarray:
+def F_lambda_prime(X, dX, ddX, lam: float):
     """F_lambda' = lam^2 ((X'^2 + X X'') (1 + lam^2 X^2) - 2 lam^2 X^2 X'^2) / (1 + lam^2 X^2)^2,
     the derivative of F_lambda (Remark rm:preconditioner-gains-linearization)."""
-    X, dX, ddX = np.asarray(X), np.asarray(dX), np.asarray(ddX)
     q = 1.0 + lam**2 * X**2
     return lam**2 * ((dX**2 + X * ddX) * q - 2 * lam**2 * X**2 * dX**2) / q**2
 
 
-def difference_tensor(
-    mu: np.ndarray, dmu: np.ndarray, x: np.ndarray, y: np.ndarray, form: Form = "exact"
-) -> np.ndarray:
+def difference_tensor(mu, dmu, x, y, form: Form = "exact"):
     """T_x y of Lemma lemma:new-levi-civita for Euclidean g on R^n: tilde-nabla = nabla + T.
 
     mu (..., n) are the components of mu = mu^#; dmu[..., i, j] = d mu_i / d x_j;
@@ -92,34 +87,35 @@ def difference_tensor(
     """
     if form not in FORMS:
         raise ValueError(f"form must be one of {', '.join(FORMS)}; got {form!r}")
-    mu, dmu, x, y = (np.asarray(a) for a in (mu, dmu, x, y))
+    xp = namespace(mu, dmu, x, y)
+    mu, dmu, x, y = (xp.asarray(a) for a in (mu, dmu, x, y))
     n = mu.shape[-1] if mu.ndim else 0
     _check_vectors(n, mu=mu, x=x, y=y)
     _check_matrix("dmu", dmu, n)
 
     m = mu
-    Lam = (1.0 + _dot(m, m))[..., None]
-    mx, my = _dot(m, x)[..., None], _dot(m, y)[..., None]
-    Jx, Jy, Jm = _matvec(dmu, x), _matvec(dmu, y), _matvec(dmu, m)
-    W = dmu - np.swapaxes(dmu, -1, -2)  # d mu(a, b) = b^T W a
+    m2 = dot(m, m)[..., None]
+    Lam = 1.0 + m2
+    mx, my = dot(m, x)[..., None], dot(m, y)[..., None]
+    Jx, Jy, Jm = matvec(dmu, x), matvec(dmu, y), matvec(dmu, m)
+    W = dmu - transpose(dmu)  # d mu(a, b) = b^T W a
 
-    def dmu_form(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return _dot(b, _matvec(W, a))[..., None]
+    def dmu_form(a, b):
+        return dot(b, matvec(W, a))[..., None]
 
     mu_perp = mx * my / Lam * m - 0.5 * my * x - 0.5 * mx * y
-    first = (_dot(my * Jx + mx * Jy, m)[..., None] / Lam - _dot(Jx, y)[..., None]) * m
+    first = (dot(my * Jx + mx * Jy, m)[..., None] / Lam - dot(Jx, y)[..., None]) * m
     d_perp = dmu_form(mu_perp, m)
-    W_perp = _matvec(W, mu_perp)  # d mu(mu_perp, .)^#
+    W_perp = matvec(W, mu_perp)  # d mu(mu_perp, .)^#
     if form == "exact":
         return (
             first
             + 0.5 * dmu_form(x, y) * m
-            - mx * my / Lam**2 * (Jm + _dot(m, Jm)[..., None] * m)
+            - mx * my / Lam**2 * (Jm + dot(m, Jm)[..., None] * m)
             + (W_perp + d_perp * m) / Lam
         )
-    m2 = _dot(m, m)[..., None]
-    inv_m2 = np.divide(1.0, m2, out=np.zeros_like(m2), where=m2 > 0)
-    mJm = _dot(m, Jm)[..., None]
+    inv_m2 = xp.where(m2 > 0, 1.0 / xp.where(m2 > 0, m2, 1.0), 0.0)
+    mJm = dot(m, Jm)[..., None]
     return (
         first
         + (0.5 * dmu_form(x, y) - mx * my / Lam * mJm * inv_m2 + Lam * d_perp * inv_m2) * m

@@ -1,68 +1,63 @@
-"""SO(3) basics, batched over leading axes: hat, vee, exp, log and dexp^{-1}."""
+"""SO(3) basics, batched over leading axes: hat, vee, exp, log and dexp^{-1} (numpy or jax)."""
 
 from __future__ import annotations
 
-import numpy as np
+from rmp.geometry.arrays import namespace, transpose
 
 
-def hat(w: np.ndarray) -> np.ndarray:
+def hat(w):
     """hat(w) y = w x y (Section IV-B): (..., 3) -> (..., 3, 3)."""
-    w = np.asarray(w)
-    W = np.zeros(w.shape + (3,), dtype=w.dtype)
-    W[..., 0, 1], W[..., 0, 2], W[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    W[..., 1, 0], W[..., 2, 0], W[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return W
+    xp = namespace(w)
+    x, y, z = w[..., 0], w[..., 1], w[..., 2]
+    o = xp.zeros_like(x)
+    return xp.stack([xp.stack([o, -z, y], -1), xp.stack([z, o, -x], -1), xp.stack([-y, x, o], -1)], -2)
 
 
-def vee(W: np.ndarray) -> np.ndarray:
+def vee(W):
     """The inverse of hat on the skew part: (..., 3, 3) -> (..., 3)."""
-    return 0.5 * np.stack(
+    return 0.5 * namespace(W).stack(
         [W[..., 2, 1] - W[..., 1, 2], W[..., 0, 2] - W[..., 2, 0], W[..., 1, 0] - W[..., 0, 1]], -1
     )
 
 
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (faster than np.cross on small batches)."""
+def cross(a, b):
+    """a x b over the last axis."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
+    return namespace(a, b).stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
 
 
-def exp(w: np.ndarray) -> np.ndarray:
+def exp(w):
     """Exp(hat(w)) by Rodrigues' formula, with Taylor coefficients near w = 0."""
-    w = np.asarray(w, dtype=float)
+    xp = namespace(w)
     x, y, z = w[..., 0], w[..., 1], w[..., 2]
     xx, yy, zz = x * x, y * y, z * z
     t2 = xx + yy + zz
     small = t2 < 1e-8
-    t = np.sqrt(np.where(small, 1.0, t2))
-    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(t) / t)
-    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(t)) / (t * t))
+    t = xp.sqrt(xp.where(small, 1.0, t2))
+    a = xp.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, xp.sin(t) / t)
+    b = xp.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - xp.cos(t)) / (t * t))
     bxy, bxz, byz = b * x * y, b * x * z, b * y * z
     ax, ay, az = a * x, a * y, a * z
-    R = np.empty(w.shape + (3,))
-    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = 1.0 - b * (yy + zz), bxy - az, bxz + ay
-    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = bxy + az, 1.0 - b * (xx + zz), byz - ax
-    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = bxz - ay, byz + ax, 1.0 - b * (xx + yy)
-    return R
+    rows = (
+        (1.0 - b * (yy + zz), bxy - az, bxz + ay),
+        (bxy + az, 1.0 - b * (xx + zz), byz - ax),
+        (bxz - ay, byz + ax, 1.0 - b * (xx + yy)),
+    )
+    return xp.stack([xp.stack(r, -1) for r in rows], -2)
 
 
-def log(R: np.ndarray) -> np.ndarray:
+def log(R):
     """w with Exp(hat(w)) = R, |w| < pi (accurate away from |w| = pi)."""
-    R = np.asarray(R, dtype=float)
-    c = np.clip(0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)
-    t = np.arccos(c)
-    s = np.sin(t)
+    xp = namespace(R)
+    c = xp.clip(0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0), -1.0, 1.0)
+    t = xp.arccos(c)
     small = t < 1e-4
-    factor = np.where(small, 0.5 + t * t / 12.0, 0.5 * t / np.where(small, 1.0, s))
-    return factor[..., None] * vee(R - np.swapaxes(R, -1, -2))
+    factor = xp.where(small, 0.5 + t * t / 12.0, 0.5 * t / xp.sin(xp.where(small, 1.0, t)))
+    return factor[..., None] * vee(R - transpose(R))
 
 
-def dexpinv(theta: np.ndarray, w: np.ndarray) -> np.ndarray:
+def dexpinv(theta, w):
     """theta' for R = R0 Exp(theta) and R^T R' = hat(w): w + theta x w / 2 + theta x (theta x w) / 12.
 
     Truncated after the terms a 4th-order Runge-Kutta-Munthe-Kaas method needs.

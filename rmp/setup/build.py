@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from rmp.control.controller import OMEGA_D, Controller, Saturation
 from rmp.control.laws import GAIN_KEYS, LAW_NAMES, REGISTRY, Gains, Law, Switch
 from rmp.errors import UserError, one_line
+from rmp.geometry.arrays import jax_numpy
 from rmp.geometry.metric import FORMS
 from rmp.setup.compose import compose
 from rmp.sim.engine import ENGINES, INITIAL_OPTIONS, Perturbation, SimOptions, initial_state, simulate
@@ -104,7 +105,7 @@ def build_field(cfg: DictConfig, name: str, maze: Maze) -> SmoothField:
     field, or a user's callable named by ``_target_``."""
     node, path = cfg[name], name
     if "_target_" in node.keys():
-        return user_field(node, path)
+        return user_field(node, path, choice(cfg.sim, "engine", "sim", ENGINES))
     choice(node, "kind", path, FIELD_KINDS)
     k = len(maze.corridors)
     order = number(node, "saturation_order", path, low=0)
@@ -131,11 +132,12 @@ def build_field(cfg: DictConfig, name: str, maze: Maze) -> SmoothField:
     )
 
 
-def user_field(node: DictConfig, path: str) -> SmoothField:
+def user_field(node: DictConfig, path: str, engine: str = "numpy") -> SmoothField:
     """The user's field ``node._target_``: a plain Python function fn(x, y, z) -> 3 components or
     a SmoothField subclass, imported by rmp (from the working directory too) and called with the
     coordinates and the node's other keys, which must be numbers (the trust model, README).
-    Checked once on real, complex and jet arguments."""
+    Checked once as the engine will use it: on jax arrays under autodiff (jax), else on real,
+    complex and jet arguments."""
     target = node.get("_target_", None) if not OmegaConf.is_missing(node, "_target_") else None
     if not isinstance(target, str) or not target:
         raise UserError(f"{path}._target_ must name a function, e.g. mypackage.fields.swirl; got {target!r}")
@@ -169,13 +171,22 @@ def user_field(node: DictConfig, path: str) -> SmoothField:
         )
     probe = np.array([[0.1, 0.2, 0.3]])
     try:
+        made(probe)
+        if engine == "jax":
+            probe = jax_numpy().asarray(probe)
         values = made(probe)
         made.with_jacobian(probe)
         made.flow_derivatives(probe[0], order=2)
     except Exception as exc:  # noqa: BLE001 - the user's code: report what failed, in one line
+        advice = (
+            "jax cannot trace it: write it with the array namespace of its input, xp = "
+            "rmp.geometry.arrays.namespace(x), or fly it with sim.engine=numpy"
+            if engine == "jax"
+            else "under sim.engine=numpy use arithmetic and numpy's exp, sin, cos, tanh, sqrt "
+            "(complex steps and jets), or fly it with sim.engine=jax (any jax.numpy function)"
+        )
         raise UserError(
-            f"{path}._target_ = {target} cannot be evaluated on floats, complex steps and jets "
-            f"(use arithmetic and numpy's exp, sin, cos, tanh, sqrt): {type(exc).__name__}: "
+            f"{path}._target_ = {target} cannot be differentiated: {advice}; {type(exc).__name__}: "
             f"{one_line(exc)[:200]}"
         ) from None
     if values.shape != (1, 3):
@@ -264,6 +275,11 @@ def build_controller(cfg: DictConfig, maze: Maze) -> Controller:
     name = choice(node, "name", path, LAW_NAMES)
     spec = REGISTRY[name]
     omega_d = choice(node, "omega_d", path, OMEGA_D)
+    if omega_d == "autodiff" and choice(cfg.sim, "engine", "sim", ENGINES) != "jax":
+        raise UserError(
+            "controller.omega_d = autodiff needs sim.engine=jax (jax.jvp); the numpy and scipy "
+            "engines use finite_difference"
+        )
     unused = [k for k in ("law", "lam", "tensor") if not spec.preconditioned and node.get(k) is not None]
     unused += ["switch"] if not spec.switched and node.get("switch") is not None else []
     if unused:
@@ -279,7 +295,7 @@ def build_controller(cfg: DictConfig, maze: Maze) -> Controller:
     else:
         if omega_d == "analytic":
             raise UserError(
-                f"controller.omega_d must be finite_difference for the {name} law "
+                f"controller.omega_d must be finite_difference or autodiff for the {name} law "
                 "(the analytic chain is derived for the Euclidean law only)"
             )
         law = Law(
@@ -361,7 +377,9 @@ def build_initial_state(
     node, path = cfg.experiment.initial, "experiment.initial"
     offset = array(node, "offset", path, (3,)) + (0.0 if extra is None else extra)
     options = {key: choice(node, key, path, allowed) for key, allowed in INITIAL_OPTIONS.items()}
-    x0 = initial_state(ctrl, curve, gains, offset, **options)
+    x0 = initial_state(
+        ctrl, curve, gains, offset, **options, engine=choice(cfg.sim, "engine", "sim", ENGINES)
+    )
     outside = ~maze.inside(x0.p) | (maze.clearance(x0.p) <= 0)
     if outside.any():
         raise UserError(f"{path}.offset puts q0 = {x0.p[np.argmax(outside)].tolist()} outside the maze")

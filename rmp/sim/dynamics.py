@@ -10,16 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from rmp.geometry.arrays import matmul, matvec, tmatvec
 from rmp.geometry.so3 import cross, dexpinv, exp, hat
 from rmp.world.body import E3, Body, Input, State
 
 
 def _rates(body: Body, R, v, Omega, u: Input):
-    pdot = np.einsum("bij,bj->bi", R, v)
+    pdot = matvec(R, v)
     f = u.f if body.mass_ratio is None else u.f / body.mass_ratio
     vdot = -cross(Omega, v) + f[:, None] * E3
     if body.force is not None:
-        vdot = vdot + np.einsum("bji,bj->bi", R, body.force)
+        vdot = vdot + tmatvec(R, body.force)
     return pdot, vdot, body.angular_acceleration(Omega, u.tau)
 
 
@@ -32,12 +33,12 @@ def rkmk4_step(body: Body, x: State, u: Input, h: float) -> State:
         if k_theta is not None:
             theta = c * k_theta
             v, W = x.v + c * k_v, x.Omega + c * k_W
-            R = x.R @ exp(theta)
+            R = matmul(x.R, exp(theta))
         k_theta = h * (W if theta is None else dexpinv(theta, W))
         k_p, k_v, k_W = (h * r for r in _rates(body, R, v, W, u))
         theta_sum = theta_sum + weight * k_theta
         p_sum, v_sum, W_sum = p_sum + weight * k_p, v_sum + weight * k_v, W_sum + weight * k_W
-    return State(x.R @ exp(theta_sum), x.p + p_sum, x.v + v_sum, x.Omega + W_sum)
+    return State(matmul(x.R, exp(theta_sum)), x.p + p_sum, x.v + v_sum, x.Omega + W_sum)
 
 
 def vector_field(body: Body, y: np.ndarray, u: Input) -> np.ndarray:

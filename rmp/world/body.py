@@ -12,6 +12,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
+from rmp.geometry.arrays import matvec, namespace
 from rmp.geometry.so3 import cross
 
 E3 = np.array([0.0, 0.0, 1.0])
@@ -59,16 +60,17 @@ class State:
     @cached_property
     def pdot(self) -> np.ndarray:
         """The world-frame velocity p' = R v."""
-        return np.einsum("bij,bj->bi", self.R, self.v)
+        return matvec(self.R, self.v)
 
     def where(self, keep: np.ndarray, other: "State") -> "State":
         """This state where ``keep`` (B,) is true, else ``other``'s."""
+        xp = namespace(keep, self.p, other.p)
         k1, k2 = keep[:, None], keep[:, None, None]
         return State(
-            np.where(k2, self.R, other.R),
-            np.where(k1, self.p, other.p),
-            np.where(k1, self.v, other.v),
-            np.where(k1, self.Omega, other.Omega),
+            xp.where(k2, self.R, other.R),
+            xp.where(k1, self.p, other.p),
+            xp.where(k1, self.v, other.v),
+            xp.where(k1, self.Omega, other.Omega),
         )
 
 

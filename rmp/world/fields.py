@@ -1,10 +1,11 @@
 """Vector fields on R^3 and their exact derivatives: the maze field X of Section V-A.
 
-A field is written once, as :meth:`SmoothField.components` on the coordinates, using only
-arithmetic and the ufuncs exp, sin, cos, tanh, sqrt. The same code then gives values,
-the exact Jacobian (complex step) and exact Taylor coefficients of its integral curves
-(jets, :mod:`rmp.jets`), from which the reference's velocity, acceleration, jerk and snap
-follow.
+A field is written once, as :meth:`SmoothField.components` on the coordinates, with the
+array namespace of its input (:func:`rmp.geometry.arrays.namespace`). On numpy input it
+gives the exact Jacobian by complex step and the Taylor coefficients of its integral curves
+by jets (:mod:`rmp.geometry.jets`; arithmetic and exp, sin, cos, tanh, sqrt only); on jax
+input both come from automatic differentiation (``jax.jacfwd``, nested ``jax.jvp``), and any
+jax.numpy function may be used. The reference's velocity, acceleration, jerk and snap follow.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Callable, Literal
 
 import numpy as np
 
+from rmp.geometry.arrays import is_jax, namespace
 from rmp.geometry.jets import Jet
 from rmp.world.maze import Maze
 
@@ -30,13 +32,16 @@ class SmoothField:
         """(X_x, X_y, X_z) at coordinates of any numeric kind: float, complex or Jet."""
         raise NotImplementedError
 
-    def __call__(self, p: np.ndarray) -> np.ndarray:
+    def __call__(self, p):
         """X(p) for points p (..., 3)."""
-        p = np.asarray(p, dtype=float)
-        return np.stack(np.broadcast_arrays(*self.components(p[..., 0], p[..., 1], p[..., 2])), -1)
+        xp = namespace(p)
+        p = xp.asarray(p, dtype=float)
+        return xp.stack(xp.broadcast_arrays(*self.components(p[..., 0], p[..., 1], p[..., 2])), -1)
 
-    def with_jacobian(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(X(p), DX(p)) with DX[..., i, j] = dX_i/dx_j, exact by complex step."""
+    def with_jacobian(self, p):
+        """(X(p), DX(p)) with DX[..., i, j] = dX_i/dx_j: exact by complex step, or by jax.jacfwd."""
+        if is_jax(p):
+            return _autodiff(self, p, 1)
         p = np.asarray(p, dtype=float)
         steps = np.eye(3)[list(self.depends_on)]
         probe = p + 1j * _COMPLEX_STEP * steps.reshape((len(steps),) + (1,) * (p.ndim - 1) + (3,))
@@ -47,7 +52,9 @@ class SmoothField:
 
     def with_hessian(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(X, DX, D2X) with D2X[..., i, j, k] = d^2 X_i / dx_j dx_k: first-order jets along
-        each e_j evaluated at the complex-stepped points p + i h e_k (both exact)."""
+        each e_j evaluated at the complex-stepped points p + i h e_k (both exact); or by jax.jacfwd."""
+        if is_jax(p):
+            return _autodiff(self, p, 2)
         p = np.asarray(p, dtype=float)
         X, DX = self.with_jacobian(p)
         dep = list(self.depends_on)
@@ -67,8 +74,11 @@ class SmoothField:
     def flow_derivatives(self, p: np.ndarray, order: int = 4) -> np.ndarray:
         """d^k/dt^k of the integral curve through p at t = 0, k = 0..order: shape (order+1, ..., 3).
 
-        Taylor recursion c_{k+1} = [X(c_0 + c_1 t + ... + c_k t^k)]_k / (k + 1) in jets.
+        Taylor recursion c_{k+1} = [X(c_0 + c_1 t + ... + c_k t^k)]_k / (k + 1) in jets; on jax
+        input nested jvp: x^(k+1) = D(x^(k)) X, x^(1) = X.
         """
+        if is_jax(p):
+            return _flow_autodiff(self, p, order)
         p = np.asarray(p, dtype=float)
         coeffs = np.zeros((order + 1,) + p.shape)
         coeffs[0] = p
@@ -81,15 +91,44 @@ class SmoothField:
 
 @dataclass(frozen=True)
 class CoordinateField(SmoothField):
-    """A field given as a function ``fn(x, y, z) -> (X_x, X_y, X_z)`` of the coordinates, written
-    with arithmetic and the ufuncs exp, sin, cos, tanh, sqrt, square (so complex steps and
-    jets pass through it): a user's field, e.g. from a config's ``_target_``."""
+    """A field given as a function ``fn(x, y, z) -> (X_x, X_y, X_z)`` of the coordinates: a user's
+    field, e.g. from a config's ``_target_``. Written with the namespace of its input, it runs
+    under both engines; under numpy only arithmetic and exp, sin, cos, tanh, sqrt, square pass
+    complex steps and jets, under jax any jax.numpy function does."""
 
     fn: Callable
     depends_on: tuple[int, ...] = (0, 1, 2)
 
     def components(self, x, y, z):
         return tuple(self.fn(x, y, z))
+
+
+def _autodiff(field: SmoothField, p, order: int):
+    """(X, DX) or (X, DX, D2X) at jax points p (..., 3), by jax.jacfwd per point."""
+    import jax
+
+    def point(q):
+        return field(q[None])[0]
+
+    def with_value(f):
+        return lambda q: (f(q), f(q))
+
+    flat = p.reshape(-1, 3)
+    if order == 1:
+        J, X = jax.vmap(jax.jacfwd(with_value(point), has_aux=True))(flat)
+        return X.reshape(p.shape), J.reshape(p.shape + (3,))
+    H, J = jax.vmap(jax.jacfwd(with_value(jax.jacfwd(point)), has_aux=True))(flat)
+    return field(p), J.reshape(p.shape + (3,)), H.reshape(p.shape + (3, 3))
+
+
+def _flow_autodiff(field: SmoothField, p, order: int):
+    """d^k/dt^k, k = 0..order, of the integral curves through jax points p, by nested jvp."""
+    import jax
+
+    fns = [lambda q: q]
+    for _ in range(order):
+        fns.append(lambda q, f=fns[-1]: jax.jvp(f, (q,), (field(q),))[1])
+    return namespace(p).stack([f(p) for f in fns])
 
 
 def _coefficients(value, n: int) -> np.ndarray:
@@ -156,6 +195,7 @@ class MazeField(SmoothField):
         }
 
     def components(self, x, y, z):
+        xp = namespace(x)
         ndim = (x.c.ndim - 1) if isinstance(x, Jet) else np.ndim(x)
         k = {name: v.reshape((-1,) + (1,) * ndim) for name, v in self._corridors.items()}
         x, y = x[None], y[None]
@@ -163,17 +203,17 @@ class MazeField(SmoothField):
         s = dx * k["tx"] + dy * k["ty"]
         rho = dx * k["nx"] + dy * k["ny"] - k["offset"]
         S = s + k["arc"]
-        speed = self.v0 + (self.v0 * self.alpha) * np.tanh((S - self.s_bar) * (1.0 / self.l))
+        speed = self.v0 + (self.v0 * self.alpha) * xp.tanh((S - self.s_bar) * (1.0 / self.l))
         half = 0.5 / self.gate_width
-        gate = 0.25 * (1.0 + np.tanh((s - k["s_min"]) * half)) * (1.0 + np.tanh((k["s_max"] - s) * half))
-        w = np.exp((rho * rho) * (-1.0 / self.sigma**2)) * gate
-        wsum = np.add.reduce(w, axis=0) + self.eps
-        fx = np.add.reduce(w * (speed * k["tx"] - (self.gamma * rho) * k["nx"]), axis=0)
-        fy = np.add.reduce(w * (speed * k["ty"] - (self.gamma * rho) * k["ny"]), axis=0)
+        gate = 0.25 * (1.0 + xp.tanh((s - k["s_min"]) * half)) * (1.0 + xp.tanh((k["s_max"] - s) * half))
+        w = xp.exp((rho * rho) * (-1.0 / self.sigma**2)) * gate
+        wsum = w.sum(axis=0) + self.eps
+        fx = (w * (speed * k["tx"] - (self.gamma * rho) * k["nx"])).sum(axis=0)
+        fy = (w * (speed * k["ty"] - (self.gamma * rho) * k["ny"])).sum(axis=0)
         if self.blend == "normalized":
             fx, fy = fx / wsum, fy / wsum
-        phase = np.add.reduce(w * S, axis=0) / wsum
-        fz = self.wave_amplitude * np.sin(self.wave_omega * phase + self.wave_phase)
+        phase = (w * S).sum(axis=0) / wsum
+        fz = self.wave_amplitude * xp.sin(self.wave_omega * phase + self.wave_phase)
         q = (fx * fx + fy * fy + fz * fz) * (1.0 / self.saturation**2)
         qk = q
         for _ in range(self.saturation_order // 2 - 1):

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rmp.geometry.arrays import namespace
+
 
 @dataclass(frozen=True)
 class Corridor:
@@ -61,39 +63,42 @@ class Maze:
             distances.append(np.hypot(rho, s - np.clip(s, 0.0, c.length)))
         return np.argmin(np.stack(distances, -1), axis=-1)
 
-    def wall_distance(self, p: np.ndarray) -> np.ndarray:
+    def wall_distance(self, p):
         """Distance from points p (..., 3) to the nearest wall, floor or ceiling."""
-        p = np.asarray(p, dtype=float)
+        xp = namespace(p)
+        p = xp.asarray(p, dtype=float)
         xy = p[..., None, :2]
         a, b = self.walls[:, :2], self.walls[:, 2:]
         ab = b - a
-        u = np.clip(np.sum((xy - a) * ab, -1) / np.sum(ab * ab, -1), 0.0, 1.0)
-        d_walls = np.linalg.norm(xy - (a + u[..., None] * ab), axis=-1).min(axis=-1)
-        return np.minimum(d_walls, np.minimum(p[..., 2] - self.z_min, self.z_max - p[..., 2]))
+        u = xp.clip(((xy - a) * ab).sum(-1) / (ab * ab).sum(-1), 0.0, 1.0)
+        d_walls = xp.sqrt(((xy - (a + u[..., None] * ab)) ** 2).sum(-1)).min(axis=-1)
+        return xp.minimum(d_walls, xp.minimum(p[..., 2] - self.z_min, self.z_max - p[..., 2]))
 
-    def crosses_wall(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def crosses_wall(self, a, b):
         """True where the straight move a -> b (..., 3) passes through a wall, floor or ceiling."""
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        xp = namespace(a, b)
+        a, b = xp.asarray(a, dtype=float), xp.asarray(b, dtype=float)
         z_out = (b[..., 2] < self.z_min) | (b[..., 2] > self.z_max)
         p, r = a[..., None, :2], (b - a)[..., None, :2]
         q, s = self.walls[:, :2], self.walls[:, 2:] - self.walls[:, :2]
         denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]
+        safe = xp.where(denom != 0, denom, 1.0)
         qp = q - p
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / denom
-            v = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / denom
+        u = (qp[..., 0] * s[..., 1] - qp[..., 1] * s[..., 0]) / safe
+        v = (qp[..., 0] * r[..., 1] - qp[..., 1] * r[..., 0]) / safe
         hit = (denom != 0) & (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
         return z_out | hit.any(axis=-1)
 
-    def inside(self, p: np.ndarray) -> np.ndarray:
+    def inside(self, p):
         """True where p (..., 3) lies in the closed free region (union of corridor boxes)."""
-        p = np.asarray(p, dtype=float)
+        xp = namespace(p)
+        p = xp.asarray(p, dtype=float)
         x, y, z = p[..., 0], p[..., 1], p[..., 2]
         in_z = (z >= self.z_min) & (z <= self.z_max)
-        in_xy = np.zeros(x.shape, dtype=bool)
+        in_xy = xp.zeros(x.shape, dtype=bool)
         for c in self.corridors:
             x0, x1, y0, y1 = c.box
-            in_xy |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+            in_xy = in_xy | ((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1))
         return in_z & in_xy
 
     def clearance(self, p: np.ndarray) -> np.ndarray:

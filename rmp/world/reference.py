@@ -9,6 +9,7 @@ import numpy as np
 from scipy.integrate import OdeSolution, solve_ivp
 
 from rmp.errors import UserError
+from rmp.geometry.arrays import content_key, jax_numpy
 from rmp.world.fields import SmoothField
 
 
@@ -27,10 +28,10 @@ class Reference:
     X_d: Optional[np.ndarray] = None
     DX_d: Optional[np.ndarray] = None
 
-    def with_field(self, field: SmoothField) -> "Reference":
-        """The same samples with X and DX at p_d."""
-        X_d, DX_d = field.with_jacobian(self.p)
-        return replace(self, X_d=X_d, DX_d=DX_d)
+    def with_field(self, field: SmoothField, autodiff: bool = False) -> "Reference":
+        """The same samples with X and DX at p_d (DX by jax.jacfwd when ``autodiff``)."""
+        X_d, DX_d = _derivatives(field, "jacobian", self.p, autodiff)
+        return replace(self, X_d=np.asarray(X_d), DX_d=np.asarray(DX_d))
 
     def at(self, k: int) -> "Reference":
         """Sample k alone."""
@@ -46,6 +47,24 @@ class Reference:
         if field is not None and self.X_d is not None:
             X_d, DX_d = field.with_jacobian(p)
         return Reference(self.t + s, p, v, a, self.jerk + s * self.snap, self.snap, X_d, DX_d)
+
+
+_COMPILED: dict = {}
+
+
+def _derivatives(field: SmoothField, what: str, p: np.ndarray, autodiff: bool):
+    """field.with_jacobian(p) (``what="jacobian"``) or its flow derivatives up to snap
+    (``"flow"``); compiled on jax arrays (automatic derivatives) when ``autodiff``, one
+    compilation per field content and kind in a process."""
+    fn = field.with_jacobian if what == "jacobian" else lambda q: field.flow_derivatives(q, order=4)
+    if not autodiff:
+        return fn(p)
+    import jax
+
+    key = (content_key(field), what)
+    if key not in _COMPILED:
+        _COMPILED[key] = jax.jit(fn)
+    return _COMPILED[key](jax_numpy().asarray(p))
 
 
 @dataclass(frozen=True)
@@ -64,10 +83,11 @@ class IntegralCurve:
             raise ValueError(f"reference sampled outside [0, t_f = {self.t_f:.6g}]")
         return np.moveaxis(self.solution(t.ravel())[:3], 0, -1).reshape(t.shape + (3,))
 
-    def sample(self, t: np.ndarray) -> Reference:
-        """p_d and its derivatives up to snap, exact for the curve through each p_d(t)."""
+    def sample(self, t: np.ndarray, autodiff: bool = False) -> Reference:
+        """p_d and its derivatives up to snap, exact for the curve through each p_d(t): by jets,
+        or by nested jax.jvp when ``autodiff``."""
         t = np.asarray(t, dtype=float)
-        d = self.field.flow_derivatives(self.position(t), order=4)
+        d = np.asarray(_derivatives(self.field, "flow", self.position(t), autodiff))
         return Reference(t, d[0], d[1], d[2], d[3], d[4])
 
     def grid(self, dt: float) -> np.ndarray:

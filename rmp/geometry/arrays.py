@@ -1,0 +1,94 @@
+"""The array namespace of an input (numpy or jax.numpy) and the few products every layer uses.
+
+The mathematics of rmp is written once against ``namespace(...)`` of its inputs: no in-place
+writes, no branches on array values. numpy arrays, complex steps and :class:`rmp.geometry.jets.Jet`
+get numpy; jax arrays and tracers get jax.numpy, in float64 (:func:`jax_numpy`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import io
+import os
+import pickle
+import sys
+from pathlib import Path
+
+import numpy as np
+
+CACHE_ENV = "RMP_JAX_CACHE"  # the persistent compilation cache's folder ("" turns it off)
+
+
+def is_jax(a) -> bool:
+    """True for a jax array or tracer (without importing jax)."""
+    jax = sys.modules.get("jax")
+    return jax is not None and isinstance(a, jax.Array)
+
+
+def namespace(*arrays):
+    """jax.numpy if any argument is a jax array or tracer, else numpy."""
+    return sys.modules["jax.numpy"] if any(is_jax(a) for a in arrays) else np
+
+
+def cache_folder() -> Path | None:
+    """Where compiled flights are kept: $RMP_JAX_CACHE, else the user's cache folder."""
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        return Path(value).expanduser() if value else None
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "rmp" / "jax"
+
+
+def jax_numpy():
+    """jax.numpy with float64 on and the persistent compilation cache set up (once)."""
+    import jax
+
+    if not jax.config.jax_enable_x64:
+        jax.config.update("jax_enable_x64", True)
+        folder = cache_folder()
+        if folder is not None:
+            jax.config.update("jax_compilation_cache_dir", str(folder))
+            jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+            jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return jax.numpy
+
+
+def dot(a, b):
+    """a . b over the last axis."""
+    return (a * b).sum(axis=-1)
+
+
+def matvec(A, v):
+    """A v for matrices (..., n, m) and vectors (..., m)."""
+    return (A * v[..., None, :]).sum(axis=-1)
+
+
+def tmatvec(A, v):
+    """A^T v."""
+    return (A * v[..., :, None]).sum(axis=-2)
+
+
+def matmul(A, B):
+    """A B for matrices (..., 3, 3), as sums (small products compile lean under jax)."""
+    return (A[..., :, :, None] * B[..., None, :, :]).sum(axis=-2)
+
+
+def transpose(A):
+    """A^T over the last two axes."""
+    return namespace(A).swapaxes(A, -1, -2)
+
+
+class _Pickler(pickle.Pickler):
+    def reducer_override(self, obj):
+        if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+            return type(obj), tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
+        return NotImplemented
+
+
+def content_key(obj) -> str:
+    """A digest of ``obj``'s content (dataclasses by their fields, functions by name): equal
+    for equal configurations, so compiled functions can be shared between equal objects."""
+    buffer = io.BytesIO()
+    _Pickler(buffer, protocol=5).dump(obj)
+    return hashlib.sha256(buffer.getvalue()).hexdigest()

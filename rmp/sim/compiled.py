@@ -1,0 +1,141 @@
+"""The jax engine: a flight of rmp.sim.step's control step as one compiled ``jax.lax.scan``.
+
+The step is the numpy engine's own function (rmp.sim.step); here it is traced once per (controller, plant
+model, maze, options, batch shape) and compiled with XLA in float64. Gains, lambda, inertia,
+start, reference samples and noise draws are arguments, so a new gain grid reuses the
+compiled flight. Batches are padded to a few shapes (1, 2, 4, ..., 64, then multiples of
+64), repeating the last run, so a sweep's chunks share one compilation. Compiled flights
+are kept in jax's persistent cache (rmp.geometry.arrays.cache_folder).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import lru_cache
+
+import numpy as np
+
+from rmp.control.controller import Memory
+from rmp.control.laws import Gains
+from rmp.geometry.arrays import content_key, jax_numpy
+from rmp.sim.step import Flight, rk_advance, start, step
+from rmp.world.body import Body, State
+from rmp.world.reference import Reference
+
+PAD = 64
+
+
+def padded(B: int) -> int:
+    """The batch shape B runs are flown in: the next power of two up to 64, then of 64."""
+    return 1 << (B - 1).bit_length() if B <= PAD else -(-B // PAD) * PAD
+
+
+class _Static:
+    """The parts of a flight that shape its program (hashed by content, for jit's cache)."""
+
+    def __init__(self, flight: Flight) -> None:
+        self.flight = flight
+        self.key = content_key(flight)
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, _Static) and other.key == self.key
+
+
+def _split(flight: Flight):
+    """(static flight with its per-run arrays removed, those arrays)."""
+    ctrl, plant = flight.ctrl, flight.plant
+    arrays = {
+        "gains": flight.gains,
+        "lam": np.asarray(ctrl.law.lam, dtype=float),
+        "inertia": np.asarray(ctrl.body.inertia, dtype=float),
+        "plant": (np.asarray(plant.inertia, dtype=float), plant.mass_ratio, plant.force),
+    }
+    static = dataclasses.replace(
+        flight,
+        gains=None,
+        ctrl=dataclasses.replace(
+            ctrl,
+            law=dataclasses.replace(ctrl.law, lam=None),
+            body=dataclasses.replace(ctrl.body, inertia=None),
+        ),
+        plant=Body(None, plant.torque_input),
+    )
+    return static, arrays
+
+
+def _pad(a, B: int, size: int, ndim: int = 1):
+    """a, per run when it has ``ndim`` axes or more (batch first), extended from B runs to
+    ``size`` by repeating the last run; shared arrays as they are."""
+    if a is None or np.ndim(a) < ndim or size == B:
+        return a
+    return np.take(np.asarray(a), np.minimum(np.arange(size), B - 1), axis=0)
+
+
+@lru_cache(maxsize=None)
+def _compiled():
+    import jax
+
+    jnp = jax_numpy()
+    for cls in (State, Memory, Gains):
+        names = [f.name for f in dataclasses.fields(cls)]
+        jax.tree_util.register_dataclass(cls, data_fields=names, meta_fields=[])
+
+    def flight(static: _Static, arrays: dict, x0: tuple, refs: tuple, draws):
+        f = static.flight
+        ctrl = dataclasses.replace(
+            f.ctrl,
+            law=dataclasses.replace(f.ctrl.law, lam=arrays["lam"]),
+            body=dataclasses.replace(f.ctrl.body, inertia=arrays["inertia"]),
+        )
+        inertia, mass_ratio, force = arrays["plant"]
+        plant = Body(inertia, f.plant.torque_input, mass_ratio, force)
+        f = dataclasses.replace(f, ctrl=ctrl, plant=plant, gains=arrays["gains"])
+        x0 = State(*x0)
+        ref0 = Reference(*(None if a is None else a[0] for a in refs))
+        carry = start(f, x0, ref0, None if draws is None else draws[0])
+        advance = rk_advance(f)
+
+        def body(carry, xs):
+            k, ref, draw = xs
+            return step(f, carry, k, Reference(*ref), draw, advance)
+
+        carry, samples = jax.lax.scan(body, carry, (jnp.arange(f.N + 1), refs, draws))
+        return carry, (samples if f.opts.record else None)
+
+    return jax.jit(flight, static_argnums=0)
+
+
+def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
+    """(carry, series) of the flight, as rmp.sim.engine's numpy loop returns them."""
+    B = len(flight.gains)
+    size = padded(B)
+    static, arrays = _split(flight)
+    arrays = {
+        "gains": type(flight.gains)(
+            *(_pad(getattr(flight.gains, k), B, size) for k in ("kR", "kq", "kv", "kOmega"))
+        ),
+        "lam": _pad(arrays["lam"], B, size),
+        "inertia": _pad(arrays["inertia"], B, size, 2),
+        "plant": tuple(_pad(a, B, size, n) for a, n in zip(arrays["plant"], (2, 1, 2))),
+    }
+    x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega))
+    ref = tuple(
+        None if a is None else np.asarray(a)
+        for a in (getattr(refs, f.name) for f in dataclasses.fields(refs))
+    )
+    d = None if draws is None else np.moveaxis(_pad(draws, B, size), 1, 0)  # (N + 1, B, 12)
+    carry, samples = _compiled()(_Static(static), arrays, x, ref, d)
+    carry = {
+        "status": np.asarray(carry["status"])[:B],
+        "stop": np.asarray(carry["stop"])[:B],
+        "metrics": {k: np.asarray(v)[:B] for k, v in carry["metrics"].items()},
+    }
+    series = (
+        None
+        if samples is None
+        else [None if a is None else np.moveaxis(np.asarray(a), 0, 1)[:B] for a in samples]
+    )
+    return carry, series

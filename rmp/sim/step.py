@@ -1,0 +1,225 @@
+"""One control sample of the closed loop, written once for every engine: the controller's
+command, the running metrics, the plant over a period and the stop tests, on the array
+namespace of the state (numpy in rmp.sim.engine's loop, jax in rmp.sim.compiled's scan)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Literal, Optional
+
+import numpy as np
+
+from rmp.control.controller import Command, Controller, attitude_error, control, initial_memory
+from rmp.control.laws import Gains, tracking_errors
+from rmp.geometry.arrays import dot, matmul, namespace, tmatvec
+from rmp.geometry.so3 import exp
+from rmp.sim.dynamics import rkmk4_step
+from rmp.sim.result import Status
+from rmp.world.body import Body, Input, State
+from rmp.world.maze import Maze
+from rmp.world.reference import Reference
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Control period T, plant steps per period, engine, horizon, and the stop tests."""
+
+    period: float = 0.002
+    substeps: int = 2
+    engine: Literal["jax", "numpy", "scipy"] = "numpy"
+    duration: Optional[float] = None  # None: up to the reference's t_f
+    bound: float = 1e3  # |p|, |v| or |Omega| beyond this: diverged
+    body_radius: float = 0.0  # collided when closer than this to a wall
+    rtol: float = 1e-12  # the scipy oracle's tolerances
+    atol: float = 1e-12
+    record: bool = True  # keep the time series (else metrics only)
+    settle_time: float = 0.0  # pos_max_settled: the largest error from here on
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Measurement noise: the controller sees p, p', Omega and R perturbed by independent
+    Gaussians of standard deviations ``std`` = (position [m], velocity [m/s], rates [rad/s],
+    attitude [rad], R Exp(delta)); one stream per run, from ``seeds`` (B,)."""
+
+    std: tuple[float, float, float, float]
+    seeds: np.ndarray
+
+    def draws(self, samples: int) -> np.ndarray:
+        """(B, samples, 12) scaled draws, run i's from default_rng(seeds[i]) alone."""
+        scale = np.repeat(np.asarray(self.std, dtype=float), 3)
+        return (
+            np.stack([np.random.default_rng(int(s)).standard_normal((samples, 12)) for s in self.seeds])
+            * scale
+        )
+
+    @staticmethod
+    def measured(x: State, d: np.ndarray) -> State:
+        """What the controller sees of x given draws d (B, 12)."""
+        R = matmul(x.R, exp(d[:, 9:12]))
+        return State(R, x.p + d[:, 0:3], tmatvec(R, x.pdot + d[:, 3:6]), x.Omega + d[:, 6:9])
+
+
+CODES = (Status.OK, Status.DIVERGED, Status.COLLIDED, Status.LEFT_MAZE)  # status as int 0..3
+_DIVERGED, _COLLIDED, _LEFT = 1, 2, 3
+SERIES = ("p", "pdot", "R", "Omega", "e_q", "e_v", "f", "tau", "on")
+
+
+@dataclass(frozen=True)
+class Flight:
+    """What every control sample of one flight shares: the controller, the plant, the maze, the
+    options and the gains; ``N`` control periods, the settling sample, whether noise is drawn."""
+
+    ctrl: Controller
+    plant: Body
+    maze: Maze
+    opts: SimOptions
+    gains: Gains
+    N: int
+    settle_index: int
+    noisy: bool
+
+
+def metrics_start(xp, B: int, hybrid: bool) -> dict:
+    zeros = xp.zeros(B)
+    names = ("u2_l2", "u2_peak", "tau2_l2", "tau2_peak", "pos_settled", "att_settled")
+    names += ("pos_sq", "vel_sq", "pos_max", "vel_max", "pos_final", "vel_final", "count")
+    acc = {n: zeros for n in names} | {"clearance": xp.full(B, xp.inf)}
+    if hybrid:
+        acc |= {"switches": zeros, "on_count": zeros, "last_on": xp.zeros(B, dtype=bool)}
+    return acc
+
+
+def accumulate(flight: Flight, acc: dict, k, a, cmd: Command, clearance) -> dict:
+    """The running metrics after sample k of the runs ``a`` (B,) that are still flying."""
+    xp = namespace(a, cmd.e_q)
+    pos, vel = xp.sqrt(dot(cmd.e_q, cmd.e_q)), xp.sqrt(dot(cmd.e_v, cmd.e_v))
+    tau2 = dot(cmd.input.tau, cmd.input.tau)
+    u2 = cmd.input.f**2 + tau2
+    inner = a & (k < flight.N)  # the L2 sums are over the N periods
+    settled = a & (k >= flight.settle_index)
+
+    def peak(name, value, where=a):
+        return xp.where(where, xp.maximum(acc[name], value), acc[name])
+
+    out = dict(acc)
+    out |= {
+        "u2_l2": acc["u2_l2"] + xp.where(inner, u2 * flight.ctrl.period, 0.0),
+        "tau2_l2": acc["tau2_l2"] + xp.where(inner, tau2 * flight.ctrl.period, 0.0),
+        "u2_peak": peak("u2_peak", u2),
+        "tau2_peak": peak("tau2_peak", tau2),
+        "pos_settled": peak("pos_settled", pos, settled),
+        "att_settled": peak("att_settled", xp.sqrt(dot(cmd.e_R, cmd.e_R)), settled),
+        "pos_sq": acc["pos_sq"] + xp.where(a, pos**2, 0.0),
+        "vel_sq": acc["vel_sq"] + xp.where(a, vel**2, 0.0),
+        "pos_max": peak("pos_max", pos),
+        "vel_max": peak("vel_max", vel),
+        "pos_final": xp.where(a, pos, acc["pos_final"]),
+        "vel_final": xp.where(a, vel, acc["vel_final"]),
+        "count": acc["count"] + xp.where(a, 1.0, 0.0),
+        "clearance": xp.where(a, xp.minimum(acc["clearance"], clearance), acc["clearance"]),
+    }
+    if cmd.on is not None:
+        out |= {
+            "switches": acc["switches"] + xp.where(a & (k > 0) & (cmd.on != acc["last_on"]), 1.0, 0.0),
+            "on_count": acc["on_count"] + xp.where(a & cmd.on, 1.0, 0.0),
+            "last_on": cmd.on,
+        }
+    return out
+
+
+def metrics(acc: dict) -> dict[str, np.ndarray]:
+    acc = {k: np.asarray(v) for k, v in acc.items()}
+    n = np.maximum(acc["count"], 1)
+    out = {
+        "u2_l2": acc["u2_l2"],
+        "u2_peak": acc["u2_peak"],
+        "tau2_l2": acc["tau2_l2"],
+        "tau2_peak": acc["tau2_peak"],
+        "pos_rms": np.sqrt(acc["pos_sq"] / n),
+        "pos_max": acc["pos_max"],
+        "pos_final": acc["pos_final"],
+        "pos_max_settled": acc["pos_settled"],
+        "att_max_settled": acc["att_settled"],
+        "vel_rms": np.sqrt(acc["vel_sq"] / n),
+        "vel_max": acc["vel_max"],
+        "vel_final": acc["vel_final"],
+        "min_clearance": acc["clearance"],
+    }
+    return out | (
+        {"switches": acc["switches"], "precond_fraction": acc["on_count"] / n} if "switches" in acc else {}
+    )
+
+
+def _check(x: State, before, clearance, maze: Maze, opts: SimOptions):
+    """(status code per run, 0 while flying, and wall distance) after a move from positions
+    ``before``, whose wall distance was ``clearance``: finite and bounded, no wall crossed or
+    touched, still inside. A move shorter than the distance to the walls cannot cross one."""
+    xp = namespace(x.p, before)
+    big = xp.maximum(xp.abs(x.p).max(-1), xp.maximum(xp.abs(x.v).max(-1), xp.abs(x.Omega).max(-1)))
+    finite = xp.isfinite(big) & (big < opts.bound) & xp.isfinite(x.R).all(axis=(-1, -2))
+    p = xp.where(finite[:, None], x.p, before)
+    distance = maze.wall_distance(p)
+    inside = maze.inside(p)
+    step = p - before
+    near = xp.sqrt(dot(step, step)) >= clearance
+    hit = (inside & (distance <= opts.body_radius)) | (near & maze.crosses_wall(before, p))
+    code = xp.where(~finite, _DIVERGED, xp.where(hit, _COLLIDED, xp.where(~inside, _LEFT, 0)))
+    return code, distance
+
+
+def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
+    """One control sample k: command, record, advance the plant over a period, check the move.
+    A run that stops keeps its state; the same lines run under numpy (a loop) and jax (scan)."""
+    x, active, status, stop = carry["x"], carry["active"], carry["status"], carry["stop"]
+    xp = namespace(x.p, active)
+    seen = x if draw is None else Noise.measured(x, draw)
+    cmd, memory = control(flight.ctrl, seen, ref, flight.gains, carry["memory"])
+    broken = active & ~cmd.finite  # a non-finite command: diverged, before it acts
+    status = xp.where(broken, _DIVERGED, status)
+    stop = xp.where(broken, xp.maximum(k - 1, 0), stop)
+    active = active & ~broken
+    u = Input(xp.where(cmd.finite, cmd.input.f, 0.0), xp.where(cmd.finite[:, None], cmd.input.tau, 0.0))
+    cmd = replace(cmd, input=u)
+    if flight.noisy:
+        e_q, e_v = tracking_errors(x, ref)
+        cmd = replace(cmd, e_q=e_q, e_v=e_v, e_R=attitude_error(x.R, cmd.R_d))
+    metrics = accumulate(flight, carry["metrics"], k, active, cmd, carry["clearance"])
+    sample = (x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, u.f, u.tau, cmd.on)
+    x_next = advance(x, u, k, active)
+    code, clearance = _check(x_next, x.p, carry["clearance"], flight.maze, flight.opts)
+    newly = active & (code != 0) & (k < flight.N)
+    status = xp.where(newly, code, status)
+    stop = xp.where(newly, k, stop)
+    active = active & ~newly
+    x = x_next.where(active, x)
+    carry = {"x": x, "memory": memory, "active": active, "status": status, "stop": stop}
+    return carry | {"clearance": clearance, "metrics": metrics}, sample
+
+
+def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
+    """The carry before sample 0."""
+    xp = namespace(x0.p)
+    B = len(x0.p)
+    seen = x0 if draw0 is None else Noise.measured(x0, draw0)
+    return {
+        "x": x0,
+        "memory": initial_memory(flight.ctrl, seen, ref0, flight.gains),
+        "active": xp.ones(B, dtype=bool),
+        "status": xp.zeros(B, dtype=int),
+        "stop": xp.full(B, flight.N),
+        "clearance": _check(x0, x0.p, xp.full(B, xp.inf), flight.maze, flight.opts)[1],
+        "metrics": metrics_start(xp, B, flight.ctrl.law.spec.switched),
+    }
+
+
+def rk_advance(flight: Flight):
+    """The plant over one control period by ``opts.substeps`` RKMK4 steps (numpy or jax)."""
+    h = flight.ctrl.period / flight.opts.substeps
+
+    def advance(x: State, u: Input, _k, _active) -> State:
+        for _ in range(flight.opts.substeps):
+            x = rkmk4_step(flight.plant, x, u, h)
+        return x
+
+    return advance
