@@ -101,14 +101,16 @@ def main() -> None:
     )
     print("one core; the exact experiment; real engine (wall checks and metrics on, no time series)")
     print(
-        f"{'law':>15} {'engine':>6} {'batch':>6} {'ms/flight':>10} {'vs numpy':>9} {'vs scipy':>9} {'CPU/wall':>9}"
+        f"{'law':>15} {'engine':>6} {'batch':>6} {'ms/flight':>10} {'vs numpy':>9} {'vs scipy':>9} "
+        f"{'CPU/wall':>9}"
     )
     for controller in ("euclidean", "preconditioned"):
         oracle_run = flights(controller, "scipy", args.oracle_runs)
         oracle, wall, load = timed(oracle_run)
         per_oracle = wall / args.oracle_runs
         print(
-            f"{controller:>15} {'scipy':>6} {1:>6} {1e3 * per_oracle:>10.1f} {'':>9} {1.0:>8.1f}x {load:>9.2f}"
+            f"{controller:>15} {'scipy':>6} {1:>6} {1e3 * per_oracle:>10.1f} {'':>9} {1.0:>8.1f}x "
+            f"{load:>9.2f}"
         )
         per_numpy = {}
         for batch in numpy_batches:

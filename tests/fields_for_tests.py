@@ -49,3 +49,14 @@ def nan_field(x, y, z):
     xp = namespace(x)
     with np.errstate(invalid="ignore"):
         return 0.1 * xp.sqrt(0.6 - x) / xp.sqrt(0.6 - x), 0.5 + 0.0 * y, 0.0 * z
+
+
+def corridors_atan(x, y, z):
+    """The example's corridor field with its centring through arctan2 and its speed through
+    log1p: functions the numpy engine's complex steps and jets do not take, jax's autodiff does."""
+    from examples.maze_follower import corridors
+
+    xp = namespace(x)
+    cx, cy, cz = corridors(x, y, z)
+    slow = 1.0 + 0.1 * xp.log1p(0.1 * (x * x + y * y))
+    return cx * slow + 0.05 * xp.arctan2(0.5 - x, 1.0 + y * y), cy * slow, cz

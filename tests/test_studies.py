@@ -188,6 +188,29 @@ def test_robustness_is_identical_for_the_same_seed_and_any_worker_count(tmp_path
     assert (tmp_path / "a" / "figures" / "robustness.png").stat().st_size > 0
 
 
+def test_robustness_flies_each_law_with_each_omega_d_method(tmp_path):
+    """Under 1 mm and 1 cm/s of measurement noise the finite-difference Omega_d divides the
+    noise by T^2; autodiff's does not: every autodiff run reaches the end."""
+    run_rmp(
+        ["study", "robustness", "--quiet", "--workers", "1", "--out", str(tmp_path)]
+        + ROBUST[:3]
+        + [
+            "study.robustness.samples=2",
+            "study.robustness.noise.position=1e-3",
+            "study.robustness.noise.velocity=1e-2",
+            "study.robustness.omega_d=[finite_difference,autodiff]",
+        ]
+    )
+    table = pd.read_csv(tmp_path / "robustness.csv")
+    assert len(table) == 16  # 2 experiments x 2 laws x 2 methods x 2 samples
+    assert set(zip(table["controller"], table["omega_d"])) == {
+        (c, o) for c in ("euclidean", "preconditioned") for o in ("finite_difference", "autodiff")
+    }
+    assert (table.loc[table["omega_d"] == "autodiff", "status"] == "ok").all()
+    summary = pd.read_csv(tmp_path / "robustness_summary.csv")
+    assert len(summary) == 8 and set(summary["omega_d"]) == {"finite_difference", "autodiff"}
+
+
 def test_a_perturbation_of_nothing_is_the_nominal_run():
     from rmp.sim.engine import Noise, Perturbation
 

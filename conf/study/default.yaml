@@ -7,12 +7,13 @@ robustness:           # rmp study robustness: a Monte-Carlo at each law's config
   samples: 100        # draws per experiment; each is flown by every law (common random numbers)
   seed: 0             # sample j draws from numpy's default_rng([seed, j]) alone
   controllers: [euclidean, preconditioned]   # any of euclidean, preconditioned, hybrid
+  omega_d: [finite_difference]   # each law flown with each: finite_difference, autodiff (sim.engine=jax)
   offset_radius: 0.08 # start: q0 moved by a point uniform in a ball of this radius [m]
   mass: 0.2           # m / m_model uniform in [1 - mass, 1 + mass] (the thrust is f / ratio)
   inertia: 0.2        # each J_ii scaled by a factor uniform in [1 - inertia, 1 + inertia]
   force: 0.5          # constant world-frame disturbance: uniform direction, |d| uniform in [0, force] [m/s^2]
   noise:              # measurement noise, standard deviations, white at the control rate
-    position: 0.0     # [m]  (see docs/studies.md: any position or velocity noise defeats the finite-difference Omega_d)
+    position: 0.0     # [m]  (docs/studies.md: position or velocity noise defeats the finite-difference Omega_d, not autodiff)
     velocity: 0.0     # [m/s]
     rates: 0.01       # [rad/s]
     attitude: 0.002   # [rad], R Exp(delta)

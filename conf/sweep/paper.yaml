@@ -5,7 +5,7 @@ grid:
   kq: 1, 5.75, 10.5, 15.25, 20          # linspace(1, 20, 5)
   kv: 0.1, 2.575, 5.05, 7.525, 10       # linspace(0.1, 10, 5)
   kOmega: 0.1, 2.575, 5.05, 7.525, 10   # linspace(0.1, 10, 5)
-chunk_size: 313       # runs per batched simulation (625 = 313 + 312); fixed, so results do not depend on --workers
+chunk_size: 64        # runs per batched simulation (625 = 9 x 64 + 49, the last padded to 64); fixed, so results do not depend on --workers
 max_runs: 1000000     # refuse larger grids (the message gives the size and an estimate of the time)
 effort: thrust_and_torque   # ||u||^2 = f^2 + ||tau||^2 | torque: ||tau||^2
 success:              # "gains that successfully solve the tracking problem"

@@ -319,14 +319,16 @@ def _diagnose_from(folder: Path) -> list[tuple[str, plt.Figure]]:
 
 def robustness_figure(table: pd.DataFrame) -> plt.Figure:
     """Per experiment: the distribution (empirical CDF) of the RMS position error and of the
-    effort over the Monte-Carlo samples, one curve per law; failed runs end the curve early."""
+    effort over the Monte-Carlo samples, one curve per law and Omega_d method (autodiff
+    dashed); failed runs end the curve early."""
     experiments = list(dict.fromkeys(table["experiment"]))
     fig, axes = plt.subplots(
         len(experiments), 2, figsize=(10, 3.6 * len(experiments)), constrained_layout=True, squeeze=False
     )
     for e, row in zip(experiments, axes):
-        for c, part in table[table["experiment"] == e].groupby("controller", sort=False):
+        for (c, o), part in table[table["experiment"] == e].groupby(["controller", "omega_d"], sort=False):
             n = len(part)
+            method = r", autodiff $\Omega_d$" if o == "autodiff" else ""
             for ax, column in zip(row, ("pos_rms", "u2_l2")):
                 values = np.sort(part.loc[part["status"] == "ok", column].to_numpy())
                 ax.step(
@@ -334,7 +336,8 @@ def robustness_figure(table: pd.DataFrame) -> plt.Figure:
                     np.arange(1, len(values) + 1) / n,
                     where="post",
                     color=COLORS.get(c, "gray"),
-                    label=f"{LABELS.get(c, c)} ({part['success'].mean():.0%} succeed)",
+                    linestyle="--" if o == "autodiff" else "-",
+                    label=f"{LABELS.get(c, c)}{method} ({part['success'].mean():.0%} succeed)",
                 )
         row[0].set_xlabel(r"RMS position error [m]")
         row[1].set_xlabel(r"$\|u\|^2_{L^2}$")

@@ -170,6 +170,7 @@ class RobustnessConfig:
     samples: int = MISSING
     seed: int = MISSING
     controllers: List[str] = MISSING
+    omega_d: List[str] = dc_field(default_factory=lambda: ["finite_difference"])
     offset_radius: float = MISSING
     mass: float = MISSING
     inertia: float = MISSING

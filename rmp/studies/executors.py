@@ -3,7 +3,7 @@
 A task is a plain dict; a worker function maps it to a result. Every study hands its tasks
 to a Mapper from :func:`connect` (or :func:`pool_mapper` on a pool it keeps open), which
 yields (task position, result) as they finish. Local workers are spawned processes with one
-BLAS thread each.
+BLAS thread each, each pinned to one core (XLA's own thread flags do not keep it on one).
 """
 
 from __future__ import annotations
@@ -45,7 +45,8 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
 
 @contextmanager
 def process_pool(workers: int) -> Iterator[Optional[Executor]]:
-    """``workers`` spawned processes with one BLAS thread each (None for a single worker)."""
+    """``workers`` spawned processes with one BLAS thread each, each on its own core where the
+    system allows (None for a single worker)."""
     if workers == 1:
         yield None
         return
@@ -56,7 +57,10 @@ def process_pool(workers: int) -> Iterator[Optional[Executor]]:
     os.environ.update({v: "1" for v in BLAS_THREAD_VARIABLES})
     try:
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_started) as pool:
+        counter = context.Value("i", 0)
+        with ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_worker_started, initargs=(counter,)
+        ) as pool:
             yield pool
     finally:
         for v, old in saved.items():
@@ -66,10 +70,16 @@ def process_pool(workers: int) -> Iterator[Optional[Executor]]:
                 os.environ[v] = old
 
 
-def _worker_started() -> None:
+def _worker_started(counter) -> None:
     """In each worker: leave Ctrl-C to the parent, and die with the parent (Linux: the kernel
-    sends SIGTERM when the parent exits, even by SIGKILL), so that no worker is orphaned."""
+    sends SIGTERM when the parent exits, even by SIGKILL), so that no worker is orphaned. Then
+    take the next of the parent's cores (worker i: core i mod n) for this process alone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(os, "sched_setaffinity"):
+        with counter.get_lock():
+            index, counter.value = counter.value, counter.value + 1
+        cores = sorted(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cores[index % len(cores)]})
     if sys.platform.startswith("linux"):
         import ctypes
 

@@ -49,11 +49,15 @@ def robustness_settings(cfg: DictConfig) -> dict:
     bad = [c for c in controllers if c not in LAW_NAMES]
     if not controllers or bad:
         raise UserError(f"{path}.controllers must list some of {', '.join(LAW_NAMES)}; got {controllers!r}")
+    omega_d = list(node.get("omega_d") or [])
+    if not omega_d or any(o not in ("finite_difference", "autodiff") for o in omega_d):
+        raise UserError(f"{path}.omega_d must list some of finite_difference, autodiff; got {omega_d!r}")
     return {
         "samples": whole("samples"),
         "seed": _whole(number(node, "seed", path, low=0, strict=False), f"{path}.seed"),
         "chunk_size": whole("chunk_size"),
         "controllers": controllers,
+        "omega_d": omega_d,
         "offset_radius": number(node, "offset_radius", path, low=0, strict=False),
         "mass": number(node, "mass", path, low=0, strict=False, high=0.9),
         "inertia": number(node, "inertia", path, low=0, strict=False, high=0.9),
@@ -92,7 +96,8 @@ def draw(settings: dict, sample: int) -> dict:
 
 
 def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
-    """The Monte-Carlo's chunks as plain dicts: per experiment and law, ``chunk_size`` samples;
+    """The Monte-Carlo's chunks as plain dicts: per experiment, law and Omega_d method,
+    ``chunk_size`` samples;
     every config is checked here (the reference, which no law changes, once per experiment),
     so bad input fails before anything runs."""
     from rmp.setup.build import array
@@ -101,8 +106,10 @@ def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
     for cfg in cfgs:
         settings = robustness_settings(cfg)
         success = success_test(cfg).__dict__
-        for k, c in enumerate(settings["controllers"]):
-            law_cfg = with_controller(cfg, c)
+        for k, (c, omega_d) in enumerate(
+            (c, o) for c in settings["controllers"] for o in settings["omega_d"]
+        ):
+            law_cfg = OmegaConf.merge(with_controller(cfg, c), {"controller": {"omega_d": omega_d}})
             maze, curve = validate(law_cfg, reference=k == 0)
             if k == 0:
                 start = curve.position(np.zeros(1))[0] + array(
@@ -154,7 +161,11 @@ def run_robustness_chunk(task: dict) -> list[dict]:
     gains = np.tile([[float(cfg.gains[k]) for k in GAIN_KEYS]], (len(draws), 1))
     test = SuccessTest(**task["success"])
     result = closed_loop_batch(cfg, gains, settle_time=test.settle_time, perturbation=perturbation)
-    head = {"experiment": cfg.experiment.name, "controller": cfg.controller.name}
+    head = {
+        "experiment": cfg.experiment.name,
+        "controller": cfg.controller.name,
+        "omega_d": cfg.controller.omega_d,
+    }
     columns = ("status", "success", "reason", "stop_time") + ROBUSTNESS_COLUMNS
     return [
         head | d | {k: s[k] for k in columns}
@@ -183,14 +194,16 @@ def robustness_study(
 
 
 def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:
-    """Per experiment and law: success rate, failures by kind, error and effort quantiles, and
-    (paired by sample, against the Euclidean law) the share of samples with a lower RMS error."""
+    """Per experiment, law and Omega_d method: success rate, failures by kind, error and effort
+    quantiles, and (paired by sample, against the Euclidean law with the same Omega_d) the
+    share of samples with a lower RMS error."""
     rows = []
-    for (e, c), part in table.groupby(["experiment", "controller"], sort=False):
+    for (e, c, o), part in table.groupby(["experiment", "controller", "omega_d"], sort=False):
         ok = part[part["status"] == "ok"]
         row = {
             "experiment": e,
             "controller": c,
+            "omega_d": o,
             "samples": len(part),
             "success_rate": part["success"].mean(),
             "diverged": int((part["status"] == "diverged").sum()),
@@ -204,7 +217,9 @@ def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:
                 if len(values)
                 else {}
             )
-        base = table[(table["experiment"] == e) & (table["controller"] == "euclidean")].set_index("sample")
+        base = table[
+            (table["experiment"] == e) & (table["controller"] == "euclidean") & (table["omega_d"] == o)
+        ].set_index("sample")
         if c != "euclidean" and len(base):
             mine = part.set_index("sample")
             both = mine.index.intersection(base.index)
