@@ -1,5 +1,7 @@
 """The paper's 625-point sweep per controller: wall time with 1 and 2 workers, the speedup,
-and the throughput against the scipy oracle measured in the same run.
+and the throughput against the scipy oracle measured in the same run. Compiled flights are
+warmed first (one untimed sweep), so the times are of flying, not compiling; the 1-worker
+sweep runs in this process pinned to one core, the 2-worker one in two pinned workers.
 
 Usage: python benchmarks/bench_sweep.py [--experiment exact] [--oracle-runs 2]
 """
@@ -62,11 +64,16 @@ def main() -> None:
         sweep = plan(cfg)
         walls = {}
         tables = {}
+        cores = os.sched_getaffinity(0)
+        with tempfile.TemporaryDirectory() as out:
+            run(sweep, out, connect("local", 2))  # compiles (or loads the cache) in both workers
         for workers in (1, 2):
+            os.sched_setaffinity(0, {min(cores)} if workers == 1 else cores)
             with tempfile.TemporaryDirectory() as out:
                 start = time.perf_counter()
                 tables[workers] = run(sweep, out, connect("local", workers))
                 walls[workers] = time.perf_counter() - start
+        os.sched_setaffinity(0, cores)
         same = tables[1].to_csv(index=False) == tables[2].to_csv(index=False)
         oracle = oracle_seconds_per_flight(cfg, args.oracle_runs)
         ratio = oracle * len(sweep.grid) / walls[2]

@@ -52,10 +52,13 @@ def _parts(overrides):
 
 @pytest.mark.parametrize("law", LAWS, ids=lambda o: "-".join(x.split("=")[1] for x in o))
 def test_zero_error_stays_small_and_shrinks_at_first_order(law):
-    """Started on the reference, the sampled-data loop leaves it by O(T) only (zero-order hold)."""
+    """Started on the reference, the sampled-data loop leaves it by O(T) only (zero-order hold).
+    On the numpy engine (three control rates: three compiled programs per law under jax);
+    under jax: tests/test_engines.py."""
     errors = []
     for rate in (250, 500, 1000):
-        result = closed_loop(compose(law + ON_REFERENCE + [f"sim.control_rate={rate}", "sim.duration=4"]))
+        overrides = law + ON_REFERENCE + [f"sim.control_rate={rate}", "sim.duration=4", "sim.engine=numpy"]
+        result = closed_loop(compose(overrides))
         assert result.status == ("ok",)
         errors.append(result.metrics["pos_max"][0])
     errors = np.array(errors)
@@ -71,8 +74,10 @@ def test_rotation_stays_orthogonal_over_a_whole_run():
 
 
 def test_integrator_is_fourth_order_under_step_halving():
-    """Control period fixed; the plant's RKMK4 step halved: differences shrink 16-fold."""
-    cfg, maze, curve, ctrl, opts = _parts(["controller=preconditioned", "sim.duration=1"])
+    """Control period fixed; the plant's RKMK4 step halved: differences shrink 16-fold. On the
+    numpy engine: the step is the jax engine's own lines (tests/test_engines.py), and each
+    substep count would be another compiled program."""
+    cfg, maze, curve, ctrl, opts = _parts(["controller=preconditioned", "sim.duration=1", "sim.engine=numpy"])
     gains = Gains.of([5.75, 20.0], [5.75, 10.0], [5.05, 10.0], [5.05, 10.0])
     x0 = build_initial_state(cfg, ctrl, curve, gains, maze)
     p = [simulate(ctrl, curve, maze, gains, x0, replace(opts, substeps=n)).series.p for n in (1, 2, 4, 8)]

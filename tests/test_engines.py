@@ -48,6 +48,15 @@ def test_jax_flies_as_numpy_does(flight):
         np.testing.assert_allclose(jax.metrics[name], value, rtol=1e-9, atol=1e-12, err_msg=name)
 
 
+@pytest.mark.parametrize("law", ["preconditioned", "hybrid"])
+def test_a_zero_error_start_stays_on_the_reference_under_jax(law):
+    """Zero error stays zero up to the zero-order hold's O(T) (~1e-4 m over 4 s at 500 Hz)."""
+    from tests.test_closed_loop import ON_REFERENCE
+
+    result = closed_loop(compose([f"controller={law}", *ON_REFERENCE, "sim.duration=4", "sim.engine=jax"]))
+    assert result.status == ("ok",) and result.metrics["pos_max"][0] < 2e-4
+
+
 def test_jax_flies_noise_and_perturbations_as_numpy_does():
     perturbation = Perturbation(
         np.array([[0.02, -0.01, 0.03], [0.0, 0.04, -0.02]]),

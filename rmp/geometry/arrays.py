@@ -60,17 +60,22 @@ def dot(a, b):
 
 
 def matvec(A, v):
-    """A v for matrices (..., n, m) and vectors (..., m)."""
+    """A v for matrices (..., n, m) and vectors (..., m). Under jax as sums over broadcast axes
+    (small products fuse into few kernels); numpy's own product otherwise (fewer calls)."""
+    if namespace(A, v) is np:
+        return np.einsum("...ij,...j->...i", A, v)
     return (A * v[..., None, :]).sum(axis=-1)
 
 
 def tmatvec(A, v):
     """A^T v."""
-    return (A * v[..., :, None]).sum(axis=-2)
+    return matvec(transpose(A), v)
 
 
 def matmul(A, B):
-    """A B for matrices (..., 3, 3), as sums (small products compile lean under jax)."""
+    """A B for matrices (..., n, n), as :func:`matvec` does its product."""
+    if namespace(A, B) is np:
+        return A @ B
     return (A[..., :, :, None] * B[..., None, :, :]).sum(axis=-2)
 
 
