@@ -18,7 +18,8 @@ import numpy as np
 from rmp.control.controller import Memory
 from rmp.control.laws import Gains
 from rmp.geometry.arrays import content_key, jax_numpy
-from rmp.sim.step import Flight, rk_advance, start, step
+from rmp.sim.dynamics import rkmk4_step
+from rmp.sim.step import Flight, start, step
 from rmp.world.body import Body, State
 from rmp.world.reference import Reference
 
@@ -96,7 +97,10 @@ def _compiled():
         x0 = State(*x0)
         ref0 = Reference(*(None if a is None else a[0] for a in refs))
         carry = start(f, x0, ref0, None if draws is None else draws[0])
-        advance = rk_advance(f)
+        h = f.ctrl.period / f.opts.substeps
+
+        def advance(x, u, _k, _active):  # rk_advance's substeps as a loop: one plant step to compile
+            return jax.lax.fori_loop(0, f.opts.substeps, lambda _, y: rkmk4_step(plant, y, u, h), x)
 
         def body(carry, xs):
             k, ref, draw = xs

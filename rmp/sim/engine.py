@@ -67,12 +67,15 @@ def initial_state(
     With zero offset and all three ``desired``/``reference`` the run starts on the reference.
     """
     B = len(gains)
-    ref0 = _reference_samples(ctrl, curve, np.zeros(1), engine)
-    p0 = np.broadcast_to(ref0.p[0] + offset, (B, 3)).copy()
-    pdot = np.broadcast_to(ref0.v[0] if velocity == "reference" else np.zeros(3), (B, 3))
+    start = curve.position(np.zeros(1))  # p_d(0) and p_d'(0) = X(p_d(0)): no derivatives needed
+    p0 = np.broadcast_to(start[0] + offset, (B, 3)).copy()
+    pdot = np.broadcast_to(
+        np.asarray(curve.field(start))[0] if velocity == "reference" else np.zeros(3), (B, 3)
+    )
     x = State(np.broadcast_to(np.eye(3), (B, 3, 3)).copy(), p0, pdot.copy(), np.zeros((B, 3)))
     if attitude == "identity" and rates == "zero":
         return x
+    ref0 = _reference_samples(ctrl, curve, np.zeros(1), engine)
     xp = jax_numpy() if engine == "jax" else np
     x, gains, ref = _as(xp, x), _as(xp, gains), _as(xp, ref0.at(0))
     ctrl = _as(xp, ctrl)
