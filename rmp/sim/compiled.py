@@ -16,7 +16,7 @@ from functools import lru_cache
 import numpy as np
 
 from rmp.control.controller import Memory
-from rmp.control.laws import Gains
+from rmp.control.laws import GAIN_KEYS, Gains
 from rmp.geometry.arrays import content_key, jax_numpy
 from rmp.sim.dynamics import rkmk4_step
 from rmp.sim.step import Flight, start, step
@@ -118,9 +118,7 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     size = padded(B)
     static, arrays = _split(flight)
     arrays = {
-        "gains": type(flight.gains)(
-            *(_pad(getattr(flight.gains, k), B, size) for k in ("kR", "kq", "kv", "kOmega"))
-        ),
+        "gains": Gains(*(_pad(getattr(flight.gains, k), B, size) for k in GAIN_KEYS)),
         "lam": _pad(arrays["lam"], B, size),
         "inertia": _pad(arrays["inertia"], B, size, 2),
         "plant": tuple(_pad(a, B, size, n) for a, n in zip(arrays["plant"], (2, 1, 2))),

@@ -62,7 +62,6 @@ class Noise:
 
 CODES = (Status.OK, Status.DIVERGED, Status.COLLIDED, Status.LEFT_MAZE)  # status as int 0..3
 _DIVERGED, _COLLIDED, _LEFT = 1, 2, 3
-SERIES = ("p", "pdot", "R", "Omega", "e_q", "e_v", "f", "tau", "on")
 
 
 @dataclass(frozen=True)
@@ -81,6 +80,7 @@ class Flight:
 
 
 def metrics_start(xp, B: int, hybrid: bool) -> dict:
+    """The running metrics before sample 0 (sums and peaks 0, clearance infinite)."""
     zeros = xp.zeros(B)
     names = ("u2_l2", "u2_peak", "tau2_l2", "tau2_peak", "pos_settled", "att_settled")
     names += ("pos_sq", "vel_sq", "pos_max", "vel_max", "pos_final", "vel_final", "count")
