@@ -91,13 +91,13 @@ GAIN_SETS = Gains.of([5.75, 15.25, 20.0], [5.75, 5.75, 10.0], [7.525, 7.525, 10.
 
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["euclidean", "preconditioned"])
-def test_batched_engine_agrees_with_the_scipy_oracle(controller):
-    cfg, maze, curve, ctrl, opts = _parts([f"controller={controller}"])
+def test_the_jax_engine_agrees_with_the_scipy_oracle(controller):
+    cfg, maze, curve, ctrl, opts = _parts([f"controller={controller}", "sim.engine=jax"])
     x0 = build_initial_state(cfg, ctrl, curve, GAIN_SETS, maze)
-    batched = simulate(ctrl, curve, maze, GAIN_SETS, x0, opts)
+    compiled = simulate(ctrl, curve, maze, GAIN_SETS, x0, opts)
     oracle = simulate(ctrl, curve, maze, GAIN_SETS, x0, replace(opts, engine="scipy"))
-    assert batched.status == oracle.status == ("ok",) * 3
-    assert np.abs(batched.series.p - oracle.series.p).max() <= 1e-6
+    assert compiled.status == oracle.status == ("ok",) * 3
+    assert np.abs(compiled.series.p - oracle.series.p).max() <= 1e-6
 
 
 @pytest.mark.parametrize("engine, atol", [("numpy", 1e-12), ("jax", 1e-9)])

@@ -5,6 +5,7 @@ user fields; the GPU, where there is one."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from rmp.control.controller import RATES, thrust, translational_command
@@ -14,7 +15,7 @@ from rmp.setup.build import build_controller, build_field, build_maze, closed_lo
 from rmp.setup.compose import compose
 from rmp.sim.engine import Noise, Perturbation
 from rmp.world.body import State
-from tests.conftest import assert_refused, central_difference
+from tests.conftest import assert_refused, central_difference, run_rmp
 
 FLIGHTS = [
     ["controller=euclidean"],
@@ -113,11 +114,7 @@ def test_a_run_leaving_the_maze_stops_alike_in_both_engines():
     np.testing.assert_array_equal(runs[0].stop, runs[1].stop)
 
 
-@pytest.mark.parametrize(
-    "law", [["controller=euclidean"], ["controller=hybrid"]], ids=["euclidean", "hybrid"]
-)
-def test_autodiff_omega_d_is_lees_chain_for_the_euclidean_law(law):
-    """The hybrid law starts Euclidean (off): its first second has T = 0 as well."""
+def test_autodiff_omega_d_is_lees_chain_for_the_euclidean_law():
     analytic, autodiff = (
         closed_loop(
             compose(["controller=euclidean", "sim.engine=jax", "sim.duration=1", f"controller.omega_d={o}"])
@@ -194,8 +191,10 @@ def test_a_field_beyond_the_jets_flies_under_jax_and_is_refused_by_numpy(tmp_pat
     for j in range(3):
         numeric = central_difference(lambda h: field(p + h[:, None] * np.eye(3)[j]), np.zeros(len(p)), 1e-3)
         np.testing.assert_allclose(np.asarray(J)[..., j], numeric, atol=1e-9)
-    result = closed_loop(compose(target + ["sim.engine=jax", "controller=preconditioned", "sim.duration=2"]))
-    assert result.status == ("ok",) and result.metrics["pos_final"][0] < 0.1
+    run_rmp(["simulate", "--quiet", "--out", str(tmp_path / "jax"), *target, "sim.duration=2"])
+    errors = pd.read_csv(tmp_path / "jax" / "data" / "exact_f10_u100_preconditioned_errors_control.csv")
+    assert len(errors) == 1001 and errors["pos_err"].iloc[-1] < 0.1
+    run_rmp(["diagnose", "--quiet", "--out", str(tmp_path / "why"), *target, "sim.duration=2"])
     assert_refused(
         ["simulate", "--out", tmp_path / "run", *target, "sim.engine=numpy"],
         "cannot be differentiated: under sim.engine=numpy",

@@ -40,17 +40,21 @@ def cache_folder() -> Path | None:
     return Path(base) / "rmp" / "jax"
 
 
+_SET_UP: list = []
+
+
 def jax_numpy():
     """jax.numpy with float64 on and the persistent compilation cache set up (once)."""
     import jax
 
-    if not jax.config.jax_enable_x64:
+    if not _SET_UP:
         jax.config.update("jax_enable_x64", True)
         folder = cache_folder()
         if folder is not None:
             jax.config.update("jax_compilation_cache_dir", str(folder))
             jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
             jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+        _SET_UP.append(True)
     return jax.numpy
 
 
@@ -88,12 +92,15 @@ class _Pickler(pickle.Pickler):
     def reducer_override(self, obj):
         if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
             return type(obj), tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
+        if callable(obj) and "<" in getattr(obj, "__qualname__", ""):  # a lambda or a local: by identity
+            return id, (id(obj),)
         return NotImplemented
 
 
 def content_key(obj) -> str:
-    """A digest of ``obj``'s content (dataclasses by their fields, functions by name): equal
-    for equal configurations, so compiled functions can be shared between equal objects."""
+    """A digest of ``obj``'s content (dataclasses by their fields, module-level functions and
+    classes by name, lambdas and local ones by identity): equal for equal configurations, so
+    compiled functions can be shared between equal objects."""
     buffer = io.BytesIO()
     _Pickler(buffer, protocol=5).dump(obj)
     return hashlib.sha256(buffer.getvalue()).hexdigest()

@@ -251,12 +251,18 @@ def build_reference(cfg: DictConfig, field_name: str, maze: Maze) -> IntegralCur
         )
     except UserError as exc:
         raise UserError(f"{field_name}: {exc}") from None
+    curve = replace(curve, autodiff=autodiff(cfg))
     t = curve.grid(min(0.01, curve.t_f / 100))
     clearance = maze.clearance(curve.position(t))
     if clearance.min() <= 0:
         bad = t[np.argmax(clearance <= 0)]
         raise UserError(f"{field_name}: the reference leaves the maze at t = {bad:.3g} s")
     return curve
+
+
+def autodiff(cfg: DictConfig) -> bool:
+    """Whether derivatives of fields come from automatic differentiation: under the jax engine."""
+    return choice(cfg.sim, "engine", "sim", ENGINES) == "jax"
 
 
 def reference_options(cfg: DictConfig) -> dict[str, float]:

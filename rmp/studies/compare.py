@@ -385,7 +385,15 @@ def why(cfgs: Sequence[DictConfig], runs: pd.DataFrame, s_of: dict[str, CompareS
     and at the law's lambda, and the damping the preconditioner adds along the reference there
     (``rmp diagnose``'s frozen-time linearisation, tangential part)."""
     from rmp.geometry import linearisation as dg
-    from rmp.setup.build import build_controller, build_field, build_maze, build_reference, reference_name
+    from rmp.setup.build import (
+        autodiff,
+        build_controller,
+        build_field,
+        build_maze,
+        build_reference,
+        reference_name,
+    )
+    from rmp.world.reference import field_derivatives
 
     rows = []
     for cfg in cfgs:
@@ -396,9 +404,9 @@ def why(cfgs: Sequence[DictConfig], runs: pd.DataFrame, s_of: dict[str, CompareS
         field = build_field(cfg, "field", maze)
         ref = curve.sample(curve.grid(0.01))
         if law.form == "full":
-            X, DX, H = field.with_hessian(ref.p)
+            X, DX, H = field_derivatives(field, "hessian", ref.p, autodiff(cfg))
         else:  # Section V's law adds no stiffness: no second derivatives needed
-            X, DX = field.with_jacobian(ref.p)
+            X, DX = field_derivatives(field, "jacobian", ref.p, autodiff(cfg))
             H = np.zeros(DX.shape + (3,))
         lam = s.lam
         dK, dD = dg.added_stiffness_damping(law.form, lam * X, lam * DX, lam * H, ref.v, s.tensors[0])

@@ -15,6 +15,7 @@ from rmp.geometry import linearisation as dg
 from rmp.output import files
 from rmp.output.tables import Output, Stage, run_frame, walls_frame
 from rmp.setup.build import (
+    autodiff,
     build_controller,
     build_field,
     build_gains,
@@ -29,6 +30,7 @@ from rmp.setup.build import (
 )
 from rmp.setup.compose import join_yaml
 from rmp.world.maze import corridor_masks
+from rmp.world.reference import field_derivatives
 
 
 def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
@@ -54,7 +56,7 @@ def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
             name: build_gains(cfg) for name in ("section5", "full")
         }
         ref = curve.sample(curve.grid(dt))
-        X, DX, H = field.with_hessian(ref.p)
+        X, DX, H = field_derivatives(field, "hessian", ref.p, autodiff(cfg))
         lam = float(law.lam)
         cols: dict[str, np.ndarray] = {
             "t": ref.t,

@@ -30,7 +30,7 @@ class Reference:
 
     def with_field(self, field: SmoothField, autodiff: bool = False) -> "Reference":
         """The same samples with X and DX at p_d (DX by jax.jacfwd when ``autodiff``)."""
-        X_d, DX_d = _derivatives(field, "jacobian", self.p, autodiff)
+        X_d, DX_d = field_derivatives(field, "jacobian", self.p, autodiff)
         return replace(self, X_d=np.asarray(X_d), DX_d=np.asarray(DX_d))
 
     def at(self, k: int) -> "Reference":
@@ -52,11 +52,19 @@ class Reference:
 _COMPILED: dict = {}
 
 
-def _derivatives(field: SmoothField, what: str, p: np.ndarray, autodiff: bool):
-    """field.with_jacobian(p) (``what="jacobian"``) or its flow derivatives up to snap
-    (``"flow"``); compiled on jax arrays (automatic derivatives) when ``autodiff``, one
-    compilation per field content and kind in a process."""
-    fn = field.with_jacobian if what == "jacobian" else lambda q: field.flow_derivatives(q, order=4)
+_KINDS = {
+    "jacobian": lambda field: field.with_jacobian,
+    "hessian": lambda field: field.with_hessian,
+    "flow": lambda field: lambda q: field.flow_derivatives(q, order=4),
+}
+
+
+def field_derivatives(field: SmoothField, what: str, p: np.ndarray, autodiff: bool):
+    """(X, DX) (``what="jacobian"``), (X, DX, D2X) (``"hessian"``) or the flow derivatives up to
+    snap (``"flow"``) at points p, as numpy arrays: complex steps and jets, or compiled
+    automatic derivatives on jax arrays when ``autodiff`` (one compilation per field
+    content and kind in a process)."""
+    fn = _KINDS[what](field)
     if not autodiff:
         return fn(p)
     import jax
@@ -64,17 +72,20 @@ def _derivatives(field: SmoothField, what: str, p: np.ndarray, autodiff: bool):
     key = (content_key(field), what)
     if key not in _COMPILED:
         _COMPILED[key] = jax.jit(fn)
-    return _COMPILED[key](jax_numpy().asarray(p))
+    out = _COMPILED[key](jax_numpy().asarray(p))
+    return tuple(np.asarray(a) for a in out) if isinstance(out, tuple) else np.asarray(out)
 
 
 @dataclass(frozen=True)
 class IntegralCurve:
-    """The integral curve p_d of ``field`` from p0 until the end event at ``t_f``."""
+    """The integral curve p_d of ``field`` from p0 until the end event at ``t_f``; its samples'
+    derivatives by automatic differentiation when ``autodiff`` (the jax engine)."""
 
     field: SmoothField
     t_f: float
     path_length: float
     solution: OdeSolution
+    autodiff: bool = False
 
     def position(self, t: np.ndarray) -> np.ndarray:
         """p_d(t) from the dense output, t in [0, t_f]: shape (..., 3)."""
@@ -83,11 +94,12 @@ class IntegralCurve:
             raise ValueError(f"reference sampled outside [0, t_f = {self.t_f:.6g}]")
         return np.moveaxis(self.solution(t.ravel())[:3], 0, -1).reshape(t.shape + (3,))
 
-    def sample(self, t: np.ndarray, autodiff: bool = False) -> Reference:
+    def sample(self, t: np.ndarray, autodiff: Optional[bool] = None) -> Reference:
         """p_d and its derivatives up to snap, exact for the curve through each p_d(t): by jets,
-        or by nested jax.jvp when ``autodiff``."""
+        or by nested jax.jvp when ``autodiff`` (default: the curve's own ``autodiff``)."""
         t = np.asarray(t, dtype=float)
-        d = np.asarray(_derivatives(self.field, "flow", self.position(t), autodiff))
+        autodiff = self.autodiff if autodiff is None else autodiff
+        d = field_derivatives(self.field, "flow", self.position(t), autodiff)
         return Reference(t, d[0], d[1], d[2], d[3], d[4])
 
     def grid(self, dt: float) -> np.ndarray:
