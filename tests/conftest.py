@@ -2,8 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+# Compiled flights of the tests go to a cache of their own (shared by the xdist workers and the
+# processes the tests start), not to the user's.
+os.environ.setdefault("RMP_JAX_CACHE", str(Path(tempfile.gettempdir()) / "rmp-tests-jax-cache"))
 
 from rmp.setup.build import build_field, build_maze, build_reference
 from rmp.setup.compose import compose

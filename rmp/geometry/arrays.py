@@ -41,6 +41,22 @@ def cache_folder() -> Path | None:
 
 
 _SET_UP: list = []
+_COMPILING = {"seconds": 0.0}
+_COMPILE_EVENTS = (
+    "/jax/core/compile/jaxpr_trace_duration",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration",
+    "/jax/core/compile/backend_compile_duration",
+)
+
+
+def _compile_listener(event: str, duration: float, **_) -> None:
+    if event in _COMPILE_EVENTS:
+        _COMPILING["seconds"] += duration
+
+
+def compile_seconds() -> float:
+    """Seconds this process has spent tracing, lowering and compiling (or loading) jax programs."""
+    return _COMPILING["seconds"]
 
 
 def jax_numpy():
@@ -54,6 +70,7 @@ def jax_numpy():
             jax.config.update("jax_compilation_cache_dir", str(folder))
             jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
             jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+        jax.monitoring.register_event_duration_secs_listener(_compile_listener)
         _SET_UP.append(True)
     return jax.numpy
 

@@ -24,6 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp import __version__
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
+from rmp.geometry.arrays import compile_seconds
 from rmp.output import files
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
@@ -36,28 +37,49 @@ from rmp.studies.executors import pool_mapper, process_pool
 from rmp.studies.sweep import plan, sweep_outputs
 from rmp.studies.sweep import run as run_sweep
 
-PACKAGES = ("rmp", "numpy", "scipy", "pandas", "matplotlib", "hydra-core", "omegaconf", "typer", "pillow")
+PACKAGES = (
+    "rmp",
+    "numpy",
+    "scipy",
+    "jax",
+    "jaxlib",
+    "pandas",
+    "matplotlib",
+    "hydra-core",
+    "omegaconf",
+    "typer",
+    "pillow",
+)
 
 
 @dataclass
 class Timings:
-    """Wall time of each stage, in order."""
+    """Wall time of each stage, in order, and of it the time this process spent tracing and
+    compiling jax programs (workers compile their own, not counted)."""
 
     stages: dict[str, float] = field(default_factory=dict)
+    compiling: dict[str, float] = field(default_factory=dict)
 
     def table(self) -> str:
         total = sum(self.stages.values())
-        rows = [f"  {name:<38} {seconds:7.1f} s" for name, seconds in self.stages.items()]
-        return "\n".join(rows + [f"  {'total':<38} {total:7.1f} s"])
+
+        def row(name, seconds, compiling):
+            return f"  {name:<38} {seconds:7.1f} s" + (
+                f"  (compiling here {compiling:.1f} s)" if compiling >= 0.05 else ""
+            )
+
+        rows = [row(name, seconds, self.compiling.get(name, 0.0)) for name, seconds in self.stages.items()]
+        return "\n".join(rows + [row("total", total, sum(self.compiling.values()))])
 
 
 @contextmanager
 def _stage(timings: Timings, name: str, say: Callable[[str], None]) -> Iterator[None]:
-    """Announce a stage and record its wall time."""
+    """Announce a stage and record its wall time and its compile time in this process."""
     say(name)
-    start = time.perf_counter()
+    start, compiled = time.perf_counter(), compile_seconds()
     yield
     timings.stages[name] = time.perf_counter() - start
+    timings.compiling[name] = compile_seconds() - compiled
 
 
 def run(
