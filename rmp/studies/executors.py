@@ -73,13 +73,17 @@ def process_pool(workers: int) -> Iterator[Optional[Executor]]:
 def _worker_started(counter) -> None:
     """In each worker: leave Ctrl-C to the parent, and die with the parent (Linux: the kernel
     sends SIGTERM when the parent exits, even by SIGKILL), so that no worker is orphaned. Then
-    take the next of the parent's cores (worker i: core i mod n) for this process alone."""
+    take the next of the parent's cores (worker i: core i mod n) for this process alone, and
+    import jax."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(os, "sched_setaffinity"):
         with counter.get_lock():
             index, counter.value = counter.value, counter.value + 1
         cores = sorted(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cores[index % len(cores)]})
+    from rmp.geometry.arrays import jax_numpy
+
+    jax_numpy()  # import jax now, while the parent plans, not when the first chunk arrives
     if sys.platform.startswith("linux"):
         import ctypes
 
