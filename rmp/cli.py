@@ -384,7 +384,7 @@ def reproduce(
 @app.command()
 @user_errors
 def plot(folder: Path = typer.Argument(..., help="A folder with data/*.csv (and sweep CSVs)")) -> None:
-    """Draw the paper's figures (and sweep heatmaps) from FOLDER/data into FOLDER/figures."""
+    """Draw the paper's figures for every law FOLDER/data holds (and sweep heatmaps) into FOLDER/figures."""
     from rmp.output.plots import plot_folder
 
     for path in plot_folder(folder):
@@ -398,7 +398,7 @@ def animate(
     experiment: str = typer.Option("exact", "--experiment", help="exact | inexact"),
     fps: float = typer.Option(10.0, "--fps", help="Frames per second of simulated time"),
 ) -> None:
-    """Write a GIF of both bodies flying the maze into FOLDER/figures."""
+    """Write a GIF of the bodies flying the maze, one per law in FOLDER/data, into FOLDER/figures."""
     from rmp.output.animate import animate as make_gif
 
     if experiment not in ("exact", "inexact"):

@@ -14,7 +14,7 @@ from PIL import Image
 
 from rmp.errors import UserError
 from rmp.output.files import write_csv
-from rmp.output.plots import load_experiment, paper_figure, plot_folder, sweep_figure
+from rmp.output.plots import COLORS, load_experiment, paper_figure, plot_folder, sweep_figure
 
 RMP = [sys.executable, "-m", "rmp"]
 WALLS = [
@@ -27,8 +27,9 @@ WALLS = [
 ]
 
 
-def synthetic(folder, n=40):
-    """A tiny data/ folder in the paper's schema, with distinct values per controller."""
+def synthetic(folder, n=40, laws=("euclidean", "preconditioned")):
+    """A tiny data/ folder in the paper's schema, with distinct values per controller; the
+    hybrid law's errors carry its mode, on from t = 1 s."""
     data = folder / "data"
     t = np.linspace(0, 2, n)
     write_csv(
@@ -40,23 +41,23 @@ def synthetic(folder, n=40):
         pd.DataFrame({"x": [0.5, 0.25], "y": [-1.0, -0.5], "u": [0.0, 0.1], "v": [0.4, 0.3]}),
     )
     write_csv(data / "maze_walls.csv", pd.DataFrame(WALLS, columns=["x0", "y0", "x1", "y1"]))
-    for k, c in enumerate(("euclidean", "preconditioned")):
+    for k, c in enumerate(laws):
         R = np.tile(np.eye(3).ravel(), (n, 1))
         traj = pd.DataFrame({"t": t, "q_x": 0.6 + 0.1 * k + 0 * t, "q_y": -1.8 + t, "q_z": 1 + 0 * t})
         traj = traj.join(pd.DataFrame(R, columns=[f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]))
         write_csv(data / f"exact_f10_u100_{c}_trajectory.csv", traj)
-        write_csv(
-            data / f"exact_f10_u100_{c}_errors_control.csv",
-            pd.DataFrame(
-                {
-                    "t": t,
-                    "pos_err": (k + 1) * np.exp(-t),
-                    "vel_err": (k + 2) * np.exp(-t),
-                    "u_norm": (k + 3) + t,
-                    "f": (k + 4) + t,
-                }
-            ),
+        errors = pd.DataFrame(
+            {
+                "t": t,
+                "pos_err": (k + 1) * np.exp(-t),
+                "vel_err": (k + 2) * np.exp(-t),
+                "u_norm": (k + 3) + t,
+                "f": (k + 4) + t,
+            }
         )
+        if c == "hybrid":
+            errors["precond_on"] = (t >= 1).astype(int)
+        write_csv(data / f"exact_f10_u100_{c}_errors_control.csv", errors)
     return data
 
 
@@ -155,3 +156,39 @@ def test_missing_or_malformed_csvs_are_one_line_errors(tmp_path, damage, fragmen
     assert not (tmp_path / "figures").exists()
     with pytest.raises(UserError, match=re.escape(fragment)):
         plot_folder(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "laws", [("preconditioned",), ("euclidean", "hybrid"), ("euclidean", "preconditioned", "hybrid")]
+)
+def test_a_folder_with_any_laws_is_drawn_and_animated(tmp_path, laws):
+    data = synthetic(tmp_path, laws=laws)
+    d = load_experiment(data, "exact_f10_u100")
+    assert tuple(d.runs) == laws
+    fig = paper_figure(d)
+    colors = {line.get_color() for line in fig.axes[1].lines if line.get_linestyle() == "-"}
+    assert colors == {COLORS[c] for c in laws}
+    dotted = [line for line in fig.axes[1].lines if line.get_linestyle() == ":"]
+    t = np.linspace(0, 2, 40)
+    assert [line.get_xdata()[0] for line in dotted] == ([t[t >= 1][0]] if "hybrid" in laws else [])
+    xy = fig.axes[0]
+    ends = [(line.get_xdata()[0], line.get_ydata()[0]) for line in xy.lines if line.get_marker() == "o"]
+    np.testing.assert_allclose(ends, [(0.5, -1.8), (0.5, 0.2)])  # the reference's first and last point
+    proc = subprocess.run(RMP + ["plot", str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    proc = subprocess.run(RMP + ["animate", str(tmp_path), "--fps", "5"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert Image.open(tmp_path / "figures" / "exact_f10_u100.gif").n_frames == 11
+
+
+def test_one_law_and_hybrid_simulate_folders_plot(tmp_path):
+    """rmp simulate with one law or the hybrid law writes a folder rmp plot and animate draw."""
+    from tests.conftest import run_rmp
+
+    for law in ("euclidean", "hybrid"):
+        out = tmp_path / law
+        run_rmp(["simulate", "--quiet", "--out", str(out), f"controller={law}", "sim.duration=1"])
+        run_rmp(["plot", str(out)])
+        run_rmp(["animate", str(out), "--fps", "4"])
+        assert (out / "figures" / "exact_f10_u100.png").is_file()
+        assert (out / "figures" / "exact_f10_u100.gif").is_file()

@@ -1,4 +1,4 @@
-"""A GIF of both bodies flying the maze, from DIR/data (matplotlib + pillow)."""
+"""A GIF of the bodies flying the maze, one per law in DIR/data (matplotlib + pillow)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from PIL import Image  # noqa: E402
 from rmp.errors import UserError  # noqa: E402
 from rmp.output import files  # noqa: E402
 from rmp.output.files import atomic_path  # noqa: E402
-from rmp.output.plots import COLORS, END, LABELS, START, experiment_stems, load_experiment, read_table  # noqa: E402
+from rmp.output.plots import COLORS, LABELS, experiment_stems, load_experiment, mark_ends, read_table  # noqa: E402
 
 AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")  # body axes b1, b2, b3
 ROTATION = [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
@@ -26,7 +26,7 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
     stems = [s for s in experiment_stems(data) if s.startswith(experiment + "_")]
     if not stems:
         raise UserError(
-            f"{data} has no CSVs of experiment '{experiment}' (*_{{euclidean,preconditioned}}_trajectory.csv)"
+            f"{data} has no CSVs of experiment '{experiment}' (*_{{{','.join(COLORS)}}}_trajectory.csv)"
         )
     d = load_experiment(data, stems[0])
     tables = {
@@ -43,8 +43,7 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
     for w in d.walls.itertuples():
         ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
     ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=1.5)
-    ax.plot(*START, "o", color="orange")
-    ax.plot(*END, "o", color="green")
+    mark_ends(ax, d.reference, 6)
     ax.set_aspect("equal")
     ax.set_axis_off()
     fig.subplots_adjust(0.01, 0.01, 0.99, 0.94)

@@ -19,8 +19,6 @@ from rmp.output import files  # noqa: E402
 
 COLORS = {"euclidean": "red", "preconditioned": "blue", "hybrid": "green"}
 LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond.", "hybrid": "Hybrid"}
-REQUIRED = ("euclidean", "preconditioned")  # hybrid: drawn when its CSVs are there
-START, END = (0.5, -1.8), (-0.75, 1.25)
 PANELS = (
     ("pos_err", r"Position error $\|p-p_d\|$"),
     ("vel_err", r"Velocity error $\|Rv-v_d\|$"),
@@ -50,7 +48,8 @@ def read_table(path: Path, columns) -> pd.DataFrame:
 
 @dataclass(frozen=True)
 class ExperimentData:
-    """What one figure draws: the reference, both runs, the quiver and the walls."""
+    """What one figure draws: the reference, the runs of every law the folder holds, the
+    quiver and the walls."""
 
     stem: str
     reference: pd.DataFrame
@@ -60,13 +59,14 @@ class ExperimentData:
 
 
 def experiment_stems(data: Path) -> list[str]:
-    """{experiment}_f{f}_u{u} stems that have both controllers' CSVs in ``data``."""
+    """{experiment}_f{f}_u{u} stems with the CSVs of at least one law in ``data``."""
     stems = set()
-    suffix = files.run_csv("", "euclidean", files.TRAJECTORY)
-    for path in data.glob(f"*{suffix}"):
-        stem = path.name[: -len(suffix)]
-        if re.fullmatch(r"(exact|inexact)_f[^_]+_u[^_]+", stem):
-            stems.add(stem)
+    for law in COLORS:
+        suffix = files.run_csv("", law, files.TRAJECTORY)
+        for path in data.glob(f"*{suffix}"):
+            stem = path.name[: -len(suffix)]
+            if re.fullmatch(r"(exact|inexact)_f[^_]+_u[^_]+", stem):
+                stems.add(stem)
     return sorted(stems)
 
 
@@ -79,7 +79,7 @@ def load_experiment(data: Path, stem: str) -> ExperimentData:
             read_table(data / files.run_csv(stem, c, files.ERRORS), ("t",) + tuple(k for k, _ in PANELS)),
         )
         for c in COLORS
-        if c in REQUIRED or (data / files.run_csv(stem, c, files.TRAJECTORY)).is_file()
+        if (data / files.run_csv(stem, c, files.TRAJECTORY)).is_file()
     }
     return ExperimentData(
         stem,
@@ -90,8 +90,23 @@ def load_experiment(data: Path, stem: str) -> ExperimentData:
     )
 
 
+def mark_ends(ax, reference: pd.DataFrame, size: float) -> None:
+    """The reference's start p_d(0) (orange) and end p_d(t_f) (green), in the xy plane."""
+    ax.plot(reference.q_ref_x.iloc[0], reference.q_ref_y.iloc[0], "o", color="orange", ms=size)
+    ax.plot(reference.q_ref_x.iloc[-1], reference.q_ref_y.iloc[-1], "o", color="green", ms=size)
+
+
+def switch_times(errors: pd.DataFrame) -> np.ndarray:
+    """When the hybrid law's preconditioner turned on or off (column precond_on); none else."""
+    if "precond_on" not in errors:
+        return np.array([])
+    on = errors["precond_on"].to_numpy()
+    return errors["t"].to_numpy()[1:][on[1:] != on[:-1]]
+
+
 def paper_figure(d: ExperimentData) -> plt.Figure:
-    """Figures 1-2 of the paper: (a) xy projection, (b)-(e) errors and inputs against time."""
+    """Figures 1-2 of the paper: (a) xy projection, (b)-(e) errors and inputs against time, for
+    every law the folder holds (the hybrid law's switches dotted)."""
     fig = plt.figure(figsize=(11, 8.5), constrained_layout=True)
     grid = fig.add_gridspec(2, 3, width_ratios=(1.15, 1, 1))
     ax = fig.add_subplot(grid[:, 0])
@@ -111,8 +126,7 @@ def paper_figure(d: ExperimentData) -> plt.Figure:
     ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=2.5, label="Desired")
     for c, (traj, _) in d.runs.items():
         ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, label=LABELS[c])
-    ax.plot(*START, "o", color="orange", ms=7)
-    ax.plot(*END, "o", color="green", ms=7)
+    mark_ends(ax, d.reference, 7)
     ax.set_aspect("equal")
     ax.set_title("(a) Trajectory, xy projection")
     ax.legend(loc="upper right", fontsize=8)
@@ -120,6 +134,8 @@ def paper_figure(d: ExperimentData) -> plt.Figure:
         axis = fig.add_subplot(grid[i // 2, 1 + i % 2])
         for c, (_, errors) in d.runs.items():
             axis.plot(errors.t, errors[column], color=COLORS[c], lw=1.2, label=LABELS[c])
+            for t in switch_times(errors):
+                axis.axvline(t, color=COLORS[c], lw=0.8, ls=":")
         axis.set_title(f"({'bcde'[i]}) {title}")
         axis.set_xlabel("t [s]")
         if i == 0:
