@@ -16,9 +16,26 @@ from rmp.setup import compose as rconfig
 
 app = typer.Typer(
     no_args_is_help=True,
-    add_completion=False,
     help="Riemannian metric preconditioning: experiments of the paper, from config to figures.",
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"rmp {version('rmp')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print rmp's version and exit"
+    ),
+) -> None:
+    """Riemannian metric preconditioning: experiments of the paper, from config to figures."""
+
 
 OVERRIDES = typer.Argument(
     None, help="Hydra overrides, e.g. controller=preconditioned gains.kq=5", show_default=False

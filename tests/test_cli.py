@@ -36,6 +36,39 @@ def test_help_lists_the_commands():
         assert command in result.output
 
 
+def test_version_is_the_packages():
+    from importlib.metadata import version
+
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0 and result.output.strip() == f"rmp {version('rmp')}"
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["simulate", "--cfg", "job"], "--cfg is Hydra's flag, not rmp's: rmp config OVERRIDES"),
+        (["sweep", "-m", "gains.kq=1,2"], "-m is Hydra's flag, not rmp's: rmp sweep sweep.grid.KEY="),
+        (["simulate", "--info"], "--info is Hydra's flag, not rmp's"),
+        (["simulate", "--nosuch"], "unknown option --nosuch: overrides are KEY=VALUE"),
+    ],
+)
+def test_hydras_flags_are_answered_with_rmps_equivalent(args, fragment, tmp_path):
+    from tests.conftest import assert_refused
+
+    assert_refused([args[0], "--out", tmp_path / "run", *args[1:]], fragment, tmp_path / "run")
+
+
+def test_a_run_cut_short_by_the_duration_says_so():
+    from rmp.setup.build import closed_loop
+    from rmp.setup.compose import compose
+
+    (message,) = closed_loop(compose(["sim.duration=0.5"])).message
+    assert message.startswith("reached sim.duration = 0.5 s (the reference goes on to t_f = ")
+    assert closed_loop(compose(["sim.duration=100", "sim.engine=numpy", "sim.control_rate=50"])).message == (
+        "reached the end of the reference",
+    )
+
+
 def test_config_applies_overrides_and_picks_the_papers_gains():
     result = runner.invoke(
         app,

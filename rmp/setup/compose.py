@@ -32,8 +32,34 @@ def config_dir() -> Path:
     raise RuntimeError(f"rmp's config tree is missing: no conf/config.yaml beside {_PACKAGE}")
 
 
+HYDRA_FLAGS = {
+    ("--cfg", "-c"): "rmp config OVERRIDES prints the resolved config",
+    ("--multirun", "-m"): "rmp sweep sweep.grid.KEY='a,b,c' runs a grid (in parallel, checkpointed)",
+    ("--info", "-i"): "rmp config OVERRIDES prints the resolved config; rmp --help lists the commands",
+    ("--hydra-help",): "rmp COMMAND --help lists a command's options; overrides are KEY=VALUE",
+    ("--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn"): (
+        "rmp's configs are packaged with it; override any key with KEY=VALUE"
+    ),
+}
+
+
+def _refuse_flags(overrides: Sequence[str]) -> None:
+    """Hydra's own command-line flags, which rmp does not take, answered with rmp's equivalent."""
+    for o in overrides:
+        if not o.startswith("-"):
+            continue
+        flag = o.split("=")[0]
+        answer = next((a for flags, a in HYDRA_FLAGS.items() if flag in flags), None)
+        if answer:
+            raise UserError(f"{flag} is Hydra's flag, not rmp's: {answer}")
+        raise UserError(
+            f"unknown option {flag}: overrides are KEY=VALUE; rmp COMMAND --help lists the options"
+        )
+
+
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
     """The resolved config for ``overrides`` (Hydra override grammar); UserError on bad input."""
+    _refuse_flags(overrides)
     schema.register()
     try:
         with initialize_config_dir(version_base="1.3", config_dir=str(config_dir()), job_name="rmp"):

@@ -192,10 +192,14 @@ def simulate(
         carry, series = _numpy_flight(flight, x0, refs, draws, t)
     status = tuple(CODES[c] for c in np.asarray(carry["status"]))
     stop = np.asarray(carry["stop"])
+    cut = opts.duration is not None and opts.duration < curve.t_f
+    done = (
+        f"reached sim.duration = {opts.duration:g} s (the reference goes on to t_f = {curve.t_f:.3f} s)"
+        if cut
+        else "reached the end of the reference"
+    )
     message = tuple(
-        "reached the end of the reference"
-        if s == Status.OK
-        else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s"
+        done if s == Status.OK else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s"
         for s, i in zip(status, stop)
     )
     if series is not None:
