@@ -129,7 +129,11 @@ def _finish(stage, out: Path, quiet: bool) -> None:
 def simulate(
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
-    gains: Optional[Path] = typer.Option(None, "--gains", help="A gains file, e.g. a sweep's best_*.yaml"),
+    gains: Optional[Path] = typer.Option(
+        None,
+        "--gains",
+        help="A gains file, e.g. a sweep's best_*.yaml: its gains, experiment, law and lambda",
+    ),
     quiet: bool = QUIET,
 ) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
@@ -137,7 +141,12 @@ def simulate(
     from rmp.output.tables import simulate_stage
 
     folder = output_folder(out, "simulate")
-    overrides = (rconfig.gains_overrides(gains) if gains else []) + list(overrides or [])
+    overrides = list(overrides or [])
+    if gains:
+        from_file, notes = rconfig.gains_overrides(gains, overrides)
+        overrides = from_file + overrides
+        for note in notes if not quiet else ():
+            typer.echo(f"rmp: note: {note}", err=True)
     chosen = rconfig.chosen_option(overrides, "controller") is not None
     runs = [overrides] if chosen else [overrides + [f"controller={c}"] for c in CONTROLLERS]
     stage = simulate_stage([rconfig.compose(o) for o in runs])

@@ -211,3 +211,38 @@ def test_stale_checkpoints_are_refused_or_restarted(tmp_path):
         run(plan(second), tmp_path, connect("local", 1))
     table = run(plan(second), tmp_path, connect("local", 1), stale="restart")
     assert (table["gains.kOmega"] == 10).all() and len(list((tmp_path / ".sweep").glob("chunk_*.csv"))) == 2
+
+
+def test_a_best_gains_file_flies_its_experiment_and_law(tmp_path):
+    """sweep -> best file -> rmp simulate --gains FILE alone flies the file's experiment, law,
+    lambda and gains; an override of the law wins, with a note."""
+    import yaml
+
+    from rmp.setup.compose import compose
+    from tests.conftest import run_rmp
+
+    sweep_out, sim_out = tmp_path / "sweep", tmp_path / "sim"
+    run_rmp(
+        ["sweep", "--quiet", "--workers", "1", "--out", str(sweep_out), "experiment=inexact"]
+        + ["controller=preconditioned", "controller.lam=2", "sim.duration=1"]
+        + ["sweep.grid.kR=5.75", "sweep.grid.kq=5.75,10.5", "sweep.grid.kv=2.575", "sweep.grid.kOmega=5.05"]
+        + ["sweep.success.settle_time=0.5", "sweep.success.final_tol=1", "sweep.success.settle_tol=1"]
+        + ["sweep.success.settle_att_tol=2"]
+    )
+    best = sweep_out / "best_inexact_preconditioned.yaml"
+    data = yaml.safe_load(best.read_text())
+    assert data["context"]["experiment"] == "inexact" and data["context"]["controller"] == "preconditioned"
+    assert data["context"]["lam"] == 2.0 and len(data["context"]["config_sha256"]) == 64
+    run_rmp(["simulate", "--quiet", "--gains", str(best), "--out", str(sim_out), "sim.duration=1"])
+    runs = sorted(p.name for p in (sim_out / "data").glob("*_trajectory.csv") if "_f" in p.name)
+    assert runs == ["inexact_f10_u100_preconditioned_trajectory.csv"]
+    flown = yaml.safe_load((sim_out / "config.yaml").read_text())
+    assert flown["controller"]["lam"] == 2.0 and flown["gains"]["kq"] == data["kq"]
+    from rmp.setup.compose import gains_overrides
+
+    overrides, notes = gains_overrides(best, ["controller=euclidean"])
+    assert "controller=preconditioned" not in overrides and not any(
+        o.startswith("controller.lam") for o in overrides
+    )
+    assert notes == [f"--gains {best}: controller=euclidean wins over the file's controller=preconditioned"]
+    assert compose(overrides + ["controller=euclidean"]).experiment.name == "inexact"

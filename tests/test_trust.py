@@ -54,6 +54,14 @@ def test_a_gains_file_holds_gains_and_provenance_only(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("kR: 5\nkq: 5\nkv: 5\nkOmega: 5\noverrides:\n  - experiment.name=../../x\n")
     assert_refused(["simulate", "--gains", str(bad), "--out", str(out)], "unknown key 'overrides'", out)
+    bad.write_text("kR: 5\nkq: 5\nkv: 5\nkOmega: 5\ncontext:\n  sim.duration: 1\n")
+    assert_refused(
+        ["simulate", "--gains", str(bad), "--out", str(out)], "unknown context key 'sim.duration'", out
+    )
+    bad.write_text("kR: 5\nkq: 5\nkv: 5\nkOmega: 5\ncontext:\n  experiment: ../x\n")
+    assert_refused(
+        ["simulate", "--gains", str(bad), "--out", str(out)], "context.experiment must be one of", out
+    )
     bad.write_text("kR: 5\nkq: .nan\nkv: 5\nkOmega: 5\n")
     assert_refused(["simulate", "--gains", str(bad), "--out", str(out)], "kq must be a finite number", out)
     good = tmp_path / "good.yaml"

@@ -14,7 +14,7 @@ from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmp.control.laws import GAIN_KEYS
+from rmp.control.laws import GAIN_KEYS, LAW_NAMES, REGISTRY
 from rmp.errors import UserError, one_line
 from rmp.setup import schema
 
@@ -210,10 +210,22 @@ def _explain(message: str, config_name: str, full_key: str | None = None) -> str
     return f"{full_key}: {message}" if full_key else message
 
 
-def gains_overrides(path: Path) -> list[str]:
-    """The gains of a gains file as overrides. A gains file is data: kR, kq, kv, kOmega (finite
-    numbers) and an optional ``provenance`` mapping of names to numbers or text, which is
-    reported, never applied (README: trust model)."""
+CONTEXT_KEYS = {  # what a gains file's context may say, and the override it becomes
+    "experiment": "experiment",
+    "controller": "controller",
+    "lam": "controller.lam",
+}
+CONTEXT_RECORDS = ("config_sha256", "rmp_version", "source", "objective")  # recorded, not applied
+
+
+def gains_overrides(path: Path, overrides: Sequence[str] = ()) -> tuple[list[str], list[str]]:
+    """(overrides, notes) for the gains file ``path`` in front of the user's ``overrides``.
+
+    A gains file is data: kR, kq, kv, kOmega (finite numbers); an optional ``context`` with the
+    experiment, the law and lambda it was found for (applied unless ``overrides`` set them,
+    which wins with a note) and records (config hash, rmp version, source, objective); an
+    optional ``provenance`` mapping of names to numbers or text, reported, never applied
+    (README: trust model)."""
     import yaml
 
     try:
@@ -222,19 +234,42 @@ def gains_overrides(path: Path) -> list[str]:
         raise UserError(f"--gains {path}: {one_line(exc)}") from None
     if not isinstance(data, dict) or any(k not in data for k in GAIN_KEYS):
         raise UserError(f"--gains {path} must map {', '.join(GAIN_KEYS)} to numbers")
-    extra = [k for k in data if k not in GAIN_KEYS + ("provenance",)]
+    extra = [k for k in data if k not in GAIN_KEYS + ("context", "provenance")]
     if extra:
         raise UserError(
             f"--gains {path}: unknown key {extra[0]!r}; a gains file holds "
-            f"{', '.join(GAIN_KEYS)} and provenance only"
+            f"{', '.join(GAIN_KEYS)}, context and provenance only"
         )
     bad = [k for k in GAIN_KEYS if isinstance(data[k], bool) or not isinstance(data[k], (int, float))]
     bad += [k for k in GAIN_KEYS if k not in bad and not math.isfinite(data[k])]
     if bad:
         raise UserError(f"--gains {path}: {bad[0]} must be a finite number; got {data[bad[0]]!r}")
-    provenance = data.get("provenance", {})
-    if not isinstance(provenance, dict) or not all(
-        isinstance(v, (int, float, str)) for v in provenance.values()
-    ):
-        raise UserError(f"--gains {path}: provenance must map names to numbers or text")
-    return [f"gains.{k}={float(data[k])!r}" for k in GAIN_KEYS]
+    for section in ("context", "provenance"):
+        mapping = data.get(section, {})
+        if not isinstance(mapping, dict) or not all(
+            isinstance(v, (int, float, str)) and not isinstance(v, bool) for v in mapping.values()
+        ):
+            raise UserError(f"--gains {path}: {section} must map names to numbers or text")
+    context = data.get("context", {})
+    unknown = [k for k in context if k not in tuple(CONTEXT_KEYS) + CONTEXT_RECORDS]
+    if unknown:
+        raise UserError(
+            f"--gains {path}: unknown context key {unknown[0]!r}; allowed: "
+            f"{', '.join(tuple(CONTEXT_KEYS) + CONTEXT_RECORDS)}"
+        )
+    for key, allowed in (("experiment", EXPERIMENTS), ("controller", LAW_NAMES)):
+        if key in context and context[key] not in allowed:
+            raise UserError(f"--gains {path}: context.{key} must be one of {', '.join(allowed)}")
+    if "lam" in context and not (isinstance(context["lam"], (int, float)) and context["lam"] >= 0):
+        raise UserError(f"--gains {path}: context.lam must be a number >= 0")
+    applied, notes = [], []
+    law = chosen_option(overrides, "controller") or context.get("controller")
+    for key, target in CONTEXT_KEYS.items():
+        if key not in context:
+            continue
+        mine = [o for o in overrides if o.partition("=")[0].lstrip("+~") == target]
+        if mine:
+            notes.append(f"--gains {path}: {mine[-1]} wins over the file's {target}={context[key]}")
+        elif key != "lam" or (law in REGISTRY and REGISTRY[law].preconditioned):
+            applied.append(f"{target}={context[key]}")
+    return applied + [f"gains.{k}={float(data[k])!r}" for k in GAIN_KEYS], notes

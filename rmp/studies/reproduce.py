@@ -199,9 +199,8 @@ def _with_best(cfg: DictConfig, best: Path) -> DictConfig:
     """``cfg`` with the sweep's selected gains, or the paper's when no point succeeded."""
     if not best.exists():
         return cfg
-    return compose(
-        [f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"] + gains_overrides(best)
-    )
+    chosen = [f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"]
+    return compose(gains_overrides(best, chosen)[0] + chosen)
 
 
 def _sha256(path: Path) -> str:

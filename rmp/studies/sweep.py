@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from rmp.control.laws import GAIN_KEYS
+from rmp.control.laws import GAIN_KEYS, REGISTRY
 from rmp.errors import UserError, one_line
 from rmp.output import files
 from rmp.output.files import write_csv, write_text
@@ -411,15 +411,30 @@ def best(table: pd.DataFrame, count: int = 1) -> pd.DataFrame:
 
 
 def best_yaml(row: pd.Series, axes: Iterable[str], cfg: DictConfig, source: str) -> str:
-    """A gains file for ``rmp simulate --gains FILE``: kR..kOmega, and as provenance (recorded,
-    never applied: pass them as overrides) the other swept keys of the best point."""
+    """A gains file for ``rmp simulate --gains FILE``: kR..kOmega; the context they were found
+    in (experiment, law, lambda: applied by --gains; the config's sha256 and rmp's version:
+    recorded); as provenance (recorded, never applied) the other swept keys of the point."""
+    from importlib.metadata import version
+
     axes = list(axes)
     lines = [f"# best of {source}: objective {row['objective']:.6g}"]
     for axis in GAIN_AXES:
         value = row[axis] if axis in axes else OmegaConf.select(cfg, axis)
         lines.append(f"{axis.split('.')[1]}: {float(value)!r}")
-    lines += ["provenance:", f"  source: {source}", f"  objective: {float(row['objective'])!r}"]
-    lines += [f"  {a}: {float(row[a])!r}" for a in axes if a not in GAIN_AXES]
+    config = json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True).encode()
+    lines += ["context:", f"  experiment: {cfg.experiment.name}", f"  controller: {cfg.controller.name}"]
+    if REGISTRY[cfg.controller.name].preconditioned:
+        lam = row[LAMBDA_AXIS] if LAMBDA_AXIS in axes else cfg.controller.lam
+        lines.append(f"  lam: {float(lam)!r}")
+    lines += [
+        f"  config_sha256: {hashlib.sha256(config).hexdigest()}",
+        f"  rmp_version: {version('rmp')}",
+        f"  source: {source}",
+        f"  objective: {float(row['objective'])!r}",
+    ]
+    rest = [a for a in axes if a not in GAIN_AXES + (LAMBDA_AXIS,)]
+    if rest:
+        lines += ["provenance:"] + [f"  {a}: {float(row[a])!r}" for a in rest]
     return "\n".join(lines) + "\n"
 
 
