@@ -409,11 +409,14 @@ def reproduce(
 
 @app.command()
 @user_errors
-def plot(folder: Path = typer.Argument(..., help="A folder with data/*.csv (and sweep CSVs)")) -> None:
+def plot(
+    folder: Path = typer.Argument(..., help="A folder with data/*.csv (and sweep CSVs)"),
+    log_errors: bool = typer.Option(False, "--log-errors", help="Error panels on a log scale"),
+) -> None:
     """Draw the paper's figures for every law FOLDER/data holds (and sweep heatmaps) into FOLDER/figures."""
     from rmp.output.plots import plot_folder
 
-    for path in plot_folder(folder):
+    for path in plot_folder(folder, log_errors):
         typer.echo(str(path))
 
 

@@ -181,6 +181,20 @@ def test_a_folder_with_any_laws_is_drawn_and_animated(tmp_path, laws):
     assert Image.open(tmp_path / "figures" / "exact_f10_u100.gif").n_frames == 11
 
 
+def test_every_panel_has_units_and_the_error_panels_can_be_logarithmic(tmp_path):
+    d = load_experiment(synthetic(tmp_path), "exact_f10_u100")
+    for log in (False, True):
+        fig = paper_figure(d, log_errors=log)
+        assert fig.axes[0].get_xlabel() == "x [m]" and fig.axes[0].get_ylabel() == "y [m]"
+        units = [axis.get_ylabel().split(" ")[0] for axis in fig.axes[1:]]
+        assert units == ["[m]", "[m/s]", "[N", "[m/s$^2$]"]
+        assert [axis.get_yscale() for axis in fig.axes[1:]] == ["log" if log else "linear"] * 2 + [
+            "linear"
+        ] * 2
+    proc = subprocess.run(RMP + ["plot", str(tmp_path), "--log-errors"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
 def test_one_law_and_hybrid_simulate_folders_plot(tmp_path):
     """rmp simulate with one law or the hybrid law writes a folder rmp plot and animate draw."""
     from tests.conftest import run_rmp

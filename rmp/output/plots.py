@@ -25,6 +25,13 @@ PANELS = (
     ("u_norm", r"Body torque $\|\tau\|$"),
     ("f", "Thrust $f$"),
 )
+UNITS = {  # the body is mass-normalised (Section IV-B): f is thrust per unit mass
+    "pos_err": "[m]",
+    "vel_err": "[m/s]",
+    "u_norm": "[N m] (rad/s$^2$ if body.torque_input=acceleration)",
+    "f": "[m/s$^2$] (per unit mass)",
+}
+ERROR_PANELS = ("pos_err", "vel_err")
 
 
 def read_table(path: Path, columns) -> pd.DataFrame:
@@ -104,9 +111,10 @@ def switch_times(errors: pd.DataFrame) -> np.ndarray:
     return errors["t"].to_numpy()[1:][on[1:] != on[:-1]]
 
 
-def paper_figure(d: ExperimentData) -> plt.Figure:
+def paper_figure(d: ExperimentData, log_errors: bool = False) -> plt.Figure:
     """Figures 1-2 of the paper: (a) xy projection, (b)-(e) errors and inputs against time, for
-    every law the folder holds (the hybrid law's switches dotted)."""
+    every law the folder holds (the hybrid law's switches dotted); ``log_errors``: the error
+    panels on a log scale, where the convergence tail shows."""
     fig = plt.figure(figsize=(11, 8.5), constrained_layout=True)
     grid = fig.add_gridspec(2, 3, width_ratios=(1.15, 1, 1))
     ax = fig.add_subplot(grid[:, 0])
@@ -128,6 +136,8 @@ def paper_figure(d: ExperimentData) -> plt.Figure:
         ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, label=LABELS[c])
     mark_ends(ax, d.reference, 7)
     ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
     ax.set_title("(a) Trajectory, xy projection")
     ax.legend(loc="upper right", fontsize=8)
     for i, (column, title) in enumerate(PANELS):
@@ -138,6 +148,9 @@ def paper_figure(d: ExperimentData) -> plt.Figure:
                 axis.axvline(t, color=COLORS[c], lw=0.8, ls=":")
         axis.set_title(f"({'bcde'[i]}) {title}")
         axis.set_xlabel("t [s]")
+        axis.set_ylabel(UNITS[column], fontsize=8)
+        if log_errors and column in ERROR_PANELS:
+            axis.set_yscale("log")
         if i == 0:
             axis.legend(fontsize=8)
     exact = d.stem.startswith("exact")
@@ -230,8 +243,9 @@ def save(fig: plt.Figure, stem: Path) -> list[Path]:
     return paths
 
 
-def plot_folder(folder: Path) -> list[Path]:
-    """Every figure the CSVs under ``folder``/data and ``folder`` allow, into ``folder``/figures."""
+def plot_folder(folder: Path, log_errors: bool = False) -> list[Path]:
+    """Every figure the CSVs under ``folder``/data and ``folder`` allow, into ``folder``/figures
+    (the run figures' error panels on a log scale when ``log_errors``)."""
     folder = Path(folder)
     data = folder / "data"
     stems = experiment_stems(data)
@@ -249,7 +263,7 @@ def plot_folder(folder: Path) -> list[Path]:
     tables = [(p.stem, read_table(p, ("objective", "index"))) for p in sweeps]
     written = []
     for d in loaded:
-        written += save(paper_figure(d), folder / "figures" / d.stem)
+        written += save(paper_figure(d, log_errors), folder / "figures" / d.stem)
     for name, table in tables:
         if "success" not in table.columns:
             raise UserError(f"{folder / name}.csv has no column 'success'")
