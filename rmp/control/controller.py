@@ -140,19 +140,20 @@ def thrust(nu, R, sat: Saturation):
 
 
 def _model_jerk(x: State, nu, dnu, f, f_active):
-    """(p'', p''') of the model p'' = f R e3 with f = nu . R e3 (unclipped) and R' = R hat(Omega)."""
+    """p''' of the model p'' = f R e3, R' = R hat(Omega), with f = nu . R e3 clipped to its limits
+    (f' = 0 while clipped)."""
     xp = namespace(nu)
     b3 = x.R[..., :, 2]
     db3 = matvec(x.R, cross(x.Omega, xp.broadcast_to(E3, x.Omega.shape)))
     df = xp.where(f_active, dot(dnu, b3) + dot(nu, db3), 0.0)
-    return f[:, None] * b3, df[:, None] * b3 + f[:, None] * db3
+    return df[:, None] * b3 + f[:, None] * db3
 
 
 def analytic_rates(ctrl: "Controller", x: State, ref: Reference, gains: Gains, weight, nu, f, f_active):
     """nu' and nu'' of the Euclidean law along the model p'' = f R e3 (Lee et al.'s chain)."""
     acc = f[:, None] * x.R[..., :, 2]
     dnu = ref.jerk - gains.kq[:, None] * (x.pdot - ref.v) - gains.kv[:, None] * (acc - ref.a)
-    jerk = _model_jerk(x, nu, dnu, f, f_active)[1]
+    jerk = _model_jerk(x, nu, dnu, f, f_active)
     ddnu = ref.snap - gains.kq[:, None] * (acc - ref.a) - gains.kv[:, None] * (jerk - ref.jerk)
     return dnu, ddnu
 
@@ -173,7 +174,7 @@ def autodiff_rates(ctrl: "Controller", x: State, ref: Reference, gains: Gains, w
 
     zero, one = xp.zeros(()), xp.ones(())
     dnu = jax.jvp(lambda s: nu_along(s, xp.zeros_like(acc)), (zero,), (one,))[1]
-    jerk = _model_jerk(x, nu, dnu, f, f_active)[1]
+    jerk = _model_jerk(x, nu, dnu, f, f_active)
     ddnu = jax.jvp(lambda s: jax.jvp(lambda r: nu_along(r, jerk), (s,), (one,))[1], (zero,), (one,))[1]
     return dnu, ddnu
 

@@ -105,7 +105,7 @@ def build_field(cfg: DictConfig, name: str, maze: Maze) -> SmoothField:
     field, or a user's callable named by ``_target_``."""
     node, path = cfg[name], name
     if "_target_" in node.keys():
-        return user_field(node, path, choice(cfg.sim, "engine", "sim", ENGINES))
+        return user_field(node, path, sim_engine(cfg))
     choice(node, "kind", path, FIELD_KINDS)
     k = len(maze.corridors)
     order = number(node, "saturation_order", path, low=0)
@@ -260,9 +260,14 @@ def build_reference(cfg: DictConfig, field_name: str, maze: Maze) -> IntegralCur
     return curve
 
 
+def sim_engine(cfg: DictConfig) -> str:
+    """``sim.engine``, validated."""
+    return choice(cfg.sim, "engine", "sim", ENGINES)
+
+
 def autodiff(cfg: DictConfig) -> bool:
     """Whether derivatives of fields come from automatic differentiation: under the jax engine."""
-    return choice(cfg.sim, "engine", "sim", ENGINES) == "jax"
+    return sim_engine(cfg) == "jax"
 
 
 def reference_options(cfg: DictConfig) -> dict[str, float]:
@@ -281,7 +286,7 @@ def build_controller(cfg: DictConfig, maze: Maze) -> Controller:
     name = choice(node, "name", path, LAW_NAMES)
     spec = REGISTRY[name]
     omega_d = choice(node, "omega_d", path, OMEGA_D)
-    if omega_d == "autodiff" and choice(cfg.sim, "engine", "sim", ENGINES) != "jax":
+    if omega_d == "autodiff" and not autodiff(cfg):
         raise UserError(
             "controller.omega_d = autodiff needs sim.engine=jax (jax.jvp); the numpy and scipy "
             "engines use finite_difference"
@@ -361,7 +366,7 @@ def build_sim(cfg: DictConfig, t_f: float) -> SimOptions:
     return SimOptions(
         period=1.0 / rate,
         substeps=int(substeps),
-        engine=choice(node, "engine", path, ENGINES),
+        engine=sim_engine(cfg),
         duration=None if duration is None else number(node, "duration", path, low=0),
         bound=number(node, "bound", path, low=0),
         body_radius=number(node, "body_radius", path, low=0, strict=False),
@@ -383,9 +388,7 @@ def build_initial_state(
     node, path = cfg.experiment.initial, "experiment.initial"
     offset = array(node, "offset", path, (3,)) + (0.0 if extra is None else extra)
     options = {key: choice(node, key, path, allowed) for key, allowed in INITIAL_OPTIONS.items()}
-    x0 = initial_state(
-        ctrl, curve, gains, offset, **options, engine=choice(cfg.sim, "engine", "sim", ENGINES)
-    )
+    x0 = initial_state(ctrl, curve, gains, offset, **options, engine=sim_engine(cfg))
     outside = ~maze.inside(x0.p) | (maze.clearance(x0.p) <= 0)
     if outside.any():
         raise UserError(f"{path}.offset puts q0 = {x0.p[np.argmax(outside)].tolist()} outside the maze")

@@ -18,8 +18,7 @@ import numpy as np
 from rmp.control.controller import Memory
 from rmp.control.laws import GAIN_KEYS, Gains
 from rmp.geometry.arrays import content_key, jax_numpy
-from rmp.sim.dynamics import rkmk4_step
-from rmp.sim.step import Flight, start, step
+from rmp.sim.step import Flight, rk_advance, start, step
 from rmp.world.body import Body, State
 from rmp.world.reference import Reference
 
@@ -45,14 +44,18 @@ class _Static:
         return isinstance(other, _Static) and other.key == self.key
 
 
-def _split(flight: Flight):
-    """(static flight with its per-run arrays removed, those arrays)."""
-    ctrl, plant = flight.ctrl, flight.plant
+def _split(flight: Flight, size: int):
+    """(the flight with its per-run arrays removed, those arrays padded to ``size`` runs)."""
+    ctrl, plant, B = flight.ctrl, flight.plant, len(flight.gains)
     arrays = {
-        "gains": flight.gains,
-        "lam": np.asarray(ctrl.law.lam, dtype=float),
-        "inertia": np.asarray(ctrl.body.inertia, dtype=float),
-        "plant": (np.asarray(plant.inertia, dtype=float), plant.mass_ratio, plant.force),
+        "gains": Gains(*(_pad(getattr(flight.gains, k), B, size) for k in GAIN_KEYS)),
+        "lam": _pad(np.asarray(ctrl.law.lam, dtype=float), B, size),
+        "inertia": _pad(np.asarray(ctrl.body.inertia, dtype=float), B, size, 2),
+        "plant": (
+            _pad(np.asarray(plant.inertia, dtype=float), B, size, 2),
+            _pad(plant.mass_ratio, B, size),
+            _pad(plant.force, B, size, 2),
+        ),
     }
     static = dataclasses.replace(
         flight,
@@ -97,10 +100,7 @@ def _compiled():
         x0 = State(*x0)
         ref0 = Reference(*(None if a is None else a[0] for a in refs))
         carry = start(f, x0, ref0, None if draws is None else draws[0])
-        h = f.ctrl.period / f.opts.substeps
-
-        def advance(x, u, _k, _active):  # rk_advance's substeps as a loop: one plant step to compile
-            return jax.lax.fori_loop(0, f.opts.substeps, lambda _, y: rkmk4_step(plant, y, u, h), x)
+        advance = rk_advance(f)
 
         def body(carry, xs):
             k, ref, draw = xs
@@ -116,13 +116,7 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     """(carry, series) of the flight, as rmp.sim.engine's numpy loop returns them."""
     B = len(flight.gains)
     size = padded(B)
-    static, arrays = _split(flight)
-    arrays = {
-        "gains": Gains(*(_pad(getattr(flight.gains, k), B, size) for k in GAIN_KEYS)),
-        "lam": _pad(arrays["lam"], B, size),
-        "inertia": _pad(arrays["inertia"], B, size, 2),
-        "plant": tuple(_pad(a, B, size, n) for a, n in zip(arrays["plant"], (2, 1, 2))),
-    }
+    static, arrays = _split(flight, size)
     x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega))
     ref = tuple(
         None if a is None else np.asarray(a)

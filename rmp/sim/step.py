@@ -11,7 +11,7 @@ import numpy as np
 
 from rmp.control.controller import Command, Controller, attitude_error, control, initial_memory
 from rmp.control.laws import Gains, tracking_errors
-from rmp.geometry.arrays import dot, matmul, namespace, tmatvec
+from rmp.geometry.arrays import dot, is_jax, matmul, namespace, tmatvec
 from rmp.geometry.so3 import exp
 from rmp.sim.dynamics import rkmk4_step
 from rmp.sim.result import Status
@@ -184,7 +184,7 @@ def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
     if flight.noisy:
         e_q, e_v = tracking_errors(x, ref)
         cmd = replace(cmd, e_q=e_q, e_v=e_v, e_R=attitude_error(x.R, cmd.R_d))
-    metrics = accumulate(flight, carry["metrics"], k, active, cmd, carry["clearance"])
+    acc = accumulate(flight, carry["metrics"], k, active, cmd, carry["clearance"])
     sample = (x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, u.f, u.tau, cmd.on)
     x_next = advance(x, u, k, active)
     code, clearance = _check(x_next, x.p, carry["clearance"], flight.maze, flight.opts)
@@ -194,7 +194,7 @@ def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
     active = active & ~newly
     x = x_next.where(active, x)
     carry = {"x": x, "memory": memory, "active": active, "status": status, "stop": stop}
-    return carry | {"clearance": clearance, "metrics": metrics}, sample
+    return carry | {"clearance": clearance, "metrics": acc}, sample
 
 
 def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
@@ -214,12 +214,20 @@ def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
 
 
 def rk_advance(flight: Flight):
-    """The plant over one control period by ``opts.substeps`` RKMK4 steps (numpy or jax)."""
-    h = flight.ctrl.period / flight.opts.substeps
+    """The plant over one control period by ``opts.substeps`` RKMK4 steps: a Python loop on
+    numpy arrays, one ``jax.lax.fori_loop`` on jax ones (one plant step to compile)."""
+    h, n = flight.ctrl.period / flight.opts.substeps, flight.opts.substeps
 
     def advance(x: State, u: Input, _k, _active) -> State:
-        for _ in range(flight.opts.substeps):
-            x = rkmk4_step(flight.plant, x, u, h)
+        def one(_, y: State) -> State:
+            return rkmk4_step(flight.plant, y, u, h)
+
+        if is_jax(x.p):
+            import jax
+
+            return jax.lax.fori_loop(0, n, one, x)
+        for i in range(n):
+            x = one(i, x)
         return x
 
     return advance

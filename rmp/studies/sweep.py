@@ -247,10 +247,15 @@ def source_hash() -> str:
     return digest.hexdigest()
 
 
+def _resolved_json(cfg: DictConfig) -> bytes:
+    """The resolved config as canonical JSON, the bytes its hashes are taken of."""
+    return json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True).encode()
+
+
 def fingerprint(cfg: DictConfig) -> str:
     """A hash of the resolved config (the sweep section included), of rmp's source and of every
     user module the config's fields import (editing your field invalidates the checkpoints)."""
-    digest = hashlib.sha256(json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True).encode())
+    digest = hashlib.sha256(_resolved_json(cfg))
     digest.update(source_hash().encode())
     for path in user_modules(cfg):
         digest.update(str(path).encode() + b"\0" + path.read_bytes())
@@ -421,13 +426,12 @@ def best_yaml(row: pd.Series, axes: Iterable[str], cfg: DictConfig, source: str)
     for axis in GAIN_AXES:
         value = row[axis] if axis in axes else OmegaConf.select(cfg, axis)
         lines.append(f"{axis.split('.')[1]}: {float(value)!r}")
-    config = json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True).encode()
     lines += ["context:", f"  experiment: {cfg.experiment.name}", f"  controller: {cfg.controller.name}"]
     if REGISTRY[cfg.controller.name].preconditioned:
         lam = row[LAMBDA_AXIS] if LAMBDA_AXIS in axes else cfg.controller.lam
         lines.append(f"  lam: {float(lam)!r}")
     lines += [
-        f"  config_sha256: {hashlib.sha256(config).hexdigest()}",
+        f"  config_sha256: {hashlib.sha256(_resolved_json(cfg)).hexdigest()}",
         f"  rmp_version: {version('rmp')}",
         f"  source: {source}",
         f"  objective: {float(row['objective'])!r}",

@@ -31,7 +31,7 @@ class Reference:
     def with_field(self, field: SmoothField, autodiff: bool = False) -> "Reference":
         """The same samples with X and DX at p_d (DX by jax.jacfwd when ``autodiff``)."""
         X_d, DX_d = field_derivatives(field, "jacobian", self.p, autodiff)
-        return replace(self, X_d=np.asarray(X_d), DX_d=np.asarray(DX_d))
+        return replace(self, X_d=X_d, DX_d=DX_d)
 
     def at(self, k: int) -> "Reference":
         """Sample k alone."""
@@ -50,8 +50,6 @@ class Reference:
 
 
 _COMPILED: dict = {}
-
-
 _KINDS = {
     "jacobian": lambda field: field.with_jacobian,
     "hessian": lambda field: field.with_hessian,
