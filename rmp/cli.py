@@ -103,6 +103,7 @@ def _table(frame) -> str:
 @app.command(context_settings=EXTRA)
 @user_errors
 def reference(
+    ctx: typer.Context,
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     quiet: bool = QUIET,
@@ -111,13 +112,32 @@ def reference(
     from rmp.output.tables import reference_stage
 
     folder = output_folder(out, "reference")
-    _finish(reference_stage(rconfig.compose(overrides or [])), folder, quiet)
+    _finish(ctx, reference_stage(rconfig.compose(overrides or [])), folder, quiet, overrides or [])
 
 
-def _finish(stage, out: Path, quiet: bool) -> None:
+def command_line(ctx: typer.Context) -> list[str]:
+    """The running command as rmp parsed it: rmp, the command, each option given, the arguments."""
+    words = ["rmp", *ctx.command_path.split()[1:]]
+    arguments = []
+    for param in ctx.command.params:
+        value = ctx.params.get(param.name)
+        if isinstance(param, typer.core.TyperArgument):
+            arguments += [str(v) for v in value] if isinstance(value, (list, tuple)) else [str(value)]
+        elif value is not None and value != param.default:
+            words += [param.opts[0]] if param.is_flag else [param.opts[0], str(value)]
+    return words + arguments
+
+
+def _write(ctx: typer.Context, folder: Path, outputs: dict, overrides) -> list[Path]:
+    """Write a command's ``outputs`` and its provenance.json (command line, overrides, versions)."""
+    from rmp.output import provenance
     from rmp.output.tables import write_outputs
 
-    written = write_outputs(out, stage.outputs)
+    return write_outputs(folder, outputs | provenance.output(outputs, command_line(ctx), overrides))
+
+
+def _finish(ctx: typer.Context, stage, out: Path, quiet: bool, overrides) -> None:
+    written = _write(ctx, out, stage.outputs, overrides)
     if not quiet:
         for title, frame in stage.printed.items():
             typer.echo(f"{title}:\n{_table(frame)}\n")
@@ -127,6 +147,7 @@ def _finish(stage, out: Path, quiet: bool) -> None:
 @app.command(context_settings=EXTRA)
 @user_errors
 def simulate(
+    ctx: typer.Context,
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     gains: Optional[Path] = typer.Option(
@@ -134,28 +155,53 @@ def simulate(
         "--gains",
         help="A gains file, e.g. a sweep's best_*.yaml: its gains, experiment, law and lambda",
     ),
+    config_file: Optional[Path] = typer.Option(
+        None,
+        "--config",
+        help="Re-run saved configs: a config_*.yaml an output folder holds, or the folder (all of them)",
+    ),
     quiet: bool = QUIET,
 ) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
     from rmp.control.laws import CONTROLLERS
     from rmp.output.tables import simulate_stage
 
-    folder = output_folder(out, "simulate")
     overrides = list(overrides or [])
-    if gains:
-        from_file, notes = rconfig.gains_overrides(gains, overrides)
-        overrides = from_file + overrides
-        for note in notes if not quiet else ():
-            typer.echo(f"rmp: note: {note}", err=True)
-    chosen = rconfig.chosen_option(overrides, "controller") is not None
-    runs = [overrides] if chosen else [overrides + [f"controller={c}"] for c in CONTROLLERS]
-    stage = simulate_stage([rconfig.compose(o) for o in runs])
-    _finish(stage, folder, quiet)
+    if config_file is not None:
+        if gains:
+            raise UserError("--config and --gains: choose one (a saved config already holds its gains)")
+        cfgs = [rconfig.load(path, overrides) for path in _saved_configs(config_file)]
+    else:
+        if gains:
+            from_file, notes = rconfig.gains_overrides(gains, overrides)
+            overrides = from_file + overrides
+            for note in notes if not quiet else ():
+                typer.echo(f"rmp: note: {note}", err=True)
+        chosen = rconfig.chosen_option(overrides, "controller") is not None
+        runs = [overrides] if chosen else [overrides + [f"controller={c}"] for c in CONTROLLERS]
+        cfgs = [rconfig.compose(o) for o in runs]
+    folder = output_folder(out, "simulate")
+    _finish(ctx, simulate_stage(cfgs), folder, quiet, overrides)
+
+
+def _saved_configs(path: Path) -> list[Path]:
+    """``--config``: the file, or every config*.yaml of the folder."""
+    from rmp.output.files import is_config
+
+    if path.is_dir():
+        found = sorted(p for p in path.iterdir() if is_config(p))
+        if not found:
+            raise UserError(f"--config {path}: the folder holds no config*.yaml")
+        return found
+    if not path.is_file():
+        raise UserError(f"--config {path}: no such file or folder")
+    return [path]
 
 
 @app.command(context_settings=EXTRA)
 @user_errors
 def sweep(
+    ctx: typer.Context,
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     workers: int = typer.Option(2, "--workers", help="Worker processes (local executor)"),
@@ -164,7 +210,6 @@ def sweep(
     quiet: bool = QUIET,
 ) -> None:
     """Sweep a gain grid (Section V-A) in parallel; resumable; writes the table and the best gains."""
-    from rmp.output.tables import write_outputs
     from rmp.studies import executors
     from rmp.studies import sweep as rsweep
     from rmp.studies.sweep import sweep_outputs
@@ -183,7 +228,7 @@ def sweep(
             plan, folder, mapper, progress=tick, say=lambda line: typer.echo(f"rmp: {line}", err=True)
         )
     outputs, top = sweep_outputs(plan, table)
-    write_outputs(folder, outputs)
+    _write(ctx, folder, outputs, overrides or [])
     if not quiet:
         typer.echo(f"best five of {int(table['success'].sum())} successful / {len(table)}:")
         typer.echo(_table(top) if len(top) else "(none succeeded)")
@@ -229,6 +274,7 @@ WORKERS = typer.Option(2, "--workers", help="Worker processes")
 
 
 def _study(
+    ctx: typer.Context,
     name: str,
     overrides,
     default_controller: str,
@@ -243,7 +289,7 @@ def _study(
     before anything runs), ``run`` it on local workers, write its outputs and figures, print
     ``shown``."""
     from rmp.output.plots import plot_folder
-    from rmp.output.tables import write_outputs
+    from rmp.output.tables import config_outputs
     from rmp.setup.compose import study_configs
     from rmp.studies.executors import connect
 
@@ -252,8 +298,8 @@ def _study(
     mapper = connect("local", _check_workers(workers))
     folder = output_folder(out, f"study_{name}")
     with _progress(quiet, f"{name} study") as tick:
-        outputs = run(cfgs, work, folder, mapper, tick)
-    write_outputs(folder, outputs)
+        outputs = run(cfgs, work, folder, mapper, tick) | config_outputs(cfgs, ("experiment",))
+    _write(ctx, folder, outputs, overrides or [])
     figures = plot_folder(folder)
     if not quiet:
         typer.echo(_table(shown(outputs)))
@@ -263,6 +309,7 @@ def _study(
 @study_app.command("lambda", context_settings=EXTRA)
 @user_errors
 def study_lambda(
+    ctx: typer.Context,
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     workers: int = WORKERS,
@@ -272,6 +319,7 @@ def study_lambda(
     from rmp.studies.lambda_study import lambda_plans, lambda_study
 
     _study(
+        ctx,
         "lambda",
         overrides,
         "preconditioned",
@@ -289,6 +337,7 @@ def study_lambda(
 @study_app.command("robustness", context_settings=EXTRA)
 @user_errors
 def study_robustness(
+    ctx: typer.Context,
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     workers: int = WORKERS,
@@ -299,6 +348,7 @@ def study_robustness(
     from rmp.studies.robustness import robustness_study, robustness_tasks
 
     _study(
+        ctx,
         "robustness",
         overrides,
         "euclidean",
@@ -314,20 +364,21 @@ def study_robustness(
 @app.command(context_settings=EXTRA)
 @user_errors
 def compare(
+    ctx: typer.Context,
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     workers: int = WORKERS,
     quiet: bool = QUIET,
 ) -> None:
     """The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0."""
-    from rmp.output import files
     from rmp.studies import compare as cp
 
     def run(cfgs, work, folder, mapper, tick):
         tabs, text, _ = cp.run(cfgs, work, mapper, tick)
-        return cp.outputs(tabs, text) | {Path(files.CONFIG): rconfig.join_yaml(cfgs)}
+        return cp.outputs(tabs, text)
 
     _study(
+        ctx,
         "compare",
         overrides,
         "preconditioned",
@@ -345,6 +396,7 @@ def compare(
 @app.command(context_settings=EXTRA)
 @user_errors
 def diagnose(
+    ctx: typer.Context,
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     quiet: bool = QUIET,
@@ -356,7 +408,7 @@ def diagnose(
 
     folder = output_folder(out, "diagnose")
     stage = diagnose_stage(study_configs(list(overrides or []), "preconditioned"))
-    _finish(stage, folder, quiet)
+    _finish(ctx, stage, folder, quiet, overrides or [])
     figures = plot_folder(folder)
     if not quiet:
         typer.echo(f"and {len(figures)} figures under {folder / 'figures'}")
@@ -365,6 +417,7 @@ def diagnose(
 @app.command()
 @user_errors
 def erratum(
+    ctx: typer.Context,
     out: Optional[Path] = typer.Option(None, "--out", help="Also write DIR/data/erratum.csv"),
 ) -> None:
     """Show the evidence of docs/erratum.md: printed vs corrected Lemma against Christoffel symbols."""
@@ -378,12 +431,13 @@ def erratum(
     typer.echo("relative error of T against the Christoffel symbols of g_mu (200 points; worst of 3 fields):")
     typer.echo(summary.to_string(float_format=lambda v: f"{v:.2e}"))
     if out is not None:
-        files.write_csv(files.under(out, files.DATA / files.ERRATUM), table)
+        _write(ctx, out, {files.DATA / files.ERRATUM: table}, [])
 
 
 @app.command()
 @user_errors
 def reproduce(
+    ctx: typer.Context,
     out: Path = typer.Option(Path("outputs/paper"), "--out", help="Output folder"),
     workers: int = typer.Option(2, "--workers", help="Worker processes"),
     hybrid: bool = typer.Option(False, "--hybrid", help="Also sweep and fly the hybrid law, a third curve"),
@@ -401,6 +455,7 @@ def reproduce(
             say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
             tick=tick,
             hybrid=hybrid,
+            command=command_line(ctx),
         )
     if not quiet:
         typer.echo(f"wrote {out}/REPORT.md, {out}/manifest.json, {out}/data, {out}/figures")

@@ -73,3 +73,19 @@ def run_rmp(args):
     result = CliRunner().invoke(app, args, catch_exceptions=False)
     assert result.exit_code == 0, result.output
     return result.output
+
+
+def assert_provenance(out, command):
+    """``out/provenance.json`` names the command, rmp's version and the packages, and each
+    config file it lists is there and is one config that ``rmp simulate --config`` can load."""
+    import json
+
+    from rmp.setup.compose import load
+
+    record = json.loads((out / "provenance.json").read_text())
+    assert record["command"].startswith(f"rmp {command}"), record["command"]
+    assert record["rmp_version"] and record["packages"]["numpy"] and record["platform"]["python"]
+    assert {"git_commit", "git_dirty", "overrides", "created_utc"} <= set(record)
+    for name in record["config_files"]:
+        load(out / name)
+    return record

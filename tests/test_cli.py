@@ -14,6 +14,7 @@ import yaml
 from typer.testing import CliRunner
 
 from rmp.cli import app
+from tests.conftest import assert_provenance
 
 runner = CliRunner()
 RMP = [sys.executable, "-m", "rmp"]
@@ -130,6 +131,7 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
         manifest = json.loads((out / "manifest.json").read_text())
         hashes[workers] = manifest["csv_sha256"]
         assert manifest["packages"]["numpy"] and manifest["platform"]["python"]
+        assert "config_exact_euclidean.yaml" in assert_provenance(out, "reproduce")["config_files"]
         laws = ("euclidean", "preconditioned") + ("hybrid",) * (workers == 2)
         assert set(manifest["configs"]) == {f"{e}_{c}" for e in ("exact", "inexact") for c in laws}
         table = pd.read_csv(out / "data" / "erratum.csv")

@@ -8,7 +8,7 @@ import pytest
 from rmp.setup.build import closed_loop
 from rmp.setup.compose import compose
 from rmp.studies import compare as cp
-from tests.conftest import assert_refused, run_rmp
+from tests.conftest import assert_provenance, assert_refused, run_rmp
 
 SHORT = ["sim.duration=1.0", "compare.lams=[1]", "compare.tensors=[exact]"]
 
@@ -97,8 +97,9 @@ def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
 def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):
     out = tmp_path / "cmp"
     run_rmp(["compare", "experiment=inexact", *SHORT, "--workers", "1", "--out", str(out), "--quiet"])
-    for name in (*cp.FILES.values(), "COMPARE.md", "config.yaml", "figures/compare_lambda.png"):
+    for name in (*cp.FILES.values(), "COMPARE.md", "config_inexact.yaml", "figures/compare_lambda.png"):
         assert (out / name).is_file(), name
+    assert assert_provenance(out, "compare")["config_files"] == ["config_inexact.yaml"]
     import pandas as pd
 
     paired = pd.read_csv(out / cp.FILES["paired"])

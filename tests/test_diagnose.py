@@ -8,7 +8,7 @@ import pytest
 
 from rmp.geometry.linearisation import added_stiffness_damping, eigenvalues, error_matrix
 from rmp.geometry.metric import F_lambda, F_lambda_prime, difference_tensor
-from tests.conftest import assert_refused, central_difference, run_rmp
+from tests.conftest import assert_provenance, assert_refused, central_difference, run_rmp
 
 
 # A 1-D field with its derivatives by hand: X = 0.5 + 0.3 sin(2x) + 0.1 x
@@ -90,6 +90,7 @@ def test_diagnose_writes_tables_and_figures(tmp_path):
     run_rmp(
         ["diagnose", "--quiet", "--out", str(out), "experiment=exact", "diagnose.dt=0.05", "sim.duration=2"]
     )
+    assert_provenance(out, "diagnose")
     table = pd.read_csv(out / "data" / "diagnose_exact.csv")
     assert {
         "euclidean_abscissa",

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import assert_refused, central_difference
+from tests.conftest import assert_provenance, assert_refused, central_difference
 
 CLEARANCE_MARGIN = 0.15  # both references keep at least 15 cm from every wall (docs/experiment.md)
 P0 = np.array([0.5, -1.8, 1.0])
@@ -78,6 +78,7 @@ def test_rmp_reference_writes_the_papers_csvs(tmp_path):
     quiver = pd.read_csv(tmp_path / "data" / "vector_field.csv")
     assert list(quiver.columns) == ["x", "y", "u", "v"] and len(quiver) > 100
     assert (tmp_path / "config.yaml").read_text().startswith("maze:")
+    assert_provenance(tmp_path, "reference")
     for word in ("t_f", "path_length", "speed_min", "min_clearance"):
         assert word in result.output
 

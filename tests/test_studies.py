@@ -11,7 +11,7 @@ import pytest
 from rmp.control.laws import Switch
 from rmp.setup.build import closed_loop_batch
 from rmp.setup.compose import compose
-from tests.conftest import assert_refused, run_rmp
+from tests.conftest import assert_provenance, assert_refused, run_rmp
 
 SHORT = ["sim.duration=2"]
 GAINS = np.array([[5.75, 5.75, 5.05, 5.05]])
@@ -72,6 +72,7 @@ def test_lambda_study_writes_the_curve_with_lambda_zero_equal_to_euclidean(tmp_p
     assert list(best["lam"]) == [0.0, 1.0]
     assert list(best["successes"]) == list(joint.groupby("lam")["success"].sum())
     assert (out / "figures" / "lambda_study.png").stat().st_size > 0
+    assert assert_provenance(out, "study lambda")["config_files"] == ["config_exact.yaml"]
 
 
 def _switches(modes):
@@ -209,6 +210,7 @@ def test_robustness_flies_each_law_with_each_omega_d_method(tmp_path):
     assert (table.loc[table["omega_d"] == "autodiff", "status"] == "ok").all()
     summary = pd.read_csv(tmp_path / "robustness_summary.csv")
     assert len(summary) == 8 and set(summary["omega_d"]) == {"finite_difference", "autodiff"}
+    assert_provenance(tmp_path, "study robustness")
 
 
 def test_a_perturbation_of_nothing_is_the_nominal_run():

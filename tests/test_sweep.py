@@ -21,7 +21,7 @@ from rmp.cli import app
 from rmp.setup.compose import compose, compose_sweep
 from rmp.studies.executors import connect
 from rmp.studies.sweep import expand_grid, plan, run
-from tests.conftest import assert_refused
+from tests.conftest import assert_provenance, assert_refused
 
 SMALL = [
     "sim.duration=1.5",
@@ -236,7 +236,9 @@ def test_a_best_gains_file_flies_its_experiment_and_law(tmp_path):
     run_rmp(["simulate", "--quiet", "--gains", str(best), "--out", str(sim_out), "sim.duration=1"])
     runs = sorted(p.name for p in (sim_out / "data").glob("*_trajectory.csv") if "_f" in p.name)
     assert runs == ["inexact_f10_u100_preconditioned_trajectory.csv"]
-    flown = yaml.safe_load((sim_out / "config.yaml").read_text())
+    flown = yaml.safe_load((sim_out / "config_inexact_preconditioned.yaml").read_text())
+    assert_provenance(sweep_out, "sweep")
+    assert "--gains" in assert_provenance(sim_out, "simulate")["command"]
     assert flown["controller"]["lam"] == 2.0 and flown["gains"]["kq"] == data["kq"]
     from rmp.setup.compose import gains_overrides
 

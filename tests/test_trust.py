@@ -67,7 +67,9 @@ def test_a_gains_file_holds_gains_and_provenance_only(tmp_path):
     good = tmp_path / "good.yaml"
     good.write_text("kR: 5.75\nkq: 5.75\nkv: 5.05\nkOmega: 5.05\nprovenance:\n  lam: 2.0\n  source: mine\n")
     run_rmp(["simulate", "--gains", str(good), "--out", str(out), "--quiet", "sim.duration=0.2"])
-    assert "kR: 5.75" in (out / "config.yaml").read_text()
+    assert all(
+        "kR: 5.75" in (out / f"config_exact_{c}.yaml").read_text() for c in ("euclidean", "preconditioned")
+    )
 
 
 def test_editing_your_field_invalidates_the_sweep_checkpoints(tmp_path, monkeypatch):

@@ -90,7 +90,17 @@ def write_csv(path: Path, frame: pd.DataFrame) -> Path:
 # ---- names and columns (README: Outputs) ----
 
 DATA, FIGURES, SWEEPS, PAPER_GAINS = Path("data"), Path("figures"), Path("sweeps"), Path("paper_gains")
-CONFIG, SUMMARY, REPORT, MANIFEST = "config.yaml", "summary.json", "REPORT.md", "manifest.json"
+SUMMARY, REPORT, MANIFEST, PROVENANCE = "summary.json", "REPORT.md", "manifest.json", "provenance.json"
+
+
+def config_yaml(label: str = "") -> str:
+    """A resolved config: config.yaml, or config_{label}.yaml where a folder holds several."""
+    return f"config_{label}.yaml" if label else "config.yaml"
+
+
+def is_config(path: Path) -> bool:
+    return Path(path).name.startswith("config") and Path(path).suffix == ".yaml"
+
 
 # references (rmp reference), by the field whose integral curve they are, and by experiment
 REFERENCE_FILES = {"field": "trajectory.csv", "alt_field": "inexact_trajectory.csv"}

@@ -27,7 +27,7 @@ from rmp.setup.build import (
     reference_name,
     reference_options,
 )
-from rmp.setup.compose import join_yaml, to_yaml
+from rmp.setup.compose import to_yaml
 from rmp.sim.result import Result
 from rmp.world.fields import SmoothField
 from rmp.world.maze import Maze
@@ -188,8 +188,14 @@ def reference_stage(cfg: DictConfig) -> Stage:
     outputs[files.DATA / files.WALLS] = walls_frame(maze)
     comparison = compare_references(curves["field"], curves["alt_field"], maze, options["csv_dt"])
     outputs[files.DATA / files.REFERENCE_COMPARISON] = comparison
-    outputs[Path(files.CONFIG)] = to_yaml(cfg)
+    outputs |= config_outputs([cfg])
     return Stage(outputs, {"references": pd.DataFrame(rows), "comparison": comparison}, curves)
+
+
+def config_outputs(cfgs: Sequence[DictConfig], by: Sequence[str] = ()) -> dict[Path, str]:
+    """One resolved config per run, config_{names of by}.yaml (config.yaml alone); each one
+    re-runs with ``rmp simulate --config``."""
+    return {Path(files.config_yaml("_".join(cfg[k].name for k in by))): to_yaml(cfg) for cfg in cfgs}
 
 
 def _same_references(a: DictConfig, b: DictConfig) -> bool:
@@ -227,7 +233,7 @@ def simulate_stage(
     the paper's CSVs, the references (``references`` if already built), config.yaml and
     summary.json."""
     stage = references or reference_stage(cfgs[0])
-    outputs = {k: v for k, v in stage.outputs.items() if k.name != files.CONFIG}
+    outputs = {k: v for k, v in stage.outputs.items() if not files.is_config(k)}
     summary, frames, rows = {}, {}, []
     for k, cfg in enumerate(cfgs):
         built = stage.curves.get(reference_name(cfg)) if _same_references(cfg, cfgs[0]) else None
@@ -251,7 +257,7 @@ def simulate_stage(
             for name, frame in frames.items()
         }
     outputs[Path(files.SUMMARY)] = json.dumps(summary, indent=2) + "\n"
-    outputs[Path(files.CONFIG)] = join_yaml(cfgs)  # one YAML document per controller
+    outputs |= config_outputs(cfgs, ("experiment", "controller"))
     table = pd.DataFrame(rows)[
         ["controller", "status", "pos_rms", "pos_max", "pos_final", "vel_rms", "u2_l2", "u2_peak"]
     ]

@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 from typing import Sequence
 
+import yaml
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
 from hydra.errors import HydraException, OverrideParseException
@@ -76,6 +77,12 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictC
         typed = isinstance(exc.__cause__, OmegaConfBaseException) and "Error merging override" in str(exc)
         cause = exc.__cause__ if typed else exc
         raise UserError(_explain(_one_line(cause), config_name, _full_key(cause))) from None
+    return _checked(cfg, config_name)
+
+
+def _checked(cfg: DictConfig, config_name: str = "config") -> DictConfig:
+    """``cfg`` after the checks past the schema's (keys of maze field nodes, file-name-safe
+    experiment name), read-only."""
     _check_keys(cfg, config_name)
     name = cfg.experiment.get("name")
     if not isinstance(name, str) or not PLAIN_NAME.fullmatch(name):
@@ -85,6 +92,49 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictC
         )
     OmegaConf.set_readonly(cfg, True)
     return cfg
+
+
+def load(path: Path, overrides: Sequence[str] = ()) -> DictConfig:
+    """A saved resolved config (an output folder's ``config_*.yaml``), held to the same schema
+    and checks as a composed one, with ``overrides`` KEY=VALUE on top (no group choices: the
+    file already made them)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    _refuse_flags(overrides)
+    try:
+        saved = OmegaConf.load(path)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, OmegaConfBaseException) as exc:
+        raise UserError(f"--config {path}: {one_line(exc)}") from None
+    if not isinstance(saved, DictConfig):
+        raise UserError(f"--config {path}: not a config (a YAML mapping of rmp's sections)")
+    try:
+        cfg = OmegaConf.merge(OmegaConf.structured(schema.RmpConfig), saved)
+        parsed = OverridesParser.create().parse_overrides(list(overrides))
+    except OverrideParseException as exc:
+        raise UserError(f"bad override: {_one_line(exc)}") from None
+    except OmegaConfBaseException as exc:
+        raise UserError(f"--config {path}: {_saved_key_error(exc, _full_key(exc))}") from None
+    for o in parsed:
+        key = o.key_or_group
+        if o.is_sweep_override() or o.type.name != "CHANGE" or o.package is not None:
+            raise UserError(f"with --config, overrides set keys as KEY=VALUE; got {o.input_line}")
+        if isinstance(OmegaConf.select(cfg, key), DictConfig):
+            raise UserError(
+                f"with --config, {o.input_line} would choose a config group, which the file already "
+                f"did; set its keys instead, e.g. {key}.KEY=VALUE"
+            )
+        try:
+            OmegaConf.update(cfg, key, o.value(), merge=False)
+        except OmegaConfBaseException as exc:
+            raise UserError(_saved_key_error(exc, key)) from None
+    missing = sorted(OmegaConf.missing_keys(cfg))
+    if missing:
+        raise UserError(f"--config {path}: missing key '{missing[0]}' (a config rmp wrote has them all)")
+    try:
+        OmegaConf.resolve(cfg)
+    except OmegaConfBaseException as exc:
+        raise UserError(f"--config {path}: {_one_line(exc)}") from None
+    return _checked(cfg)
 
 
 def _check_keys(node: DictConfig, config_name: str, path: str = "") -> None:
@@ -168,11 +218,6 @@ def to_yaml(cfg: DictConfig) -> str:
     return OmegaConf.to_yaml(cfg)
 
 
-def join_yaml(cfgs: Sequence[DictConfig]) -> str:
-    """Several configs as one YAML stream, one document each."""
-    return "---\n".join(to_yaml(c) for c in cfgs)
-
-
 def study_configs(
     overrides: Sequence[str], default_controller: str, raw: Sequence[str] = RAW_KEYS
 ) -> list[DictConfig]:
@@ -182,6 +227,24 @@ def study_configs(
     experiments = [chosen] if chosen else list(EXPERIMENTS)
     extra = [] if chosen_option(overrides, "controller") else [f"controller={default_controller}"]
     return [compose_sweep([f"experiment={e}"] + extra + list(overrides), raw=raw) for e in experiments]
+
+
+def _saved_key_error(exc: OmegaConfBaseException, key: str | None) -> str:
+    """A schema error at ``key`` of a loaded config: an unknown key with the allowed ones, or
+    the key and what is wrong with its value."""
+    if key is None or not re.search(r"not in '|Key '[^']+' is not in struct", str(exc)):
+        return f"{key}: {_one_line(exc)}" if key else _one_line(exc)
+    return _unknown_key(key)
+
+
+def _unknown_key(key: str, config_name: str = "config") -> str:
+    """'unknown key KEY' with the keys its section has in the default config."""
+    parent = key.rpartition(".")[0]
+    node = compose((), config_name)
+    node = OmegaConf.select(node, parent) if parent else node
+    where = f"under '{parent}'" if parent else "at the top level"
+    allowed = ", ".join(node.keys()) if isinstance(node, DictConfig) else "none (not a section)"
+    return f"unknown key '{key}'; keys {where}: {allowed}"
 
 
 def _one_line(exc: BaseException) -> str:
@@ -194,13 +257,7 @@ def _explain(message: str, config_name: str, full_key: str | None = None) -> str
     and what is allowed."""
     key = re.match(r"Could not override '([^']+)'", message)
     if key:
-        parent, _, leaf = key.group(1).rpartition(".")
-        node = (
-            compose((), config_name) if parent == "" else OmegaConf.select(compose((), config_name), parent)
-        )
-        where = f"under '{parent}'" if parent else "at the top level"
-        allowed = ", ".join(node.keys()) if isinstance(node, DictConfig) else "none (not a section)"
-        return f"unknown key '{key.group(1)}'; keys {where}: {allowed}"
+        return _unknown_key(key.group(1), config_name)
     option = re.search(
         r"Could not find '([^']+)/([^']+)' Available options in '[^']+': (.*?) Config search", message
     )
@@ -226,8 +283,6 @@ def gains_overrides(path: Path, overrides: Sequence[str] = ()) -> tuple[list[str
     which wins with a note) and records (config hash, rmp version, source, objective); an
     optional ``provenance`` mapping of names to numbers or text, reported, never applied
     (README: trust model)."""
-    import yaml
-
     try:
         data = yaml.safe_load(Path(path).read_text())
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:

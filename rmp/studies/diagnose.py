@@ -13,7 +13,7 @@ from omegaconf import DictConfig
 from rmp.errors import UserError
 from rmp.geometry import linearisation as dg
 from rmp.output import files
-from rmp.output.tables import Output, Stage, run_frame, walls_frame
+from rmp.output.tables import Output, Stage, config_outputs, run_frame, walls_frame
 from rmp.setup.build import (
     autodiff,
     build_controller,
@@ -28,7 +28,6 @@ from rmp.setup.build import (
     reference_name,
     with_controller,
 )
-from rmp.setup.compose import join_yaml
 from rmp.world.maze import corridor_masks
 from rmp.world.reference import field_derivatives
 
@@ -110,7 +109,7 @@ def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
     summary = pd.concat(summaries, ignore_index=True)
     outputs[files.DATA / files.WALLS] = walls_frame(maze)
     outputs[Path(files.DIAGNOSE_SUMMARY)] = summary
-    outputs[Path(files.CONFIG)] = join_yaml(cfgs)
+    outputs |= config_outputs(cfgs, ("experiment",))
     return Stage(outputs, {"frozen-time diagnostic (fractions of time)": summary})
 
 

@@ -15,7 +15,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp.errors import UserError
 from rmp.output import files
-from rmp.setup.compose import join_yaml
 from rmp.studies.executors import Mapper
 from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, SweepPlan, best, plan
 from rmp.studies.sweep import run as run_sweep
@@ -98,7 +97,6 @@ def lambda_study(
             outputs[Path(name)] = _tidy(pd.concat(parts[kind], ignore_index=True))
     if best_rows:
         outputs[Path(files.LAMBDA_JOINT_BEST)] = pd.DataFrame(best_rows)  # empty cells where none succeeded
-    outputs[Path(files.CONFIG)] = join_yaml(cfgs)
     return outputs
 
 

@@ -11,21 +11,17 @@ from __future__ import annotations
 
 import hashlib
 import json
-import platform
-import subprocess
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
-from typing import Callable, Iterator, Optional
+from typing import Callable, Iterator, Optional, Sequence
 
 from omegaconf import DictConfig, OmegaConf
 
-from rmp import __version__
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
 from rmp.geometry.arrays import compile_seconds
-from rmp.output import files
+from rmp.output import files, provenance
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
 from rmp.output.tables import reference_stage, simulate_stage, write_outputs
@@ -36,20 +32,6 @@ from rmp.studies.erratum import erratum_table
 from rmp.studies.executors import pool_mapper, process_pool
 from rmp.studies.sweep import plan, sweep_outputs
 from rmp.studies.sweep import run as run_sweep
-
-PACKAGES = (
-    "rmp",
-    "numpy",
-    "scipy",
-    "jax",
-    "jaxlib",
-    "pandas",
-    "matplotlib",
-    "hydra-core",
-    "omegaconf",
-    "typer",
-    "pillow",
-)
 
 
 @dataclass
@@ -88,6 +70,7 @@ def run(
     say: Callable[[str], None] = lambda s: None,
     tick: Optional[Callable[[int, int], None]] = None,
     hybrid: bool = False,
+    command: Sequence[str] = ("rmp", "reproduce"),
 ) -> Timings:
     """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs;
     ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown."""
@@ -174,7 +157,7 @@ def run(
                     stage = simulate_stage(cfgs, results, references)
                     outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
                     outputs[Path(f"summary_{e}.json")] = stage.outputs[Path(files.SUMMARY)]
-                    outputs[Path(f"config_{e}.yaml")] = stage.outputs[Path(files.CONFIG)]
+                    outputs |= {rel: text for rel, text in stage.outputs.items() if files.is_config(rel)}
                     write_outputs(folder, outputs)
                     summaries[(e, which)] = json.loads(stage.outputs[Path(files.SUMMARY)])
     with _stage(timings, "figures and heatmaps", say):
@@ -187,7 +170,11 @@ def run(
         animate(out, "exact")
     with _stage(timings, "REPORT.md and manifest.json", say):
         write_text(out / files.REPORT, report_markdown(out, summaries, tables, finals, verdict))
-        write_text(out / files.MANIFEST, json.dumps(manifest(out, base, finals), indent=2) + "\n")
+        record = provenance.record(
+            command, (), sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
+        )
+        write_text(out / files.MANIFEST, json.dumps(manifest(out, finals, record), indent=2) + "\n")
+        write_text(out / files.PROVENANCE, json.dumps(record, indent=2) + "\n")
     return timings
 
 
@@ -207,38 +194,11 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _git_commit() -> Optional[str]:
-    try:
-        proc = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=False,
-            cwd=Path(__file__).resolve().parent,
-        )
-    except OSError:
-        return None
-    return proc.stdout.strip() or None
-
-
-def manifest(out: Path, base, finals) -> dict:
-    """Resolved configs, versions, git commit, platform and the sha256 of every CSV."""
-    versions = {}
-    for name in PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
+def manifest(out: Path, finals, record: dict) -> dict:
+    """The provenance ``record``, the resolved configs and the sha256 of every CSV."""
     csvs = sorted(p for p in out.rglob("*.csv") if files.CHECKPOINTS not in p.parts)
     return {
-        "rmp_version": __version__,
-        "git_commit": _git_commit(),
-        "platform": {
-            "python": platform.python_version(),
-            "system": platform.platform(),
-            "machine": platform.machine(),
-        },
-        "packages": versions,
+        **record,
         "configs": {
             f"{cfg.experiment.name}_{cfg.controller.name}": OmegaConf.to_container(cfg)
             for e in EXPERIMENTS

@@ -14,7 +14,6 @@ from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
 from rmp.output import files
 from rmp.setup.build import with_controller
-from rmp.setup.compose import join_yaml
 from rmp.studies.executors import Mapper
 from rmp.studies.lambda_study import Progress
 from rmp.studies.sweep import success_test, validate
@@ -189,7 +188,6 @@ def robustness_study(
     return {
         Path(files.ROBUSTNESS): table,
         Path(files.ROBUSTNESS_SUMMARY): robustness_summary(table),
-        Path(files.CONFIG): join_yaml(cfgs),
     }
 
 

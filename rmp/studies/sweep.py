@@ -25,7 +25,7 @@ from rmp.control.laws import GAIN_KEYS, REGISTRY
 from rmp.errors import UserError, one_line
 from rmp.output import files
 from rmp.output.files import write_csv, write_text
-from rmp.output.tables import Output
+from rmp.output.tables import Output, config_outputs
 from rmp.setup.build import (
     build_controller,
     build_gains,
@@ -39,7 +39,6 @@ from rmp.setup.build import (
     reference_name,
     user_modules,
 )
-from rmp.setup.compose import to_yaml
 from rmp.studies.executors import Mapper, connect
 
 GAIN_AXES = tuple(f"gains.{k}" for k in GAIN_KEYS)
@@ -452,6 +451,6 @@ def sweep_outputs(plan, table: pd.DataFrame) -> tuple[dict[Path, Output], pd.Dat
         outputs[Path(files.best_gains(name))] = best_yaml(
             top.iloc[0], plan.grid.axes, plan.cfg, files.sweep_csv(name)
         )
-    outputs[Path(files.CONFIG)] = to_yaml(plan.cfg)
+    outputs |= config_outputs([plan.cfg])
     shown = top[[*plan.grid.axes, "objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_final"]]
     return outputs, shown
