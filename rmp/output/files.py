@@ -82,9 +82,19 @@ def ensure_folder(out: Path, option: str = "--out") -> Path:
     return out
 
 
+FIGURE_DIGITS, FIGURE_ZERO = 10, 1e-12  # docs/outputs.md: the float format of the figures' CSVs
+
+
 def write_csv(path: Path, frame: pd.DataFrame) -> Path:
-    """Write ``frame`` as CSV (header row, no index; floats as their shortest exact repr) atomically."""
-    return write_text(path, frame.to_csv(index=False, lineterminator="\n"))
+    """Write ``frame`` as CSV (header row, no index) atomically. The figures' CSVs
+    (:func:`is_figure_data`) hold floats to FIGURE_DIGITS significant digits, with magnitudes
+    below FIGURE_ZERO (SI units) written as 0; every other table keeps each float's shortest
+    exact repr, since it is read back for decisions (resumed sweeps, tie-breaks)."""
+    if not is_figure_data(path):
+        return write_text(path, frame.to_csv(index=False, lineterminator="\n"))
+    floats = frame.select_dtypes("float").columns
+    tidy = frame.assign(**{c: frame[c].mask(frame[c].abs() < FIGURE_ZERO, 0.0) for c in floats})
+    return write_text(path, tidy.to_csv(index=False, lineterminator="\n", float_format=f"%.{FIGURE_DIGITS}g"))
 
 
 # ---- names and columns (README: Outputs) ----
@@ -128,6 +138,14 @@ def run_stem(experiment: str, f_max: float, tau_max: float) -> str:
 def run_csv(stem: str, law: str, kind: str) -> str:
     """The CSV of one law's run: ``kind`` is TRAJECTORY or ERRORS."""
     return f"{stem}_{law}_{kind}.csv"
+
+
+def is_figure_data(path: Path) -> bool:
+    """Whether ``path`` is one of the CSVs the paper's figures read: references, quiver,
+    walls, runs."""
+    name = Path(path).name
+    fixed = (*REFERENCE_FILES.values(), VECTOR_FIELD, WALLS)
+    return name in fixed or name.endswith((f"_{TRAJECTORY}.csv", f"_{ERRORS}.csv"))
 
 
 PAPER_STEMS = tuple(run_stem(e, 10, 100) for e in ("exact", "inexact"))  # Section V's saturation
