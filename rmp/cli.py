@@ -42,7 +42,23 @@ OVERRIDES = typer.Argument(
 )
 EXTRA = {"allow_extra_args": False, "ignore_unknown_options": True}
 OUT = typer.Option(None, "--out", help="Output folder (default: new under outputs/)")
-QUIET = typer.Option(False, "--quiet", help="Print nothing but errors")
+QUIET = typer.Option(False, "--quiet", metavar="", help="Print nothing but errors")
+
+
+def epilog(*examples: str, groups: bool = True) -> str:
+    """A command's help epilog: its examples and, for a command that takes overrides, the
+    config groups with their options."""
+    lines = ["Examples:", "", *(f"  {e}" for e in examples)]
+    if groups:
+        found = rconfig.config_groups()
+        notes = {
+            "field": " (field@alt_field=OPTION: the other experiment's field)",
+            "gains": " (follows experiment and controller unless chosen)",
+        }
+        lines += ["", "Config groups, GROUP=OPTION (any key: KEY=VALUE; rmp config prints them all):", ""]
+        lines += [f"  {g}: {', '.join(o)}{notes.get(g, '')}" for g, o in found.items() if len(o) > 1]
+        lines.append(f"  one option each: {', '.join(g for g, o in found.items() if len(o) == 1)}")
+    return "\n".join(lines)
 
 
 def user_errors(fn: Callable) -> Callable:
@@ -65,7 +81,7 @@ def user_errors(fn: Callable) -> Callable:
     return wrapper
 
 
-@app.command(context_settings=EXTRA)
+@app.command(context_settings=EXTRA, epilog=epilog("rmp config controller=preconditioned controller.lam=2"))
 @user_errors
 def config(overrides: Optional[List[str]] = OVERRIDES) -> None:
     """Print the resolved config (like Hydra's --cfg job)."""
@@ -100,7 +116,7 @@ def _table(frame) -> str:
     return frame.to_string(index=False, float_format=lambda v: f"{v:.4g}")
 
 
-@app.command(context_settings=EXTRA)
+@app.command(context_settings=EXTRA, epilog=epilog("rmp reference --out outputs/ref reference.csv_dt=0.02"))
 @user_errors
 def reference(
     ctx: typer.Context,
@@ -144,7 +160,12 @@ def _finish(ctx: typer.Context, stage, out: Path, quiet: bool, overrides) -> Non
         typer.echo(f"wrote {len(written)} files under {out}")
 
 
-@app.command(context_settings=EXTRA)
+@app.command(
+    context_settings=EXTRA,
+    epilog=epilog(
+        "rmp simulate experiment=inexact controller=preconditioned gains.kq=5 --out outputs/sim",
+    ),
+)
 @user_errors
 def simulate(
     ctx: typer.Context,
@@ -198,7 +219,13 @@ def _saved_configs(path: Path) -> list[Path]:
     return [path]
 
 
-@app.command(context_settings=EXTRA)
+@app.command(
+    context_settings=EXTRA,
+    epilog=epilog(
+        "rmp sweep experiment=inexact controller=preconditioned --out outputs/sw",
+        "rmp sweep sweep.grid.kq='1,5,9' sweep.grid.lam='range(0,5,0.5)' controller=preconditioned",
+    ),
+)
 @user_errors
 def sweep(
     ctx: typer.Context,
@@ -237,11 +264,23 @@ def sweep(
 
 @contextmanager
 def _progress(quiet: bool, label: str):
-    """A rich progress bar with ETA on stderr; yields tick(done, total)."""
+    """A rich progress bar with ETA on stderr, or a line per tick where stderr is not a
+    terminal (a log file, CI); yields tick(done, total)."""
     if quiet:
         yield None
         return
     from rich.console import Console
+
+    if not Console(stderr=True).is_terminal:
+        import time
+
+        start = time.perf_counter()
+
+        def line(done: int, total: int) -> None:
+            typer.echo(f"rmp: {label}: {done}/{total} after {time.perf_counter() - start:.1f} s", err=True)
+
+        yield line
+        return
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -306,7 +345,11 @@ def _study(
         typer.echo(f"wrote {', '.join(p.name for p in outputs)} and {len(figures)} figures under {folder}")
 
 
-@study_app.command("lambda", context_settings=EXTRA)
+@study_app.command(
+    "lambda",
+    context_settings=EXTRA,
+    epilog=epilog("rmp study lambda study.lam.curve='range(0,3,0.5)' study.lam.joint=''"),
+)
 @user_errors
 def study_lambda(
     ctx: typer.Context,
@@ -334,7 +377,11 @@ def study_lambda(
     )
 
 
-@study_app.command("robustness", context_settings=EXTRA)
+@study_app.command(
+    "robustness",
+    context_settings=EXTRA,
+    epilog=epilog("rmp study robustness study.robustness.samples=200 study.robustness.seed=3"),
+)
 @user_errors
 def study_robustness(
     ctx: typer.Context,
@@ -361,7 +408,10 @@ def study_robustness(
     )
 
 
-@app.command(context_settings=EXTRA)
+@app.command(
+    context_settings=EXTRA,
+    epilog=epilog("rmp compare experiment=inexact compare.lams='[1,3,10]' --out outputs/cmp"),
+)
 @user_errors
 def compare(
     ctx: typer.Context,
@@ -393,7 +443,10 @@ def compare(
     )
 
 
-@app.command(context_settings=EXTRA)
+@app.command(
+    context_settings=EXTRA,
+    epilog=epilog("rmp diagnose experiment=inexact diagnose.gains=own --out outputs/why"),
+)
 @user_errors
 def diagnose(
     ctx: typer.Context,
@@ -414,7 +467,7 @@ def diagnose(
         typer.echo(f"and {len(figures)} figures under {folder / 'figures'}")
 
 
-@app.command()
+@app.command(epilog=epilog("rmp erratum --out outputs/erratum", groups=False))
 @user_errors
 def erratum(
     ctx: typer.Context,
@@ -434,14 +487,22 @@ def erratum(
         _write(ctx, out, {files.DATA / files.ERRATUM: table}, [])
 
 
-@app.command()
+@app.command(
+    epilog=epilog(
+        "rmp reproduce --out outputs/paper --workers 2",
+        "rmp reproduce --hybrid --out outputs/paper3",
+        groups=False,
+    )
+)
 @user_errors
 def reproduce(
     ctx: typer.Context,
     out: Path = typer.Option(Path("outputs/paper"), "--out", help="Output folder"),
     workers: int = typer.Option(2, "--workers", help="Worker processes"),
-    hybrid: bool = typer.Option(False, "--hybrid", help="Also sweep and fly the hybrid law, a third curve"),
-    quiet: bool = typer.Option(False, "--quiet", help="Print less"),
+    hybrid: bool = typer.Option(
+        False, "--hybrid", metavar="", help="Also sweep and fly the hybrid law, a third curve"
+    ),
+    quiet: bool = typer.Option(False, "--quiet", metavar="", help="Print less"),
 ) -> None:
     """Reproduce the paper: references, four sweeps, four runs, CSVs, figures, GIF, REPORT.md."""
     from rmp.studies.reproduce import run
@@ -462,11 +523,11 @@ def reproduce(
         typer.echo("stage times:\n" + timings.table())
 
 
-@app.command()
+@app.command(epilog=epilog("rmp plot outputs/sim --log-errors", groups=False))
 @user_errors
 def plot(
     folder: Path = typer.Argument(..., help="A folder with data/*.csv (and sweep CSVs)"),
-    log_errors: bool = typer.Option(False, "--log-errors", help="Error panels on a log scale"),
+    log_errors: bool = typer.Option(False, "--log-errors", metavar="", help="Error panels on a log scale"),
 ) -> None:
     """Draw the paper's figures for every law FOLDER/data holds (and sweep heatmaps) into FOLDER/figures."""
     from rmp.output.plots import plot_folder
@@ -475,7 +536,7 @@ def plot(
         typer.echo(str(path))
 
 
-@app.command()
+@app.command(epilog=epilog("rmp animate outputs/sim --experiment inexact --fps 20", groups=False))
 @user_errors
 def animate(
     folder: Path = typer.Argument(..., help="A folder with data/*.csv"),
@@ -492,7 +553,7 @@ def animate(
     typer.echo(str(make_gif(folder, experiment, fps)))
 
 
-@app.command()
+@app.command(epilog=epilog("rmp verify outputs/paper", groups=False))
 @user_errors
 def verify(
     folder: Path = typer.Argument(Path("outputs/paper"), help="A folder written by rmp reproduce"),

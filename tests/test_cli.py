@@ -37,6 +37,67 @@ def test_help_lists_the_commands():
         assert command in result.output
 
 
+COMMANDS = {  # command path: whether it takes overrides
+    ("config",): True,
+    ("reference",): True,
+    ("simulate",): True,
+    ("sweep",): True,
+    ("compare",): True,
+    ("diagnose",): True,
+    ("study", "lambda"): True,
+    ("study", "robustness"): True,
+    ("erratum",): False,
+    ("reproduce",): False,
+    ("plot",): False,
+    ("animate",): False,
+    ("verify",): False,
+}
+
+
+@pytest.mark.parametrize("path, overrides", COMMANDS.items(), ids=["_".join(p) for p in COMMANDS])
+def test_each_commands_help_has_an_example_and_the_config_groups(path, overrides):
+    """The example is the command itself, and its overrides compose; the groups with more than
+    one option are those of the packaged conf/ tree, listed here by walking it."""
+    import shlex
+
+    from rmp.setup.compose import RAW_KEYS, compose_sweep, config_dir
+
+    result = CliRunner(env={"COLUMNS": "400"}).invoke(app, [*path, "--help"])
+    assert result.exit_code == 0
+    lines = result.output.splitlines()
+    examples = [line.strip() for line in lines if line.strip().startswith(f"rmp {' '.join(path)} ")]
+    assert examples, result.output
+    for example in examples:
+        words = shlex.split(example)[1 + len(path) :]
+        values = {
+            i + 1 for i, w in enumerate(words) if w.startswith("--") and w not in ("--log-errors", "--hybrid")
+        }
+        given = [w for i, w in enumerate(words) if not w.startswith("--") and i not in values]
+        if overrides:
+            compose_sweep(given, raw=RAW_KEYS)
+        else:
+            assert all("=" not in w for w in given), example
+    groups = {d.name: sorted(f.stem for f in d.glob("*.yaml")) for d in config_dir().iterdir() if d.is_dir()}
+    for group, options in groups.items():
+        shown = any(line.strip().startswith(f"{group}: {', '.join(options)}") for line in lines)
+        assert shown == (overrides and len(options) > 1), (group, result.output)
+
+
+def test_flags_take_no_value():
+    """--quiet and the other switches are plain flags (no --no-quiet, no value)."""
+    import typer.main
+
+    click_app = typer.main.get_command(app)
+    for path in COMMANDS:
+        cmd = click_app
+        for word in path:
+            cmd = cmd.commands[word]
+        for param in cmd.params:
+            if param.name in ("quiet", "hybrid", "log_errors"):
+                assert param.is_flag and not param.secondary_opts
+                assert param.opts == ["--" + param.name.replace("_", "-")] and not param.metavar
+
+
 def test_version_is_the_packages():
     from importlib.metadata import version
 

@@ -124,6 +124,7 @@ def test_diverging_gains_complete_and_carry_no_nan(tmp_path):
     )
     assert result.exit_code == 0, result.output
     table = pd.read_csv(tmp_path / "sweep_exact_euclidean.csv")
+    assert f"rmp: sweep exact euclidean: {len(table)}/{len(table)} after " in result.stderr  # not a terminal
     assert (table.loc[table["gains.kOmega"] == 500, "status"] == "diverged").all()
     assert not table.loc[table["gains.kOmega"] == 500, "success"].any()
     assert not table.isna().any().any()

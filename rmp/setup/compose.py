@@ -33,6 +33,16 @@ def config_dir() -> Path:
     raise RuntimeError(f"rmp's config tree is missing: no conf/config.yaml beside {_PACKAGE}")
 
 
+def config_groups() -> dict[str, list[str]]:
+    """Each config group of the packaged tree and its options (conf/GROUP/OPTION.yaml)."""
+    root = config_dir()
+    return {
+        d.name: sorted(f.stem for f in d.glob("*.yaml"))
+        for d in sorted(root.iterdir())
+        if d.is_dir() and any(d.glob("*.yaml"))
+    }
+
+
 HYDRA_FLAGS = {
     ("--cfg", "-c"): "rmp config OVERRIDES prints the resolved config",
     ("--multirun", "-m"): "rmp sweep sweep.grid.KEY='a,b,c' runs a grid (in parallel, checkpointed)",
