@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 import pandas as pd
@@ -32,14 +33,15 @@ def _gains(cfg) -> tuple[float, ...]:
     return tuple(float(cfg.gains[k]) for k in GAIN_KEYS)
 
 
-def corridor_fractions(out: Path, stem: str) -> pd.DataFrame:
+def corridor_fractions(runs: Mapping[Path, pd.DataFrame], out: Path, stem: str) -> pd.DataFrame:
     """Per corridor (of the preconditioned body's position): fraction of samples with the
-    lower position and velocity error for the preconditioned law."""
+    lower position and velocity error for the preconditioned law. ``runs``: the run CSVs'
+    frames in full precision, by path (the files' 10 digits would tie some samples)."""
     maze = build_maze(compose([]))
     data = Path(out) / files.DATA
-    pre = pd.read_csv(data / files.run_csv(stem, "preconditioned", files.ERRORS))
-    euc = pd.read_csv(data / files.run_csv(stem, "euclidean", files.ERRORS))
-    traj = pd.read_csv(data / files.run_csv(stem, "preconditioned", files.TRAJECTORY))
+    pre = runs[data / files.run_csv(stem, "preconditioned", files.ERRORS)]
+    euc = runs[data / files.run_csv(stem, "euclidean", files.ERRORS)]
+    traj = runs[data / files.run_csv(stem, "preconditioned", files.TRAJECTORY)]
     n = min(len(pre), len(euc))
     corridor = maze.corridor_index(traj[["q_x", "q_y", "q_z"]].to_numpy()[:n]) + 1
     rows = []
@@ -73,8 +75,11 @@ def _cell(v) -> str:
     return str(v)
 
 
-def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verdict: str) -> str:
-    """The text of REPORT.md; ``verdict``: the paired ablation's (rmp compare), which opens it."""
+def report_markdown(
+    out: Path, summaries: dict, tables: dict, finals: dict, verdict: str, runs: Mapping[Path, pd.DataFrame]
+) -> str:
+    """The text of REPORT.md; ``verdict``: the paired ablation's (rmp compare), which opens it;
+    ``runs``: the frames of the run CSVs by path."""
     lines = [
         "# Reproduction of *Riemannian Metric Preconditioning for Trajectory Tracking*",
         "",
@@ -190,7 +195,7 @@ def report_markdown(out: Path, summaries: dict, tables: dict, finals: dict, verd
             lines += [
                 "By corridor (where the preconditioned body is):",
                 "",
-                _md(corridor_fractions(folder, stem)),
+                _md(corridor_fractions(runs, folder, stem)),
                 "",
             ]
             effort = pd.DataFrame(

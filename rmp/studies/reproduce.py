@@ -135,7 +135,7 @@ def run(
                 )
                 hybrid_runs = dict(zip(EXPERIMENTS, done))
             references = reference_stage(base[EXPERIMENTS[0]][CONTROLLERS[0]])
-            summaries = {}
+            summaries, runs = {}, {}
             for e in EXPERIMENTS:
                 for folder, cfgs, which in (
                     (out, finals[e], 0),
@@ -156,6 +156,7 @@ def run(
                     ]
                     stage = simulate_stage(cfgs, results, references)
                     outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
+                    runs |= {folder / rel: item for rel, item in outputs.items() if not isinstance(item, str)}
                     outputs[Path(f"summary_{e}.json")] = stage.outputs[Path(files.SUMMARY)]
                     outputs |= {rel: text for rel, text in stage.outputs.items() if files.is_config(rel)}
                     write_outputs(folder, outputs)
@@ -169,7 +170,7 @@ def run(
 
         animate(out, "exact")
     with _stage(timings, "REPORT.md and manifest.json", say):
-        write_text(out / files.REPORT, report_markdown(out, summaries, tables, finals, verdict))
+        write_text(out / files.REPORT, report_markdown(out, summaries, tables, finals, verdict, runs))
         record = provenance.record(
             command, (), sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
         )
