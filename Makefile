@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml constraints.txt
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/ruff format --check rmp tests benchmarks examples
+	$(BIN)/ruff format --check rmp tests benchmarks
 
 test: lint
 	$(BIN)/python -m pytest -n 2 -q

@@ -34,7 +34,7 @@ class Corridors(SmoothField):
     """A SmoothField subclass for the `_target_` tests: the example field, as a class."""
 
     def components(self, x, y, z):
-        from examples.maze_follower import corridors
+        from rmp.examples.maze_follower import corridors
 
         return corridors(x, y, z)
 
@@ -54,7 +54,7 @@ def nan_field(x, y, z):
 def corridors_atan(x, y, z):
     """The example's corridor field with its centring through arctan2 and its speed through
     log1p: functions the numpy engine's complex steps and jets do not take, jax's autodiff does."""
-    from examples.maze_follower import corridors
+    from rmp.examples.maze_follower import corridors
 
     xp = namespace(x)
     cx, cy, cz = corridors(x, y, z)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import rmp
 
-LAYERS = ("errors", "geometry", "world", "control", "sim", "setup", "output", "studies", "cli")
+LAYERS = ("errors", "geometry", "world", "control", "sim", "setup", "output", "studies", "cli", "examples")
 ROOT = Path(rmp.__file__).parent
 
 

@@ -10,7 +10,7 @@ from rmp.setup.build import build_field, build_maze, build_reference
 from rmp.setup.compose import compose
 from tests.conftest import assert_refused, central_difference, run_rmp
 
-USER = ["field=python", "field._target_=examples.maze_follower.corridors"]
+USER = ["field=python", "field._target_=rmp.examples.maze_follower.corridors"]
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +20,7 @@ def user_field():
 
 
 def test_user_field_derivatives_are_exact(user_field, rng):
-    from examples.maze_follower import corridors
+    from rmp.examples.maze_follower import corridors
 
     _, F = user_field
     p = np.column_stack([rng.uniform(0.1, 0.9, 30), rng.uniform(-1.9, 0.4, 30), rng.uniform(0.2, 1.8, 30)])

@@ -26,6 +26,7 @@ def test_wheel_installs_and_finds_its_configs(tmp_path):
     (wheel,) = dist.glob("rmp-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert "rmp/conf/config.yaml" in names and "rmp/geometry/metric.py" in names
+    assert "rmp/examples/maze_follower.py" in names
 
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
@@ -65,3 +66,28 @@ def test_wheel_installs_and_finds_its_configs(tmp_path):
     )
     assert cfg.returncode == 0, cfg.stderr
     assert yaml.safe_load(cfg.stdout)["controller"]["lam"] == 3
+    mine = subprocess.run(  # the README's user-field example, outside any clone
+        [str(rmp), "reference", "--quiet", "--out", "ref", "field=python"]
+        + ["field._target_=rmp.examples.maze_follower.corridors", "sim.engine=numpy"],
+        cwd=outside,
+        capture_output=True,
+        text=True,
+    )
+    assert mine.returncode == 0, mine.stderr
+    assert (outside / "ref" / "data" / "trajectory.csv").is_file()
+
+
+def test_an_editable_install_reads_the_checkouts_conf_and_holds_no_copy():
+    """pip install -e (what make does) must not leave a stale rmp/conf in site-packages."""
+    import json
+    from importlib import metadata
+
+    import rmp.setup.compose as compose
+
+    dist = metadata.distribution("rmp")
+    direct = json.loads(dist.read_text("direct_url.json") or "{}")
+    if not direct.get("dir_info", {}).get("editable"):
+        pytest.skip("rmp is not installed in editable mode here")
+    assert compose.config_dir() == ROOT / "conf"
+    site = Path(dist.locate_file(""))
+    assert not (site / "rmp" / "conf").exists(), f"a stale copy of conf/ in {site}"

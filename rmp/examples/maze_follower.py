@@ -1,6 +1,6 @@
 """A field of your own for rmp: follow the paper's three corridors at a set speed.
 
-Use it with ``rmp simulate field=python field._target_=examples.maze_follower.corridors``
+Use it with ``rmp simulate field=python field._target_=rmp.examples.maze_follower.corridors``
 from the repository's root (see the README). Written with the array namespace of its input
 (numpy, or jax.numpy under the jax engine), so both engines differentiate it exactly: the
 jax engine by automatic differentiation (any jax.numpy function may be used), the numpy
