@@ -129,6 +129,22 @@ def test_sweep_heatmap_marks_failures_and_the_choice():
     assert len(circles) == 1 and (circles[0].get_xdata()[0], circles[0].get_ydata()[0]) == (0, 1)
 
 
+def test_a_sweep_with_a_lambda_axis_gets_a_lambda_heatmap_with_its_successes():
+    rows = []
+    for i, (kq, lam) in enumerate((kq, lam) for kq in (1.0, 5.0) for lam in (0.0, 1.0, 2.0)):
+        ok = not (lam == 2.0 and kq == 1.0)  # at lambda = 2 only kq = 5 succeeds
+        rows.append({"index": i, "gains.kR": 5.0, "gains.kq": kq, "gains.kv": 5.0, "gains.kOmega": 5.0})
+        rows[-1] |= {"controller.lam": lam, "success": ok, "objective": 10 + kq + lam}
+    fig = sweep_figure(pd.DataFrame(rows), "sweep_lam")
+    heat = fig.axes[2]  # the third heatmap (the colour bars come after the heatmaps)
+    assert heat.images[0].get_array().shape == (2, 3)  # kq rows, lambda columns
+    assert [t.get_text() for t in heat.get_xticklabels()] == ["0\n2 ok", "1\n2 ok", "2\n1 ok"]
+    crosses = [line for line in heat.lines if line.get_marker() == "x"]
+    assert [(c.get_xdata()[0], c.get_ydata()[0]) for c in crosses] == [(2, 0)]
+    one_lambda = sweep_figure(pd.DataFrame(rows).query("`controller.lam` == 0"), "sweep_one")
+    assert len(one_lambda.axes) == 4  # no lambda panel for a single lambda
+
+
 @pytest.mark.parametrize(
     "damage, fragment",
     [
@@ -170,7 +186,8 @@ def test_a_folder_with_any_laws_is_drawn_and_animated(tmp_path, laws):
     assert colors == {COLORS[c] for c in laws}
     dotted = [line for line in fig.axes[1].lines if line.get_linestyle() == ":"]
     t = np.linspace(0, 2, 40)
-    assert [line.get_xdata()[0] for line in dotted] == ([t[t >= 1][0]] if "hybrid" in laws else [])
+    switched = [t[t >= 1][0]] if "hybrid" in laws else []  # the CSV holds it to 10 digits
+    np.testing.assert_allclose([line.get_xdata()[0] for line in dotted], switched, rtol=1e-9)
     xy = fig.axes[0]
     ends = [(line.get_xdata()[0], line.get_ydata()[0]) for line in xy.lines if line.get_marker() == "o"]
     np.testing.assert_allclose(ends, [(0.5, -1.8), (0.5, 0.2)])  # the reference's first and last point

@@ -16,7 +16,7 @@ from rmp.output import files  # noqa: E402
 from rmp.output.files import atomic_path  # noqa: E402
 from rmp.output.plots import COLORS, LABELS, experiment_stems, load_experiment, mark_ends, read_table  # noqa: E402
 
-AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")  # body axes b1, b2, b3
+AXIS_COLORS = ("tab:purple", "tab:brown", "tab:cyan")  # body axes b1, b2, b3: not the laws' colours
 ROTATION = [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
 
 
@@ -39,22 +39,25 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
         c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))
         for c, r in tables.items()
     }
-    fig, ax = plt.subplots(figsize=(4.2, 6.0), dpi=80)
+    fig, ax = plt.subplots(figsize=(4.4, 7.0), dpi=90)
     for w in d.walls.itertuples():
         ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
-    ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=1.5)
+    ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=1.5, label="reference")
     mark_ends(ax, d.reference, 6)
     ax.set_aspect("equal")
     ax.set_axis_off()
-    fig.subplots_adjust(0.01, 0.01, 0.99, 0.94)
+    fig.subplots_adjust(0.01, 0.15, 0.99, 0.95)
     artists = {}
     for c in runs:
-        (trail,) = ax.plot([], [], color=COLORS[c], lw=1.2, label=LABELS[c])
+        (trail,) = ax.plot([], [], color=COLORS[c], lw=1.5, label=LABELS[c])
         (body,) = ax.plot([], [], "o", color=COLORS[c], ms=5)
         axes = [ax.plot([], [], color=col, lw=1.5)[0] for col in AXIS_COLORS]
         artists[c] = (trail, body, axes)
-    ax.legend(loc="upper right", fontsize=7)
-    title = ax.set_title("")
+    for name, col in zip(("b1", "b2", "b3"), AXIS_COLORS):
+        ax.plot([], [], color=col, lw=2.5, label=f"body axis {name}")
+    # below the maze, where it hides nothing, in a size a GIF viewer shows legibly
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=9, frameon=False)
+    title = ax.set_title("", fontsize=10)
 
     def frame(k: int) -> None:
         t = times[k]

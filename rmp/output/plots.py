@@ -99,8 +99,9 @@ def load_experiment(data: Path, stem: str) -> ExperimentData:
 
 def mark_ends(ax, reference: pd.DataFrame, size: float) -> None:
     """The reference's start p_d(0) (orange) and end p_d(t_f) (green), in the xy plane."""
-    ax.plot(reference.q_ref_x.iloc[0], reference.q_ref_y.iloc[0], "o", color="orange", ms=size)
-    ax.plot(reference.q_ref_x.iloc[-1], reference.q_ref_y.iloc[-1], "o", color="green", ms=size)
+    start, end = reference.iloc[0], reference.iloc[-1]
+    ax.plot(start.q_ref_x, start.q_ref_y, "o", color="orange", ms=size, label="start $p_d(0)$")
+    ax.plot(end.q_ref_x, end.q_ref_y, "o", color="green", ms=size, label="end $p_d(t_f)$")
 
 
 def switch_times(errors: pd.DataFrame) -> np.ndarray:
@@ -159,10 +160,15 @@ def paper_figure(d: ExperimentData, log_errors: bool = False) -> plt.Figure:
     return fig
 
 
+AXIS_LABELS = {"kR": "$k_R$", "kq": "$k_q$", "kv": "$k_v$", "kOmega": r"$k_\Omega$", "lam": r"$\lambda$"}
+
+
 def sweep_figure(table: pd.DataFrame, name: str) -> plt.Figure:
-    """Heatmaps of the least objective over (k_R, k_q) and (k_v, k_Omega); x: no success."""
-    pairs = [("gains.kR", "gains.kq"), ("gains.kv", "gains.kOmega")]
+    """Heatmaps of the least objective over (k_R, k_q), (k_v, k_Omega) and, for a sweep with
+    a lambda axis, (lambda, k_q) with the successes per lambda; x: no success."""
+    pairs = [("gains.kR", "gains.kq"), ("gains.kv", "gains.kOmega"), ("controller.lam", "gains.kq")]
     pairs = [p for p in pairs if all(k in table.columns for k in p)]
+    pairs = [p for p in pairs if p[0] != "controller.lam" or table[p[0]].nunique() > 1]
     fig, axes = plt.subplots(
         1, max(len(pairs), 1), figsize=(5.5 * max(len(pairs), 1), 4.5), constrained_layout=True, squeeze=False
     )
@@ -182,10 +188,14 @@ def sweep_figure(table: pd.DataFrame, name: str) -> plt.Figure:
             ax.plot(
                 list(xs).index(row[kx]), list(ys).index(row[ky]), "o", mfc="none", mec="white", ms=18, mew=2
             )
-        ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
+        ticks = [f"{v:g}" for v in xs]
+        if kx == "controller.lam":  # with the number of successful gain sets at each lambda
+            counts = ok.groupby(kx).size().reindex(xs, fill_value=0)
+            ticks = [f"{t}\n{n} ok" for t, n in zip(ticks, counts)]
+        ax.set_xticks(range(len(xs)), ticks)
         ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
-        ax.set_xlabel(kx.split(".")[-1])
-        ax.set_ylabel(ky.split(".")[-1])
+        ax.set_xlabel(AXIS_LABELS.get(kx.split(".")[-1], kx))
+        ax.set_ylabel(AXIS_LABELS.get(ky.split(".")[-1], ky))
     fig.suptitle(f"{name}: least objective over the other gains (x: none succeeds, o: selected)")
     return fig
 
