@@ -184,39 +184,13 @@ def simulate(
     quiet: bool = QUIET,
 ) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
-    from rmp.control.laws import CONTROLLERS
     from rmp.output.tables import simulate_stage
 
-    overrides = list(overrides or [])
-    if config_file is not None:
-        if gains:
-            raise UserError("--config and --gains: choose one (a saved config already holds its gains)")
-        cfgs = [rconfig.load(path, overrides) for path in _saved_configs(config_file)]
-    else:
-        if gains:
-            from_file, notes = rconfig.gains_overrides(gains, overrides)
-            overrides = from_file + overrides
-            for note in notes if not quiet else ():
-                typer.echo(f"rmp: note: {note}", err=True)
-        chosen = rconfig.chosen_option(overrides, "controller") is not None
-        runs = [overrides] if chosen else [overrides + [f"controller={c}"] for c in CONTROLLERS]
-        cfgs = [rconfig.compose(o) for o in runs]
+    cfgs, overrides, notes = rconfig.simulate_configs(overrides or [], gains, config_file)
+    for note in notes if not quiet else ():
+        typer.echo(f"rmp: note: {note}", err=True)
     folder = output_folder(out, "simulate")
     _finish(ctx, simulate_stage(cfgs), folder, quiet, overrides)
-
-
-def _saved_configs(path: Path) -> list[Path]:
-    """``--config``: the file, or every config*.yaml of the folder."""
-    from rmp.output.files import is_config
-
-    if path.is_dir():
-        found = sorted(p for p in path.iterdir() if is_config(p))
-        if not found:
-            raise UserError(f"--config {path}: the folder holds no config*.yaml")
-        return found
-    if not path.is_file():
-        raise UserError(f"--config {path}: no such file or folder")
-    return [path]
 
 
 @app.command(

@@ -8,7 +8,19 @@ from pathlib import Path
 
 import rmp
 
-LAYERS = ("errors", "geometry", "world", "control", "sim", "setup", "output", "studies", "cli", "examples")
+LAYERS = (
+    "errors",
+    "geometry",
+    "world",
+    "control",
+    "sim",
+    "setup",
+    "output",
+    "studies",
+    "api",
+    "cli",
+    "examples",
+)
 ROOT = Path(rmp.__file__).parent
 
 

@@ -6,6 +6,7 @@ import io
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Mapping
 
 import matplotlib
 
@@ -77,23 +78,33 @@ def experiment_stems(data: Path) -> list[str]:
     return sorted(stems)
 
 
-def load_experiment(data: Path, stem: str) -> ExperimentData:
-    """Read and check the CSVs of one experiment's figure."""
+def load_experiment(
+    data: Path, stem: str, frames: Mapping[Path, pd.DataFrame] | None = None
+) -> ExperimentData:
+    """Read and check the CSVs of one experiment's figure, or take them from ``frames`` (a
+    stage's outputs, by path) when given."""
     experiment = stem.split("_")[0]
+
+    def read(name: str, columns) -> pd.DataFrame:
+        return read_table(data / name, columns) if frames is None else frames[data / name]
+
+    def has(name: str) -> bool:
+        return (data / name).is_file() if frames is None else data / name in frames
+
     runs = {
         c: (
-            read_table(data / files.run_csv(stem, c, files.TRAJECTORY), ("t", "q_x", "q_y")),
-            read_table(data / files.run_csv(stem, c, files.ERRORS), ("t",) + tuple(k for k, _ in PANELS)),
+            read(files.run_csv(stem, c, files.TRAJECTORY), ("t", "q_x", "q_y")),
+            read(files.run_csv(stem, c, files.ERRORS), ("t",) + tuple(k for k, _ in PANELS)),
         )
         for c in COLORS
-        if (data / files.run_csv(stem, c, files.TRAJECTORY)).is_file()
+        if has(files.run_csv(stem, c, files.TRAJECTORY))
     }
     return ExperimentData(
         stem,
-        read_table(data / files.REFERENCE_BY_EXPERIMENT[experiment], ("q_ref_x", "q_ref_y")),
+        read(files.REFERENCE_BY_EXPERIMENT[experiment], ("q_ref_x", "q_ref_y")),
         runs,
-        read_table(data / files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS),
-        read_table(data / files.WALLS, files.WALL_COLUMNS),
+        read(files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS),
+        read(files.WALLS, files.WALL_COLUMNS),
     )
 
 

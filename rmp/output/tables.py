@@ -152,12 +152,13 @@ def run_summary(result: Result) -> pd.DataFrame:
 
 @dataclass(frozen=True)
 class Stage:
-    """A stage's outputs by relative path, the tables it prints, and the references it built
-    (by field name), for the stages after it."""
+    """A stage's outputs by relative path, the tables it prints, the references it built
+    (by field name), for the stages after it, and its runs' full frames (by law)."""
 
     outputs: dict[Path, Output]
     printed: dict[str, pd.DataFrame]
     curves: dict[str, IntegralCurve] = dc_field(default_factory=dict)
+    frames: dict[str, pd.DataFrame] = dc_field(default_factory=dict)
 
 
 def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
@@ -261,4 +262,4 @@ def simulate_stage(
     table = pd.DataFrame(rows)[
         ["controller", "status", "pos_rms", "pos_max", "pos_final", "vel_rms", "u2_l2", "u2_peak"]
     ]
-    return Stage(outputs, {"runs": table})
+    return Stage(outputs, {"runs": table}, frames=frames)

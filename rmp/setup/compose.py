@@ -15,7 +15,7 @@ from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from rmp.control.laws import GAIN_KEYS, LAW_NAMES, REGISTRY
+from rmp.control.laws import CONTROLLERS, GAIN_KEYS, LAW_NAMES, REGISTRY
 from rmp.errors import UserError, one_line
 from rmp.setup import schema
 
@@ -283,6 +283,38 @@ CONTEXT_KEYS = {  # what a gains file's context may say, and the override it bec
     "lam": "controller.lam",
 }
 CONTEXT_RECORDS = ("config_sha256", "rmp_version", "source", "objective")  # recorded, not applied
+
+
+def simulate_configs(
+    overrides: Sequence[str] = (), gains: Path | None = None, config: Path | None = None
+) -> tuple[list[DictConfig], list[str], list[str]]:
+    """(configs, overrides, notes) of ``rmp simulate``: the saved ``config`` files (a file, or
+    every config*.yaml of a folder) with KEY=VALUE ``overrides``; else ``overrides`` after a
+    ``gains`` file's, one config per law unless a controller is chosen."""
+    overrides = list(overrides)
+    if config is not None:
+        if gains is not None:
+            raise UserError("--config and --gains: choose one (a saved config already holds its gains)")
+        return [load(path, overrides) for path in _saved_configs(Path(config))], overrides, []
+    notes: list[str] = []
+    if gains is not None:
+        from_file, notes = gains_overrides(gains, overrides)
+        overrides = from_file + overrides
+    if chosen_option(overrides, "controller") is not None:
+        return [compose(overrides)], overrides, notes
+    return [compose(overrides + [f"controller={c}"]) for c in CONTROLLERS], overrides, notes
+
+
+def _saved_configs(path: Path) -> list[Path]:
+    """``--config``: the file, or every config*.yaml of the folder."""
+    if path.is_dir():
+        found = sorted(p for p in path.glob("config*.yaml") if p.is_file())
+        if not found:
+            raise UserError(f"--config {path}: the folder holds no config*.yaml")
+        return found
+    if not path.is_file():
+        raise UserError(f"--config {path}: no such file or folder")
+    return [path]
 
 
 def gains_overrides(path: Path, overrides: Sequence[str] = ()) -> tuple[list[str], list[str]]:

@@ -1,0 +1,79 @@
+"""rmp from Python, e.g. in a notebook: compose a config, fly it, get a DataFrame and a figure.
+
+    from rmp import api
+    flights = api.fly("experiment=inexact", "gains.kq=5")   # both laws, as rmp simulate flies them
+    frame = flights.to_pandas()                            # one row per control sample and law
+    fig = flights.plot()                                   # the paper's figure of these runs
+
+Overrides are the command line's (Hydra's grammar); bad input raises rmp.errors.UserError
+with the message the command line prints.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import pandas as pd
+from omegaconf import DictConfig
+
+from rmp.output import files, provenance
+from rmp.output.plots import load_experiment, paper_figure
+from rmp.output.tables import Stage, run_stem, simulate_stage, write_outputs
+from rmp.setup.compose import compose, simulate_configs
+
+__all__ = ["Flights", "config", "fly"]
+
+
+def config(*overrides: str) -> DictConfig:
+    """The resolved config of ``overrides`` (read-only), as ``rmp config`` prints it."""
+    return compose(list(overrides))
+
+
+@dataclass(frozen=True)
+class Flights:
+    """The runs of one :func:`fly`: their configs, and the outputs ``rmp simulate`` writes."""
+
+    configs: tuple[DictConfig, ...]
+    overrides: tuple[str, ...]
+    stage: Stage
+
+    @property
+    def laws(self) -> list[str]:
+        return list(self.stage.frames)
+
+    def to_pandas(self) -> pd.DataFrame:
+        """Every control sample of every run: law, t, q_*, pos_err, vel_err, u_norm, f, v_*,
+        omega_*, tau_*, r11..r33 (docs/outputs.md gives the units), in full precision."""
+        parts = [frame.assign(law=law) for law, frame in self.stage.frames.items()]
+        table = pd.concat(parts, ignore_index=True)
+        return table[["law", *[c for c in table.columns if c != "law"]]]
+
+    def summary(self) -> pd.DataFrame:
+        """One row per run: status, RMS / max / final position error, effort."""
+        return self.stage.printed["runs"]
+
+    def plot(self, log_errors: bool = False):
+        """The paper's figure (Fig. 2 / 3) of these runs: a matplotlib Figure."""
+        return paper_figure(
+            load_experiment(files.DATA, run_stem(self.configs[0]), self.stage.outputs), log_errors
+        )
+
+    def save(self, out: Path) -> list[Path]:
+        """Write what ``rmp simulate --out OUT`` writes (``rmp plot OUT`` draws it)."""
+        out = files.ensure_folder(Path(out))
+        command = ["rmp.api.fly", *self.overrides]
+        return write_outputs(
+            out, self.stage.outputs | provenance.output(self.stage.outputs, command, self.overrides)
+        )
+
+
+def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = None) -> Flights:
+    """Fly the closed loop of ``overrides``, as ``rmp simulate OVERRIDES [--gains G] [--config C]``:
+    with no ``controller=`` override, both of the paper's laws."""
+    cfgs, used, notes = simulate_configs(list(overrides), gains, config)
+    for note in notes:  # an override that wins over the gains file's context
+        warnings.warn(note, stacklevel=2)
+    return Flights(tuple(cfgs), tuple(used), simulate_stage(cfgs))
