@@ -377,7 +377,9 @@ def protocol(all_flights: list[Flight], sets: dict[str, dict[str, list]], s: Com
                         "pos_rms_euclid": _rms(euclid.pos[:n]),
                     }
                 )
-    return pd.DataFrame(rows)
+    columns = ["experiment", "precond_gains", "euclid_gains", "lam", "status", "lower_fraction"]
+    columns += ["better", "tie", "worse", "pos_rms", "pos_rms_euclid"]
+    return pd.DataFrame(rows, columns=columns)  # no rows without a preconditioned/euclidean pair
 
 
 def why(cfgs: Sequence[DictConfig], runs: pd.DataFrame, s_of: dict[str, CompareSettings]) -> pd.DataFrame:
