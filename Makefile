@@ -9,7 +9,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
 
-.PHONY: setup lint test test-fast reproduce bench clean
+.PHONY: setup lint test test-slow reproduce bench clean
 
 setup: $(STAMP)
 
@@ -22,11 +22,13 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check rmp tests benchmarks
 
+# The suite in two parts: `test` (under 10 minutes on 2 cores) and the end-to-end runs marked
+# slow (reproduce, the README's commands, oracles, faults, tuning), which CI runs after it.
 test: lint
-	$(BIN)/python -m pytest -n 2 -q
-
-test-fast: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q -m 'not slow'
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -n 2 -q -m slow
 
 reproduce: $(STAMP)
 	$(BIN)/rmp reproduce

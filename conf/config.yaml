@@ -15,4 +15,5 @@ defaults:
   - study: default
   - diagnose: default
   - compare: default
+  - tune: default
   - _self_

@@ -281,6 +281,43 @@ def _progress(quiet: bool, label: str):
         yield tick
 
 
+@app.command(
+    context_settings=EXTRA,
+    epilog=epilog(
+        "rmp tune --gains outputs/sw/best_inexact_preconditioned.yaml --out outputs/tuned",
+        "rmp tune experiment=exact controller=preconditioned tune.lam=true tune.iterations=40",
+    ),
+)
+@user_errors
+def tune(
+    ctx: typer.Context,
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = OUT,
+    gains: Optional[Path] = typer.Option(
+        None, "--gains", help="Start from a gains file, e.g. a sweep's best_*.yaml (its law and lambda too)"
+    ),
+    quiet: bool = QUIET,
+) -> None:
+    """Tune the gains (and lambda) by gradient descent through the flight, then judge every
+    iterate by the sweep's strict success test (docs/tune.md)."""
+    from rmp.output.plots import plot_folder
+    from rmp.studies.tune import COMPARISON
+    from rmp.studies.tune import tune as run_tune
+
+    (cfg,), overrides, notes = rconfig.simulate_configs(overrides or [], gains, None, "preconditioned")
+    for note in notes if not quiet else ():
+        typer.echo(f"rmp: note: {note}", err=True)
+    folder = output_folder(out, "tune")
+    with _progress(quiet, f"tune {cfg.experiment.name} {cfg.controller.name}") as tick:
+        outputs, message = run_tune(cfg, tick)
+    _write(ctx, folder, outputs, overrides)
+    figures = plot_folder(folder)
+    if not quiet:
+        shown = outputs[Path(COMPARISON)].drop(columns=["smooth_objective", "penalty"])
+        typer.echo(f"{message}\n{_table(shown.set_index('point').T.rename_axis('point').reset_index())}")
+        typer.echo(f"wrote {', '.join(p.name for p in outputs)} and {len(figures)} figures under {folder}")
+
+
 study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
 app.add_typer(study_app, name="study")
 WORKERS = typer.Option(2, "--workers", help="Worker processes")

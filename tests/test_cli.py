@@ -44,6 +44,7 @@ COMMANDS = {  # command path: whether it takes overrides
     ("sweep",): True,
     ("compare",): True,
     ("diagnose",): True,
+    ("tune",): True,
     ("study", "lambda"): True,
     ("study", "robustness"): True,
     ("erratum",): False,

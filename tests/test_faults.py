@@ -22,6 +22,8 @@ GRID = [
 ]  # 24 points, 12 chunks: several rounds of work remain when the first chunk is in
 POINTS = 24
 
+pytestmark = pytest.mark.slow  # processes started, signalled and killed: CI's make test-slow
+
 
 def _start(out):
     command = [sys.executable, "-m", "rmp", "sweep", "--workers", "2", "--quiet", "--out", str(out), *GRID]

@@ -158,6 +158,7 @@ ROBUST = [
 ]
 
 
+@pytest.mark.slow
 def test_robustness_is_identical_for_the_same_seed_and_any_worker_count(tmp_path):
     tables = {}
     for name, workers, seed in (("a", 2, 0), ("b", 2, 0), ("c", 1, 0), ("d", 1, 1)):

@@ -74,6 +74,7 @@ def _sweep(tmp_path, name, workers, extra=(), executor="local", address=None):
     return table
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_and_dask_give_identical_tables(tmp_path):
     from distributed import LocalCluster
 
@@ -85,6 +86,7 @@ def test_one_and_two_workers_and_dask_give_identical_tables(tmp_path):
     assert one.to_csv(index=False) == two.to_csv(index=False) == dask.to_csv(index=False)
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_to_the_identical_csv(tmp_path):
     command = RMP + ["sweep", "--quiet", "--workers", "1"] + SMALL + ["sweep.chunk_size=2"]
     whole = tmp_path / "whole"

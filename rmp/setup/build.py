@@ -24,6 +24,7 @@ from rmp.geometry.metric import FORMS
 from rmp.setup.compose import compose
 from rmp.sim.engine import ENGINES, INITIAL_OPTIONS, Perturbation, SimOptions, initial_state, simulate
 from rmp.sim.result import Result
+from rmp.sim.step import Smoothing
 from rmp.world.body import TORQUE_INPUTS, Body, State
 from rmp.world.fields import CoordinateField, MazeField, SmoothField
 from rmp.world.maze import Maze
@@ -423,7 +424,12 @@ def closed_loop_from_container(container: dict, gains: Optional[list] = None) ->
     return closed_loop_batch(OmegaConf.create(container), gains, record=True)
 
 
-def closed_loop_batch(
+def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], **options) -> Result:
+    """``cfg``'s controller flown for a batch of gain sets: :func:`batch_setup`'s arguments."""
+    return simulate(*batch_setup(cfg, gains, **options))
+
+
+def batch_setup(
     cfg: DictConfig,
     gains: Optional[np.ndarray],
     settle_time: float = 0.0,
@@ -431,12 +437,12 @@ def closed_loop_batch(
     lam: Optional[np.ndarray] = None,
     perturbation: Optional[Perturbation] = None,
     curve: Optional[IntegralCurve] = None,
-) -> Result:
-    """``cfg``'s controller for a batch of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains)
-    and, when given, one lambda and one perturbation (start, plant, noise) per run.
-
-    Time series are kept when ``record`` (default: only for cfg.gains, a batch of one).
-    """
+    smooth: Optional[Smoothing] = None,
+) -> tuple:
+    """The arguments of rmp.sim.engine.simulate (and prepare): ``cfg``'s controller for a batch
+    of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains) and, when given, one lambda and one
+    perturbation (start, plant, noise) per run. Time series are kept when ``record`` (default:
+    only for cfg.gains, a batch of one); ``smooth``: also accumulate rmp tune's soft extremes."""
     maze = build_maze(cfg)
     curve = curve or build_reference(cfg, reference_name(cfg), maze)
     ctrl = build_controller(cfg, maze)
@@ -449,7 +455,10 @@ def closed_loop_batch(
             raise UserError("controller.lam must be >= 0, for the preconditioned or hybrid law")
         ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
     opts = replace(
-        build_sim(cfg, curve.t_f), record=gains is None if record is None else record, settle_time=settle_time
+        build_sim(cfg, curve.t_f),
+        record=gains is None if record is None else record,
+        settle_time=settle_time,
+        smooth=smooth,
     )
     check_memory(
         cfg, "sim.control_rate", len(batch) * (curve.t_f / opts.period + 1) * (28 if opts.record else 1)
@@ -458,8 +467,8 @@ def closed_loop_batch(
         cfg, ctrl, curve, batch, maze, None if perturbation is None else perturbation.offset
     )
     if perturbation is None:
-        return simulate(ctrl, curve, maze, batch, x0, opts)
-    return simulate(ctrl, curve, maze, batch, x0, opts, perturbation.plant(ctrl.body), perturbation.noise)
+        return ctrl, curve, maze, batch, x0, opts
+    return ctrl, curve, maze, batch, x0, opts, perturbation.plant(ctrl.body), perturbation.noise
 
 
 def with_controller(cfg: DictConfig, controller: str, gains: Optional[DictConfig] = None) -> DictConfig:

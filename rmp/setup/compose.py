@@ -286,11 +286,15 @@ CONTEXT_RECORDS = ("config_sha256", "rmp_version", "source", "objective")  # rec
 
 
 def simulate_configs(
-    overrides: Sequence[str] = (), gains: Path | None = None, config: Path | None = None
+    overrides: Sequence[str] = (),
+    gains: Path | None = None,
+    config: Path | None = None,
+    default_controller: str | None = None,
 ) -> tuple[list[DictConfig], list[str], list[str]]:
     """(configs, overrides, notes) of ``rmp simulate``: the saved ``config`` files (a file, or
     every config*.yaml of a folder) with KEY=VALUE ``overrides``; else ``overrides`` after a
-    ``gains`` file's, one config per law unless a controller is chosen."""
+    ``gains`` file's, one config per law unless a controller is chosen (or
+    ``default_controller`` is given)."""
     overrides = list(overrides)
     if config is not None:
         if gains is not None:
@@ -300,6 +304,8 @@ def simulate_configs(
     if gains is not None:
         from_file, notes = gains_overrides(gains, overrides)
         overrides = from_file + overrides
+    if chosen_option(overrides, "controller") is None and default_controller:
+        overrides.append(f"controller={default_controller}")
     if chosen_option(overrides, "controller") is not None:
         return [compose(overrides)], overrides, notes
     return [compose(overrides + [f"controller={c}"]) for c in CONTROLLERS], overrides, notes

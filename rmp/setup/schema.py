@@ -211,6 +211,29 @@ class CompareConfig:
 
 
 @dataclass
+class TuneBoundsConfig:
+    gains: List[float] = MISSING
+    lam: List[float] = MISSING
+
+
+@dataclass
+class SmoothConfig:
+    peak: float = MISSING
+    position: float = MISSING
+    attitude: float = MISSING
+    clearance: float = MISSING
+
+
+@dataclass
+class TuneConfig:
+    lam: bool = MISSING
+    iterations: int = MISSING
+    bounds: TuneBoundsConfig = dc_field(default_factory=TuneBoundsConfig)
+    smooth: SmoothConfig = dc_field(default_factory=SmoothConfig)
+    penalty: float = MISSING
+
+
+@dataclass
 class RmpConfig:
     """The whole composed config (conf/config.yaml)."""
 
@@ -228,6 +251,7 @@ class RmpConfig:
     study: StudyConfig = dc_field(default_factory=StudyConfig)
     diagnose: DiagnoseConfig = dc_field(default_factory=DiagnoseConfig)
     compare: CompareConfig = dc_field(default_factory=CompareConfig)
+    tune: TuneConfig = dc_field(default_factory=TuneConfig)
 
 
 def register() -> None:

@@ -79,7 +79,9 @@ def _pad(a, B: int, size: int, ndim: int = 1):
 
 
 @lru_cache(maxsize=None)
-def _compiled():
+def _flight_function():
+    """The flight as a Python function of jax arrays (what _compiled jits and rmp tune
+    differentiates)."""
     import jax
 
     jnp = jax_numpy()
@@ -109,7 +111,37 @@ def _compiled():
         carry, samples = jax.lax.scan(body, carry, (jnp.arange(f.N + 1), refs, draws))
         return carry, (samples if f.opts.record else None)
 
-    return jax.jit(flight, static_argnums=0)
+    return flight
+
+
+@lru_cache(maxsize=None)
+def _compiled():
+    import jax
+
+    return jax.jit(_flight_function(), static_argnums=0)
+
+
+def _reference_arrays(refs: Reference) -> tuple:
+    return tuple(
+        None if a is None else np.asarray(a)
+        for a in (getattr(refs, f.name) for f in dataclasses.fields(refs))
+    )
+
+
+def differentiable_flight(flight: Flight, x0: State, refs: Reference):
+    """(gains (4,), lam ()) -> the running metrics and status of this one-run flight, as jax
+    arrays, for jax.grad (rmp tune). The start x0 is held fixed: it must not depend on the gains."""
+    jnp = jax_numpy()
+    static, arrays = _split(flight, 1)
+    x = tuple(jnp.asarray(a) for a in (x0.R, x0.p, x0.v, x0.Omega))
+    ref, key, fn = _reference_arrays(refs), _Static(static), _flight_function()
+
+    def metrics_of(gains, lam):
+        theta = arrays | {"gains": Gains(*(gains[i][None] for i in range(len(GAIN_KEYS)))), "lam": lam[None]}
+        carry, _ = fn(key, theta, x, ref, None)
+        return carry["metrics"] | {"status": carry["status"]}
+
+    return metrics_of
 
 
 def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
@@ -118,10 +150,7 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     size = padded(B)
     static, arrays = _split(flight, size)
     x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega))
-    ref = tuple(
-        None if a is None else np.asarray(a)
-        for a in (getattr(refs, f.name) for f in dataclasses.fields(refs))
-    )
+    ref = _reference_arrays(refs)
     d = None if draws is None else np.moveaxis(_pad(draws, B, size), 1, 0)  # (N + 1, B, 12)
     carry, samples = _compiled()(_Static(static), arrays, x, ref, d)
     carry = {

@@ -161,6 +161,27 @@ def _numpy_flight(flight: Flight, x0: State, refs: Reference, draws, t: np.ndarr
     return carry, series
 
 
+def prepare(
+    ctrl: Controller,
+    curve: IntegralCurve,
+    maze: Maze,
+    gains: Gains,
+    x0: State,
+    opts: SimOptions,
+    plant: Optional[Body] = None,
+    noise: Optional[Noise] = None,
+) -> tuple[Flight, Reference, Optional[np.ndarray], np.ndarray]:
+    """(the flight, the reference samples, the noise draws, the control grid) of
+    :func:`simulate`'s arguments, which every engine (and rmp tune) flies."""
+    t = control_grid(curve.t_f, opts)
+    N = len(t) - 1
+    refs = _reference_samples(ctrl, curve, t, opts.engine)
+    settle = int(np.ceil(opts.settle_time / ctrl.period - 1e-9))
+    flight = Flight(ctrl, plant or ctrl.body, maze, opts, gains, N, settle, noise is not None)
+    draws = None if noise is None else noise.draws(N + 1)
+    return flight, refs, draws, t
+
+
 def simulate(
     ctrl: Controller,
     curve: IntegralCurve,
@@ -178,12 +199,7 @@ def simulate(
     A run that diverges, leaves the maze or hits a wall stops there and is marked; the
     others go on. Runs never interact, so a batch equals its runs done one by one.
     """
-    t = control_grid(curve.t_f, opts)
-    N = len(t) - 1
-    refs = _reference_samples(ctrl, curve, t, opts.engine)
-    settle = int(np.ceil(opts.settle_time / ctrl.period - 1e-9))
-    flight = Flight(ctrl, plant or ctrl.body, maze, opts, gains, N, settle, noise is not None)
-    draws = None if noise is None else noise.draws(N + 1)
+    flight, refs, draws, t = prepare(ctrl, curve, maze, gains, x0, opts, plant, noise)
     if opts.engine == "jax":
         from rmp.sim.compiled import jax_flight
 

@@ -21,6 +21,21 @@ from rmp.world.reference import Reference
 
 
 @dataclass(frozen=True)
+class Smoothing:
+    """Temperatures of the smooth extremes a flight also accumulates for ``rmp tune``
+    (docs/tune.md): soft-max_tau(x_k) = tau log sum_k exp(x_k / tau), which lies between max x_k
+    and max x_k + tau log n; the soft minimum likewise."""
+
+    peak: float  # of ||u||^2 and ||tau||^2 [their units]
+    position: float  # of the settled position error [m]
+    attitude: float  # of the settled attitude error ||e_R|| [1]
+    clearance: float  # of the soft minimum distance to the walls [m]
+
+
+SMOOTH = ("u2_soft", "tau2_soft", "pos_settled_soft", "att_settled_soft", "clearance_soft")
+
+
+@dataclass(frozen=True)
 class SimOptions:
     """Control period T, plant steps per period, engine, horizon, and the stop tests."""
 
@@ -34,6 +49,7 @@ class SimOptions:
     atol: float = 1e-12
     record: bool = True  # keep the time series (else metrics only)
     settle_time: float = 0.0  # pos_max_settled: the largest error from here on
+    smooth: Optional[Smoothing] = None  # also accumulate the SMOOTH extremes (rmp tune)
 
 
 @dataclass(frozen=True)
@@ -79,12 +95,15 @@ class Flight:
     noisy: bool
 
 
-def metrics_start(xp, B: int, hybrid: bool) -> dict:
-    """The running metrics before sample 0 (sums and peaks 0, clearance infinite)."""
+def metrics_start(xp, B: int, hybrid: bool, smooth: bool = False) -> dict:
+    """The running metrics before sample 0 (sums and peaks 0, clearance infinite; soft
+    maxima -inf, the soft minimum +inf)."""
     zeros = xp.zeros(B)
     names = ("u2_l2", "u2_peak", "tau2_l2", "tau2_peak", "pos_settled", "att_settled")
     names += ("pos_sq", "vel_sq", "pos_max", "vel_max", "pos_final", "vel_final", "count")
     acc = {n: zeros for n in names} | {"clearance": xp.full(B, xp.inf)}
+    if smooth:
+        acc |= {n: xp.full(B, xp.inf if n == "clearance_soft" else -xp.inf) for n in SMOOTH}
     if hybrid:
         acc |= {"switches": zeros, "on_count": zeros, "last_on": xp.zeros(B, dtype=bool)}
     return acc
@@ -94,6 +113,7 @@ def accumulate(flight: Flight, acc: dict, k, a, cmd: Command, clearance) -> dict
     """The running metrics after sample k of the runs ``a`` (B,) that are still flying."""
     xp = namespace(a, cmd.e_q)
     pos, vel = xp.sqrt(dot(cmd.e_q, cmd.e_q)), xp.sqrt(dot(cmd.e_v, cmd.e_v))
+    att = xp.sqrt(dot(cmd.e_R, cmd.e_R))
     tau2 = dot(cmd.input.tau, cmd.input.tau)
     u2 = cmd.input.f**2 + tau2
     inner = a & (k < flight.N)  # the L2 sums are over the N periods
@@ -109,7 +129,7 @@ def accumulate(flight: Flight, acc: dict, k, a, cmd: Command, clearance) -> dict
         "u2_peak": peak("u2_peak", u2),
         "tau2_peak": peak("tau2_peak", tau2),
         "pos_settled": peak("pos_settled", pos, settled),
-        "att_settled": peak("att_settled", xp.sqrt(dot(cmd.e_R, cmd.e_R)), settled),
+        "att_settled": peak("att_settled", att, settled),
         "pos_sq": acc["pos_sq"] + xp.where(a, pos**2, 0.0),
         "vel_sq": acc["vel_sq"] + xp.where(a, vel**2, 0.0),
         "pos_max": peak("pos_max", pos),
@@ -119,6 +139,21 @@ def accumulate(flight: Flight, acc: dict, k, a, cmd: Command, clearance) -> dict
         "count": acc["count"] + xp.where(a, 1.0, 0.0),
         "clearance": xp.where(a, xp.minimum(acc["clearance"], clearance), acc["clearance"]),
     }
+    sm = flight.opts.smooth
+    if sm is not None:
+
+        def soft(name, value, tau, where=a, sign=1.0):  # sign -1: the soft minimum
+            return xp.where(
+                where, sign * tau * xp.logaddexp(sign * acc[name] / tau, sign * value / tau), acc[name]
+            )
+
+        out |= {
+            "u2_soft": soft("u2_soft", u2, sm.peak),
+            "tau2_soft": soft("tau2_soft", tau2, sm.peak),
+            "pos_settled_soft": soft("pos_settled_soft", pos, sm.position, settled),
+            "att_settled_soft": soft("att_settled_soft", att, sm.attitude, settled),
+            "clearance_soft": soft("clearance_soft", clearance, sm.clearance, sign=-1.0),
+        }
     if cmd.on is not None:
         out |= {
             "switches": acc["switches"] + xp.where(a & (k > 0) & (cmd.on != acc["last_on"]), 1.0, 0.0),
@@ -145,7 +180,7 @@ def metrics(acc: dict) -> dict[str, np.ndarray]:
         "vel_max": acc["vel_max"],
         "vel_final": acc["vel_final"],
         "min_clearance": acc["clearance"],
-    }
+    } | {name: acc[name] for name in SMOOTH if name in acc}
     return out | (
         {"switches": acc["switches"], "precond_fraction": acc["on_count"] / n} if "switches" in acc else {}
     )
@@ -209,7 +244,7 @@ def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
         "status": xp.zeros(B, dtype=int),
         "stop": xp.full(B, flight.N),
         "clearance": _check(x0, x0.p, xp.full(B, xp.inf), flight.maze, flight.opts)[1],
-        "metrics": metrics_start(xp, B, flight.ctrl.law.spec.switched),
+        "metrics": metrics_start(xp, B, flight.ctrl.law.spec.switched, flight.opts.smooth is not None),
     }
 
 
