@@ -419,6 +419,41 @@ def study_robustness(
     )
 
 
+@study_app.command(
+    "sensitivity",
+    context_settings=EXTRA,
+    epilog=epilog(
+        "rmp study sensitivity study.sensitivity.samples=64 --out outputs/sens",
+        "rmp study sensitivity study.sensitivity.method=sobol study.sensitivity.ranges.field.v0='[0.3,0.7]'",
+    ),
+)
+@user_errors
+def study_sensitivity(
+    ctx: typer.Context,
+    overrides: Optional[List[str]] = OVERRIDES,
+    out: Optional[Path] = OUT,
+    workers: int = WORKERS,
+    quiet: bool = QUIET,
+) -> None:
+    """The paired ablation at the samples of a seeded design over what the paper does not report
+    (the fields' speed, centring, widths, gates; the second field); resumable."""
+    from rmp.output import files
+    from rmp.studies.sensitivity import sensitivity_study, sensitivity_tasks
+
+    _study(
+        ctx,
+        "sensitivity",
+        overrides,
+        "preconditioned",
+        sensitivity_tasks,
+        sensitivity_study,
+        lambda o: o[Path(files.SENSITIVITY_SUMMARY)],
+        out,
+        workers,
+        quiet,
+    )
+
+
 @app.command(
     context_settings=EXTRA,
     epilog=epilog("rmp compare experiment=inexact compare.lams='[1,3,10]' --out outputs/cmp"),

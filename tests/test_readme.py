@@ -29,7 +29,7 @@ SHORTER = {  # appended to each command (a later override wins), so that it runs
     "sweep": FLY + EASY,
     "compare": ["sim.duration=1", "compare.gain_sets=[euclidean]", "compare.tensors=[exact]"],
     "diagnose": ["sim.duration=1", "diagnose.dt=0.1"],
-    "study": FLY + ["study.robustness.samples=2"],
+    "study": FLY + ["study.robustness.samples=2", "study.sensitivity.samples=2"],
     "tune": FLY + EASY + ["tune.iterations=2"],
 }
 GRID = {"kR": "5.75", "kq": "5.75", "kv": "2.575", "kOmega": "2.575", "lam": "0,2"}

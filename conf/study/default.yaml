@@ -18,3 +18,20 @@ robustness:           # rmp study robustness: a Monte-Carlo at each law's config
     rates: 0.01       # [rad/s]
     attitude: 0.002   # [rad], R Exp(delta)
   chunk_size: 25      # samples per batched simulation; fixed, so results do not depend on --workers
+sensitivity:          # rmp study sensitivity: the paired ablation under what the paper does not report
+  samples: 16         # points of the design (a power of 2 for sobol)
+  seed: 0
+  method: lhs         # lhs (Latin hypercube) | sobol (scrambled)
+  lams: [1, 5]        # the ablation's lambdas at each sample (and lambda = 0)
+  engine: numpy       # every sample is a new field, so a new jax program: numpy flies without compiling
+  ranges:             # KEY: [low, high], sampled uniformly; any numeric config key (docs/studies.md)
+    field:            # X, the metric's field and the exact reference's (Section V-A gives its shape, not these)
+      v0: [0.35, 0.65]          # base speed [m/s]
+      alpha: [0.0, 0.4]         # speed-up along the centre line
+      gamma: [1.0, 4.0]         # centring gain [1/s]
+      sigma: [0.2, 0.4]         # width of the corridor weights [m]
+      gate_width: [0.04, 0.12]  # logistic gates [m]
+    alt_field:        # the second field, the inexact experiment's reference (Section V-B does not give it)
+      v0: [0.45, 0.75]
+      alpha: [-0.6, -0.2]
+      gamma: [2.0, 6.0]

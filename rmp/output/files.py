@@ -178,6 +178,11 @@ LAMBDA_STUDY, LAMBDA_JOINT, LAMBDA_JOINT_BEST = (
 ROBUSTNESS, ROBUSTNESS_SUMMARY = "robustness.csv", "robustness_summary.csv"
 DIAGNOSE_SUMMARY = "diagnose_summary.csv"
 TUNE_PATH, TUNE_COMPARISON = "tune_path.csv", "tune_comparison.csv"
+SENSITIVITY, SENSITIVITY_SUMMARY, SENSITIVITY_DRIVERS = (
+    "sensitivity.csv",
+    "sensitivity_summary.csv",
+    "sensitivity_drivers.csv",
+)
 
 
 def diagnose_csv(experiment: str) -> str:

@@ -478,7 +478,47 @@ def tune_figure(path: pd.DataFrame) -> plt.Figure:
     return fig
 
 
+def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> plt.Figure:
+    """rmp study sensitivity: per experiment and lambda, the shares of samples in which the
+    preconditioner is clearly better / tied / worse (per gain set), and the rank correlation of
+    each parameter with ΔRMS (a tornado, preconditioned gain set)."""
+    keys = list(summary[["experiment", "lam"]].drop_duplicates().itertuples(index=False, name=None))
+    fig, axes = plt.subplots(
+        2, len(keys), figsize=(4.2 * len(keys), 7), constrained_layout=True, squeeze=False
+    )
+    colours = {"better": "tab:green", "tie": "tab:gray", "worse": "tab:red", "failed": "black"}
+    for col, (e, lam) in enumerate(keys):
+        part = summary[(summary["experiment"] == e) & (summary["lam"] == lam)]
+        ax, left = axes[0, col], np.zeros(len(part))
+        for verdict, colour in colours.items():
+            share = part[f"share_{verdict}"].to_numpy()
+            ax.barh(part["gain_set"], share, left=left, color=colour, label=verdict)
+            left = left + share
+        ax.set_xlim(0, 1)
+        ax.set_xlabel("share of samples")
+        ax.set_title(f"{e}, λ = {lam:g}: preconditioner vs λ = 0", fontsize=9)
+        claim = f"{e}_preconditioned_lam{lam:g}"
+        tornado = drivers[drivers["claim"] == claim].sort_values("spearman", key=abs)
+        axes[1, col].barh(tornado["parameter"], tornado["spearman"], color="tab:blue")
+        axes[1, col].set_xlim(-1, 1)
+        axes[1, col].axvline(0, color="black", lw=0.8)
+        axes[1, col].set_xlabel("Spearman ρ with ΔRMS (preconditioned gains)")
+        axes[1, col].tick_params(axis="y", labelsize=7)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("The paired ablation under the paper's unreported parameters")
+    return fig
+
+
 STUDY_FIGURES = {
+    files.SENSITIVITY_SUMMARY: lambda folder: [
+        (
+            "sensitivity",
+            sensitivity_figure(
+                read_table(folder / files.SENSITIVITY_SUMMARY, ("lam", "share_better")),
+                pd.read_csv(folder / files.SENSITIVITY_DRIVERS),
+            ),
+        )
+    ],
     files.TUNE_PATH: lambda folder: [
         (
             "tune",

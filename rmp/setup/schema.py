@@ -180,9 +180,20 @@ class RobustnessConfig:
 
 
 @dataclass
+class SensitivityConfig:
+    samples: int = MISSING
+    seed: int = MISSING
+    method: str = MISSING
+    lams: List[float] = MISSING
+    engine: str = MISSING
+    ranges: Dict[str, Any] = dc_field(default_factory=dict)
+
+
+@dataclass
 class StudyConfig:
     lam: LambdaStudyConfig = dc_field(default_factory=LambdaStudyConfig)
     robustness: RobustnessConfig = dc_field(default_factory=RobustnessConfig)
+    sensitivity: SensitivityConfig = dc_field(default_factory=SensitivityConfig)
 
 
 @dataclass

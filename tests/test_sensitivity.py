@@ -1,0 +1,81 @@
+"""rmp study sensitivity: a seeded design, the same table for any worker count, failed samples
+as rows with their reason, and resuming."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rmp.setup.compose import study_configs
+from rmp.studies.sensitivity import design, settings
+from tests.conftest import assert_provenance, assert_refused, run_rmp
+
+# t_max below the ~9.4 s the default reference needs: those samples' references fail
+FAST = [
+    "sim.duration=2",
+    "study.sensitivity.samples=4",
+    "+study.sensitivity.ranges.reference.t_max=[2,20]",
+]
+
+
+def test_the_latin_hypercube_puts_one_sample_in_each_stratum_of_every_range():
+    (cfg,) = study_configs(["experiment=exact", "study.sensitivity.samples=8"], "preconditioned")
+    s = settings(cfg)
+    points = design(s)
+    assert points.shape == (8, len(s["ranges"]))
+    for k, (low, high) in enumerate(s["ranges"].values()):
+        strata = np.floor((points[:, k] - low) / (high - low) * 8).astype(int)
+        assert sorted(strata) == list(range(8))
+    np.testing.assert_array_equal(design(s), points)  # seeded
+    assert not np.array_equal(design(s | {"seed": 1}), points)
+
+
+@pytest.mark.slow
+def test_four_samples_are_the_same_for_one_and_two_workers_and_a_failed_reference_is_a_row(tmp_path):
+    tables = {}
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        run_rmp(["study", "sensitivity", "--quiet", "--workers", str(workers), "--out", str(out), *FAST])
+        tables[workers] = (out / "sensitivity.csv").read_bytes()
+    assert tables[1] == tables[2]
+    out = tmp_path / "w1"
+    table = pd.read_csv(out / "sensitivity.csv")
+    assert len(table) == 4 and list(table["sample"]) == [0, 1, 2, 3]
+    failed = table[table["status"] == "failed"]
+    assert len(failed) and (failed["reference.t_max"] < 9).all()
+    assert failed["reason"].str.contains("never reaches the end region").all()
+    flown = table[table["status"] == "ok"]
+    assert len(flown) and (flown["reference.t_max"] > 9).all()
+    verdicts = [c for c in table.columns if c.endswith("_verdict")]
+    assert len(verdicts) == 8  # 2 experiments x 2 gain sets x lambda 1, 5
+    assert flown[verdicts].isin(["better", "tie", "worse", "failed"]).all().all()
+    summary = pd.read_csv(out / "sensitivity_summary.csv")
+    shares = summary[["share_better", "share_tie", "share_worse", "share_failed"]].sum(axis=1)
+    np.testing.assert_allclose(shares, 1.0)
+    assert (summary["share_sample_failed"] == len(failed) / 4).all()
+    assert (out / "figures" / "sensitivity.png").stat().st_size > 0
+    assert_provenance(out, "study sensitivity")
+    # resume: a lost sample is flown again, the others are read back; the table is the same
+    (out / ".sensitivity" / "sample_00002.json").unlink()
+    run_rmp(["study", "sensitivity", "--quiet", "--workers", "1", "--out", str(out), *FAST])
+    assert (out / "sensitivity.csv").read_bytes() == tables[1]
+
+
+@pytest.mark.parametrize(
+    "override, fragment",
+    [
+        ("study.sensitivity.method=sobol", "needs a power of 2 samples; got 6"),
+        (
+            "+study.sensitivity.ranges.experiment.name=[1,2]",
+            "'experiment.name' is not a numeric config key",
+        ),
+        ("study.sensitivity.ranges={field:{v0:[0.7,0.3]}}", "must have low < high"),
+        ("study.sensitivity.lams=[0]", "study.sensitivity.lams must list lambdas > 0"),
+    ],
+)
+def test_bad_sensitivity_input_is_refused_before_anything_flies(tmp_path, override, fragment):
+    out = tmp_path / "out"
+    assert_refused(
+        ["study", "sensitivity", "--out", out, "study.sensitivity.samples=6", override], fragment, out
+    )
