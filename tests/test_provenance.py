@@ -90,6 +90,7 @@ def test_a_saved_config_reruns_the_run_exactly(tmp_path):
         (["gains.kx=3"], "unknown key 'gains.kx'; keys under 'gains': kR, kq, kv, kOmega"),
         (["gains.kq=fast"], "gains.kq: Value 'fast'"),
         (["--gains", "g.yaml"], "--config and --gains: choose one"),
+        (["experiment.name=inexact"], "experiment.name cannot change: it names the config group"),
     ],
 )
 def test_overrides_on_a_saved_config_are_refused_clearly(tmp_path, extra, fragment):
@@ -99,6 +100,23 @@ def test_overrides_on_a_saved_config_are_refused_clearly(tmp_path, extra, fragme
     saved.write_text(to_yaml(compose(["controller=euclidean"])))
     out = tmp_path / "out"
     assert_refused(["simulate", "--config", saved, "--out", out, *extra], fragment, out)
+
+
+def test_an_older_config_takes_the_defaults_of_the_keys_it_lacks_and_folders_fly_one_experiment(tmp_path):
+    from rmp.setup.compose import compose, simulate_configs, to_yaml
+
+    full = yaml.safe_load(to_yaml(compose(["controller=euclidean", "gains.kq=7"])))
+    older = {k: v for k, v in full.items() if k != "tune"}  # as written before rmp tune existed
+    (tmp_path / "config_exact_euclidean.yaml").write_text(yaml.safe_dump(older))
+    (cfg,), _, notes = simulate_configs([], config=tmp_path)
+    assert cfg.gains.kq == 7 and cfg.tune.iterations == compose().tune.iterations
+    assert notes and "take the defaults: tune." in notes[0]
+    other = yaml.safe_load(to_yaml(compose(["experiment=inexact", "controller=euclidean"])))
+    (tmp_path / "config_inexact_euclidean.yaml").write_text(yaml.safe_dump(other))
+    out = tmp_path / "out"
+    assert_refused(
+        ["simulate", "--config", tmp_path, "--out", out], "holds configs of several experiments", out
+    )
 
 
 @pytest.mark.parametrize(

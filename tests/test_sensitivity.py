@@ -68,7 +68,7 @@ def test_four_samples_are_the_same_for_one_and_two_workers_and_a_failed_referenc
         ("study.sensitivity.method=sobol", "needs a power of 2 samples; got 6"),
         (
             "+study.sensitivity.ranges.experiment.name=[1,2]",
-            "'experiment.name' is not a numeric config key",
+            "'experiment.name' is not a real-valued config key",
         ),
         ("study.sensitivity.ranges={field:{v0:[0.7,0.3]}}", "must have low < high"),
         ("study.sensitivity.lams=[0]", "study.sensitivity.lams must list lambdas > 0"),

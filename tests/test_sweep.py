@@ -189,9 +189,10 @@ def test_bad_sweep_input_is_refused_and_nothing_written(tmp_path, args, fragment
             "controller.switch.q_on must be < controller.switch.q_off",
         ),
         (
-            ["sweep.grid.kq=range(0,2e6)"],
-            "points, about 88.9 h of flights at 20 ms each on one core; sweep.max_runs is",
+            ["sweep.grid.kq=range(0,2e5)"],  # 2e5 x the other axes' 2^3 points
+            "sweep.grid has 1.6e+06 points, about 8.89 h of flights at 20 ms each on one core",
         ),
+        (["sweep.grid.kq=range(0,2e6)"], "sweep.grid.kq alone has 2e+06 values; sweep.max_runs is 1000000"),
     ],
 )
 def test_every_grid_point_is_checked_before_anything_runs(tmp_path, axes, fragment):

@@ -71,7 +71,7 @@ def test_rmp_tune_lowers_the_objective_and_judges_every_iterate(tmp_path):
     assert path["smooth_objective"].iloc[-1] < path["smooth_objective"].iloc[0]
     assert len(path) >= 2 and path["success"].dtype == bool and not path.isna().any().any()
     compare = pd.read_csv(tmp_path / "tune_comparison.csv")
-    assert list(compare["point"])[:2] == ["start (the grid's best)", "optimiser's last iterate"]
+    assert list(compare["point"])[:2] == ["start", "optimiser's last iterate"]
     best = yaml.safe_load((tmp_path / "best_tuned_exact_preconditioned.yaml").read_text())
     chosen = path[path["success"]].sort_values("objective").iloc[0]
     assert best["kq"] == chosen["gains.kq"] and best["context"]["source"] == "tune_path.csv"

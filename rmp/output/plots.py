@@ -462,7 +462,7 @@ def compare_figure(paired: pd.DataFrame) -> plt.Figure:
 
 def tune_figure(path: pd.DataFrame) -> plt.Figure:
     """rmp tune: the objective at each iterate, smooth (what L-BFGS-B minimises) and strict (the
-    sweep's), beside the start, the grid's best; x: fails the strict success test."""
+    sweep's), beside the start's; x: fails the strict success test."""
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     ax.plot(path["iteration"], path["smooth_objective"], "o-", color="gray", ms=3, label="smooth objective")
     ax.plot(path["iteration"], path["objective"], "o-", color="blue", ms=4, label="strict objective")
@@ -470,7 +470,7 @@ def tune_figure(path: pd.DataFrame) -> plt.Figure:
     ax.plot(
         failed["iteration"], failed["objective"], "x", color="red", ms=9, mew=2, label="fails the strict test"
     )
-    ax.axhline(path["objective"].iloc[0], color="black", ls="--", lw=1, label="start: the grid's best")
+    ax.axhline(path["objective"].iloc[0], color="black", ls="--", lw=1, label="start")
     ax.set_xlabel("L-BFGS-B iteration")
     ax.set_ylabel(r"$\|u\|^2_{L^2} + \frac{1}{4}\max\|u\|^2$")
     ax.legend(fontsize=8)

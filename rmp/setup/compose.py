@@ -104,10 +104,14 @@ def _checked(cfg: DictConfig, config_name: str = "config") -> DictConfig:
     return cfg
 
 
-def load(path: Path, overrides: Sequence[str] = ()) -> DictConfig:
+GROUP_NAMES = ("experiment.name", "controller.name")  # what a group choice sets, not a key to set
+
+
+def load(path: Path, overrides: Sequence[str] = (), filled: list | None = None) -> DictConfig:
     """A saved resolved config (an output folder's ``config_*.yaml``), held to the same schema
     and checks as a composed one, with ``overrides`` KEY=VALUE on top (no group choices: the
-    file already made them)."""
+    file already made them). Keys the file lacks (one written by an older rmp) take the
+    packaged defaults and are appended to ``filled``."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     _refuse_flags(overrides)
@@ -128,6 +132,8 @@ def load(path: Path, overrides: Sequence[str] = ()) -> DictConfig:
         key = o.key_or_group
         if o.is_sweep_override() or o.type.name != "CHANGE" or o.package is not None:
             raise UserError(f"with --config, overrides set keys as KEY=VALUE; got {o.input_line}")
+        if key in GROUP_NAMES:
+            raise UserError(f"with --config, {key} cannot change: it names the config group the file chose")
         if isinstance(OmegaConf.select(cfg, key), DictConfig):
             raise UserError(
                 f"with --config, {o.input_line} would choose a config group, which the file already "
@@ -139,7 +145,14 @@ def load(path: Path, overrides: Sequence[str] = ()) -> DictConfig:
             raise UserError(_saved_key_error(exc, key)) from None
     missing = sorted(OmegaConf.missing_keys(cfg))
     if missing:
-        raise UserError(f"--config {path}: missing key '{missing[0]}' (a config rmp wrote has them all)")
+        defaults = compose()
+        for key in missing:
+            value = OmegaConf.select(defaults, key, default=None)
+            if value is None or key in GROUP_NAMES:
+                raise UserError(f"--config {path}: missing key '{key}', which has no default")
+            OmegaConf.update(cfg, key, value, merge=False)
+        if filled is not None:
+            filled += missing
     try:
         OmegaConf.resolve(cfg)
     except OmegaConfBaseException as exc:
@@ -299,7 +312,23 @@ def simulate_configs(
     if config is not None:
         if gains is not None:
             raise UserError("--config and --gains: choose one (a saved config already holds its gains)")
-        return [load(path, overrides) for path in _saved_configs(Path(config))], overrides, []
+        filled: list[str] = []
+        paths = _saved_configs(Path(config))
+        cfgs = [load(path, overrides, filled) for path in paths]
+        if len({c.experiment.name for c in cfgs}) > 1:
+            raise UserError(
+                f"--config {config} holds configs of several experiments; rmp simulate flies one "
+                f"experiment at a time: name one file, e.g. {paths[0]}"
+            )
+        notes = (
+            [
+                f"--config {config}: keys it lacks (an older rmp's file) take the defaults: "
+                f"{', '.join(sorted(set(filled)))}"
+            ]
+            if filled
+            else []
+        )
+        return cfgs, overrides, notes
     notes: list[str] = []
     if gains is not None:
         from_file, notes = gains_overrides(gains, overrides)

@@ -109,11 +109,17 @@ def metrics_start(xp, B: int, hybrid: bool, smooth: bool = False) -> dict:
     return acc
 
 
+def _norm(xp, e):
+    """|e| with a finite derivative at e = 0 (where sqrt's is infinite, and jax's where would
+    turn it into NaN): the same value everywhere."""
+    s = dot(e, e)
+    return xp.where(s > 0, xp.sqrt(xp.where(s > 0, s, 1.0)), 0.0)
+
+
 def accumulate(flight: Flight, acc: dict, k, a, cmd: Command, clearance) -> dict:
     """The running metrics after sample k of the runs ``a`` (B,) that are still flying."""
     xp = namespace(a, cmd.e_q)
-    pos, vel = xp.sqrt(dot(cmd.e_q, cmd.e_q)), xp.sqrt(dot(cmd.e_v, cmd.e_v))
-    att = xp.sqrt(dot(cmd.e_R, cmd.e_R))
+    pos, vel, att = (_norm(xp, e) for e in (cmd.e_q, cmd.e_v, cmd.e_R))
     tau2 = dot(cmd.input.tau, cmd.input.tau)
     u2 = cmd.input.f**2 + tau2
     inner = a & (k < flight.N)  # the L2 sums are over the N periods

@@ -329,7 +329,7 @@ def tables(
             row["tie_position"] = s.tie.position
             row["verdict"] = (
                 "failed"
-                if f.status != "ok"
+                if f.status != "ok" or b.status != "ok"  # a truncated twin is no comparison
                 else verdict(row["pos_rms"], row["pos_rms_base"], s.tie.position, s.tie.relative)
             )
             paired.append(row)

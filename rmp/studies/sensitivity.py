@@ -54,8 +54,8 @@ def settings(cfg: DictConfig) -> dict:
         if not pair[0] < pair[1]:
             raise UserError(f"{path}.ranges.{key} must have low < high; got {pair}")
         current = dict(_leaves({k: v for k, v in container.items() if k != "study"})).get(key)
-        if isinstance(current, bool) or not isinstance(current, (int, float)):
-            raise UserError(f"{path}.ranges.{key}: '{key}' is not a numeric config key")
+        if isinstance(current, bool) or not isinstance(current, float):
+            raise UserError(f"{path}.ranges.{key}: '{key}' is not a real-valued config key")
         ranges[key] = (float(pair[0]), float(pair[1]))
     if not ranges:
         raise UserError(f"{path}.ranges is empty: nothing to sample")
@@ -124,7 +124,8 @@ def run_sample(task: dict) -> list[dict]:
     whole = whole[(whole["segment"] == "all") & (whole["tensor"] == "exact")]
     for r in whole.itertuples():
         claim = f"{r.experiment}_{r.gain_set}_lam{r.lam:g}"
-        row |= {f"{claim}_d_pos_rms": float(r.d_pos_rms), f"{claim}_verdict": r.verdict}
+        delta = float("nan") if r.verdict == "failed" else float(r.d_pos_rms)  # no truncated flights
+        row |= {f"{claim}_d_pos_rms": delta, f"{claim}_verdict": r.verdict}
     return [row | {"status": "ok", "reason": "ok"}]
 
 
@@ -141,7 +142,7 @@ def sensitivity_study(
     state = Path(out) / STATE
     key = _fingerprint(tasks)
     stamp = state / "fingerprint"
-    if stamp.is_file() and stamp.read_text() != key:
+    if not stamp.is_file() or stamp.read_text() != key:  # another design, or samples of unknown origin
         for old in state.glob("sample_*.json"):
             old.unlink()
     write_text(stamp, key)

@@ -78,10 +78,14 @@ def _leaves(node: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
         yield prefix[:-1], node
 
 
+NOT_FLOWN = ("sweep", "study", "tune", "compare", "diagnose")  # sections no flight of a sweep reads
+
+
 def resolve_key(cfg: DictConfig, key: str) -> str:
     """The dotted config path an axis names: itself, or the unique key ending in ``.key``."""
     container = OmegaConf.to_container(cfg, resolve=True)
-    paths = [path for path, _ in _leaves({k: v for k, v in container.items() if k != "sweep"})]
+    flown = {k: v for k, v in container.items() if k not in NOT_FLOWN}
+    paths = [path for path, _ in _leaves(flown)]
     if key in paths:
         return key
     matches = [p for p in paths if p.endswith("." + key)]
@@ -92,9 +96,11 @@ def resolve_key(cfg: DictConfig, key: str) -> str:
     raise UserError(f"sweep.grid.{key} is ambiguous; name one of {', '.join(matches)}")
 
 
-def parse_axis(key: str, spec: Any) -> list[float]:
-    """The values of one axis: Hydra sweep syntax ("1,5,9", "range(0,5,0.5)") or a list."""
+def parse_axis(key: str, spec: Any, limit: int | None = None) -> list[float]:
+    """The values of one axis: Hydra sweep syntax ("1,5,9", "range(0,5,0.5)") or a list; a
+    range longer than ``limit`` is refused before its values are made."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import RangeSweep
     from hydra.errors import HydraException
 
     if isinstance(spec, (list, tuple)):
@@ -102,7 +108,15 @@ def parse_axis(key: str, spec: Any) -> list[float]:
     else:
         try:
             override = OverridesParser.create().parse_override(f"{key}={spec}")
-            values = list(override.sweep_iterator()) if override.is_sweep_override() else [override.value()]
+            sweep = override.value() if override.is_sweep_override() else None
+            if isinstance(sweep, RangeSweep) and limit is not None and sweep.step:
+                n = max(0, int(np.ceil((sweep.stop - sweep.start) / sweep.step)))
+                if n > limit:
+                    raise UserError(
+                        f"sweep.grid.{key} alone has {n:.3g} values; sweep.max_runs is {limit}: raise it "
+                        f"(sweep.max_runs={n}) to go ahead"
+                    )
+            values = list(override.sweep_iterator()) if sweep is not None else [override.value()]
         except HydraException as exc:
             raise UserError(f"sweep.grid.{key}: {one_line(exc)}") from None
     if not values:
@@ -122,8 +136,9 @@ def expand_grid(cfg: DictConfig) -> Grid:
     axes = tuple(resolve_key(cfg, key) for key, _ in items)
     if len(set(axes)) != len(axes):
         raise UserError(f"sweep.grid names a key twice: {', '.join(axes)}")
-    values = [parse_axis(key, spec) for key, spec in items]
-    size, limit = int(np.prod([len(v) for v in values], dtype=float)), cfg.sweep.max_runs
+    limit = cfg.sweep.max_runs
+    values = [parse_axis(key, spec, limit) for key, spec in items]
+    size = int(np.prod([len(v) for v in values], dtype=float))
     if size > limit:
         raise UserError(
             f"sweep.grid has {size:.3g} points, about {size * 0.02 / 3600:.3g} h of flights at 20 ms each on "

@@ -5,7 +5,7 @@ peak) and the success test becomes exterior penalties (soft maxima of the settle
 soft minimum of the wall distance). scipy's L-BFGS-B minimises it over log gains (and
 lambda) with gradients from jax.value_and_grad through the compiled flight. Every iterate is
 then flown again and judged by the sweep's strict test: the point selected is the strictly
-successful iterate of least objective, the start (the grid's best) included.
+successful iterate of least objective, the start included.
 """
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ def settings(cfg: DictConfig) -> TuneSettings:
 def smooth_objective(m: dict, s: TuneSettings, samples: int):
     """(objective, penalty) of one run's running metrics ``m`` (jax arrays): the effort with
     the soft peak, plus ``s.penalty`` times the squared relative violations of the success
-    test and the squared share of the flight not flown (a run that stops early)."""
+    test and the share of the flight not flown (a run that stops early)."""
     jnp = jax_numpy()
     key = "u2" if s.effort == "thrust_and_torque" else "tau2"
     t = s.test
@@ -112,7 +112,7 @@ def smooth_objective(m: dict, s: TuneSettings, samples: int):
         return jnp.maximum(value / limit - 1.0, 0.0) ** 2
 
     penalty = over(m["pos_settled_soft"][0], t.settle_tol) + over(m["att_settled_soft"][0], t.settle_att_tol)
-    penalty = penalty + over(m["pos_final"][0], t.final_tol) + (1.0 - m["count"][0] / samples) ** 2
+    penalty = penalty + over(m["pos_final"][0], t.final_tol) + (1.0 - m["count"][0] / samples)
     if t.body_radius > 0:
         penalty = penalty + jnp.maximum(1.0 - m["clearance_soft"][0] / t.body_radius, 0.0) ** 2
     return m[f"{key}_l2"][0] + 0.25 * m[f"{key}_soft"][0] + s.penalty * penalty, penalty
@@ -140,9 +140,15 @@ def objective_and_gradient(cfg: DictConfig, s: TuneSettings) -> tuple[Callable, 
 
     value_and_grad = jax.jit(jax.value_and_grad(loss, has_aux=True))
 
+    last: dict[bytes, tuple] = {}  # the optimiser's point, then its callback's: one flight
+
     def evaluate(theta: np.ndarray) -> tuple[float, float, np.ndarray]:
-        (value, penalty), grad = value_and_grad(jnp.asarray(theta, dtype=float))
-        return float(value), float(penalty), np.asarray(grad, dtype=float)
+        key = np.asarray(theta, dtype=float).tobytes()
+        if key not in last:
+            (value, penalty), grad = value_and_grad(jnp.asarray(theta, dtype=float))
+            last.clear()
+            last[key] = (float(value), float(penalty), np.asarray(grad, dtype=float))
+        return last[key]
 
     theta0 = np.log(gains[0])
     names = [f"log_{k}" for k in GAIN_KEYS]
@@ -216,7 +222,7 @@ def outputs(cfg: DictConfig, path: pd.DataFrame) -> dict[Path, Output]:
     name = f"{cfg.experiment.name}_{cfg.controller.name}"
     ok = path[path["success"]]
     chosen = ok.sort_values(["objective", "iteration"]).iloc[0] if len(ok) else None
-    rows = [("start (the grid's best)", path.iloc[0]), ("optimiser's last iterate", path.iloc[-1])]
+    rows = [("start", path.iloc[0]), ("optimiser's last iterate", path.iloc[-1])]
     rows += (
         [("selected: least objective among strictly successful iterates", chosen)]
         if chosen is not None
