@@ -105,6 +105,21 @@ def new_output_dir(command: str) -> Path:
     return path
 
 
+EXECUTOR = typer.Option("local", "--executor", help="local | dask")
+ADDRESS = typer.Option(None, "--address", help="Dask scheduler, e.g. tcp://HOST:8786")
+
+
+def _check_executor(workers: int, executor: str, address: Optional[str]) -> None:
+    """--workers, --executor and --address, checked before anything runs."""
+    from rmp.studies.executors import EXECUTORS
+
+    _check_workers(workers)
+    if executor not in EXECUTORS:
+        raise UserError(f"--executor must be one of {', '.join(EXECUTORS)}; got {executor!r}")
+    if executor == "dask" and not address:
+        raise UserError("--executor dask needs --address tcp://HOST:PORT")
+
+
 def _check_workers(workers: int) -> int:
     """``--workers``, which must be at least 1."""
     if workers < 1:
@@ -206,8 +221,8 @@ def sweep(
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     workers: int = typer.Option(2, "--workers", help="Worker processes (local executor)"),
-    executor: str = typer.Option("local", "--executor", help="local | dask"),
-    address: Optional[str] = typer.Option(None, "--address", help="Dask scheduler, e.g. tcp://HOST:8786"),
+    executor: str = EXECUTOR,
+    address: Optional[str] = ADDRESS,
     quiet: bool = QUIET,
 ) -> None:
     """Sweep a gain grid (Section V-A) in parallel; resumable; writes the table and the best gains."""
@@ -215,11 +230,7 @@ def sweep(
     from rmp.studies import sweep as rsweep
     from rmp.studies.sweep import sweep_outputs
 
-    _check_workers(workers)
-    if executor not in executors.EXECUTORS:
-        raise UserError(f"--executor must be one of {', '.join(executors.EXECUTORS)}; got {executor!r}")
-    if executor == "dask" and not address:
-        raise UserError("--executor dask needs --address tcp://HOST:PORT")
+    _check_executor(workers, executor, address)
     cfg = rconfig.compose_sweep(list(overrides or []))
     plan = rsweep.plan(cfg)
     mapper = executors.connect(executor, workers, address)
@@ -334,18 +345,21 @@ def _study(
     out: Optional[Path],
     workers: int,
     quiet: bool,
+    executor: str = "local",
+    address: Optional[str] = None,
 ) -> None:
     """Compose one config per experiment, ``prepare`` the study's work (refusing bad input
-    before anything runs), ``run`` it on local workers, write its outputs and figures, print
-    ``shown``."""
+    before anything runs), ``run`` it on ``executor`` (local workers or Dask), write its outputs
+    and figures, print ``shown``."""
     from rmp.output.plots import plot_folder
     from rmp.output.tables import config_outputs
     from rmp.setup.compose import study_configs
     from rmp.studies.executors import connect
 
+    _check_executor(workers, executor, address)
     cfgs = study_configs(list(overrides or []), default_controller)
     work = prepare(cfgs)
-    mapper = connect("local", _check_workers(workers))
+    mapper = connect(executor, workers, address)
     folder = output_folder(out, f"study_{name}")
     with _progress(quiet, f"{name} study") as tick:
         outputs = run(cfgs, work, folder, mapper, tick) | config_outputs(cfgs, ("experiment",))
@@ -433,6 +447,8 @@ def study_sensitivity(
     overrides: Optional[List[str]] = OVERRIDES,
     out: Optional[Path] = OUT,
     workers: int = WORKERS,
+    executor: str = EXECUTOR,
+    address: Optional[str] = ADDRESS,
     quiet: bool = QUIET,
 ) -> None:
     """The paired ablation at the samples of a seeded design over what the paper does not report
@@ -451,6 +467,8 @@ def study_sensitivity(
         out,
         workers,
         quiet,
+        executor,
+        address,
     )
 
 

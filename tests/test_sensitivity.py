@@ -32,13 +32,18 @@ def test_the_latin_hypercube_puts_one_sample_in_each_stratum_of_every_range():
 
 
 @pytest.mark.slow
-def test_four_samples_are_the_same_for_one_and_two_workers_and_a_failed_reference_is_a_row(tmp_path):
+def test_four_samples_are_the_same_for_any_workers_and_dask_and_a_failed_reference_is_a_row(tmp_path):
+    from distributed import LocalCluster
+
     tables = {}
     for workers in (1, 2):
         out = tmp_path / f"w{workers}"
         run_rmp(["study", "sensitivity", "--quiet", "--workers", str(workers), "--out", str(out), *FAST])
         tables[workers] = (out / "sensitivity.csv").read_bytes()
-    assert tables[1] == tables[2]
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        dask = ["--executor", "dask", "--address", cluster.scheduler_address, "--out", str(tmp_path / "dask")]
+        run_rmp(["study", "sensitivity", "--quiet", *dask, *FAST])
+    assert tables[1] == tables[2] == (tmp_path / "dask" / "sensitivity.csv").read_bytes()
     out = tmp_path / "w1"
     table = pd.read_csv(out / "sensitivity.csv")
     assert len(table) == 4 and list(table["sample"]) == [0, 1, 2, 3]
