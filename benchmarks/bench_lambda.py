@@ -1,5 +1,6 @@
 """lambda as a batch axis: a curve of lambdas flown as one batched simulation against one
-simulation per lambda, side by side in one run, with the largest difference between them.
+simulation per lambda, side by side in one run (both compiled and the reference built
+beforehand), with the largest difference between them.
 
 Usage: python benchmarks/bench_lambda.py [--experiment exact] [--count 11]
 """
@@ -27,6 +28,8 @@ def main() -> None:
     cfg = compose([f"experiment={args.experiment}", "controller=preconditioned"])
     lams = np.linspace(0.0, 5.0, args.count)
     gains = np.tile([[float(cfg.gains[k]) for k in ("kR", "kq", "kv", "kOmega")]], (len(lams), 1))
+    closed_loop_batch(cfg, gains, lam=lams)  # compile both batch shapes and build the reference first:
+    closed_loop_batch(cfg, gains[:1], lam=lams[:1])  # what is timed is the flying
     start = time.perf_counter()
     batch = closed_loop_batch(cfg, gains, lam=lams)
     batched = time.perf_counter() - start
