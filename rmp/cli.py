@@ -592,11 +592,12 @@ def reproduce(
 def plot(
     folder: Path = typer.Argument(..., help="A folder with data/*.csv (and sweep CSVs)"),
     log_errors: bool = typer.Option(False, "--log-errors", metavar="", help="Error panels on a log scale"),
+    view3d: bool = typer.Option(False, "--3d", metavar="", help="Also each experiment's flights in 3-D"),
 ) -> None:
     """Draw the paper's figures for every law FOLDER/data holds (and sweep heatmaps) into FOLDER/figures."""
     from rmp.output.plots import plot_folder
 
-    for path in plot_folder(folder, log_errors):
+    for path in plot_folder(folder, log_errors, view3d):
         typer.echo(str(path))
 
 

@@ -223,3 +223,26 @@ def test_one_law_and_hybrid_simulate_folders_plot(tmp_path):
         run_rmp(["animate", str(out), "--fps", "4"])
         assert (out / "figures" / "exact_f10_u100.png").is_file()
         assert (out / "figures" / "exact_f10_u100.gif").is_file()
+
+
+def test_the_3d_view_draws_every_law_at_its_height(tmp_path):
+    from rmp.output.plots import view3d_figure
+
+    data = synthetic(tmp_path, laws=("euclidean", "hybrid"))
+    written = plot_folder(tmp_path, view3d=True)
+    assert tmp_path / "figures" / "exact_f10_u100_3d.png" in written
+    fig = view3d_figure(load_experiment(data, "exact_f10_u100"))
+    (ax,) = fig.axes
+    flights = {
+        line.get_label(): line.get_data_3d()
+        for line in ax.lines
+        if line.get_label() in ("Euclidean", "Hybrid")
+    }
+    for label, k in (("Euclidean", 0), ("Hybrid", 1)):
+        x, _, z = flights[label]
+        np.testing.assert_allclose(x, 0.6 + 0.1 * k)
+        np.testing.assert_allclose(z, 1.0)  # q_z of the synthetic flights
+    traj = data / "exact_f10_u100_hybrid_trajectory.csv"
+    pd.read_csv(traj).drop(columns="q_z").to_csv(traj, index=False)
+    with pytest.raises(UserError, match=r"--3d needs heights \(q_z, q_ref_z\); the CSVs of hybrid have none"):
+        plot_folder(tmp_path, view3d=True)

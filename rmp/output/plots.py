@@ -174,6 +174,32 @@ def paper_figure(d: ExperimentData, log_errors: bool = False) -> plt.Figure:
 AXIS_LABELS = {"kR": "$k_R$", "kq": "$k_q$", "kv": "$k_v$", "kOmega": r"$k_\Omega$", "lam": r"$\lambda$"}
 
 
+def view3d_figure(d: ExperimentData) -> plt.Figure:
+    """The flights in 3-D: the reference and every law's p(t), over the maze's walls drawn on
+    the floor of the figure (the lowest height flown)."""
+    lacking = [c for c, (traj, _) in d.runs.items() if "q_z" not in traj] + (
+        ["reference"] if "q_ref_z" not in d.reference else []
+    )
+    if lacking:
+        raise UserError(f"--3d needs heights (q_z, q_ref_z); the CSVs of {', '.join(lacking)} have none")
+    fig = plt.figure(figsize=(7, 6), constrained_layout=True)
+    ax = fig.add_subplot(projection="3d")
+    heights = [d.reference.q_ref_z] + [traj.q_z for traj, _ in d.runs.values()]
+    floor = float(min(h.min() for h in heights))
+    for w in d.walls.itertuples():
+        ax.plot([w.x0, w.x1], [w.y0, w.y1], [floor, floor], color="black", lw=1.5)
+    ref = d.reference
+    ax.plot(ref.q_ref_x, ref.q_ref_y, ref.q_ref_z, "k--", lw=2, label="Desired")
+    for c, (traj, _) in d.runs.items():
+        ax.plot(traj.q_x, traj.q_y, traj.q_z, color=COLORS[c], lw=1.5, label=LABELS[c])
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{d.stem}: the flights in 3-D (walls on the floor)")
+    return fig
+
+
 def sweep_figure(table: pd.DataFrame, name: str) -> plt.Figure:
     """Heatmaps of the least objective over (k_R, k_q), (k_v, k_Omega) and, for a sweep with
     a lambda axis, (lambda, k_q) with the successes per lambda; x: no success."""
@@ -264,9 +290,10 @@ def save(fig: plt.Figure, stem: Path) -> list[Path]:
     return paths
 
 
-def plot_folder(folder: Path, log_errors: bool = False) -> list[Path]:
+def plot_folder(folder: Path, log_errors: bool = False, view3d: bool = False) -> list[Path]:
     """Every figure the CSVs under ``folder``/data and ``folder`` allow, into ``folder``/figures
-    (the run figures' error panels on a log scale when ``log_errors``)."""
+    (the run figures' error panels on a log scale when ``log_errors``; each experiment's
+    flights in 3-D too when ``view3d``)."""
     folder = Path(folder)
     data = folder / "data"
     stems = experiment_stems(data)
@@ -285,6 +312,8 @@ def plot_folder(folder: Path, log_errors: bool = False) -> list[Path]:
     written = []
     for d in loaded:
         written += save(paper_figure(d, log_errors), folder / "figures" / d.stem)
+        if view3d:
+            written += save(view3d_figure(d), folder / "figures" / f"{d.stem}_3d")
     for name, table in tables:
         if "success" not in table.columns:
             raise UserError(f"{folder / name}.csv has no column 'success'")
