@@ -47,13 +47,14 @@ def settings(cfg: DictConfig) -> dict:
         raise UserError(f"{path}.lams must list lambdas > 0; got {lams}")
     ranges = {}
     container = OmegaConf.to_container(cfg, resolve=True)
+    keys = dict(_leaves({k: v for k, v in container.items() if k != "study"}))  # what a range may name
     for key, pair in _leaves(OmegaConf.to_container(node.ranges)):
         low_high = isinstance(pair, list) and len(pair) == 2
         if not low_high or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair):
             raise UserError(f"{path}.ranges.{key} must be [low, high]; got {pair!r}")
         if not pair[0] < pair[1]:
             raise UserError(f"{path}.ranges.{key} must have low < high; got {pair}")
-        current = dict(_leaves({k: v for k, v in container.items() if k != "study"})).get(key)
+        current = keys.get(key)
         if isinstance(current, bool) or not isinstance(current, float):
             raise UserError(f"{path}.ranges.{key}: '{key}' is not a real-valued config key")
         ranges[key] = (float(pair[0]), float(pair[1]))
