@@ -366,8 +366,9 @@ def _study(
     _write(ctx, folder, outputs, overrides or [])
     figures = plot_folder(folder)
     if not quiet:
-        typer.echo(_table(shown(outputs)))
         typer.echo(f"wrote {', '.join(p.name for p in outputs)} and {len(figures)} figures under {folder}")
+        result = shown(outputs)
+        typer.echo(result if isinstance(result, str) else _table(result))
 
 
 @study_app.command(
@@ -463,7 +464,18 @@ def study_sensitivity(
         "preconditioned",
         sensitivity_tasks,
         sensitivity_study,
-        lambda o: o[Path(files.SENSITIVITY_SUMMARY)],
+        lambda o: o[Path(files.SENSITIVITY_SUMMARY)][
+            [
+                "experiment",
+                "gain_set",
+                "lam",
+                "measure",
+                "share_better",
+                "share_tie",
+                "share_worse",
+                "verdict",
+            ]
+        ],
         out,
         workers,
         quiet,
@@ -485,12 +497,17 @@ def compare(
     quiet: bool = QUIET,
 ) -> None:
     """The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0."""
+    from rmp.output import files
+    from rmp.output.verdict import terminal_lines
     from rmp.studies import compare as cp
 
     def run(cfgs, work, folder, mapper, tick):
-        tabs, text, _ = cp.run(cfgs, work, mapper, tick)
-        return cp.outputs(tabs, text)
+        tabs, _ = cp.run(cfgs, work, mapper, tick)
+        settings = cp.context(cfgs)
+        lines.extend(terminal_lines(tabs, settings, str(folder / files.COMPARE_MD)))
+        return cp.outputs(tabs, settings)
 
+    lines: list[str] = []
     _study(
         ctx,
         "compare",
@@ -498,9 +515,7 @@ def compare(
         "preconditioned",
         cp.tasks,
         run,
-        lambda o: o[Path(cp.FILES["paired"])].query("segment == 'all'")[
-            ["experiment", "gain_set", "tensor", "lam", "pos_rms_base", "pos_rms", "d_pos_rms", "verdict"]
-        ],
+        lambda o: "\n".join(lines),
         out,
         workers,
         quiet,
@@ -574,7 +589,7 @@ def reproduce(
     _check_workers(workers)
     output_folder(out, "reproduce")
     with _progress(quiet, "sweep runs") as tick:
-        timings = run(
+        timings, verdict = run(
             out,
             workers,
             say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
@@ -583,8 +598,9 @@ def reproduce(
             command=command_line(ctx),
         )
     if not quiet:
-        typer.echo(f"wrote {out}/REPORT.md, {out}/manifest.json, {out}/data, {out}/figures")
         typer.echo("stage times:\n" + timings.table())
+        typer.echo(f"wrote {out}/REPORT.md, {out}/manifest.json, {out}/data, {out}/figures")
+        typer.echo("\n".join(verdict))
 
 
 @app.command(epilog=epilog("rmp plot outputs/sim --log-errors", groups=False))

@@ -190,6 +190,10 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
         assert "stage times:" in result.output and "total" in result.output
         verified = runner.invoke(app, ["verify", str(out)])
         assert verified.exit_code == 0, verified.output
+        for said in (result.stdout, verified.stdout):  # both end with the verdict, in six lines at most
+            tail = said.strip().splitlines()
+            start = max(i for i, line in enumerate(tail) if line.startswith("verdict ("))
+            assert len(tail) - start <= 6 and "tied" in tail[-2], tail[start:]
         manifest = json.loads((out / "manifest.json").read_text())
         hashes[workers] = manifest["csv_sha256"]
         assert manifest["packages"]["numpy"] and manifest["platform"]["python"]

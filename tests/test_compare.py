@@ -8,22 +8,9 @@ import pytest
 from rmp.setup.build import closed_loop
 from rmp.setup.compose import compose
 from rmp.studies import compare as cp
-from tests.conftest import assert_provenance, assert_refused, run_rmp
+from tests.conftest import assert_provenance, assert_refused
 
 SHORT = ["sim.duration=1.0", "compare.lams=[1]", "compare.tensors=[exact]"]
-
-
-def test_tie_band_shares_on_a_synthetic_pair():
-    """Band max(1 mm, 10 %): a tie, two clear wins of a, one clear loss, and a difference
-    exactly on the band (a tie)."""
-    a = np.array([0.0000, 0.0100, 0.100, 0.200, 0.0110])
-    b = np.array([0.0005, 0.0125, 0.200, 0.100, 0.0100])
-    assert cp.clear_shares(a, b, 1e-3, 0.1) == pytest.approx((0.4, 0.4, 0.2))
-    assert cp.clear_shares(b, a, 1e-3, 0.1) == pytest.approx((0.2, 0.4, 0.4))
-    assert cp.verdict(0.090, 0.101, 1e-3, 0.1) == "better"
-    assert cp.verdict(0.095, 0.101, 1e-3, 0.1) == "tie"
-    assert cp.verdict(0.0104, 0.0100, 1e-3, 0.1) == "tie"
-    assert cp.verdict(0.0130, 0.0100, 1e-3, 0.1) == "worse"
 
 
 def test_slow_root_and_fitted_decay_rate():
@@ -35,53 +22,79 @@ def test_slow_root_and_fitted_decay_rate():
     assert np.isnan(cp.decay_rate(t[t < 4], np.exp(-t[t < 4]), (2.0, 5.0)))  # stopped before the window ends
 
 
-def _flight(pos, lam, gains=(1.0, 2.0, 3.0, 4.0), status="ok", period=0.01):
+def _trace(pos, lam, gains=(1.0, 2.0, 3.0, 4.0), status="ok", period=0.01, refine=1):
+    """A flight with ||e_q|| = pos and ||e_v|| = pos / 2 at its samples, a unit input, and two
+    corridors; at ``refine`` times the rate when refine > 1 (one sample per period here)."""
+    pos = np.asarray(pos, dtype=float)
     n = len(pos)
-    return cp.Flight(
-        "exact",
-        "exact",
-        lam,
-        gains,
-        status,
-        status,
-        np.arange(n) * period,
-        np.asarray(pos),
-        np.asarray(pos) / 2,
-        np.ones(n),
+    ones = np.ones(n)
+    return cp.Trace(
+        "exact", "exact", lam, gains, refine, status, status, status == "ok", status,
+        np.arange(n) * period, period / refine, 3.0,
+        ones, pos**2, (pos / 2) ** 2, ones * refine, pos, ones, pos, pos / 2, ones,
         np.repeat([1, 2], [n // 2, n - n // 2]),
-        period,
-    )
+    )  # fmt: skip
+
+
+def _settings(*overrides):
+    return cp.settings(compose(["controller=preconditioned", *overrides]))
 
 
 def test_pairing_splits_transient_and_rest_and_judges_each():
     """A flight whose error is half its lambda = 0 twin's until the twin falls below 1 cm, and
-    equal after: better in the transient, tied in the rest; the paper-style share of 'lower'
-    error would call the rest a win too, where a is lower by 1e-9."""
+    equal after (lower by 1e-9): better in the transient, tied in the rest under the fixed
+    band; a truncated flight is failed on tracking and effort."""
     t = np.arange(0, 6, 0.01)
     base = 0.2 * np.exp(-t)
     split = t[np.argmax(base < 0.01)]
     pre = np.where(t < split, 0.5 * base, base - 1e-9)
     sets = {"exact": {"g": [1.0, 2.0, 3.0, 4.0]}}
-    s = cp.settings(compose(["controller=preconditioned"]))
-    tabs = cp.tables([_flight(base, 0.0), _flight(pre, 1.0)], sets, s)
-    rows = tabs["paired"].set_index("segment")
-    assert rows.loc["transient", "verdict"] == "better" and rows.loc["transient", "pos_better"] == 1.0
-    assert rows.loc["rest", "verdict"] == "tie" and rows.loc["rest", "pos_tie"] == 1.0
+    s = _settings("compare.band=fixed")
+    tabs = cp.tables([_trace(base, 0.0), _trace(pre, 1.0)], {}, sets, s)
+    rows = tabs["paired"][tabs["paired"]["measure"] == "pos_rms"].set_index("segment")
+    assert rows.loc["transient", "verdict"] == "better" and rows.loc["transient", "share_better"] == 1.0
+    assert rows.loc["rest", "verdict"] == "tie" and rows.loc["rest", "share_tie"] == 1.0
     assert rows.loc["rest", "split_time"] == pytest.approx(split)
-    assert rows.loc["all", "pos_rms"] < rows.loc["all", "pos_rms_base"]
+    assert rows.loc["all", "value"] < rows.loc["all", "base"]
+    assert rows.loc["all", "base"] == pytest.approx(np.sqrt(np.mean(base**2)), rel=1e-12)
     assert rows.loc["corridor 1", "t_to"] < rows.loc["corridor 2", "t_from"]
-    np.testing.assert_allclose(rows.loc["all", "pos_int_base"], base.sum() * 0.01)
-    failed = cp.tables([_flight(base, 0.0), _flight(pre[:100], 1.0, status="collided")], sets, s)["paired"]
-    assert set(failed["verdict"]) == {"failed"} and failed["t_to"].max() == pytest.approx(0.99)
+    effort = tabs["paired"].query("measure == 'u2_l2' and segment == 'all'").iloc[0]
+    assert effort["base"] == pytest.approx((len(t) - 1) * 0.01 + 0.01) and effort["verdict"] == "tie"
+    (v,) = tabs["verdicts"].itertuples()
+    assert (v.tracking, v.effort, v.outcome) == ("better", "tie", "better")
+    failed = cp.tables([_trace(base, 0.0), _trace(pre[:100], 1.0, status="collided")], {}, sets, s)["paired"]
+    assert set(failed.loc[failed["measure"] != "success", "verdict"]) == {"failed"}
+    assert failed["t_to"].max() == pytest.approx(0.99)
+
+
+def test_the_measured_band_is_the_sum_of_both_flights_errors():
+    """Each flight again at 4x the rate, its error ||e_q|| shifted by a known amount: the band
+    of ΔRMS is the sum of both flights' Richardson errors, and a difference below it ties."""
+    t = np.arange(0, 6, 0.01)
+    base, pre = 0.2 * np.exp(-t), 0.2 * np.exp(-t) - 2e-5
+    sets = {"exact": {"g": [1.0, 2.0, 3.0, 4.0]}}
+    s = _settings("compare.band=measured", "compare.refine=4")
+    fine = {t_.key: t_ for t_ in (_trace(base + 3e-5, 0.0, refine=4), _trace(pre - 1e-5, 1.0, refine=4))}
+    tabs = cp.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, s)
+    row = tabs["paired"].query("measure == 'pos_rms' and segment == 'all'").iloc[0]
+    rms = lambda x: np.sqrt(np.mean(x**2))  # noqa: E731
+    expected = (abs(rms(pre) - rms(pre - 1e-5)) + abs(rms(base) - rms(base + 3e-5))) * 4 / 3
+    assert row["band"] == pytest.approx(expected + 1e-9 * rms(base), rel=1e-9)
+    assert abs(row["diff"]) < row["band"] and row["verdict"] == "tie"
+    runs = tabs["runs"].set_index("lam")
+    assert runs.loc[1.0, "pos_rms_error"] == pytest.approx(abs(rms(pre) - rms(pre - 1e-5)) * 4 / 3)
+    fine[(*_trace(pre, 1.0).key,)] = _trace(pre[:300] - 1e-5, 1.0, refine=4, status="collided")
+    unresolved = cp.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, s)["verdicts"]
+    assert unresolved.iloc[0]["outcome"] == "unresolved"
 
 
 def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
     """Exactly: T vanishes with mu. On the numpy engine, where both laws run the same operations;
     under jax the two laws compile to different programs (equal to rounding)."""
     cfg = compose(["experiment=exact", "controller=preconditioned", "sim.engine=numpy", *SHORT])
-    work = cp.tasks([cfg])
+    work = [task for task in cp.tasks([cfg]) if task["refine"] == 1]
     (task,) = work
-    result = cp.run_task(task)
+    result, _ = cp.run_task(task)
     euclid = closed_loop(
         compose(["experiment=exact", "controller=euclidean", "sim.engine=numpy", "sim.duration=1.0"])
     )
@@ -95,20 +108,42 @@ def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
 
 
 def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):
+    from typer.testing import CliRunner
+
+    from rmp.cli import app
+
     out = tmp_path / "cmp"
-    run_rmp(["compare", "experiment=inexact", *SHORT, "--workers", "1", "--out", str(out), "--quiet"])
+    result = CliRunner().invoke(
+        app, ["compare", "experiment=inexact", *SHORT, "--workers", "1", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
     for name in (*cp.FILES.values(), "COMPARE.md", "config_inexact.yaml", "figures/compare_lambda.png"):
         assert (out / name).is_file(), name
     assert assert_provenance(out, "compare")["config_files"] == ["config_inexact.yaml"]
+    tail = result.stdout.strip().splitlines()
+    start = next(i for i, line in enumerate(tail) if line.startswith("verdict ("))
+    assert (
+        len(tail) - start <= 6 and "tied" in tail[-2] and "COMPARE.md" in tail[-1]
+    )  # the protocol's tie share
     import pandas as pd
 
     paired = pd.read_csv(out / cp.FILES["paired"])
     whole = paired[(paired["segment"] == "all") & (paired["lam"] == 1.0)]
     assert set(whole["gain_set"]) == {"euclidean", "preconditioned"}
+    assert set(whole["measure"]) == {"pos_rms", "vel_rms", "pos_settled", "u2_l2", "u2_peak", "success"}
     text = (out / "COMPARE.md").read_text()
-    for r in whole.itertuples():  # each table cell of the verdict is the CSV's number
-        assert f"{1000 * r.d_pos_rms:+.2f} mm ({cp._word(r.verdict)})" in text
-    assert not paired.drop(columns=["message"]).isna().any().any()
+    words = {"better": "better", "tie": "tied", "worse": "worse"}
+    for r in whole[whole["measure"] == "pos_rms"].itertuples():  # each table cell is the CSV's number
+        assert f"{1000 * r.diff:+.2f} mm ({words[r.verdict]})" in text
+    for r in whole[whole["verdict"].isin(["better", "worse"])].itertuples():  # each sentence's number
+        if r.measure == "pos_rms":
+            assert f"by {1000 * abs(r.diff):.2g} mm ({100 * abs(r.rel_diff):.2g} %)" in text, r
+        if r.measure == "u2_l2":
+            assert f"by {100 * abs(r.rel_diff):.0f} % ({r.base:.3g} → {r.value:.3g})" in text, r
+    runs = pd.read_csv(out / cp.FILES["runs"])
+    assert (runs["pos_rms_error"] > 0).all() and (runs["status_fine"] == "ok").all()
+    values = ["base", "value", "diff", "band"]
+    assert paired[values].notna().all().all() and np.isfinite(paired[values]).all().all()
 
 
 @pytest.mark.parametrize(

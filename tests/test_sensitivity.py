@@ -45,20 +45,26 @@ def test_four_samples_are_the_same_for_any_workers_and_dask_and_a_failed_referen
         run_rmp(["study", "sensitivity", "--quiet", *dask, *FAST])
     assert tables[1] == tables[2] == (tmp_path / "dask" / "sensitivity.csv").read_bytes()
     out = tmp_path / "w1"
-    table = pd.read_csv(out / "sensitivity.csv")
-    assert len(table) == 4 and list(table["sample"]) == [0, 1, 2, 3]
-    failed = table[table["status"] == "failed"]
+    samples = pd.read_csv(out / "sensitivity_samples.csv")
+    assert len(samples) == 4 and list(samples["sample"]) == [0, 1, 2, 3]
+    failed = samples[samples["status"] == "failed"]
     assert len(failed) and (failed["reference.t_max"] < 9).all()
     assert failed["reason"].str.contains("never reaches the end region").all()
-    flown = table[table["status"] == "ok"]
+    flown = samples[samples["status"] == "ok"]
     assert len(flown) and (flown["reference.t_max"] > 9).all()
-    verdicts = [c for c in table.columns if c.endswith("_verdict")]
-    assert len(verdicts) == 8  # 2 experiments x 2 gain sets x lambda 1, 5
-    assert flown[verdicts].isin(["better", "tie", "worse", "failed"]).all().all()
+    claims = pd.read_csv(out / "sensitivity.csv")
+    assert set(claims["sample"]) == set(flown["sample"])
+    per_sample = claims.groupby("sample").size()
+    assert (per_sample == 2 * 2 * 2 * 6).all()  # 2 experiments x 2 gain sets x lambda 1, 5 x 6 measures
+    assert claims["verdict"].isin(["better", "tie", "worse", "failed", "unresolved"]).all()
     summary = pd.read_csv(out / "sensitivity_summary.csv")
     shares = summary[["share_better", "share_tie", "share_worse", "share_failed"]].sum(axis=1)
     np.testing.assert_allclose(shares, 1.0)
-    assert (summary["share_sample_failed"] == len(failed) / 4).all()
+    assert (summary["samples"] == 4).all() and (summary["samples_flown"] == len(flown)).all()
+    drivers = pd.read_csv(out / "sensitivity_drivers.csv")
+    exact = drivers[drivers["experiment"] == "exact"]
+    assert not exact["parameter"].str.startswith("alt_field.").any()  # null by construction: left out
+    assert (drivers["p_holm"] >= drivers["p_value"]).all() and (drivers["p_bh"] >= drivers["p_value"]).all()
     assert (out / "figures" / "sensitivity.png").stat().st_size > 0
     assert_provenance(out, "study sensitivity")
     # resume: a lost sample is flown again, the others are read back; the table is the same

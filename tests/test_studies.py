@@ -73,6 +73,28 @@ def test_lambda_study_writes_the_curve_with_lambda_zero_equal_to_euclidean(tmp_p
     assert list(best["successes"]) == list(joint.groupby("lam")["success"].sum())
     assert (out / "figures" / "lambda_study.png").stat().st_size > 0
     assert assert_provenance(out, "study lambda")["config_files"] == ["config_exact.yaml"]
+    # the map: each lambda > 0 point against lambda = 0 at its gains, with the refined flights' band
+    points = pd.read_csv(out / "lambda_map_points.csv")
+    assert sorted(points["kq"]) == [5.75, 10.5] and set(points["lam"]) == {1.0}
+    long = pd.read_csv(out / "lambda_map.csv").set_index(["kq", "measure"])
+    for kq in (5.75, 10.5):
+        at = joint[joint["kq"] == kq].set_index("lam")
+        g = np.array([[5.75, kq, 5.05, 5.05]] * 2)
+        fine = closed_loop_batch(
+            compose(["controller=preconditioned", "sim.control_rate=2000", *SHORT]),
+            g,
+            lam=[1.0, 0.0],
+            settle_time=3.0,
+        ).metrics["pos_rms"]
+        row = long.loc[(kq, "pos_rms")]
+        assert row["diff"] == pytest.approx(at.loc[1.0, "pos_rms"] - at.loc[0.0, "pos_rms"], rel=1e-12)
+        errors = [abs(at.loc[lam, "pos_rms"] - fine[i]) * 4 / 3 for i, lam in enumerate((1.0, 0.0))]
+        assert row["band"] == pytest.approx(sum(errors) + 1e-9 * at["pos_rms"].max(), rel=1e-6)
+        worse = "better" if row["diff"] < 0 else "worse"
+        assert row["verdict"] == ("tie" if abs(row["diff"]) <= row["band"] else worse)
+    summary = pd.read_csv(out / "lambda_map_summary.csv")
+    assert summary.drop(columns=["experiment", "lam"]).sum(axis=1).tolist() == [2]
+    assert (out / "figures" / "lambda_map.png").stat().st_size > 0
 
 
 def _switches(modes):

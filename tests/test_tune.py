@@ -36,6 +36,7 @@ def test_the_soft_extremes_are_log_sum_exp_of_the_recorded_samples(engine):
     assert m["tau2_soft"] == pytest.approx(2.0 * logsumexp((s.tau[0] ** 2).sum(-1) / 2.0), rel=1e-12)
     assert m["pos_settled_soft"] == pytest.approx(0.01 * logsumexp(pos[settled] / 0.01), rel=1e-12)
     n = len(result.t)
+    assert m["pos2_l2"] == pytest.approx(np.sum(pos[:-1] ** 2) * (result.t[1] - result.t[0]), rel=1e-12)
     assert m["u2_peak"] <= m["u2_soft"] <= m["u2_peak"] + 2.0 * np.log(n)
     assert m["pos_max_settled"] <= m["pos_settled_soft"] <= m["pos_max_settled"] + 0.01 * np.log(n)
     assert m["att_max_settled"] <= m["att_settled_soft"] <= m["att_max_settled"] + 0.02 * np.log(n)
@@ -82,6 +83,29 @@ def test_rmp_tune_lowers_the_objective_and_judges_every_iterate(tmp_path):
     assert_provenance(tmp_path, "tune")
 
 
+@pytest.mark.slow
+def test_the_tracking_objective_adds_the_weighted_integral_of_the_position_error():
+    """Smooth and strict alike: J_track - J = w * sum_k ||e_q||^2 T, the last from the recorded
+    series of the same flight."""
+    from rmp.studies.tune import _judge, objective_and_gradient, settings
+
+    tracking = ["tune.objective=tracking", "tune.tracking_weight=500"]
+    cfg = compose(["controller=preconditioned", *SHORT, *tracking])
+    s = settings(cfg)
+    paper = replace(s, objective="paper")
+    evaluate, theta0, _ = objective_and_gradient(cfg, s)
+    value, penalty, _ = evaluate(theta0)
+    plain = objective_and_gradient(cfg, paper)[0](theta0)
+    flown = simulate(*batch_setup(cfg, None, record=True))
+    pos = np.linalg.norm(flown.series.e_q[0], axis=-1)
+    integral = np.sum(pos[:-1] ** 2) * (flown.t[1] - flown.t[0])
+    assert value - plain[0] == pytest.approx(500 * integral, rel=1e-9) and penalty == plain[1]
+    path = pd.DataFrame([{"gains.kR": 5.75, "gains.kq": 5.75, "gains.kv": 5.05, "gains.kOmega": 5.05}])
+    path["controller.lam"] = 1.0
+    judged = _judge(cfg, s, path).iloc[0]
+    assert judged["tune_objective"] - judged["objective"] == pytest.approx(500 * integral, rel=1e-9)
+
+
 def test_a_path_without_a_strict_success_writes_no_gains_file():
     from rmp.studies.tune import outputs
 
@@ -101,6 +125,7 @@ def test_a_path_without_a_strict_success_writes_no_gains_file():
             "reason": ["final position error 0.2 m > 0.1", "final position error 0.3 m > 0.1"],
         }
         | {k: [1.0, 1.0] for k in ("status", "objective", "effort_l2", "effort_peak_quarter", "pos_rms")}
+        | {k: [1.0, 1.0] for k in ("tune_objective", "pos2_l2")}
         | {k: [1.0, 1.0] for k in ("pos_final", "pos_max_settled", "att_max_settled", "min_clearance")}
     )
     out = outputs(cfg, path)

@@ -3,9 +3,11 @@
 lams: [0.5, 1, 2, 5, 10]        # lambda > 0; the law's own controller.lam is always added
 tensors: [exact, as_printed]    # the corrected and the printed difference tensor (docs/erratum.md)
 gain_sets: [euclidean, preconditioned]   # whose gains: each law's configured (the paper's) for the experiment | configured: cfg.gains with your overrides
-tie:                            # |a - b| <= max(absolute, relative * max(a, b)) is a tie, not a win
-  position: 0.001               # [m]: twice the 500 Hz sampled-data error (~0.5 mm)
+band: measured                  # measured: each flight's numerical error, from the same flight at refine x the control rate | fixed: the tie band below (the earlier release's)
+refine: 4                       # the finer rate's factor for the measured band (2000 Hz against 500 Hz)
+tie:                            # band=fixed: |a - b| <= max(absolute, relative * max(a, b)) is a tie
+  position: 0.001               # [m]
   velocity: 0.01                # [m/s]
-  relative: 0.1
+  relative: 0.1                 # (effort: the relative part only)
 transient_tol: 0.01             # the transient ends when the lambda = 0 flight's ||e_q|| first falls below this [m]
 fit_window: [2.0, 5.0]          # [s]: where the decay rate of log||e_q|| is fitted

@@ -24,6 +24,7 @@ sensitivity:          # rmp study sensitivity: the paired ablation under what th
   method: lhs         # lhs (Latin hypercube) | sobol (scrambled)
   lams: [1, 5]        # the ablation's lambdas at each sample (and lambda = 0)
   engine: numpy       # every sample is a new field, so a new jax program: numpy flies without compiling
+  share: 0.9          # a claim holds over the design when at least this share of the samples says so (docs/studies.md)
   ranges:             # KEY: [low, high], sampled uniformly; any numeric config key (docs/studies.md)
     field:            # X, the metric's field and the exact reference's (Section V-A gives its shape, not these)
       v0: [0.35, 0.65]          # base speed [m/s]

@@ -11,3 +11,5 @@ smooth:                # soft-max temperatures: max <= soft-max <= max + tempera
   attitude: 0.002      # of the settled attitude error ||e_R|| [1]
   clearance: 0.002     # of the soft minimum distance to the walls [m]
 penalty: 1000.0        # weight of the squared relative violations of the success test
+objective: paper       # paper: ||u||^2_L2 + 1/4 max ||u||^2 (the sweep's) | tracking: plus tracking_weight * the integral of ||e_q||^2 (docs/tune.md)
+tracking_weight: 10000.0   # [effort per m^2 s]: 1 cm of RMS error over a 9.4 s flight adds 9.4

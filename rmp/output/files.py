@@ -175,11 +175,17 @@ LAMBDA_STUDY, LAMBDA_JOINT, LAMBDA_JOINT_BEST = (
     "lambda_joint.csv",
     "lambda_joint_best.csv",
 )
+LAMBDA_MAP, LAMBDA_MAP_POINTS, LAMBDA_MAP_SUMMARY = (
+    "lambda_map.csv",
+    "lambda_map_points.csv",
+    "lambda_map_summary.csv",
+)
 ROBUSTNESS, ROBUSTNESS_SUMMARY = "robustness.csv", "robustness_summary.csv"
 DIAGNOSE_SUMMARY = "diagnose_summary.csv"
 TUNE_PATH, TUNE_COMPARISON = "tune_path.csv", "tune_comparison.csv"
-SENSITIVITY, SENSITIVITY_SUMMARY, SENSITIVITY_DRIVERS = (
+SENSITIVITY, SENSITIVITY_SAMPLES, SENSITIVITY_SUMMARY, SENSITIVITY_DRIVERS = (
     "sensitivity.csv",
+    "sensitivity_samples.csv",
     "sensitivity_summary.csv",
     "sensitivity_drivers.csv",
 )
@@ -192,6 +198,7 @@ def diagnose_csv(experiment: str) -> str:
 COMPARE_FILES = {
     "runs": "compare_runs.csv",
     "paired": "compare_paired.csv",
+    "verdicts": "compare_verdicts.csv",
     "protocol": "compare_protocol.csv",
     "why": "compare_why.csv",
 }

@@ -277,6 +277,75 @@ def lambda_figure(curve: pd.DataFrame, joint_best: pd.DataFrame | None) -> plt.F
     return fig
 
 
+CATEGORY_COLOURS = {
+    "both": "tab:green",
+    "tracking": "tab:cyan",
+    "effort": "tab:olive",
+    "tie": "0.85",
+    "trade-off": "tab:orange",
+    "worse": "tab:purple",
+    "failed": "black",
+    "unresolved": "0.5",
+}
+CATEGORY_WORDS = {
+    "both": "better in tracking and effort",
+    "tracking": "better tracking, effort tied",
+    "effort": "less effort, tracking tied",
+    "tie": "tied on every measure",
+    "trade-off": "trade-off (better and worse)",
+    "worse": "worse",
+    "failed": "a flight failed",
+    "unresolved": "unresolved (ends otherwise at the finer rate)",
+}
+
+
+def lambda_map_figure(points: pd.DataFrame) -> plt.Figure:
+    """Where over (λ, gains) the preconditioner helps, per experiment: the share of gain sets in
+    each category against λ, and the category of every gain set (rows, ordered by k_q, k_v, k_R,
+    k_Ω) at every λ (columns)."""
+    from matplotlib.colors import ListedColormap
+
+    experiments = list(dict.fromkeys(points["experiment"]))
+    names = list(CATEGORY_COLOURS)
+    fig, axes = plt.subplots(
+        2, len(experiments), figsize=(5.5 * len(experiments), 9), layout="constrained", squeeze=False
+    )
+    for col, e in enumerate(experiments):
+        part = points[points["experiment"] == e]
+        lams = sorted(part["lam"].unique())
+        counts = part.groupby("lam")["category"].value_counts().unstack(fill_value=0)
+        counts = counts.reindex(index=lams, columns=names, fill_value=0)
+        shares = counts.div(counts.sum(axis=1), axis=0)
+        bottom = np.zeros(len(lams))
+        for name in names:
+            axes[0, col].bar(range(len(lams)), shares[name], bottom=bottom, color=CATEGORY_COLOURS[name])
+            bottom = bottom + shares[name].to_numpy()
+        axes[0, col].set_xticks(range(len(lams)), [f"{v:g}" for v in lams])
+        axes[0, col].set_xlabel("λ")
+        axes[0, col].set_ylabel("share of the gain sets")
+        axes[0, col].set_title(f"{e}: the preconditioner at λ against λ = 0, same gains", fontsize=9)
+        grid = part.pivot_table(
+            index=["kq", "kv", "kR", "kOmega"], columns="lam", values="category", aggfunc="first"
+        )
+        codes = grid.apply(lambda c: c.map({n: i for i, n in enumerate(names)})).to_numpy(dtype=float)
+        axes[1, col].imshow(
+            codes,
+            aspect="auto",
+            interpolation="nearest",
+            cmap=ListedColormap(list(CATEGORY_COLOURS.values())),
+            vmin=-0.5,
+            vmax=len(names) - 0.5,
+        )
+        axes[1, col].set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns])
+        axes[1, col].set_xlabel("λ")
+        axes[1, col].set_ylabel(f"gain set ({len(grid)}, by k_q, k_v, k_R, k_Ω)")
+        axes[1, col].set_yticks([])
+    handles = [plt.Rectangle((0, 0), 1, 1, color=CATEGORY_COLOURS[n]) for n in names]
+    fig.legend(handles, [CATEGORY_WORDS[n] for n in names], loc="outside lower center", ncol=4, fontsize=8)
+    fig.suptitle("Where the preconditioner helps: every measure, each with its measured band")
+    return fig
+
+
 def save(fig: plt.Figure, stem: Path) -> list[Path]:
     """Write ``stem``.png (150 dpi) and ``stem``.pdf, atomically."""
     from rmp.output.files import write_bytes
@@ -429,62 +498,110 @@ def robustness_figure(table: pd.DataFrame) -> plt.Figure:
     return fig
 
 
+COMPARE_ROWS = (  # measure, y label, scale of the difference (mm, or % of the baseline)
+    ("pos_rms", "ΔRMS position error [mm]", "mm"),
+    ("pos_settled", "Δ settled position error [mm]", "mm"),
+    ("u2_l2", r"Δ effort $\|u\|^2_{L^2}$ [% of λ = 0]", "percent"),
+)
+VERDICT_MARKERS = {
+    "better": ("v", True),
+    "tie": ("o", False),
+    "worse": ("^", True),
+    "unresolved": ("D", False),
+}
+VERDICT_LEGEND = {
+    "better": "clearly better",
+    "tie": "tied (within the band, the bar)",
+    "worse": "clearly worse",
+    "unresolved": "unresolved (ends otherwise at the finer rate)",
+}
+SET_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:olive")  # no red
+TENSOR_WORDS = {"exact": "corrected Lemma", "as_printed": "Lemma as printed"}
+
+
 def compare_figure(paired: pd.DataFrame) -> plt.Figure:
-    """The paired ablation against lambda: the change of the RMS and of the integral of the
-    position error over the whole flight, per experiment, gain set and tensor; failed flights
-    as crosses on the top edge; grey: the absolute part of the tie band (RMS only)."""
+    """The paired ablation against λ, whole flight: per experiment the change of the RMS and of
+    the settled position error and of the effort, per gain set (colour) and tensor (line); the
+    bar on each point is the band its verdict used, and the marker is the verdict (▼ better,
+    ○ tied, ▲ worse, × failed at the top edge). Below zero the preconditioner is better."""
+    from rmp.output.verdict import gains_text
+
     whole = paired[paired["segment"] == "all"]
     experiments = list(dict.fromkeys(whole["experiment"]))
     fig, axes = plt.subplots(
-        2, len(experiments), figsize=(5.5 * len(experiments), 8.5), layout="constrained", squeeze=False
+        len(COMPARE_ROWS),
+        len(experiments),
+        figsize=(max(5.8 * len(experiments), 9.0), 10.5),
+        layout="constrained",
+        squeeze=False,
     )
     sets = list(dict.fromkeys(whole["gain_set"]))
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     styles = {"exact": "-", "as_printed": "--"}
     for col, e in enumerate(experiments):
-        for row, (column, label) in enumerate(
-            (("d_pos_rms", "ΔRMS ‖e_q‖ [mm]"), ("d_pos_int", r"Δ$\int\|e_q\|dt$ [mm s]"))
-        ):
+        for row, (measure, label, scale) in enumerate(COMPARE_ROWS):
             ax = axes[row, col]
-            if row == 0 and "tie_position" in whole:
-                band = 1000 * float(whole["tie_position"].iloc[0])
-                ax.axhspan(-band, band, color="0.85", zorder=0)
             ax.axhline(0, color="black", lw=0.8)
+            part = whole[(whole["experiment"] == e) & (whole["measure"] == measure)]
             for k, name in enumerate(sets):
-                for tensor, part in whole[(whole["experiment"] == e) & (whole["gain_set"] == name)].groupby(
-                    "tensor", sort=False
-                ):
-                    ok = part[part["verdict"] != "failed"]
-                    ax.plot(
-                        ok["lam"],
-                        1000 * ok[column],
-                        styles.get(tensor, ":"),
-                        marker="o",
-                        ms=3,
-                        color=colors[k % len(colors)],
-                        label=f"{name}, {tensor}",
+                colour = SET_COLOURS[k % len(SET_COLOURS)]
+                for tensor, lines in part[part["gain_set"] == name].groupby("tensor", sort=False):
+                    lines = lines.sort_values("lam")
+                    x = lines["lam"].to_numpy() * 1.04 ** (k - (len(sets) - 1) / 2)  # spread the gain sets
+                    unit = (
+                        1000.0
+                        if scale == "mm"
+                        else 100.0 / np.maximum(np.abs(lines["base"].to_numpy()), 1e-300)
                     )
-                    bad = part[part["verdict"] == "failed"]
-                    if len(bad):
+                    y, band = lines["diff"].to_numpy() * unit, lines["band"].to_numpy() * unit
+                    flown = lines["verdict"].to_numpy() != "failed"
+                    ax.plot(x[flown], y[flown], styles.get(tensor, ":"), color=colour, lw=1)
+                    ax.errorbar(
+                        x[flown], y[flown], yerr=band[flown], fmt="none", ecolor=colour, capsize=2, lw=0.8
+                    )
+                    for verdict, (marker, filled) in VERDICT_MARKERS.items():
+                        at = flown & (lines["verdict"].to_numpy() == verdict)
                         ax.plot(
-                            bad["lam"],
-                            np.full(len(bad), 0.95),
+                            x[at],
+                            y[at],
+                            marker,
+                            ls="none",
+                            ms=6,
+                            mec=colour,
+                            mfc=colour if filled else "white",
+                        )
+                    if (~flown).any():
+                        ax.plot(
+                            x[~flown],
+                            np.full((~flown).sum(), 0.97),
                             "x",
-                            ms=9,
+                            ms=8,
                             mew=2,
-                            color=colors[k % len(colors)],
+                            color=colour,
                             transform=ax.get_xaxis_transform(),
                         )
             ax.set_xscale("log")
+            if scale == "percent":  # effort changes span 1 % to thousands of %
+                ax.set_yscale("symlog", linthresh=10)
+            lams = sorted(part["lam"].unique())
+            ax.set_xticks(lams, [f"{v:g}" for v in lams])
+            ax.minorticks_off()
             ax.set_xlabel("λ")
             ax.set_ylabel(label)
-            ax.set_title(
-                f"{e}: preconditioned − λ = 0, same gains" + (" (×: failed)" if row == 0 else ""), fontsize=10
-            )
-    legend = {}
-    for ax in axes[0]:
-        legend |= dict(zip(*reversed(ax.get_legend_handles_labels())))
-    fig.legend(list(legend.values()), list(legend), loc="outside lower center", ncol=2, fontsize=8)
+            ax.set_title(f"{e}: preconditioned − λ = 0, same gains (below 0: better)", fontsize=9)
+    handles = [plt.Line2D([], [], color=SET_COLOURS[k % len(SET_COLOURS)], lw=2) for k in range(len(sets))]
+    labels = [gains_text(name) for name in sets]
+    for tensor, style in styles.items():
+        if tensor in set(whole["tensor"]):
+            handles.append(plt.Line2D([], [], color="gray", ls=style))
+            labels.append(TENSOR_WORDS[tensor])
+    for verdict, (marker, filled) in VERDICT_MARKERS.items():
+        handles.append(
+            plt.Line2D([], [], marker=marker, ls="none", mec="gray", mfc="gray" if filled else "white")
+        )
+        labels.append(VERDICT_LEGEND[verdict])
+    handles.append(plt.Line2D([], [], marker="x", ls="none", color="gray", mew=2))
+    labels.append("a flight failed (collided, left the maze, diverged)")
+    fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=8)
     fig.suptitle("Paired ablation: what the preconditioner changes at equal gains")
     return fig
 
@@ -507,33 +624,57 @@ def tune_figure(path: pd.DataFrame) -> plt.Figure:
     return fig
 
 
+VERDICT_COLOURS = {"better": "tab:green", "tie": "0.8", "worse": "tab:purple", "failed": "black"}
+MEASURE_WORDS = {
+    "pos_rms": "RMS position",
+    "vel_rms": "RMS velocity",
+    "pos_settled": "settled position",
+    "u2_l2": "effort",
+    "u2_peak": "peak effort",
+    "success": "success test",
+}
+
+
 def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> plt.Figure:
-    """rmp study sensitivity: per experiment and lambda, the shares of samples in which the
-    preconditioner is clearly better / tied / worse (per gain set), and the rank correlation of
-    each parameter with ΔRMS (a tornado, preconditioned gain set)."""
-    keys = list(summary[["experiment", "lam"]].drop_duplicates().itertuples(index=False, name=None))
-    fig, axes = plt.subplots(
-        2, len(keys), figsize=(4.2 * len(keys), 7), constrained_layout=True, squeeze=False
+    """rmp study sensitivity: per claim (experiment, gain set, λ, measure) the shares of the
+    design's samples in which the preconditioner is clearly better, tied, clearly worse or
+    failed; beside it Spearman's ρ of each parameter with the claim's difference, * where
+    Holm's corrected p < 0.05, blank where the pair is null by construction or untestable."""
+    keys = ["experiment", "gain_set", "lam", "measure"]
+    claims = summary[keys].drop_duplicates()
+    labels = [
+        f"{e} · {g} · λ={lam:g} · {MEASURE_WORDS.get(m, m)}"
+        for e, g, lam, m in claims.itertuples(index=False)
+    ]
+    parameters = list(dict.fromkeys(drivers["parameter"])) if len(drivers) else []
+    height = 1.2 + 0.22 * len(claims)
+    fig, (left, right) = plt.subplots(
+        1, 2, figsize=(8 + 0.6 * max(len(parameters), 1), height), layout="constrained", width_ratios=(1.1, 1)
     )
-    colours = {"better": "tab:green", "tie": "tab:gray", "worse": "tab:red", "failed": "black"}
-    for col, (e, lam) in enumerate(keys):
-        part = summary[(summary["experiment"] == e) & (summary["lam"] == lam)]
-        ax, left = axes[0, col], np.zeros(len(part))
-        for verdict, colour in colours.items():
-            share = part[f"share_{verdict}"].to_numpy()
-            ax.barh(part["gain_set"], share, left=left, color=colour, label=verdict)
-            left = left + share
-        ax.set_xlim(0, 1)
-        ax.set_xlabel("share of samples")
-        ax.set_title(f"{e}, λ = {lam:g}: preconditioner vs λ = 0", fontsize=9)
-        claim = f"{e}_preconditioned_lam{lam:g}"
-        tornado = drivers[drivers["claim"] == claim].sort_values("spearman", key=abs)
-        axes[1, col].barh(tornado["parameter"], tornado["spearman"], color="tab:blue")
-        axes[1, col].set_xlim(-1, 1)
-        axes[1, col].axvline(0, color="black", lw=0.8)
-        axes[1, col].set_xlabel("Spearman ρ with ΔRMS (preconditioned gains)")
-        axes[1, col].tick_params(axis="y", labelsize=7)
-    axes[0, 0].legend(fontsize=8)
+    y = np.arange(len(claims))[::-1]
+    start = np.zeros(len(claims))
+    for verdict, colour in VERDICT_COLOURS.items():
+        share = summary[f"share_{verdict}"].to_numpy()
+        left.barh(y, share, left=start, color=colour, label=verdict, height=0.8)
+        start = start + share
+    left.set_yticks(y, labels, fontsize=7)
+    left.set_xlim(0, 1)
+    left.set_xlabel("share of the design's samples")
+    left.set_title("the preconditioner against λ = 0, per claim", fontsize=9)
+    left.legend(fontsize=7, ncol=4, loc="lower center", bbox_to_anchor=(0.5, 1.02))
+    grid = np.full((len(claims), max(len(parameters), 1)), np.nan)
+    marks = np.zeros_like(grid, dtype=bool)
+    index = {tuple(k): i for i, k in enumerate(claims.itertuples(index=False))}
+    for r in drivers.itertuples():
+        i, j = index[(r.experiment, r.gain_set, r.lam, r.measure)], parameters.index(r.parameter)
+        grid[i, j], marks[i, j] = r.spearman, r.p_holm < 0.05
+    image = right.imshow(grid, cmap="coolwarm", vmin=-1, vmax=1, aspect="auto")
+    for i, j in zip(*np.nonzero(marks)):
+        right.text(j, i, "*", ha="center", va="center", fontsize=12, weight="bold")
+    right.set_yticks([])
+    right.set_xticks(range(len(parameters)), parameters, rotation=60, ha="right", fontsize=7)
+    fig.colorbar(image, ax=right, label="Spearman ρ with the difference", shrink=0.5)
+    right.set_title("drivers (* Holm-corrected p < 0.05; blank: null by construction)", fontsize=9)
     fig.suptitle("The paired ablation under the paper's unreported parameters")
     return fig
 
@@ -543,7 +684,7 @@ STUDY_FIGURES = {
         (
             "sensitivity",
             sensitivity_figure(
-                read_table(folder / files.SENSITIVITY_SUMMARY, ("lam", "share_better")),
+                read_table(folder / files.SENSITIVITY_SUMMARY, ("lam", "share_better", "share_failed")),
                 pd.read_csv(folder / files.SENSITIVITY_DRIVERS),
             ),
         )
@@ -558,13 +699,14 @@ STUDY_FIGURES = {
         ("robustness", robustness_figure(read_table(folder / files.ROBUSTNESS, ("pos_rms", "u2_l2"))))
     ],
     files.LAMBDA_STUDY: lambda folder: [("lambda_study", _lambda_from(folder))],
+    files.LAMBDA_MAP_POINTS: lambda folder: [
+        ("lambda_map", lambda_map_figure(read_table(folder / files.LAMBDA_MAP_POINTS, ("lam", "kq", "kv"))))
+    ],
     files.DIAGNOSE_SUMMARY: _diagnose_from,
     files.COMPARE_FILES["paired"]: lambda folder: [
         (
             "compare_lambda",
-            compare_figure(
-                read_table(folder / files.COMPARE_FILES["paired"], ("lam", "d_pos_rms", "d_pos_int"))
-            ),
+            compare_figure(read_table(folder / files.COMPARE_FILES["paired"], ("lam", "diff", "band"))),
         )
     ],
 }

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from rmp.control.laws import GAIN_KEYS
-from rmp.output import files
+from rmp.output import files, verdict
 from rmp.setup.build import build_maze
 from rmp.setup.compose import compose
 from rmp.world.maze import corridor_masks
@@ -26,6 +26,7 @@ PAPER_FRACTION = {
     "exact": "about 2/3 (higher during the first third)",
     "inexact": "about 75 %, the Euclidean law better along the second corridor",
 }
+pct = verdict.pct
 PAPER_SHARES = {"exact": (2 / 3, "about 2/3"), "inexact": (0.75, "about 75 %")}  # the same, as numbers
 
 
@@ -58,10 +59,6 @@ def corridor_fractions(runs: Mapping[Path, pd.DataFrame], out: Path, stem: str) 
     return pd.DataFrame(rows)
 
 
-def pct(x: float) -> str:
-    return f"{100 * x:.0f} %"
-
-
 def _md(frame: pd.DataFrame) -> str:
     head = "| " + " | ".join(frame.columns) + " |"
     rule = "|" + "---|" * len(frame.columns)
@@ -76,39 +73,58 @@ def _cell(v) -> str:
 
 
 def report_markdown(
-    out: Path, summaries: dict, tables: dict, finals: dict, verdict: str, runs: Mapping[Path, pd.DataFrame]
+    out: Path,
+    summaries: dict,
+    tables: dict,
+    finals: dict,
+    ablation: dict[str, pd.DataFrame],
+    ctx: verdict.Context,
+    runs: Mapping[Path, pd.DataFrame],
 ) -> str:
-    """The text of REPORT.md; ``verdict``: the paired ablation's (rmp compare), which opens it;
-    ``runs``: the frames of the run CSVs by path."""
+    """The text of REPORT.md; ``ablation``: the paired ablation's tables (rmp compare), whose
+    verdict opens it; ``runs``: the frames of the run CSVs by path, in full precision."""
     lines = [
         "# Reproduction of *Riemannian Metric Preconditioning for Trajectory Tracking*",
         "",
-        "Written by `rmp reproduce`. Every number below is computed from the files in this folder;",
-        "the choices behind them are in the project's `docs/`.",
+        "Written by `rmp reproduce`. Every number below is computed from the flights whose files are in",
+        "this folder, in full precision (the figures' CSVs hold 10 significant digits); the choices",
+        "behind them are in the project's `docs/`.",
         "",
         "## Does preconditioning help? The paired ablation",
         "",
         "Each gain set (the paper's and this sweep's, for both laws) is flown twice on each experiment:",
         "with the preconditioner and without it (λ = 0, the Euclidean law), so that the preconditioner",
-        "is the only change (docs/compare.md; tables `compare_*.csv`, figure",
-        "`figures/compare_lambda.png`).",
+        "is the only change (docs/compare.md; tables `compare_*.csv`; per corridor, after the transient,",
+        "the paper's protocol and why: COMPARE.md).",
         "",
-        verdict,
+        *verdict.report_section(ablation, ctx),
         "",
         "![paired ablation](figures/compare_lambda.png)",
         "",
     ]
+    protocol = ablation["protocol"]
+
+    def tied(e: str, which: int) -> str:
+        """The protocol's share of time in which the two laws' flights tie within the band."""
+        label = ("selected_preconditioned", "preconditioned")[which]
+        at = (
+            (protocol["experiment"] == e)
+            & (protocol["precond_gains"] == label)
+            & (protocol["lam"] == ctx.lam)
+        )
+        return pct(protocol[at].iloc[0]["tie"])
+
+    def share(e: str, which: int) -> str:
+        lower = summaries[(e, which)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
+        return f"{pct(lower)} (tied {tied(e, which)})"
+
     summary = pd.DataFrame(
         [
             {
                 "experiment": e,
                 "paper": PAPER_SHARES[e][1],
-                "here, selected gains": pct(
-                    summaries[(e, 0)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
-                ),
-                "here, paper's gains": pct(
-                    summaries[(e, 1)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
-                ),
+                "here, selected gains": share(e, 0),
+                "here, paper's gains": share(e, 1),
             }
             for e in ("exact", "inexact")
         ]
@@ -118,7 +134,8 @@ def report_markdown(
         "",
         "This is how the paper compares the laws. It mixes two effects, the preconditioner and the",
         "two gain sets, which the ablation above separates. Fraction of the flight in which the",
-        "preconditioned law has the lower position error (no tie band):",
+        "preconditioned law has the lower position error, and in brackets the fraction in which the two",
+        "flights tie within the ablation's band (a lower error there is no evidence):",
         "",
         _md(summary),
         "",
@@ -178,7 +195,8 @@ def report_markdown(
                 "",
                 f"- Preconditioned law with the lower position error: "
                 f"**{pct(frac['pos_err_lower_fraction'])}** "
-                f"of the time (paper: {PAPER_FRACTION[e]}).",
+                f"of the time; the flights tie within the band {tied(e, which)} of the time "
+                f"(paper: {PAPER_FRACTION[e]}).",
                 f"- Lower velocity error: **{pct(frac['vel_err_lower_fraction'])}** of the time"
                 f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.",
                 "",

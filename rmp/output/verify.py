@@ -7,8 +7,10 @@ import json
 import re
 from pathlib import Path
 
+import pandas as pd
+
 from rmp.errors import UserError, one_line
-from rmp.output import files
+from rmp.output import files, verdict
 from rmp.output.plots import PANELS, read_table
 
 LAWS = ("euclidean", "preconditioned")
@@ -29,19 +31,16 @@ FIGURES = (
     "compare_lambda.pdf",
 )
 ABLATION = {
-    files.COMPARE_FILES["paired"]: (
-        "lam",
-        "pos_rms",
-        "pos_rms_base",
-        "d_pos_rms",
-        "pos_better",
-        "pos_tie",
-        "pos_worse",
-    ),
+    files.COMPARE_FILES["paired"]: ("lam", "base", "value", "diff", "band"),
+    files.COMPARE_FILES["verdicts"]: ("lam",),
     files.COMPARE_FILES["runs"]: ("lam", "pos_rms", "u2_l2", "slow_rate"),
     files.COMPARE_FILES["protocol"]: ("lam", "lower_fraction", "better", "tie", "worse"),
     files.COMPARE_FILES["why"]: ("kq", "kv", "slow_rate", "added_damping_min", "added_damping_max"),
 }
+PROTOCOL_ORDER = [(e, g) for e in ("exact", "inexact") for g in ("selected gains", "paper's gains")]
+SHARE = re.compile(
+    r"lower position error: \*\*(\d+) %\*\* of the time; the flights tie within the band (\d+) %"
+)
 
 
 def verify_folder(folder: Path) -> list[str]:
@@ -61,17 +60,18 @@ def verify_folder(folder: Path) -> list[str]:
     if not report.is_file():
         raise UserError(f"missing {report}")
     text = report.read_text()
-    if not text.split("## The paper's protocol")[0].count("**Verdict.**"):
-        raise UserError(f"{report} does not open with the paired ablation's verdict")
-    found = re.findall(r"lower position error: \*\*(\d+) %\*\*", text)
+    head = text.split("## The paper's protocol")[0]
+    if "**Verdict.**" not in head or "| experiment | measure |" not in head:
+        raise UserError(f"{report} does not open with the paired ablation's verdict and its table")
+    found = SHARE.findall(text)
     if len(found) != 4:
         raise UserError(
-            f"{report} lacks the four fractions of time with the lower position error "
-            "(2 experiments x selected and paper gains)"
+            f"{report} lacks the four fractions of time with the lower position error and their tie "
+            "shares (2 experiments x selected and paper gains)"
         )
     lines.append(
-        f"REPORT.md: preconditioned lower position error {found[0]} % / {found[1]} % (exact, selected / "
-        f"paper gains), {found[2]} % / {found[3]} % (inexact)"
+        "REPORT.md: the paper's protocol, preconditioned lower position error / tied within the band: "
+        + ", ".join(f"{e} {g} {a} % / {b} %" for (e, g), (a, b) in zip(PROTOCOL_ORDER, found))
     )
     manifest_path = folder / files.MANIFEST
     try:
@@ -93,7 +93,8 @@ def verify_folder(folder: Path) -> list[str]:
     if missing:
         raise UserError(f"{manifest_path} has no sha256 of {sorted(missing)[0]}")
     lines.append(f"manifest.json: {len(hashes)} CSV hashes match")
-    return lines
+    tabs = {key: pd.read_csv(folder / name) for key, name in files.COMPARE_FILES.items()}
+    return lines + verdict.terminal_lines(tabs, verdict.context_of(tabs), str(folder / files.COMPARE_MD))
 
 
 def _check_figure(path: Path) -> None:

@@ -186,6 +186,7 @@ class SensitivityConfig:
     method: str = MISSING
     lams: List[float] = MISSING
     engine: str = MISSING
+    share: float = MISSING
     ranges: Dict[str, Any] = dc_field(default_factory=dict)
 
 
@@ -216,6 +217,8 @@ class CompareConfig:
     lams: Any = MISSING
     tensors: Any = MISSING
     gain_sets: Any = MISSING
+    band: str = MISSING
+    refine: int = MISSING
     tie: TieConfig = dc_field(default_factory=TieConfig)
     transient_tol: float = MISSING
     fit_window: Any = MISSING
@@ -242,6 +245,8 @@ class TuneConfig:
     bounds: TuneBoundsConfig = dc_field(default_factory=TuneBoundsConfig)
     smooth: SmoothConfig = dc_field(default_factory=SmoothConfig)
     penalty: float = MISSING
+    objective: str = MISSING
+    tracking_weight: float = MISSING
 
 
 @dataclass

@@ -99,7 +99,7 @@ def metrics_start(xp, B: int, hybrid: bool, smooth: bool = False) -> dict:
     """The running metrics before sample 0 (sums and peaks 0, clearance infinite; soft
     maxima -inf, the soft minimum +inf)."""
     zeros = xp.zeros(B)
-    names = ("u2_l2", "u2_peak", "tau2_l2", "tau2_peak", "pos_settled", "att_settled")
+    names = ("u2_l2", "u2_peak", "tau2_l2", "tau2_peak", "pos2_l2", "pos_settled", "att_settled")
     names += ("pos_sq", "vel_sq", "pos_max", "vel_max", "pos_final", "vel_final", "count")
     acc = {n: zeros for n in names} | {"clearance": xp.full(B, xp.inf)}
     if smooth:
@@ -132,6 +132,7 @@ def accumulate(flight: Flight, acc: dict, k, a, cmd: Command, clearance) -> dict
     out |= {
         "u2_l2": acc["u2_l2"] + xp.where(inner, u2 * flight.ctrl.period, 0.0),
         "tau2_l2": acc["tau2_l2"] + xp.where(inner, tau2 * flight.ctrl.period, 0.0),
+        "pos2_l2": acc["pos2_l2"] + xp.where(inner, pos**2 * flight.ctrl.period, 0.0),
         "u2_peak": peak("u2_peak", u2),
         "tau2_peak": peak("tau2_peak", tau2),
         "pos_settled": peak("pos_settled", pos, settled),
@@ -177,6 +178,7 @@ def metrics(acc: dict) -> dict[str, np.ndarray]:
         "u2_peak": acc["u2_peak"],
         "tau2_l2": acc["tau2_l2"],
         "tau2_peak": acc["tau2_peak"],
+        "pos2_l2": acc["pos2_l2"],
         "pos_rms": np.sqrt(acc["pos_sq"] / n),
         "pos_max": acc["pos_max"],
         "pos_final": acc["pos_final"],

@@ -2,9 +2,10 @@
 lambda and at lambda = 0, so that the only change between two flights is T.
 
 One batched simulation per experiment and tensor form holds every gain set at every lambda
-(lambda is a batch axis); lambda = 0 is the Euclidean law bit for bit. The tables compare
-each flight with its lambda = 0 twin sample by sample, with a tie band: differences below
-the numerical error of the sampled-data loop are ties, never a win.
+(lambda is a batch axis); lambda = 0 is the Euclidean law bit for bit. With the measured
+band each batch is flown again at ``compare.refine`` times the control rate, and every
+measure of every comparison is judged against the numerical error those flights measure
+(rmp.studies.paired). The text is rmp.output.verdict's.
 """
 
 from __future__ import annotations
@@ -20,44 +21,35 @@ from omegaconf import DictConfig, OmegaConf
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
 from rmp.output import files
-from rmp.output.report import pct
+from rmp.output import verdict as text
+from rmp.studies import paired as pr
+from rmp.studies.paired import MEASURES, BandRule
+from rmp.studies.sweep import SuccessTest, success_test
 from rmp.world.maze import corridor_masks
 
 GAIN_SOURCES = ("euclidean", "preconditioned", "configured")  # compare.gain_sets: whose gains
-
-
-@dataclass(frozen=True)
-class TieBand:
-    """Two errors a, b tie when |a - b| <= max(absolute, relative * max(|a|, |b|))."""
-
-    position: float  # [m]
-    velocity: float  # [m/s]
-    relative: float
-
-    def text(self) -> str:
-        return (
-            f"max({1000 * self.position:g} mm, {100 * self.relative:g} %) in position, "
-            f"max({100 * self.velocity:g} cm/s, {100 * self.relative:g} %) in velocity"
-        )
+SERIES = ("pos", "vel", "u2")  # the per-sample series of a trace
 
 
 @dataclass(frozen=True)
 class CompareSettings:
-    """``compare``, validated: the lambdas (0 first, the law's own among them), tensors, gain sets."""
+    """``compare``, validated: the lambdas (0 first, the law's own among them), tensors, gain
+    sets, the band, the transient's end, the fit window; and the sweep's success test."""
 
     lams: tuple[float, ...]
     lam: float  # the law's configured lambda, the verdict's lead
     tensors: tuple[str, ...]
     gain_sets: tuple[str, ...]
-    tie: TieBand
+    band: BandRule
     transient_tol: float
     fit_window: tuple[float, float]
+    success: SuccessTest
 
 
 def settings(cfg: DictConfig) -> CompareSettings:
     """``cfg.compare`` checked, with one-line errors naming the key."""
     from rmp.geometry.metric import FORMS
-    from rmp.setup.build import array, number
+    from rmp.setup.build import array, choice, number
 
     node, path = cfg.compare, "compare"
     lams = node.get("lams")
@@ -74,8 +66,10 @@ def settings(cfg: DictConfig) -> CompareSettings:
     tie = node.get("tie")
     if not isinstance(tie, DictConfig):
         raise UserError("compare.tie must map position, velocity, relative to numbers")
-    band = TieBand(
-        *(number(tie, k, "compare.tie", low=0, strict=False) for k in ("position", "velocity", "relative"))
+    band = pr.band_rule(
+        choice(node, "band", path, pr.BAND_MODES),
+        number(node, "refine", path, low=1, strict=False),
+        *(number(tie, k, "compare.tie", low=0, strict=False) for k in ("position", "velocity", "relative")),
     )
     window = array(node, "fit_window", path, (2,))
     if not 0 <= window[0] < window[1]:
@@ -90,6 +84,7 @@ def settings(cfg: DictConfig) -> CompareSettings:
         band,
         number(node, "transient_tol", path, low=0),
         (float(window[0]), float(window[1])),
+        success_test(cfg),
     )
 
 
@@ -121,9 +116,10 @@ def _configured_of(cfg: DictConfig, law: str) -> DictConfig:
 
 def tasks(cfgs: Sequence[DictConfig], extra: Optional[dict[str, dict[str, tuple]]] = None) -> list[dict]:
     """The ablation's batches as plain dicts, one per experiment and tensor: every distinct gain
-    set at every lambda (lambda = 0 only in the first tensor's batch: it has no tensor).
-    ``extra``: more gain sets per experiment (label -> gains), e.g. a sweep's selection.
-    Everything is validated here, before anything flies."""
+    set at every lambda (lambda = 0 only in the first tensor's batch: it has no tensor); with
+    the measured band each again at ``refine`` times the control rate. ``extra``: more gain
+    sets per experiment (label -> gains), e.g. a sweep's selection. Everything is validated
+    here, before anything flies."""
     from rmp.studies.sweep import validate
 
     out = []
@@ -137,92 +133,141 @@ def tasks(cfgs: Sequence[DictConfig], extra: Optional[dict[str, dict[str, tuple]
         for g in distinct:
             if min(g) < 0 or not np.all(np.isfinite(g)):
                 raise UserError(f"compare: gains must be finite and >= 0; got {g}")
-        for k, tensor in enumerate(s.tensors):
-            container = OmegaConf.to_container(cfg, resolve=True)
-            container["controller"]["tensor"] = tensor
-            validate(OmegaConf.create(container), reference=k == 0)
-            lams = s.lams if k == 0 else tuple(lam for lam in s.lams if lam > 0)
-            rows = [(list(g), lam) for g in distinct for lam in lams]
-            out.append(
-                {
-                    "config": container,
-                    "experiment": e,
-                    "tensor": tensor,
-                    "sets": {n: list(g) for n, g in sets.items()},
-                    "gains": [r[0] for r in rows],
-                    "lams": [r[1] for r in rows],
-                }
-            )
+        for refine in (1, s.band.refine) if s.band.measured else (1,):
+            for k, tensor in enumerate(s.tensors):
+                container = OmegaConf.to_container(cfg, resolve=True)
+                container["controller"]["tensor"] = tensor
+                container["sim"]["control_rate"] = float(cfg.sim.control_rate) * refine
+                validate(OmegaConf.create(container), reference=k == 0 and refine == 1)
+                lams = s.lams if k == 0 else tuple(lam for lam in s.lams if lam > 0)
+                rows = [(list(g), lam) for g in distinct for lam in lams]
+                out.append(
+                    {
+                        "config": container,
+                        "experiment": e,
+                        "tensor": tensor,
+                        "refine": refine,
+                        "sets": {n: list(g) for n, g in sets.items()},
+                        "gains": [r[0] for r in rows],
+                        "lams": [r[1] for r in rows],
+                        "success": s.success.__dict__,
+                    }
+                )
     return out
 
 
-def run_task(task: dict):
-    """Worker entry point: fly one batch, recorded (a Result)."""
-    from rmp.setup.build import closed_loop_batch
-
-    return closed_loop_batch(
-        OmegaConf.create(task["config"]), np.array(task["gains"]), record=True, lam=np.array(task["lams"])
-    )
-
-
 @dataclass(frozen=True)
-class Flight:
-    """One flight of the ablation: its labels and its series up to its stop."""
+class Trace:
+    """One flight on the comparison's control grid t_k = k T: per period k the sums of
+    ||e_q||^2, ||e_v||^2 and of the held ||u||^2 over its samples (one; r for a flight at r
+    times the rate), their count, the largest ||e_q|| and ||u||^2, the values at t_k, and
+    the corridor of p_d(t_k); up to the flight's stop. ``dt``: the flight's own period."""
 
     experiment: str
     tensor: str
     lam: float
     gains: tuple[float, ...]
+    refine: int
     status: str
     message: str
+    success: bool
+    reason: str
     t: np.ndarray
-    pos: np.ndarray  # ||e_q|| [m]
-    vel: np.ndarray  # ||e_v|| [m/s]
-    u2: np.ndarray  # f^2 + ||tau||^2
-    corridor: np.ndarray  # 1, 2, 3: the corridor of p_d
-    period: float
+    dt: float
+    settle_time: float
+    count: np.ndarray
+    pos2: np.ndarray
+    vel2: np.ndarray
+    u2_sum: np.ndarray
+    pos_max: np.ndarray
+    u2_max: np.ndarray
+    pos: np.ndarray  # ||e_q(t_k)|| [m]
+    vel: np.ndarray  # ||e_v(t_k)|| [m/s]
+    u2: np.ndarray  # ||u(t_k)||^2
+    corridor: np.ndarray  # 1, 2, 3: the corridor of p_d(t_k)
+
+    @property
+    def key(self) -> tuple:
+        return (self.experiment, None if self.lam == 0 else self.tensor, self.lam, self.gains)
+
+    def measure(self, name: str, n: int, mask: Optional[np.ndarray] = None) -> float:
+        """Measure ``name`` over the first n periods, restricted to ``mask`` (n,) when given."""
+        m = np.ones(n, bool) if mask is None else mask
+        if name == "pos_rms":
+            return float(np.sqrt(self.pos2[:n][m].sum() / self.count[:n][m].sum()))
+        if name == "vel_rms":
+            return float(np.sqrt(self.vel2[:n][m].sum() / self.count[:n][m].sum()))
+        if name == "u2_l2":
+            return float(self.u2_sum[:n][m].sum() * self.dt)
+        if name == "u2_peak":
+            return float(self.u2_max[:n][m].max())
+        if name == "pos_settled":
+            settled = m & (self.t[:n] >= self.settle_time - 1e-9)
+            return float(self.pos_max[:n][settled].max()) if settled.any() else 0.0
+        return float(self.success)
 
 
-def flights(task: dict, result, maze) -> list[Flight]:
-    """The flights of one finished task."""
+def traces(task: dict, result, maze) -> list[Trace]:
+    """The flights of one finished task as Traces on the control grid of rate / refine."""
+    from rmp.studies.sweep import judge
+
+    test, r = SuccessTest(**task["success"]), task["refine"]
+    s, dt = result.series, float(result.t[1] - result.t[0])
+    last = int(np.floor(result.t[-1] / (dt * r) + 1e-9)) * r  # the comparison's grid ends at t_{N}
     out = []
-    s = result.series
     for i, (g, lam) in enumerate(zip(task["gains"], task["lams"])):
-        n = result.stop[i] + 1
-        p_d = s.p[i, :n] - s.e_q[i, :n]
+        n = min(int(result.stop[i]), last) + 1
+        pos, vel = (np.linalg.norm(a[i, :n], axis=-1) for a in (s.e_q, s.e_v))
+        u2 = s.f[i, :n] ** 2 + np.sum(s.tau[i, :n] ** 2, -1)
+        block = np.arange(n) // r
+        starts = np.arange(0, n, r)
+        held = np.where(np.arange(n) < last, u2, 0.0)  # the last sample's input is not held
+        metrics = {k: float(v[i]) for k, v in result.metrics.items()}
+        ok, reason = judge(result.status[i], result.message[i], metrics, test)
+        p_d = s.p[i, :n:r] - s.e_q[i, :n:r]
         out.append(
-            Flight(
+            Trace(
                 task["experiment"],
                 task["tensor"],
                 float(lam),
                 tuple(g),
+                r,
                 result.status[i],
                 result.message[i],
-                result.t[:n],
-                np.linalg.norm(s.e_q[i, :n], axis=-1),
-                np.linalg.norm(s.e_v[i, :n], axis=-1),
-                s.f[i, :n] ** 2 + np.sum(s.tau[i, :n] ** 2, -1),
+                ok,
+                reason,
+                result.t[:n:r],
+                dt,
+                test.settle_time,
+                np.bincount(block).astype(float),
+                np.bincount(block, pos**2),
+                np.bincount(block, vel**2),
+                np.bincount(block, held),
+                np.maximum.reduceat(pos, starts),
+                np.maximum.reduceat(u2, starts),
+                pos[::r],
+                vel[::r],
+                u2[::r],
                 maze.corridor_index(p_d) + 1,
-                float(result.t[1] - result.t[0]),
             )
         )
     return out
 
 
-def clear_shares(
-    a: np.ndarray, b: np.ndarray, absolute: float, relative: float
-) -> tuple[float, float, float]:
-    """Shares of samples at which a is clearly below b, ties with it, is clearly above it."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    band = np.maximum(absolute, relative * np.maximum(np.abs(a), np.abs(b)))
-    d = a - b
-    return float(np.mean(d < -band)), float(np.mean(np.abs(d) <= band)), float(np.mean(d > band))
+def run_task(task: dict):
+    """Worker entry point: fly one batch, recorded; (its Result, None for a refined batch; its
+    Traces)."""
+    from rmp.setup.build import build_maze, closed_loop_batch
 
-
-def verdict(a: float, b: float, absolute: float, relative: float) -> str:
-    """``better`` (a clearly below b), ``tie`` or ``worse``, with the same band as :func:`clear_shares`."""
-    better, _, worse = clear_shares(np.array([a]), np.array([b]), absolute, relative)
-    return "better" if better else "worse" if worse else "tie"
+    cfg = OmegaConf.create(task["config"])
+    result = closed_loop_batch(
+        cfg,
+        np.array(task["gains"]),
+        record=True,
+        lam=np.array(task["lams"]),
+        settle_time=task["success"]["settle_time"],
+    )
+    return (result if task["refine"] == 1 else None), traces(task, result, build_maze(cfg))
 
 
 def decay_rate(t: np.ndarray, pos: np.ndarray, window: tuple[float, float]) -> float:
@@ -239,11 +284,11 @@ def slow_rate(kq: float, kv: float) -> float:
     return float((kv - np.sqrt(disc)) / 2 if disc >= 0 else kv / 2)
 
 
-def _segments(base: Flight, n: int, tol: float) -> tuple[float, dict[str, np.ndarray]]:
+def _segments(base: Trace, n: int, tol: float) -> tuple[float, dict[str, np.ndarray]]:
     """The split time (the baseline's ||e_q|| first below ``tol``) and each segment's mask."""
     t = base.t[:n]
     below = np.flatnonzero(base.pos[:n] < tol)
-    split = float(t[below[0]]) if len(below) else float(t[-1]) + base.period
+    split = float(t[below[0]]) if len(below) else float(t[-1]) + base.dt * base.refine
     masks = {"all": np.ones(n, bool), "transient": t < split, "rest": t >= split}
     masks |= {f"corridor {c}": mask for c, mask in corridor_masks(base.corridor[:n])[1:]}
     return split, masks
@@ -253,102 +298,131 @@ def _label(sets: dict[str, list], gains: tuple) -> str:
     return "+".join(name for name, g in sets.items() if tuple(g) == tuple(gains))
 
 
+def _pointwise(rule: BandRule, name: str, a: Trace, b: Trace, fa, fb, n: int) -> np.ndarray:
+    """The band of each sample's difference of series ``name`` (pos, vel, u2): the flights'
+    pointwise errors (inf where a refined flight stopped) or the fixed band."""
+    x, y = getattr(a, name)[:n], getattr(b, name)[:n]
+    if not rule.measured:
+        return rule.band(f"{name}_rms" if name != "u2" else "u2_l2", x, y)
+
+    def error(coarse, fine):
+        values = np.full(n, np.inf)
+        m = min(n, len(fine.t))
+        values[:m] = rule.error(getattr(coarse, name)[:m], getattr(fine, name)[:m])
+        return values
+
+    return error(a, fa) + error(b, fb) + pr.ROUNDING * np.maximum(np.abs(x), np.abs(y))
+
+
+def _judged(rule: BandRule, name: str, a: Trace, b: Trace, fine: tuple, n: int, mask) -> dict:
+    """One measure of one comparison and segment: both values, the difference, its band, the
+    verdict. The errors are taken over the part all four flights (both rates) flew; where a
+    refined flight ends differently from its own at the configured rate the verdict is
+    ``unresolved``, and where a flight at the configured rate fails, ``failed``."""
+    va, vb = a.measure(name, n, mask), b.measure(name, n, mask)
+    err_a = err_b = None
+    resolved = True
+    if rule.measured:
+        fa, fb = fine
+        m = min(n, len(fa.t), len(fb.t))
+        resolved = fa.status == a.status and fb.status == b.status and mask[:m].any()
+        if mask[:m].any():
+            err_a, err_b = (
+                rule.error(x.measure(name, m, mask[:m]), f.measure(name, m, mask[:m]))
+                for x, f in ((a, fa), (b, fb))
+            )
+        else:
+            err_a = err_b = 0.0
+    band = float(rule.band(name, va, vb, err_a, err_b))
+    flew = a.status == "ok" and b.status == "ok"
+    if not flew and MEASURES[name].kind != "success":
+        verdict = "failed"
+    else:
+        verdict = pr.judge(name, va, vb, band) if resolved else "unresolved"
+    row = {"measure": name, "base": vb, "value": va, "diff": va - vb}
+    row |= {"rel_diff": (va - vb) / abs(vb) if vb else 0.0, "band": band, "verdict": verdict}
+    series = MEASURES[name].series
+    if series is not None:
+        band_k = _pointwise(rule, series, a, b, *fine, n)
+        x, y = getattr(a, series)[:n][mask], getattr(b, series)[:n][mask]
+        better, tie, worse = pr.shares(x, y, band_k[mask])
+        row |= {"share_better": better, "share_tie": tie, "share_worse": worse}
+    return row
+
+
 def tables(
-    all_flights: list[Flight], sets: dict[str, dict[str, list]], s: CompareSettings
+    coarse: list[Trace], fine: dict[tuple, Trace], sets: dict[str, dict[str, list]], s: CompareSettings
 ) -> dict[str, pd.DataFrame]:
-    """``runs`` (one row per flight), ``paired`` (per flight with lambda > 0 and segment, against
-    its lambda = 0 twin), ``protocol`` (the paper's: each law with its own gains) and ``why``."""
-    base = {(f.experiment, f.gains): f for f in all_flights if f.lam == 0}
-    runs, paired = [], []
-    for f in all_flights:
+    """``runs`` (one row per flight), ``paired`` (per comparison, segment and measure, long),
+    ``verdicts`` (per comparison: tracking, effort, success and the outcome) and ``protocol``
+    (the paper's: each law with its own gains)."""
+    base = {(t.experiment, t.gains): t for t in coarse if t.lam == 0}
+    runs, paired, verdicts = [], [], []
+    for f in coarse:
         label = _label(sets[f.experiment], f.gains)
-        runs.append(
-            {
-                "experiment": f.experiment,
-                "gain_set": label,
-                **dict(zip(GAIN_KEYS, f.gains)),
-                "tensor": "none" if f.lam == 0 else f.tensor,
-                "lam": f.lam,
-                "status": f.status,
-                "message": f.message,
-                "stop_time": float(f.t[-1]),
-                "pos_rms": _rms(f.pos),
-                "vel_rms": _rms(f.vel),
-                "u2_l2": float(np.sum(f.u2[:-1]) * f.period),
-                "decay_rate": decay_rate(f.t, f.pos, s.fit_window),
-                "slow_rate": slow_rate(f.gains[1], f.gains[2]),
-            }
-        )
+        head = {"experiment": f.experiment, "gain_set": label, **dict(zip(GAIN_KEYS, f.gains))}
+        head |= {"tensor": "none" if f.lam == 0 else f.tensor, "lam": f.lam}
+        runs.append(head | _run_row(f, fine.get(f.key), s))
         if f.lam == 0:
             continue
         b = base[(f.experiment, f.gains)]
+        pair = (fine.get(f.key), fine.get(b.key))
         n = min(len(f.t), len(b.t))
         split, masks = _segments(b, n, s.transient_tol)
+        head |= {"tensor": f.tensor, "status": f.status, "base_status": b.status, "split_time": split}
+        judged = {}
         for segment, mask in masks.items():
             if not mask.any():
                 continue
-            row = {
-                "experiment": f.experiment,
-                "gain_set": label,
-                **dict(zip(GAIN_KEYS, f.gains)),
-                "tensor": f.tensor,
-                "lam": f.lam,
-                "segment": segment,
-                "t_from": float(b.t[:n][mask][0]),
-                "t_to": float(b.t[:n][mask][-1]),
-                "split_time": split,
-                "status": f.status,
-                "message": f.message,
-                "base_status": b.status,
-            }
-            for name, x, y, band in (
-                ("pos", f.pos, b.pos, s.tie.position),
-                ("vel", f.vel, b.vel, s.tie.velocity),
-            ):
-                x, y = x[:n][mask], y[:n][mask]
-                row |= {
-                    f"{name}_rms_base": _rms(y),
-                    f"{name}_rms": _rms(x),
-                    f"d_{name}_rms": _rms(x) - _rms(y),
-                    f"{name}_int_base": float(y.sum() * f.period),
-                    f"{name}_int": float(x.sum() * f.period),
-                    f"d_{name}_int": float((x.sum() - y.sum()) * f.period),
-                }
-                row |= dict(
-                    zip(
-                        (f"{name}_better", f"{name}_tie", f"{name}_worse"),
-                        clear_shares(x, y, band, s.tie.relative),
-                    )
-                )
-            ux, uy = f.u2[:n][mask], b.u2[:n][mask]
-            row |= {
-                "u2_l2_base": float(uy.sum() * f.period),
-                "u2_l2": float(ux.sum() * f.period),
-                "d_u2_l2": float((ux.sum() - uy.sum()) * f.period),
-            }
-            row["tie_position"] = s.tie.position
-            row["verdict"] = (
-                "failed"
-                if f.status != "ok" or b.status != "ok"  # a truncated twin is no comparison
-                else verdict(row["pos_rms"], row["pos_rms_base"], s.tie.position, s.tie.relative)
-            )
-            paired.append(row)
+            where = {"segment": segment, "t_from": float(b.t[:n][mask][0]), "t_to": float(b.t[:n][mask][-1])}
+            for name, m in MEASURES.items():
+                if segment == "all" or m.segments:
+                    row = head | where | _judged(s.band, name, f, b, pair, n, mask)
+                    paired.append(row)
+                    if segment == "all":
+                        judged[name] = row["verdict"]
+        kinds = {
+            k: pr.kind_verdict([v for n_, v in judged.items() if MEASURES[n_].kind == k]) for k in pr.KINDS
+        }
+        messages = {"message": f.message, "base_message": b.message}
+        if s.band.measured:
+            messages |= {"status_fine": pair[0].status, "base_status_fine": pair[1].status}
+        verdicts.append(head | kinds | {"outcome": pr.outcome(judged)} | messages)
     return {
         "runs": pd.DataFrame(runs),
         "paired": pd.DataFrame(paired),
-        "protocol": protocol(all_flights, sets, s),
+        "verdicts": pd.DataFrame(verdicts),
+        "protocol": protocol(coarse, fine, sets, s),
     }
 
 
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(x))))
+def _run_row(f: Trace, fine: Optional[Trace], s: CompareSettings) -> dict:
+    """One flight's row: status, every measure over the whole flight, the fitted decay rate and
+    the slow root; with the measured band also the refined flight's measures and the error."""
+    n = len(f.t)
+    row = {"status": f.status, "message": f.message, "stop_time": float(f.t[-1]), "reason": f.reason}
+    row |= {name: f.measure(name, n) for name in MEASURES}
+    row |= {
+        "decay_rate": decay_rate(f.t, f.pos, s.fit_window),
+        "slow_rate": slow_rate(f.gains[1], f.gains[2]),
+    }
+    if fine is not None:
+        m = min(n, len(fine.t))  # the error over the part both rates flew
+        row["status_fine"] = fine.status
+        for name in MEASURES:
+            row[f"{name}_fine"] = fine.measure(name, len(fine.t))
+            row[f"{name}_error"] = float(s.band.error(f.measure(name, m), fine.measure(name, m)))
+    return row
 
 
-def protocol(all_flights: list[Flight], sets: dict[str, dict[str, list]], s: CompareSettings) -> pd.DataFrame:
+def protocol(
+    coarse: list[Trace], fine: dict[tuple, Trace], sets: dict[str, dict[str, list]], s: CompareSettings
+) -> pd.DataFrame:
     """The paper's protocol, each law with its own gains: the preconditioned law (``*preconditioned``
     gains, lambda = the law's, first tensor) against the Euclidean law (``*euclidean`` gains), and
-    the control that removes the preconditioner: the same preconditioned gains at lambda = 0."""
-    find = {(f.experiment, f.gains, f.lam, f.tensor if f.lam else None): f for f in all_flights}
+    the control that removes the preconditioner: the same preconditioned gains at lambda = 0.
+    The shares use the position error's pointwise band."""
+    find = {t.key: t for t in coarse}
     rows = []
     for e, named in sets.items():
         for name, g in named.items():
@@ -357,11 +431,12 @@ def protocol(all_flights: list[Flight], sets: dict[str, dict[str, list]], s: Com
             )
             if partner not in named:
                 continue
-            euclid = find[(e, tuple(named[partner]), 0.0, None)]
+            euclid = find[(e, None, 0.0, tuple(named[partner]))]
             for lam in (s.lam, 0.0):
-                f = find[(e, tuple(g), lam, s.tensors[0] if lam else None)]
+                f = find[(e, s.tensors[0] if lam else None, lam, tuple(g))]
                 n = min(len(f.t), len(euclid.t))
-                better, tie, worse = clear_shares(f.pos[:n], euclid.pos[:n], s.tie.position, s.tie.relative)
+                band = _pointwise(s.band, "pos", f, euclid, fine.get(f.key), fine.get(euclid.key), n)
+                better, tie, worse = pr.shares(f.pos[:n], euclid.pos[:n], band)
                 rows.append(
                     {
                         "experiment": e,
@@ -373,8 +448,8 @@ def protocol(all_flights: list[Flight], sets: dict[str, dict[str, list]], s: Com
                         "better": better,
                         "tie": tie,
                         "worse": worse,
-                        "pos_rms": _rms(f.pos[:n]),
-                        "pos_rms_euclid": _rms(euclid.pos[:n]),
+                        "pos_rms": f.measure("pos_rms", n),
+                        "pos_rms_euclid": euclid.measure("pos_rms", n),
                     }
                 )
     columns = ["experiment", "precond_gains", "euclid_gains", "lam", "status", "lower_fraction"]
@@ -440,249 +515,55 @@ def why(cfgs: Sequence[DictConfig], runs: pd.DataFrame, s_of: dict[str, CompareS
     return pd.DataFrame(rows)
 
 
-TITLES = {"exact": "the integral curve of X", "inexact": "the curve that is not integral for X"}
-
-
-def _lams(values) -> str:
-    return ", ".join(f"{v:g}" for v in values) if len(values) else "none"
-
-
-def _mm(x: float) -> str:
-    return f"{1000 * x:+.2f} mm"
-
-
-def overall_lambdas(paired: pd.DataFrame, tensor: str) -> dict[str, dict[str, list[float]]]:
-    """Per experiment: the lambdas at which every gain set's verdict (whole flight) is better,
-    tie or worse, those where they differ (``mixed``), and those where some flight failed."""
-    out = {}
-    whole = paired[(paired["segment"] == "all") & (paired["tensor"] == tensor)]
-    for e, part in whole.groupby("experiment", sort=False):
-        by = {"better": [], "tie": [], "worse": [], "mixed": [], "failed": []}
-        for lam, rows in part.groupby("lam"):
-            kinds = set(rows["verdict"])
-            by["failed" if "failed" in kinds else kinds.pop() if len(kinds) == 1 else "mixed"].append(
-                float(lam)
-            )
-        out[e] = by
-    return out
-
-
-def verdict_text(
-    tabs: dict[str, pd.DataFrame],
-    s_of: dict[str, CompareSettings],
-    paper: Optional[dict[str, tuple[float, str]]] = None,
-) -> str:
-    """The verdict in markdown; every number and every claim is read off the tables.
-    ``paper``: per experiment, the paper's share of time with the lower error and its wording."""
-    paired, protocol_t, why_t = tabs["paired"], tabs["protocol"], tabs["why"]
-    lines = []
-    any_s = next(iter(s_of.values()))
-    first = any_s.tensors[0]
-    summary = overall_lambdas(paired, first)
-    lead = [
-        f"**Verdict.** Flown with the same gains, with the preconditioner at λ and without it (λ = 0), "
-        f"compared by the RMS position error with a tie band of {any_s.tie.text()} (the sampled-data "
-        f"loop's own error is about 0.5 mm at 500 Hz):"
-    ]
-    for e, by in summary.items():
-        lam = s_of[e].lam
-        at = next((k for k, v in by.items() if lam in v), "tie")
-        parts = [
-            f"at the law's λ = {lam:g} the preconditioner is **{_word(at)}** for every gain set"
-            if at != "mixed"
-            else f"at the law's λ = {lam:g} the gain sets disagree"
-        ]
-        for kind in ("better", "worse", "mixed", "failed"):
-            if by[kind]:
-                parts.append(f"{_lead_word(kind)} at λ = {_lams(by[kind])}")
-        lead.append(f"- on {TITLES.get(e, e)} (`{e}`): " + "; ".join(parts) + ".")
-    for tensor in any_s.tensors[1:]:
-        for e, by in overall_lambdas(paired, tensor).items():
-            parts = [
-                f"{_lead_word(kind)} at λ = {_lams(by[kind])}"
-                for kind in ("better", "worse", "mixed", "failed")
-                if by[kind]
-            ]
-            lead.append(
-                f"- with the {tensor} tensor on `{e}`: "
-                + ("; ".join(parts) if parts else "tied at every λ")
-                + "."
-            )
-    lines += lead + [""]
-    for e, s in s_of.items():
-        part = paired[paired["experiment"] == e]
-        whole = part[part["segment"] == "all"]
-        title = TITLES.get(e, e)
-        lines += [f"### {title[0].upper() + title[1:]} (`{e}`)", ""]
-        lines += [
-            "ΔRMS position error (preconditioned − λ = 0, whole flight) and verdict, by gain set, "
-            "tensor and λ:",
-            "",
-        ]
-        lams = sorted(whole["lam"].unique())
-        head = "| gain set (kR, kq, kv, kΩ) | tensor | " + " | ".join(f"λ = {v:g}" for v in lams) + " |"
-        rows_md = [head, "|" + "---|" * (2 + len(lams))]
-        for (label, tensor), group in whole.groupby(["gain_set", "tensor"], sort=False):
-            g = tuple(group.iloc[0][k] for k in GAIN_KEYS)
-            cells = []
-            for v in lams:
-                r = group[group["lam"] == v]
-                cells.append(
-                    "" if r.empty else f"{_mm(r.iloc[0]['d_pos_rms'])} ({_word(r.iloc[0]['verdict'])})"
-                )
-            rows_md.append(f"| {label} {_gains(g)} | {tensor} | " + " | ".join(cells) + " |")
-        lines += rows_md + [""]
-        failed = whole[whole["verdict"] == "failed"]
-        for r in failed.itertuples():
-            lines.append(
-                f"- {r.gain_set} gains, {r.tensor} tensor, λ = {r.lam:g}: **{r.status}** ({r.message})."
-            )
-        rest = part[(part["segment"] == "rest") & (part["lam"] == s.lam) & (part["tensor"] == first)]
-        for r in rest.itertuples():
-            lines.append(
-                f"- {r.gain_set} gains at λ = {s.lam:g}, after the transient (from t = "
-                f"{r.split_time:.2f} s, when "
-                f"the λ = 0 flight's ‖e_q‖ first falls below {1000 * s.transient_tol:g} mm): the "
-                f"preconditioned "
-                f"flight is clearly better {pct(r.pos_better)}, tied {pct(r.pos_tie)}, clearly worse "
-                f"{pct(r.pos_worse)} of the time (ΔRMS {_mm(r.d_pos_rms)})."
-            )
-        corridors = part[
-            part["segment"].str.startswith("corridor") & (part["lam"] == s.lam) & (part["tensor"] == first)
-        ]
-        for label, group in corridors.groupby("gain_set", sort=False):
-            lines.append(
-                f"- {label} gains at λ = {s.lam:g}, ΔRMS by corridor of p_d: "
-                + ", ".join(
-                    f"{r.segment[-1]}: {_mm(r.d_pos_rms)} ({_word(r.verdict)})" for r in group.itertuples()
-                )
-                + "."
-            )
-        for r in protocol_t[protocol_t["experiment"] == e].groupby("precond_gains", sort=False):
-            label, group = r
-            own, bare = group[group["lam"] == s.lam].iloc[0], group[group["lam"] == 0].iloc[0]
-            tie_here = whole[
-                (whole["gain_set"].str.split("+").apply(lambda names: label in names))
-                & (whole["lam"] == s.lam)
-                & (whole["tensor"] == first)
-            ]
-            same = not tie_here.empty and tie_here.iloc[0]["verdict"] == "tie"
-            shared = bare.pos_rms == bare.pos_rms_euclid and bare.lower_fraction == 0
-            sentence = (
-                f"- The paper's protocol, each law with its own gains ({label} against "
-                f"{own.euclid_gains}): the "
-                f"preconditioned law has the lower position error {pct(own.lower_fraction)} of the time "
-                f"(clearly lower {pct(own.better)}, tied {pct(own.tie)}, clearly higher {pct(own.worse)})"
-            )
-            if paper and e in paper:
-                sentence += f"; the paper reports {paper[e][1]}"
-            if shared:
-                sentence += (
-                    f". Both laws' {label.split('_')[0]} gains are the same here, so the protocol compares "
-                    "the preconditioner alone"
-                )
-            else:
-                sentence += (
-                    f". With the same {label} gains and no preconditioner (λ = 0) the share is "
-                    f"{pct(bare.lower_fraction)}"
-                )
-                sentence += (
-                    f": λ = {s.lam:g} and λ = 0 tie, so this share measures the two gain sets, not the "
-                    "preconditioner"
-                    if same
-                    else f"; the preconditioner itself moves the RMS error by "
-                    f"{_mm(own.pos_rms - bare.pos_rms)}"
-                )
-            if own.tie >= 0.5:
-                sentence += (
-                    f"; the flights tie {pct(own.tie)} of the time, where 'lower' records differences below "
-                    "the tie band"
-                )
-            sentence += "."
-            if paper and e in paper and abs(own.lower_fraction - paper[e][0]) > 0.1:
-                sentence += (
-                    f" This differs from the paper's share by "
-                    f"{100 * abs(own.lower_fraction - paper[e][0]):.0f} "
-                    f"percentage points; with ties removed the preconditioned law is clearly better "
-                    f"{pct(own.better)} of the time. The set-up the paper does not report (fields, success "
-                    "test, start) is this project's own (docs/experiment.md)."
-                )
-            lines.append(sentence)
-        for r in why_t[why_t["experiment"] == e].itertuples():
-            lines.append(
-                f"- Why, {r.gain_set} gains: along the reference the preconditioner at λ = {r.lam:g} "
-                f"adds damping "
-                f"from {r.added_damping_min:+.3f} to {r.added_damping_max:+.3f} /s (median "
-                f"{r.added_damping_median:+.3f}), at most {pct(r.added_damping_max_over_kv)} of k_v = "
-                f"{r.kv:g}; "
-                f"the slow root of s² + k_v s + k_q decays at {r.slow_rate:.3f} /s, and log‖e_q‖ on "
-                f"{s.fit_window[0]:g}–{s.fit_window[1]:g} s decays at {_rate(r.decay_rate_lam0)} (λ = 0) and "
-                f"{_rate(r.decay_rate)} (λ = {r.lam:g})."
-            )
-        lines.append("")
-    return "\n".join(lines)
-
-
-def _word(kind: str) -> str:
-    return {
-        "better": "clearly better",
-        "tie": "tied",
-        "worse": "clearly worse",
-        "mixed": "mixed",
-        "failed": "failed",
-    }[kind]
-
-
-def _lead_word(kind: str) -> str:
-    return {
-        "better": "clearly better for every gain set",
-        "worse": "clearly worse for every gain set",
-        "mixed": "better for some gain sets, tied or worse for others",
-        "failed": "at least one flight fails (collides, leaves the maze or diverges)",
-    }[kind]
-
-
-def _gains(g) -> str:
-    return "(" + ", ".join(f"{v:g}" for v in g) + ")"
-
-
-def _rate(x: float) -> str:
-    return "— (not flown there)" if not np.isfinite(x) else f"{x:.3f} /s"
-
-
-def run(
-    cfgs: Sequence[DictConfig],
-    work: list[dict],
-    mapper,
-    progress=None,
-    paper: Optional[dict[str, tuple[float, str]]] = None,
-):
-    """Fly the :func:`tasks` ``work`` with ``mapper`` and build the tables and the verdict:
-    (tables by name, verdict markdown, the Results by task position)."""
-    from rmp.setup.build import build_maze
-
+def run(cfgs: Sequence[DictConfig], work: list[dict], mapper, progress=None):
+    """Fly the :func:`tasks` ``work`` with ``mapper`` and build the tables: (tables by name,
+    the Results of the batches at the configured rate, by task position)."""
     s_of = {cfg.experiment.name: settings(cfg) for cfg in cfgs}
-    results, done = {}, 0
-    for i, result in mapper(work, run_task):
-        results[i] = result
+    results, coarse, fine, done = {}, [], {}, 0
+    total = sum(len(t["lams"]) for t in work)
+    for i, (result, flown) in mapper(work, run_task):
+        if result is not None:
+            results[i] = result
+        for trace in flown:
+            if trace.refine == 1:
+                coarse.append(trace)
+            else:
+                fine[trace.key] = trace
         done += len(work[i]["lams"])
         if progress:
-            progress(done, sum(len(t["lams"]) for t in work))
-    mazes = {cfg.experiment.name: build_maze(cfg) for cfg in cfgs}
-    all_flights = [
-        f for i, task in enumerate(work) for f in flights(task, results[i], mazes[task["experiment"]])
-    ]
+            progress(done, total)
+    coarse.sort(key=lambda t: _position(work, t))
     sets = {task["experiment"]: task["sets"] for task in work}
-    tabs = tables(all_flights, sets, next(iter(s_of.values())))
+    tabs = tables(coarse, fine, sets, next(iter(s_of.values())))
     tabs["why"] = why(cfgs, tabs["runs"], s_of)
-    return tabs, verdict_text(tabs, s_of, paper), results
+    return tabs, results
+
+
+def _position(work: list[dict], trace: Trace) -> tuple[int, int]:
+    """Where a trace's flight is in ``work`` (task, run): the tables' order, whatever the order
+    in which the workers finish."""
+    for i, task in enumerate(work):
+        if task["refine"] != trace.refine or task["experiment"] != trace.experiment:
+            continue
+        if trace.lam and task["tensor"] != trace.tensor:
+            continue
+        for j, (g, lam) in enumerate(zip(task["gains"], task["lams"])):
+            if lam == trace.lam and tuple(g) == trace.gains:
+                return i, j
+    raise KeyError(trace.key)
+
+
+def context(cfgs: Sequence[DictConfig], paper: Optional[dict[str, tuple[float, str]]] = None) -> text.Context:
+    """What the verdict's text needs to know of the settings."""
+    s = settings(cfgs[0])
+    return text.Context(s.band.text(), s.lam, s.tensors, s.transient_tol, s.fit_window, paper or {})
 
 
 def flown_result(work: list[dict], results: dict, experiment: str, gains, lam: float, tensor: Optional[str]):
     """The flight of ``experiment`` with ``gains`` at ``lam`` (and ``tensor`` when lam > 0), as a
     Result of one run; lambda = 0 is the Euclidean law's flight."""
     for i, task in enumerate(work):
-        if task["experiment"] != experiment or (lam > 0 and task["tensor"] != tensor):
+        if task["experiment"] != experiment or task["refine"] != 1 or (lam > 0 and task["tensor"] != tensor):
             continue
         for j, (g, value) in enumerate(zip(task["gains"], task["lams"])):
             if value == lam and tuple(g) == tuple(gains):
@@ -696,11 +577,8 @@ def flown_result(work: list[dict], results: dict, experiment: str, gains, lam: f
 FILES = files.COMPARE_FILES
 
 
-def outputs(tabs: dict[str, pd.DataFrame], text: str) -> dict[Path, object]:
-    """The ablation's files: its four tables and COMPARE.md."""
+def outputs(tabs: dict[str, pd.DataFrame], ctx: text.Context) -> dict[Path, object]:
+    """The ablation's files: its tables and COMPARE.md."""
     out: dict[Path, object] = {Path(name): tabs[key] for key, name in FILES.items()}
-    out[Path(files.COMPARE_MD)] = (
-        "# Does preconditioning help? The paired ablation\n\nWritten by `rmp compare` "
-        "(docs/compare.md); every number is computed from the CSVs beside this file.\n\n" + text + "\n"
-    )
+    out[Path(files.COMPARE_MD)] = text.compare_markdown(tabs, ctx)
     return out

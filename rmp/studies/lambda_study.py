@@ -15,6 +15,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp.errors import UserError
 from rmp.output import files
+from rmp.studies import paired as pr
+from rmp.studies.compare import settings as compare_settings
 from rmp.studies.executors import Mapper
 from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, SweepPlan, best, plan
 from rmp.studies.sweep import run as run_sweep
@@ -22,9 +24,11 @@ from rmp.studies.sweep import run as run_sweep
 Progress = Optional[Callable[[int, int], None]]  # (runs done, runs in all)
 
 
-def _with_grid(cfg: DictConfig, axes: dict[str, str], keep_gain_grid: bool) -> DictConfig:
-    """``cfg`` whose sweep grid is ``axes`` (after the gain grid when ``keep_gain_grid``)."""
+def _with_grid(cfg: DictConfig, axes: dict[str, str], keep_gain_grid: bool, refine: int = 1) -> DictConfig:
+    """``cfg`` whose sweep grid is ``axes`` (after the gain grid when ``keep_gain_grid``), at
+    ``refine`` times the control rate."""
     container = OmegaConf.to_container(cfg, resolve=True)
+    container["sim"]["control_rate"] = float(cfg.sim.control_rate) * refine
     grid = dict(container["sweep"].get("grid") or {}) if keep_gain_grid else {}
     container["sweep"]["grid"] = {**axes, **grid}
     container["sweep"]["chunk_size"] = (
@@ -37,7 +41,9 @@ def _with_grid(cfg: DictConfig, axes: dict[str, str], keep_gain_grid: bool) -> D
 
 def lambda_plans(cfgs: Sequence[DictConfig]) -> list[tuple[str, str, SweepPlan]]:
     """(experiment, kind, plan) of the lambda study, validated before anything runs: kind
-    ``curve`` is lambda at the configured gains, ``joint`` lambda times the gain grid."""
+    ``curve`` is lambda at the configured gains, ``joint`` lambda times the gain grid, and
+    ``joint_fine`` the same at compare.refine times the control rate, for the map's measured
+    band (compare.band=measured)."""
     plans = []
     for cfg in cfgs:
         if cfg.controller.name == "euclidean":
@@ -49,9 +55,10 @@ def lambda_plans(cfgs: Sequence[DictConfig]) -> list[tuple[str, str, SweepPlan]]
             (e, "curve", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.curve}, keep_gain_grid=False)))
         )
         if cfg.study.lam.joint not in (None, ""):
-            plans.append(
-                (e, "joint", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.joint}, keep_gain_grid=True)))
-            )
+            band = compare_settings(cfg).band
+            for kind, refine in [("joint", 1)] + ([("joint_fine", band.refine)] if band.measured else []):
+                grid = {LAMBDA_AXIS: cfg.study.lam.joint}
+                plans.append((e, kind, plan(_with_grid(cfg, grid, keep_gain_grid=True, refine=refine))))
     return plans
 
 
@@ -64,7 +71,7 @@ def lambda_study(
 ) -> dict[Path, object]:
     """Run the :func:`lambda_plans` of ``cfgs`` (checkpoints under ``out``/sweeps); return the tables to
     write."""
-    parts: dict[str, list[pd.DataFrame]] = {"curve": [], "joint": []}
+    parts: dict[str, list[pd.DataFrame]] = {"curve": [], "joint": [], "joint_fine": []}
     best_rows = []
     total, before = sum(len(p.grid) for *_, p in plans), 0
     for e, kind, sweep in plans:
@@ -77,7 +84,7 @@ def lambda_study(
         )
         before += len(sweep.grid)
         cfg = sweep.cfg
-        gains = {} if kind == "joint" else {a: float(OmegaConf.select(cfg, a)) for a in GAIN_AXES}
+        gains = {} if kind != "curve" else {a: float(OmegaConf.select(cfg, a)) for a in GAIN_AXES}
         parts[kind].append(table.assign(experiment=e, controller=cfg.controller.name, **gains))
         if kind == "joint":
             for lam, rows in table.groupby(LAMBDA_AXIS, sort=True):
@@ -97,7 +104,69 @@ def lambda_study(
             outputs[Path(name)] = _tidy(pd.concat(parts[kind], ignore_index=True))
     if best_rows:
         outputs[Path(files.LAMBDA_JOINT_BEST)] = pd.DataFrame(best_rows)  # empty cells where none succeeded
+    if parts["joint"]:
+        rule = compare_settings(cfgs[0]).band
+        fine = pd.concat(parts["joint_fine"], ignore_index=True) if parts["joint_fine"] else None
+        outputs |= lambda_map(pd.concat(parts["joint"], ignore_index=True), fine, rule)
     return outputs
+
+
+MAP_MEASURES = {  # the sweep table's column of each measure of rmp.studies.paired
+    "pos_rms": "pos_rms",
+    "vel_rms": "vel_rms",
+    "pos_settled": "pos_max_settled",
+    "u2_l2": "effort_l2",
+    "u2_peak": "effort_peak_quarter",
+    "success": "success",
+}
+
+
+def _measures(row) -> dict:
+    out = {name: float(row[column]) for name, column in MAP_MEASURES.items()}
+    return out | {"u2_peak": 4 * out["u2_peak"], "status": row["status"]}
+
+
+def lambda_map(joint: pd.DataFrame, fine: Optional[pd.DataFrame], rule) -> dict[Path, pd.DataFrame]:
+    """Every (lambda > 0, gains) of the joint sweep against lambda = 0 at the same gains, every
+    measure judged with ``rule``'s band (rmp.studies.paired), and where on the map each falls:
+    better in tracking, in effort, in both, tied, a trade-off, worse, failed."""
+    keys = ["experiment", *GAIN_AXES]
+    index = {tuple(r[k] for k in keys) + (r[LAMBDA_AXIS],): r for _, r in joint.iterrows()}
+    refined = (
+        {} if fine is None else {tuple(r[k] for k in keys) + (r[LAMBDA_AXIS],): r for _, r in fine.iterrows()}
+    )
+    long, points = [], []
+    for key, row in index.items():
+        lam = key[-1]
+        base = index.get(key[:-1] + (0.0,))
+        if lam == 0 or base is None:
+            continue
+        fa, fb = (refined.get(key), refined.get(key[:-1] + (0.0,))) if fine is not None else (None, None)
+        rows, kinds = pr.judge_pair(
+            rule,
+            _measures(row),
+            _measures(base),
+            None if fa is None else _measures(fa),
+            None if fb is None else _measures(fb),
+        )
+        head = {"experiment": key[0], "lam": lam} | {a.split(".")[1]: v for a, v in zip(GAIN_AXES, key[1:-1])}
+        head |= {"status": row["status"], "base_status": base["status"]}
+        long += [head | r for r in rows]
+        points.append(head | kinds | {"category": pr.category(kinds)})
+    points = pd.DataFrame(points)
+    counts = (
+        points.groupby(["experiment", "lam"])["category"].value_counts().unstack(fill_value=0)
+        if len(points)
+        else pd.DataFrame()
+    )
+    summary = (
+        counts.reindex(columns=list(pr.CATEGORIES), fill_value=0).reset_index() if len(points) else counts
+    )
+    return {
+        Path(files.LAMBDA_MAP): pd.DataFrame(long),
+        Path(files.LAMBDA_MAP_POINTS): points,
+        Path(files.LAMBDA_MAP_SUMMARY): summary,
+    }
 
 
 def _tidy(table: pd.DataFrame) -> pd.DataFrame:

@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
 from rmp.geometry.arrays import compile_seconds
-from rmp.output import files, provenance
+from rmp.output import files, provenance, verdict
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
 from rmp.output.tables import reference_stage, simulate_stage, write_outputs
@@ -71,9 +71,10 @@ def run(
     tick: Optional[Callable[[int, int], None]] = None,
     hybrid: bool = False,
     command: Sequence[str] = ("rmp", "reproduce"),
-) -> Timings:
+) -> tuple[Timings, list[str]]:
     """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs;
-    ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown."""
+    ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown. Returns
+    the stage times and the verdict in a few lines."""
     out = Path(out)
     timings = Timings()
     laws = CONTROLLERS + (("hybrid",) if hybrid else ())
@@ -117,8 +118,9 @@ def run(
                 for e in EXPERIMENTS
             }
             work = compare.tasks(pre_cfgs, selected)
-            tabs, verdict, flown = compare.run(pre_cfgs, work, mapper, paper=PAPER_SHARES)
-            write_outputs(out, compare.outputs(tabs, verdict))
+            tabs, flown = compare.run(pre_cfgs, work, mapper)
+            ctx = compare.context(pre_cfgs, PAPER_SHARES)
+            write_outputs(out, compare.outputs(tabs, ctx))
             hybrid_runs = {}
             if hybrid:
                 jobs = [
@@ -170,13 +172,13 @@ def run(
 
         animate(out, "exact")
     with _stage(timings, "REPORT.md and manifest.json", say):
-        write_text(out / files.REPORT, report_markdown(out, summaries, tables, finals, verdict, runs))
+        write_text(out / files.REPORT, report_markdown(out, summaries, tables, finals, tabs, ctx, runs))
         record = provenance.record(
             command, (), sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
         )
         write_text(out / files.MANIFEST, json.dumps(manifest(out, finals, record), indent=2) + "\n")
         write_text(out / files.PROVENANCE, json.dumps(record, indent=2) + "\n")
-    return timings
+    return timings, verdict.terminal_lines(tabs, ctx, str(out / files.REPORT))
 
 
 def _gain_row(cfg: DictConfig) -> list[float]:

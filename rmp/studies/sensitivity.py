@@ -30,7 +30,6 @@ from rmp.studies.sweep import _leaves
 
 METHODS = ("lhs", "sobol")
 STATE = ".sensitivity"
-VERDICTS = ("better", "tie", "worse", "failed")
 
 
 def settings(cfg: DictConfig) -> dict:
@@ -61,7 +60,9 @@ def settings(cfg: DictConfig) -> dict:
     if not ranges:
         raise UserError(f"{path}.ranges is empty: nothing to sample")
     engine = choice(node, "engine", path, ("numpy", "jax"))
+    share = number(node, "share", path, low=0.5, strict=True, high=1.0)
     return {
+        "share": share,
         "samples": int(samples),
         "seed": int(seed),
         "method": method,
@@ -109,25 +110,25 @@ def sensitivity_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
 
 
 def run_sample(task: dict) -> list[dict]:
-    """Worker entry point: one sample's paired ablation, as one row (failed, with the reason,
-    when its config cannot fly)."""
+    """Worker entry point: one sample's paired ablation (whole flights, every measure, each with
+    its band), as one record; failed, with the reason, when its config cannot fly."""
     from rmp.studies import compare as cp
     from rmp.studies.executors import connect
 
-    row = {"sample": task["sample"], **task["values"]}
+    record = {"sample": task["sample"], "values": task["values"], "claims": []}
     try:
         cfgs = [OmegaConf.create(c) for c in task["configs"]]
-        work = cp.tasks(cfgs)
-        tabs, _, _ = cp.run(cfgs, work, connect("local", 1))
+        tabs, _ = cp.run(cfgs, cp.tasks(cfgs), connect("local", 1))
     except (UserError, RunError) as exc:
-        return [row | {"status": "failed", "reason": one_line(exc)}]
+        return [record | {"status": "failed", "reason": one_line(exc)}]
     whole = tabs["paired"]
     whole = whole[(whole["segment"] == "all") & (whole["tensor"] == "exact")]
-    for r in whole.itertuples():
-        claim = f"{r.experiment}_{r.gain_set}_lam{r.lam:g}"
-        delta = float("nan") if r.verdict == "failed" else float(r.d_pos_rms)  # no truncated flights
-        row |= {f"{claim}_d_pos_rms": delta, f"{claim}_verdict": r.verdict}
-    return [row | {"status": "ok", "reason": "ok"}]
+    record["claims"] = whole[list(CLAIM + RESULT)].to_dict("records")
+    return [record | {"status": "ok", "reason": "ok"}]
+
+
+CLAIM = ("experiment", "gain_set", "lam", "measure")  # what a claim is about
+RESULT = ("base", "value", "diff", "band", "verdict")
 
 
 def _fingerprint(tasks: list[dict]) -> str:
@@ -138,8 +139,8 @@ def sensitivity_study(
     cfgs: Sequence[DictConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
     """Fly the samples not yet in ``out``/.sensitivity (the same design resumes; another one
-    starts over) and return the tables: one row per sample, the claims' distribution, the
-    drivers."""
+    starts over) and return the tables: the samples, the claims per sample (long), their
+    distribution over the samples, the drivers."""
     state = Path(out) / STATE
     key = _fingerprint(tasks)
     stamp = state / "fingerprint"
@@ -147,68 +148,124 @@ def sensitivity_study(
         for old in state.glob("sample_*.json"):
             old.unlink()
     write_text(stamp, key)
-    rows = {}
+    records = {}
     for path in state.glob("sample_*.json"):
-        row = json.loads(path.read_text())
-        rows[row["sample"]] = row
-    todo = [t for t in tasks if t["sample"] not in rows]
+        record = json.loads(path.read_text())
+        records[record["sample"]] = record
+    todo = [t for t in tasks if t["sample"] not in records]
     if progress:
-        progress(len(rows), len(tasks))
-    for _, (row,) in mapper(todo, run_sample):
-        write_text(state / f"sample_{row['sample']:05d}.json", json.dumps(row, sort_keys=True))
-        rows[row["sample"]] = row
+        progress(len(records), len(tasks))
+    for _, (record,) in mapper(todo, run_sample):
+        write_text(state / f"sample_{record['sample']:05d}.json", json.dumps(record, sort_keys=True))
+        records[record["sample"]] = record
         if progress:
-            progress(len(rows), len(tasks))
+            progress(len(records), len(tasks))
+    ordered = [records[i] for i in sorted(records)]
     names = list(tasks[0]["values"]) if tasks else []
-    table = pd.DataFrame([rows[i] for i in sorted(rows)])
-    fixed = ["sample", *names, "status", "reason"]  # then the claims, sorted: fresh or read back alike
-    table = table[fixed + sorted(c for c in table.columns if c not in fixed)]
+    samples = pd.DataFrame(
+        [
+            {"sample": r["sample"], **r["values"], "status": r["status"], "reason": r["reason"]}
+            for r in ordered
+        ]
+    )
+    claims = pd.DataFrame(
+        [{"sample": r["sample"], **c} for r in ordered for c in r["claims"]],
+        columns=["sample", *CLAIM, *RESULT],
+    )
+    s = settings(cfgs[0])
+    used = {cfg.experiment.name: cfg.experiment.reference_field for cfg in cfgs}
     return {
-        Path(files.SENSITIVITY): table,
-        Path(files.SENSITIVITY_SUMMARY): summary(table),
-        Path(files.SENSITIVITY_DRIVERS): drivers(table, names),
+        Path(files.SENSITIVITY_SAMPLES): samples,
+        Path(files.SENSITIVITY): claims,
+        Path(files.SENSITIVITY_SUMMARY): summary(claims, samples, s["share"]),
+        Path(files.SENSITIVITY_DRIVERS): drivers(samples, claims, names, used),
     }
 
 
-def _claims(table: pd.DataFrame) -> list[str]:
-    return [c[: -len("_verdict")] for c in table.columns if c.endswith("_verdict")]
-
-
-def summary(table: pd.DataFrame) -> pd.DataFrame:
-    """Per claim (experiment, gain set, lambda): the share of samples in which the
-    preconditioner is clearly better, tied, clearly worse or failed, and the spread of ΔRMS."""
+def summary(claims: pd.DataFrame, samples: pd.DataFrame, share: float) -> pd.DataFrame:
+    """Per claim (experiment, gain set, lambda, measure), over the samples whose config flew:
+    the shares in which the preconditioner is clearly better, tied, clearly worse, or whose
+    comparison failed (a flight stopped early) or is unresolved; the spread of the difference
+    over the comparisons that flew; and the claim's verdict over the design: better (worse,
+    tie) when at least ``share`` of those samples say so, else ``mixed``. The samples that could
+    not fly at all (their reference fails) are counted apart."""
+    n, flown_samples = len(samples), int((samples["status"] == "ok").sum()) if len(samples) else 0
     rows = []
-    n = len(table)
-    for claim in _claims(table):
-        experiment, rest = claim.split("_", 1)
-        gain_set, lam = rest.rsplit("_lam", 1)
-        verdicts = table[f"{claim}_verdict"].fillna("failed")
-        delta = table[f"{claim}_d_pos_rms"].dropna()
+    for key, part in claims.groupby(list(CLAIM), sort=False):
+        counts = part["verdict"].value_counts()
+        shares = {v: float(counts.get(v, 0)) / flown_samples for v in ("better", "tie", "worse")}
+        shares["failed"] = float(counts.get("failed", 0) + counts.get("unresolved", 0)) / flown_samples
+        flown = part.loc[~part["verdict"].isin(["failed", "unresolved"]), "diff"]
+        lead = max(("better", "tie", "worse"), key=lambda v: shares[v])
         rows.append(
-            {"experiment": experiment, "gain_set": gain_set, "lam": float(lam), "samples": n}
-            | {f"share_{v}": float((verdicts == v).sum() / n) for v in VERDICTS}
+            dict(zip(CLAIM, key))
+            | {"samples": n, "samples_flown": flown_samples}
+            | {f"share_{v}": x for v, x in shares.items()}
             | {
-                "share_sample_failed": float((table["status"] != "ok").sum() / n),
-                "d_pos_rms_median": float(delta.median()) if len(delta) else float("nan"),
-                "d_pos_rms_p10": float(delta.quantile(0.1)) if len(delta) else float("nan"),
-                "d_pos_rms_p90": float(delta.quantile(0.9)) if len(delta) else float("nan"),
+                "diff_median": float(flown.median()) if len(flown) else 0.0,
+                "diff_p10": float(flown.quantile(0.1)) if len(flown) else 0.0,
+                "diff_p90": float(flown.quantile(0.9)) if len(flown) else 0.0,
+                "verdict": lead if shares[lead] >= share else "mixed",
             }
         )
     return pd.DataFrame(rows)
 
 
-def drivers(table: pd.DataFrame, names: Sequence[str]) -> pd.DataFrame:
-    """Spearman's rank correlation of each parameter with each claim's ΔRMS, over the samples
-    that flew (NaN where fewer than 3 did, or where either is constant)."""
+def null_by_construction(parameter: str, reference_field: str) -> bool:
+    """Whether a claim of an experiment whose reference is ``reference_field``'s integral curve
+    cannot depend on ``parameter``: a key of the other experiment's reference field (the
+    metric's field X is ``field``, which every experiment reads)."""
+    section = parameter.split(".")[0]
+    return section in ("field", "alt_field") and section not in ("field", reference_field)
+
+
+def holm(p: np.ndarray) -> np.ndarray:
+    """Holm's step-down adjusted p-values: max_{j <= i} min(1, (m - j + 1) p_(j)) in ascending order."""
+    p = np.asarray(p, dtype=float)
+    order = np.argsort(p, kind="stable")
+    m = len(p)
+    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
+    out = np.empty(m)
+    out[order] = adjusted
+    return out
+
+
+def benjamini_hochberg(p: np.ndarray) -> np.ndarray:
+    """Benjamini and Hochberg's adjusted p-values (false discovery rate): the least over j >= i of
+    min(1, m p_(j) / j), in ascending order."""
+    p = np.asarray(p, dtype=float)
+    order = np.argsort(p, kind="stable")
+    m = len(p)
+    scaled = m * p[order] / np.arange(1, m + 1)
+    adjusted = np.minimum(1.0, np.minimum.accumulate(scaled[::-1])[::-1])
+    out = np.empty(m)
+    out[order] = adjusted
+    return out
+
+
+def drivers(
+    samples: pd.DataFrame, claims: pd.DataFrame, names: Sequence[str], reference_field: dict[str, str]
+) -> pd.DataFrame:
+    """Spearman's rank correlation of each parameter with each claim's difference over the
+    samples whose comparison flew, for the pairs that are not null by construction, with
+    Holm's and Benjamini-Hochberg's corrections over all of them (the family of tests)."""
     from scipy.stats import spearmanr
 
     rows = []
-    for claim in _claims(table):
-        delta = table[f"{claim}_d_pos_rms"]
-        flown = delta.notna()
+    values = samples.set_index("sample")
+    for key, part in claims.groupby(list(CLAIM), sort=False):
+        flown = part[~part["verdict"].isin(["failed", "unresolved"])]
         for name in names:
-            x, y = table.loc[flown, name], delta[flown]
-            ok = flown.sum() >= 3 and x.nunique() > 1 and y.nunique() > 1
-            rho, p = spearmanr(x, y) if ok else (np.nan, np.nan)
-            rows.append({"claim": claim, "parameter": name, "spearman": float(rho), "p_value": float(p)})
-    return pd.DataFrame(rows)
+            if null_by_construction(name, reference_field.get(key[0], "field")):
+                continue
+            x, y = values.loc[flown["sample"], name].to_numpy(), flown["diff"].to_numpy()
+            if len(y) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
+                continue  # no test: too few samples, or a constant
+            rho, p = spearmanr(x, y)
+            rows.append(
+                dict(zip(CLAIM, key))
+                | {"parameter": name, "samples": len(y), "spearman": float(rho), "p_value": float(p)}
+            )
+    table = pd.DataFrame(rows, columns=[*CLAIM, "parameter", "samples", "spearman", "p_value"])
+    p = table["p_value"].to_numpy()
+    return table.assign(p_holm=holm(p), p_bh=benjamini_hochberg(p))

@@ -54,6 +54,7 @@ METRIC_COLUMNS = (
     "pos_final",
     "pos_max_settled",
     "att_max_settled",
+    "vel_rms",
     "min_clearance",
     "stop_time",
 )

@@ -38,8 +38,17 @@ from rmp.studies.sweep import (
 )
 
 PATH, COMPARISON = files.TUNE_PATH, files.TUNE_COMPARISON
-STRICT = ("objective", "effort_l2", "effort_peak_quarter", "pos_rms", "pos_final", "pos_max_settled")
-STRICT += ("att_max_settled", "min_clearance")
+STRICT = (
+    "tune_objective",
+    "objective",
+    "effort_l2",
+    "effort_peak_quarter",
+    "pos_rms",
+    "pos2_l2",
+    "pos_final",
+)
+STRICT += ("pos_max_settled", "att_max_settled", "min_clearance")
+OBJECTIVES = ("paper", "tracking")
 
 
 @dataclass(frozen=True)
@@ -54,6 +63,10 @@ class TuneSettings:
     penalty: float
     effort: str
     test: SuccessTest
+    objective: str = (
+        "paper"  # paper: the sweep's | tracking: plus tracking_weight * the integral of ||e_q||^2
+    )
+    tracking_weight: float = 0.0
 
 
 def settings(cfg: DictConfig) -> TuneSettings:
@@ -97,6 +110,8 @@ def settings(cfg: DictConfig) -> TuneSettings:
         number(node, "penalty", "tune", low=0, strict=False),
         choice(cfg.sweep, "effort", "sweep", EFFORTS),
         success_test(cfg),
+        choice(node, "objective", "tune", OBJECTIVES),
+        number(node, "tracking_weight", "tune", low=0, strict=False),
     )
 
 
@@ -115,7 +130,8 @@ def smooth_objective(m: dict, s: TuneSettings, samples: int):
     penalty = penalty + over(m["pos_final"][0], t.final_tol) + (1.0 - m["count"][0] / samples)
     if t.body_radius > 0:
         penalty = penalty + jnp.maximum(1.0 - m["clearance_soft"][0] / t.body_radius, 0.0) ** 2
-    return m[f"{key}_l2"][0] + 0.25 * m[f"{key}_soft"][0] + s.penalty * penalty, penalty
+    tracking = s.tracking_weight * m["pos2_l2"][0] if s.objective == "tracking" else 0.0
+    return m[f"{key}_l2"][0] + 0.25 * m[f"{key}_soft"][0] + tracking + s.penalty * penalty, penalty
 
 
 def objective_and_gradient(cfg: DictConfig, s: TuneSettings) -> tuple[Callable, np.ndarray, list[str]]:
@@ -195,7 +211,27 @@ def tune(
     )
     path = pd.DataFrame(rows)
     path = pd.concat([path, _judge(cfg, s, path)], axis=1)
-    return outputs(cfg, path), f"L-BFGS-B: {result.message} after {result.nit} iterations"
+    return outputs(cfg, path), f"L-BFGS-B: {result.message} after {result.nit} iterations\n" + summary(
+        path, s
+    )
+
+
+def summary(path: pd.DataFrame, s: TuneSettings) -> str:
+    """The start and the selected point in one line each: the objective tuned, the paper's
+    objective, the RMS position error and the success test."""
+    ok = path[path["success"]]
+    chosen = ok.sort_values(["tune_objective", "iteration"]).iloc[0] if len(ok) else None
+    lines = []
+    for label, row in (("start", path.iloc[0]), ("selected", chosen)):
+        if row is None:
+            lines.append("selected: none (no iterate passes the strict success test)")
+            continue
+        lines.append(
+            f"{label}: {s.objective} objective {row['tune_objective']:.6g}, the paper's objective "
+            f"{row['objective']:.6g}, RMS position error {row['pos_rms']:.4g} m, success test "
+            f"{'passed' if row['success'] else 'failed: ' + row['reason']}"
+        )
+    return "\n".join(lines)
 
 
 def _point(theta: np.ndarray, s: TuneSettings, cfg: DictConfig) -> dict:
@@ -213,7 +249,10 @@ def _judge(cfg: DictConfig, s: TuneSettings, path: pd.DataFrame) -> pd.DataFrame
     result = closed_loop_batch(
         cfg, path[list(GAIN_AXES)].to_numpy(), settle_time=s.test.settle_time, record=False, lam=lam
     )
-    return pd.DataFrame(score_batch(result, s.test, s.effort))[["success", "reason", "status", *STRICT]]
+    scored = pd.DataFrame(score_batch(result, s.test, s.effort))
+    weight = s.tracking_weight if s.objective == "tracking" else 0.0
+    scored["tune_objective"] = scored["objective"] + weight * scored["pos2_l2"]
+    return scored[["success", "reason", "status", *STRICT]]
 
 
 def outputs(cfg: DictConfig, path: pd.DataFrame) -> dict[Path, Output]:
@@ -221,7 +260,7 @@ def outputs(cfg: DictConfig, path: pd.DataFrame) -> dict[Path, Output]:
     point selected), the selected point as a gains file, config.yaml."""
     name = f"{cfg.experiment.name}_{cfg.controller.name}"
     ok = path[path["success"]]
-    chosen = ok.sort_values(["objective", "iteration"]).iloc[0] if len(ok) else None
+    chosen = ok.sort_values(["tune_objective", "iteration"]).iloc[0] if len(ok) else None
     rows = [("start", path.iloc[0]), ("optimiser's last iterate", path.iloc[-1])]
     rows += (
         [("selected: least objective among strictly successful iterates", chosen)]

@@ -1,0 +1,466 @@
+"""The paired ablation's verdict as text (COMPARE.md, REPORT.md's first screen, the terminal):
+every sentence and number is read off the tables rmp.studies.compare computes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Iterable, Optional
+
+import numpy as np
+import pandas as pd
+
+from rmp.control.laws import GAIN_KEYS
+
+TITLES = {"exact": "the integral curve of X", "inexact": "the curve that is not integral for X"}
+SHORT = {"exact": "integral curve", "inexact": "other curve"}
+GAIN_WORDS = {
+    "euclidean": "the paper's Euclidean gains",
+    "preconditioned": "the paper's preconditioned gains",
+    "configured": "the configured gains",
+    "selected_euclidean": "the sweep's Euclidean gains",
+    "selected_preconditioned": "the sweep's preconditioned gains",
+}
+LABELS = {  # measure -> (name in a sentence, how its difference is written)
+    "pos_rms": ("the RMS position error", "mm"),
+    "vel_rms": ("the RMS velocity error", "mm/s"),
+    "pos_settled": ("the settled position error", "range"),
+    "u2_l2": ("the effort ‖u‖²_L2", "percent"),
+    "u2_peak": ("the peak ‖u‖²", "percent"),
+    "success": ("the success test", "success"),
+}
+ROWS = {  # the table's measure names
+    "pos_rms": "RMS position error",
+    "vel_rms": "RMS velocity error",
+    "pos_settled": "settled position error",
+    "u2_l2": "effort ‖u‖²_L2",
+    "u2_peak": "peak ‖u‖²",
+    "success": "success test",
+}
+KIND_OF = {"pos_rms": "tracking", "vel_rms": "tracking", "pos_settled": "tracking"}
+KIND_OF |= {"u2_l2": "effort", "u2_peak": "effort", "success": "success"}
+WORDS = {"better": "better", "tie": "tied", "worse": "worse", "failed": "failed", "trade-off": "trade-off"}
+WORDS |= {"unresolved": "unresolved"}
+
+
+@dataclass(frozen=True)
+class Context:
+    """What the text needs of the settings: the band rule in words, the law's lambda, the
+    tensors (the first leads), the transient's threshold, the fit window, and per experiment
+    the paper's share of time with the lower error and its wording."""
+
+    band: str
+    lam: float
+    tensors: tuple[str, ...]
+    transient_tol: float
+    fit_window: tuple[float, float]
+    paper: dict = field(default_factory=dict)
+
+
+def pct(x: float) -> str:
+    return f"{100 * x:.0f} %"
+
+
+def _lams(values: Iterable[float]) -> str:
+    return ", ".join(f"{v:g}" for v in values)
+
+
+BOTH = {
+    frozenset({"selected_euclidean", "selected_preconditioned"}): "the sweep's gains for both laws",
+    frozenset({"euclidean", "preconditioned"}): "the paper's gains for both laws",
+}
+
+
+def gains_text(label: str) -> str:
+    """A gain set's label (``a+b`` when two share it) in words."""
+    names = label.split("+")
+    if len(names) == 1:
+        return GAIN_WORDS.get(label, label)
+    return BOTH.get(frozenset(names), " = ".join(GAIN_WORDS.get(n, n) for n in names))
+
+
+def _gains(row) -> str:
+    return "(" + ", ".join(f"{row[k]:g}" for k in GAIN_KEYS) + ")"
+
+
+def _size(x: float) -> str:
+    """A magnitude with three significant digits, no exponent for everyday sizes."""
+    return f"{x:.3g}" if 1e-3 <= abs(x) < 1e4 or x == 0 else f"{x:.2e}"
+
+
+def change(name: str, row) -> str:
+    """The change of measure ``name`` in a comparison's row, in words: 'lowers the RMS position
+    error by 11.0 mm (9.1 %)', 'raises the effort ‖u‖²_L2 by 135 % (310 → 728)'."""
+    label, how = LABELS[name]
+    a, b, d = row["value"], row["base"], row["diff"]
+    if how == "success":
+        return (
+            "passes the success test, which the λ = 0 flight fails"
+            if d > 0
+            else ("fails the success test, which the λ = 0 flight passes")
+        )
+    verb = "lowers" if d < 0 else "raises"
+    if how == "range":
+        digits = next((k for k in range(3, 8) if f"{a:.{k}g}" != f"{b:.{k}g}"), 8)
+        return f"{verb} {label} from {b:.{digits}g} to {a:.{digits}g} m"
+    if how == "percent":
+        verb = "cuts" if d < 0 else "raises"
+        return f"{verb} {label} by {100 * abs(d) / abs(b):.0f} % ({_size(b)} → {_size(a)})"
+    rel = f" ({100 * abs(d) / abs(b):.2g} %)" if b else ""
+    return f"{verb} {label} by {1000 * abs(d):.2g} {how}{rel}"
+
+
+def _join(parts: list[str]) -> str:
+    return parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
+
+
+def sentence(v, rows: pd.DataFrame) -> str:
+    """What the preconditioner does in one comparison (a row of compare_verdicts.csv) and why
+    it says so: every clear difference, named; trade-offs as trade-offs; ties as ties."""
+    title = TITLES.get(v["experiment"], v["experiment"])
+    where = f"At λ = {v['lam']:g} on {title}, with {gains_text(v['gain_set'])} {_gains(v)}"
+    if v["outcome"] == "failed":
+        sides = [
+            f"the {who} flight " + (f"{status} ({message})" if status != "ok" else "reaches the end")
+            for who, status, message in (
+                ("preconditioned", v["status"], v.get("message", "")),
+                ("λ = 0", v["base_status"], v.get("base_message", "")),
+            )
+        ]
+        return f"{where}, {_join(sides)}: no comparison over the whole flight."
+    if v["outcome"] == "unresolved":
+        return (
+            f"{where}, the flights at the finer control rate end otherwise (preconditioned "
+            f"{v['status_fine']}, λ = 0 {v['base_status_fine']}): the numerical error cannot be measured, "
+            "so the comparison is unresolved."
+        )
+    by = rows.set_index("measure")
+    good = [change(n, by.loc[n]) for n in LABELS if n in by.index and by.loc[n, "verdict"] == "better"]
+    bad = [change(n, by.loc[n]) for n in LABELS if n in by.index and by.loc[n, "verdict"] == "worse"]
+    if not good and not bad:
+        return f"{where}, the preconditioner ties on every measure."
+    clear = {KIND_OF[n] for n in by.index if by.loc[n, "verdict"] in ("better", "worse")}
+    same = [f"unchanged {k}" for k in ("tracking", "effort") if k not in clear]
+    text = f"{where}, the preconditioner "
+    if good and bad:
+        text += f"{_join(good)}, but {_join(bad)}: a trade-off"
+    else:
+        text += _join(good or bad)
+    return text + (f", at {' and '.join(same)}" if same else "") + "."
+
+
+def summary_table(verdicts: pd.DataFrame, paired: pd.DataFrame, tensor: str) -> str:
+    """λ × experiment × measure: in each cell how many gain sets the preconditioner is better,
+    tied, worse or failed for (whole flight, ``tensor``), and the comparisons' outcomes."""
+    whole = paired[(paired["segment"] == "all") & (paired["tensor"] == tensor)]
+    mine = verdicts[verdicts["tensor"] == tensor]
+    lams = sorted(mine["lam"].unique())
+    head = "| experiment | measure | " + " | ".join(f"λ = {v:g}" for v in lams) + " |"
+    lines = [head, "|" + "---|" * (2 + len(lams))]
+    for e, part in mine.groupby("experiment", sort=False):
+        for name, label in ROWS.items():
+            cells = [
+                _counts(
+                    whole[(whole["experiment"] == e) & (whole["lam"] == v) & (whole["measure"] == name)][
+                        "verdict"
+                    ]
+                )
+                for v in lams
+            ]
+            lines.append(f"| {SHORT.get(e, e)} | {label} | " + " | ".join(cells) + " |")
+        cells = [_counts(part[part["lam"] == v]["outcome"]) for v in lams]
+        lines.append(f"| {SHORT.get(e, e)} | **outcome** | " + " | ".join(f"**{c}**" for c in cells) + " |")
+    return "\n".join(lines)
+
+
+def _counts(values: pd.Series) -> str:
+    """'tied' when every gain set ties, else 'better 2, tied 2' (in a fixed order)."""
+    found = values.value_counts()
+    if len(found) == 1:
+        return f"{WORDS[found.index[0]]} ({found.iloc[0]})" if found.iloc[0] > 1 else WORDS[found.index[0]]
+    order = ("better", "trade-off", "tie", "worse", "failed", "unresolved")
+    return ", ".join(f"{WORDS[k]} {found[k]}" for k in order if k in found)
+
+
+def when(verdicts: pd.DataFrame, paired: pd.DataFrame, tensor: str) -> list[str]:
+    """One line per comparison (``tensor``) that does not tie on every measure, grouped by
+    experiment; the tied ones summarised by their lambdas."""
+    whole = paired[(paired["segment"] == "all") & (paired["tensor"] == tensor)]
+    lines = []
+    for e, part in verdicts[verdicts["tensor"] == tensor].groupby("experiment", sort=False):
+        lines.append(f"- On {TITLES.get(e, e)} (`{e}`):")
+        for _, v in part.iterrows():
+            if v["outcome"] != "tie":
+                rows = whole[
+                    (whole["experiment"] == e)
+                    & (whole["gain_set"] == v["gain_set"])
+                    & (whole["lam"] == v["lam"])
+                ]
+                lines.append(f"  - {sentence(v, rows)}")
+        bits = []
+        for lam, g in part.groupby("lam"):
+            tied = g[g["outcome"] == "tie"]
+            if len(tied) == len(g):
+                bits.append(f"at λ = {lam:g} for every gain set")
+            elif len(tied):
+                bits.append(f"at λ = {lam:g} with {_join([gains_text(x) for x in tied['gain_set']])}")
+        if bits:
+            lines.append(f"  - Every measure ties {'; '.join(bits)}.")
+    return lines
+
+
+def lead(ctx: Context) -> str:
+    return (
+        "**Verdict.** Each gain set is flown with the preconditioner at λ and without it (λ = 0), "
+        "everything else equal, and every measure the paper uses is compared: tracking (RMS position "
+        "and velocity error, the settled position error) and effort (‖u‖²_L2, its peak), and the "
+        f"success test. The band of each difference: {ctx.band}."
+    )
+
+
+def terminal(verdicts: pd.DataFrame, paired: pd.DataFrame, ctx: Context, where: str) -> list[str]:
+    """The verdict in at most six lines: per experiment, for the first tensor, the lambdas by
+    the outcomes of their gain sets; one line for the other tensors; where the rest is."""
+    first = ctx.tensors[0]
+    lines = [f"verdict ({first} tensor; the preconditioner at λ against λ = 0, same gains):"]
+    for e, part in verdicts[verdicts["tensor"] == first].groupby("experiment", sort=False):
+        lines.append(f"  {SHORT.get(e, e)}: " + _by_lambda(part, paired))
+    for tensor in ctx.tensors[1:]:
+        part = verdicts[verdicts["tensor"] == tensor]
+        lines.append(
+            f"  {tensor} tensor: "
+            + "; ".join(
+                f"{SHORT.get(e, e)} {_by_lambda(g)}" for e, g in part.groupby("experiment", sort=False)
+            )
+        )
+    lines.append(f"  every measure, the band and the sentences: {where}")
+    return lines[:6]
+
+
+def _by_lambda(part: pd.DataFrame, paired: Optional[pd.DataFrame] = None) -> str:
+    """'λ = 0.5, 1, 2: tied (2); λ = 5: better 1, trade-off 1 (RMS position −0.1 … +0.2 %,
+    effort −34 … −81 %)' for one experiment's comparisons; the sizes from ``paired``."""
+    parts, tied = [], []
+    for lam, g in part.groupby("lam"):
+        if (g["outcome"] == "tie").all():
+            tied.append(float(lam))
+            continue
+        text = f"λ = {lam:g}: {_counts(g['outcome'])}"
+        if paired is not None:
+            text += _sizes(paired, g["experiment"].iloc[0], g["tensor"].iloc[0], float(lam))
+        parts.append(text)
+    return " | ".join(([f"λ = {_lams(tied)}: tied on every measure"] if tied else []) + parts)
+
+
+def _sizes(paired: pd.DataFrame, e: str, tensor: str, lam: float) -> str:
+    """', RMS position −9.9 … −9.1 %, effort +135 … +175 %': the range of the relative changes."""
+    at = paired[
+        (paired["segment"] == "all")
+        & (paired["experiment"] == e)
+        & (paired["tensor"] == tensor)
+        & (paired["lam"] == lam)
+    ]
+    bits = []
+    for name, label in (("pos_rms", "RMS position"), ("u2_l2", "effort")):
+        values = (
+            100 * at.loc[(at["measure"] == name) & ~at["verdict"].isin(["failed", "unresolved"]), "rel_diff"]
+        )
+        if len(values):
+            low, high = _signed(values.min()), _signed(values.max())
+            bits.append(f"{label} {low} %" if low == high else f"{label} {low} … {high} %")
+    return "".join(f", {b}" for b in bits)
+
+
+def _signed(x: float) -> str:
+    """+135, -0.71, +0.085: two significant digits, no exponent."""
+    return f"{x:+.0f}" if abs(x) >= 10 else f"{x:+.2g}" if abs(x) >= 1e-3 else f"{x:+.1e}"
+
+
+def _mm(x: float) -> str:
+    return f"{1000 * x:+.2f} mm"
+
+
+def details(tabs: dict[str, pd.DataFrame], ctx: Context) -> list[str]:
+    """Per experiment: ΔRMS position error and Δeffort by gain set, tensor and λ; after the
+    transient and by corridor at the law's λ; the paper's protocol; why."""
+    paired, protocol, why = tabs["paired"], tabs["protocol"], tabs["why"]
+    first, lines = ctx.tensors[0], []
+    for e in dict.fromkeys(paired["experiment"]):
+        part = paired[paired["experiment"] == e]
+        whole = part[part["segment"] == "all"]
+        title = TITLES.get(e, e)
+        lines += [f"### {title[0].upper() + title[1:]} (`{e}`)", ""]
+        lines += [
+            "Whole flight, preconditioned − λ = 0: ΔRMS position error, Δ‖u‖²_L2 and their verdicts:",
+            "",
+        ]
+        lams = sorted(whole["lam"].unique())
+        lines += ["| gain set (kR, kq, kv, kΩ) | tensor | " + " | ".join(f"λ = {v:g}" for v in lams) + " |"]
+        lines += ["|" + "---|" * (2 + len(lams))]
+        for (label, tensor), group in whole.groupby(["gain_set", "tensor"], sort=False):
+            cells = []
+            for v in lams:
+                at = group[group["lam"] == v].set_index("measure")
+                if at.empty:
+                    cells.append("")
+                    continue
+                pos, u2 = at.loc["pos_rms"], at.loc["u2_l2"]
+                cells.append(
+                    f"{_mm(pos['diff'])} ({WORDS[pos['verdict']]}), "
+                    f"{100 * u2['rel_diff']:+.0f} % ({WORDS[u2['verdict']]})"
+                )
+            lines.append(f"| {label} {_gains(group.iloc[0])} | {tensor} | " + " | ".join(cells) + " |")
+        lines.append("")
+        failed = whole[(whole["verdict"] == "failed") & (whole["measure"] == "pos_rms")]
+        for r in failed.itertuples():
+            lines.append(
+                f"- {r.gain_set} gains, {r.tensor} tensor, λ = {r.lam:g}: {r.status} / λ = 0 {r.base_status}."
+            )
+        here = (part["lam"] == ctx.lam) & (part["tensor"] == first) & (part["measure"] == "pos_rms")
+        for r in part[here & (part["segment"] == "rest")].itertuples():
+            lines.append(
+                f"- {r.gain_set} gains at λ = {ctx.lam:g}, after the transient "
+                f"(from t = {r.split_time:.2f} s, "
+                f"when the λ = 0 flight's ‖e_q‖ first falls below {1000 * ctx.transient_tol:g} mm): the "
+                f"preconditioned flight's position error is clearly lower {pct(r.share_better)}, tied "
+                f"{pct(r.share_tie)} and clearly higher {pct(r.share_worse)} of the time "
+                f"(ΔRMS {_mm(r.diff)}, "
+                f"{WORDS[r.verdict]})."
+            )
+        corridors = part[here & part["segment"].str.startswith("corridor")]
+        for label, group in corridors.groupby("gain_set", sort=False):
+            lines.append(
+                f"- {label} gains at λ = {ctx.lam:g}, ΔRMS by corridor of p_d: "
+                + ", ".join(
+                    f"{r.segment[-1]}: {_mm(r.diff)} ({WORDS[r.verdict]})" for r in group.itertuples()
+                )
+                + "."
+            )
+        lines += _protocol_lines(protocol[protocol["experiment"] == e], whole, ctx, e)
+        for r in why[why["experiment"] == e].itertuples():
+            lines.append(
+                f"- Why, {r.gain_set} gains: along the reference the preconditioner at λ = {r.lam:g} adds "
+                f"damping from {r.added_damping_min:+.3f} to {r.added_damping_max:+.3f} /s (median "
+                f"{r.added_damping_median:+.3f}), at most {pct(r.added_damping_max_over_kv)} of "
+                f"k_v = {r.kv:g}; "
+                f"the slow root of s² + k_v s + k_q decays at {r.slow_rate:.3f} /s, and log‖e_q‖ on "
+                f"{ctx.fit_window[0]:g}–{ctx.fit_window[1]:g} s decays at {_rate(r.decay_rate_lam0)} (λ = 0) "
+                f"and {_rate(r.decay_rate)} (λ = {r.lam:g})."
+            )
+        lines.append("")
+    return lines
+
+
+def _rate(x: float) -> str:
+    return "— (not flown there)" if not np.isfinite(x) else f"{x:.3f} /s"
+
+
+def _protocol_lines(protocol: pd.DataFrame, whole: pd.DataFrame, ctx: Context, e: str) -> list[str]:
+    """The paper's protocol (each law with its own gains), always with its tie share, beside the
+    control that removes the preconditioner."""
+    lines = []
+    for label, group in protocol.groupby("precond_gains", sort=False):
+        own, bare = group[group["lam"] == ctx.lam].iloc[0], group[group["lam"] == 0].iloc[0]
+        sentence = (
+            f"- The paper's protocol, each law with its own gains ({label} against {own.euclid_gains}): the "
+            f"preconditioned law has the lower position error {pct(own.lower_fraction)} of the time "
+            f"(clearly lower {pct(own.better)}, tied within the band {pct(own.tie)}, clearly higher "
+            f"{pct(own.worse)})"
+        )
+        if e in ctx.paper:
+            sentence += f" (the paper reports {ctx.paper[e][1]})"
+        if bare.pos_rms == bare.pos_rms_euclid and bare.lower_fraction == 0:
+            sentence += (
+                f". Both laws' {label.split('_')[0]} gains are the same here, so the protocol compares the "
+                "preconditioner alone"
+            )
+        else:
+            at = whole[
+                whole["gain_set"].str.split("+").apply(lambda names: label in names)
+                & (whole["lam"] == ctx.lam)
+                & (whole["tensor"] == ctx.tensors[0])
+                & (whole["measure"] == "pos_rms")
+            ]
+            tied = not at.empty and at.iloc[0]["verdict"] == "tie"
+            sentence += (
+                f". With the same {label} gains and no preconditioner (λ = 0) the share is "
+                f"{pct(bare.lower_fraction)} (tied {pct(bare.tie)})"
+            )
+            sentence += (
+                f": λ = {ctx.lam:g} and λ = 0 tie in RMS position error, so the share measures the two gain "
+                "sets, not the preconditioner"
+                if tied
+                else f"; the preconditioner itself moves the RMS error by {_mm(own.pos_rms - bare.pos_rms)}"
+            )
+        lines.append(sentence + ".")
+    return lines
+
+
+def compare_markdown(tabs: dict[str, pd.DataFrame], ctx: Context) -> str:
+    """COMPARE.md: the lead, the table, the sentences for every tensor, then the details."""
+    first = ctx.tensors[0]
+    lines = [
+        "# Does preconditioning help? The paired ablation",
+        "",
+        "Written by `rmp compare` (docs/compare.md); every number is computed from the flights whose",
+        "tables are the CSVs beside this file (compare_paired.csv: one row per comparison, segment and",
+        "measure, with the band used).",
+        "",
+        lead(ctx),
+        "",
+        f"Whole flight, {first} tensor, the number of gain sets by verdict:",
+        "",
+        summary_table(tabs["verdicts"], tabs["paired"], first),
+        "",
+        "**When it helps**:",
+        "",
+        *when(tabs["verdicts"], tabs["paired"], first),
+        "",
+    ]
+    for tensor in ctx.tensors[1:]:
+        lines += [f"With the {tensor} tensor:", "", *when(tabs["verdicts"], tabs["paired"], tensor), ""]
+    return "\n".join(lines + details(tabs, ctx)) + "\n"
+
+
+def report_section(tabs: dict[str, pd.DataFrame], ctx: Context) -> list[str]:
+    """REPORT.md's first screen: the lead, the table λ × experiment × measure, the sentences."""
+    first = ctx.tensors[0]
+    lines = [
+        lead(ctx),
+        "",
+        summary_table(tabs["verdicts"], tabs["paired"], first),
+        "",
+        "**When it helps**:",
+        "",
+    ]
+    lines += when(tabs["verdicts"], tabs["paired"], first)
+    for tensor in ctx.tensors[1:]:
+        part = tabs["verdicts"][tabs["verdicts"]["tensor"] == tensor]
+        bits = [f"{SHORT.get(e, e)}: {_by_lambda(g)}" for e, g in part.groupby("experiment", sort=False)]
+        lines += [f"- With the {tensor} tensor, the outcomes by λ: " + "; ".join(bits) + "."]
+    return lines
+
+
+def protocol_headline(protocol: pd.DataFrame, ctx: Context) -> Optional[str]:
+    """The paper's protocol share with its tie share, for the terminal."""
+    own = protocol[protocol["lam"] == ctx.lam]
+    if own.empty:
+        return None
+    return "the paper's protocol (each law its own gains), lower position error / tied: " + ", ".join(
+        f"{SHORT.get(r.experiment, r.experiment)} {r.precond_gains} {pct(r.lower_fraction)} / {pct(r.tie)}"
+        for r in own.itertuples()
+    )
+
+
+def terminal_lines(tabs: dict[str, pd.DataFrame], ctx: Context, where: str) -> list[str]:
+    """The verdict in at most six lines, the protocol's share only with its tie share."""
+    lines = terminal(tabs["verdicts"], tabs["paired"], ctx, where)
+    headline = protocol_headline(tabs["protocol"], ctx)
+    return (lines[:-1] + [f"  {headline}"] + lines[-1:] if headline and len(lines) < 6 else lines)[:6]
+
+
+def context_of(tabs: dict[str, pd.DataFrame]) -> Context:
+    """The Context the tables imply (for reading a folder back: no band text, no settings)."""
+    verdicts, protocol = tabs["verdicts"], tabs["protocol"]
+    lams = protocol["lam"][protocol["lam"] > 0]
+    lam = float(lams.iloc[0]) if len(lams) else 0.0
+    return Context("", lam, tuple(dict.fromkeys(verdicts["tensor"])), 0.0, (0.0, 0.0))

@@ -1,0 +1,201 @@
+"""Paired comparisons (docs/compare.md): the measures the paper judges a flight by, the band
+each difference is judged with, and the verdicts.
+
+A comparison changes one thing (lambda, the law, the gains) between two flights, a and its
+baseline b, and judges every measure: tracking (RMS position and velocity error, the
+settled position error), effort (||u||^2_L2 and its peak) and the success test. The band
+of a difference is the numerical error of the two flights, measured: each flight is flown
+again at ``refine`` times the control rate, and the change of a measure, scaled by
+Richardson's factor r/(r - 1) for an error of first order in the control period (the
+zero-order hold), estimates its error. A difference is clear only beyond the sum of both
+flights' errors, which assumes no cancellation between them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Mapping, Optional
+
+import numpy as np
+
+from rmp.errors import UserError
+
+BAND_MODES = ("measured", "fixed")
+VERDICTS = ("better", "tie", "worse", "failed", "unresolved")
+OUTCOMES = ("better", "trade-off", "worse", "tie", "failed", "unresolved")
+KINDS = ("tracking", "effort", "success")
+# a batch and its runs flown one by one agree to 1e-9 (relative) under jax, whose programs of
+# other batch shapes round differently (docs/engine.md): no band is narrower than that
+ROUNDING = 1e-9
+
+
+@dataclass(frozen=True)
+class Measure:
+    """One measure of a flight: its label, unit, kind, the time series its per-sample shares
+    are taken of (None: a single number) and whether higher is better (the success test)."""
+
+    label: str
+    unit: str
+    kind: Literal["tracking", "effort", "success"]
+    series: Optional[str] = None
+    higher_is_better: bool = False
+    segments: bool = True  # judged per segment (transient, rest, corridors) too
+
+
+MEASURES = {
+    "pos_rms": Measure("RMS position error", "m", "tracking", "pos"),
+    "vel_rms": Measure("RMS velocity error", "m/s", "tracking", "vel"),
+    "pos_settled": Measure("settled position error", "m", "tracking", segments=False),
+    "u2_l2": Measure("effort ‖u‖²_L2", "", "effort", "u2"),
+    "u2_peak": Measure("peak ‖u‖²", "", "effort"),
+    "success": Measure("success test", "", "success", higher_is_better=True, segments=False),
+}
+
+
+@dataclass(frozen=True)
+class BandRule:
+    """``measured``: the band of a difference is the sum of both flights' numerical errors,
+    each |m - m_fine| r/(r - 1) from a flight at ``refine`` times the control rate;
+    ``fixed``: max(absolute, relative * max(|a|, |b|)) with the absolute part ``position``
+    (m) or ``velocity`` (m/s) for those measures and none for effort (the earlier release's
+    band, kept for comparison)."""
+
+    mode: Literal["measured", "fixed"]
+    refine: int
+    position: float
+    velocity: float
+    relative: float
+
+    @property
+    def measured(self) -> bool:
+        return self.mode == "measured"
+
+    def error(self, coarse, fine):
+        """The numerical error of ``coarse`` estimated from the same flight at ``refine`` times
+        the rate: Richardson's |coarse - fine| r/(r - 1), for an error of first order in T."""
+        r = self.refine
+        return np.abs(np.asarray(coarse, dtype=float) - np.asarray(fine, dtype=float)) * r / (r - 1)
+
+    def band(self, name: str, a, b, err_a=None, err_b=None):
+        """The band of the difference a - b of measure ``name`` (arrays broadcast)."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        scale = np.maximum(np.abs(a), np.abs(b))
+        if self.measured:
+            return err_a + err_b + ROUNDING * scale
+        absolute = {"pos": self.position, "vel": self.velocity}.get(name.split("_")[0], 0.0)
+        if MEASURES.get(name, Measure("", "", "tracking")).kind == "success":
+            absolute = 0.5
+        return np.maximum(absolute, self.relative * scale)
+
+    def text(self) -> str:
+        if self.measured:
+            return (
+                f"each flight's numerical error, measured against the same flight at {self.refine}× the "
+                f"control rate (|m − m_fine|·{self.refine}/{self.refine - 1}, first order in the period); "
+                "a difference is clear beyond the sum of both flights' errors"
+            )
+        return (
+            f"max({1000 * self.position:g} mm, {100 * self.relative:g} %) in position, "
+            f"max({100 * self.velocity:g} cm/s, {100 * self.relative:g} %) in velocity, "
+            f"{100 * self.relative:g} % in effort (the fixed band of the earlier release)"
+        )
+
+
+def band_rule(mode: str, refine: float, position: float, velocity: float, relative: float) -> BandRule:
+    """A BandRule from checked config values (``compare.band``, ``compare.refine``, ``compare.tie``)."""
+    if mode not in BAND_MODES:
+        raise UserError(f"compare.band must be one of {', '.join(BAND_MODES)}; got {mode!r}")
+    if refine != int(refine) or refine < 2:
+        raise UserError(f"compare.refine must be a whole number >= 2; got {refine!r}")
+    return BandRule(mode, int(refine), position, velocity, relative)
+
+
+def judge(name: str, a: float, b: float, band: float) -> str:
+    """``better``, ``tie`` or ``worse`` for a against its baseline b: the difference beyond the
+    band, in the measure's better direction (a success that holds at one rate only has an
+    error of r/(r - 1) > 1, so it ties)."""
+    d = (a - b) * (-1.0 if MEASURES[name].higher_is_better else 1.0)
+    if not np.isfinite(band) or abs(d) <= band:
+        return "tie"
+    return "better" if d < 0 else "worse"
+
+
+def shares(a: np.ndarray, b: np.ndarray, band: np.ndarray) -> tuple[float, float, float]:
+    """Shares of samples at which a is clearly below b, ties with it, is clearly above it."""
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    band = np.broadcast_to(np.asarray(band, dtype=float), d.shape)
+    if not d.size:
+        return 0.0, 0.0, 0.0
+    return float(np.mean(d < -band)), float(np.mean(np.abs(d) <= band)), float(np.mean(d > band))
+
+
+def kind_verdict(verdicts: list[str], both: str = "mixed") -> str:
+    """One verdict for several: ``failed`` or ``unresolved`` if any is, ``both`` (``mixed``)
+    when some are better and some worse, better or worse when the clear ones agree, else
+    ``tie``."""
+    found = set(verdicts)
+    for stop in ("failed", "unresolved"):
+        if stop in found:
+            return stop
+    if {"better", "worse"} <= found:
+        return both
+    return "better" if "better" in found else "worse" if "worse" in found else "tie"
+
+
+def outcome(verdicts: Mapping[str, str]) -> str:
+    """The comparison's outcome from its measures' verdicts: ``failed`` if a flight did not fly
+    to the end, ``unresolved`` if a flight ends otherwise at the finer rate, ``tie`` if every
+    measure ties, ``better``/``worse`` if the clear ones agree, ``trade-off`` if some measures
+    are better and others worse."""
+    return kind_verdict(list(verdicts.values()), both="trade-off")
+
+
+CATEGORIES = ("both", "tracking", "effort", "tie", "trade-off", "worse", "failed", "unresolved")
+
+
+def category(kinds: Mapping[str, str]) -> str:
+    """Where a comparison falls on a map: better in ``both`` tracking (the success test
+    included) and effort, in ``tracking`` or ``effort`` alone, ``tie``, ``trade-off`` (better
+    in one, worse in another), ``worse``, or ``failed`` / ``unresolved``."""
+    found = set(kinds.values())
+    for stop in ("failed", "unresolved"):
+        if stop in found:
+            return stop
+    worse = bool(found & {"worse", "mixed"})
+    better = {k for k, v in kinds.items() if v in ("better", "mixed")}
+    if worse and better:
+        return "trade-off"
+    if worse:
+        return "worse"
+    if not better:
+        return "tie"
+    tracking = bool(better & {"tracking", "success"})
+    return "both" if tracking and "effort" in better else "tracking" if tracking else "effort"
+
+
+def judge_pair(
+    rule: BandRule, a: Mapping, b: Mapping, fa: Optional[Mapping] = None, fb: Optional[Mapping] = None
+):
+    """Every measure of one comparison of whole flights given by their measures (mappings with
+    ``status`` and each name of MEASURES; ``fa``, ``fb`` the same flights at the finer rate):
+    one row per measure (base, value, diff, band, verdict), and the verdict of each kind."""
+    rows, kinds = [], {}
+    flew = a["status"] == "ok" and b["status"] == "ok"
+    resolved = not rule.measured or (fa["status"] == a["status"] and fb["status"] == b["status"])
+    for name, m in MEASURES.items():
+        va, vb = float(a[name]), float(b[name])
+        errors = (rule.error(va, fa[name]), rule.error(vb, fb[name])) if rule.measured else (None, None)
+        band = float(rule.band(name, va, vb, *errors))
+        verdict = (
+            "failed"
+            if not flew and m.kind != "success"
+            else judge(name, va, vb, band)
+            if resolved
+            else "unresolved"
+        )
+        rows.append(
+            {"measure": name, "base": vb, "value": va, "diff": va - vb, "band": band, "verdict": verdict}
+        )
+    for kind in KINDS:
+        kinds[kind] = kind_verdict([r["verdict"] for r in rows if MEASURES[r["measure"]].kind == kind])
+    return rows, kinds
