@@ -19,6 +19,7 @@ from typing import Optional
 import pandas as pd
 from omegaconf import DictConfig
 
+from rmp.errors import UserError
 from rmp.output import files, provenance
 from rmp.output.plots import load_experiment, paper_figure
 from rmp.output.tables import Stage, run_stem, simulate_stage, write_outputs
@@ -27,9 +28,28 @@ from rmp.setup.compose import compose, simulate_configs
 __all__ = ["Flights", "config", "fly"]
 
 
+def _overrides(overrides: tuple) -> list[str]:
+    """The overrides as the command line takes them: KEY=VALUE strings, nothing else."""
+    bad = [o for o in overrides if not isinstance(o, str)]
+    if bad:
+        raise UserError(
+            f"overrides are KEY=VALUE strings, e.g. api.fly('gains.kq=5'); got {bad[0]!r:.80} "
+            f"({type(bad[0]).__name__})"
+        )
+    return list(overrides)
+
+
+def _path(value, name: str) -> Optional[Path]:
+    if value is None or isinstance(value, (str, Path)):
+        return None if value is None else Path(value)
+    raise UserError(
+        f"{name} must be a path (str or pathlib.Path); got {value!r:.80} ({type(value).__name__})"
+    )
+
+
 def config(*overrides: str) -> DictConfig:
     """The resolved config of ``overrides`` (read-only), as ``rmp config`` prints it."""
-    return compose(list(overrides))
+    return compose(_overrides(overrides))
 
 
 @dataclass(frozen=True)
@@ -63,7 +83,9 @@ class Flights:
 
     def save(self, out: Path) -> list[Path]:
         """Write what ``rmp simulate --out OUT`` writes (``rmp plot OUT`` draws it)."""
-        out = files.ensure_folder(Path(out))
+        if out is None:
+            raise UserError("Flights.save needs a folder, e.g. flights.save('outputs/run')")
+        out = files.ensure_folder(_path(out, "out"))
         command = ["rmp.api.fly", *self.overrides]
         return write_outputs(
             out, self.stage.outputs | provenance.output(self.stage.outputs, command, self.overrides)
@@ -73,7 +95,9 @@ class Flights:
 def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = None) -> Flights:
     """Fly the closed loop of ``overrides``, as ``rmp simulate OVERRIDES [--gains G] [--config C]``:
     with no ``controller=`` override, both of the paper's laws."""
-    cfgs, used, notes = simulate_configs(list(overrides), gains, config)
+    cfgs, used, notes = simulate_configs(
+        _overrides(overrides), _path(gains, "gains"), _path(config, "config")
+    )
     for note in notes:  # an override that wins over the gains file's context
         warnings.warn(note, stacklevel=2)
     return Flights(tuple(cfgs), tuple(used), simulate_stage(cfgs))

@@ -11,7 +11,7 @@ from typing import Callable, List, Optional
 
 import typer
 
-from rmp.errors import RunError, UserError
+from rmp.errors import INTERRUPTED, RunError, UserError, check_interrupt, one_line
 from rmp.setup import compose as rconfig
 
 app = typer.Typer(
@@ -41,7 +41,9 @@ OVERRIDES = typer.Argument(
     None, help="Hydra overrides, e.g. controller=preconditioned gains.kq=5", show_default=False
 )
 EXTRA = {"allow_extra_args": False, "ignore_unknown_options": True}
-OUT = typer.Option(None, "--out", help="Output folder (default: new under outputs/)")
+OUT = typer.Option(
+    None, "--out", parser=str, metavar="DIR", help="Output folder (default: new under outputs/)"
+)
 QUIET = typer.Option(False, "--quiet", metavar="", help="Print nothing but errors")
 
 
@@ -67,7 +69,9 @@ def user_errors(fn: Callable) -> Callable:
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
-            return fn(*args, **kwargs)
+            result = fn(*args, **kwargs)
+            check_interrupt()  # a signal whose KeyboardInterrupt a callback swallowed still ends the run
+            return result
         except UserError as exc:
             typer.echo(f"rmp: error: {exc}", err=True)
             raise typer.Exit(2) from None
@@ -76,9 +80,30 @@ def user_errors(fn: Callable) -> Callable:
             raise typer.Exit(1) from None
         except KeyboardInterrupt:
             typer.echo("rmp: interrupted; what finished is kept (the same command resumes a sweep)", err=True)
+            _leave_abandoned_flights(130)
             raise typer.Exit(130) from None
+        except OSError as exc:  # the machine's answer (no space, no permission), not a bug of the input's
+            where = f"{exc.filename}: " if exc.filename else ""
+            typer.echo(f"rmp: error: {where}{exc.strerror or one_line(exc)}", err=True)
+            raise typer.Exit(2) from None
+        finally:
+            from rmp.output import files
+
+            files.confine(None)
 
     return wrapper
+
+
+def _leave_abandoned_flights(code: int) -> None:
+    """Exit now, without the interpreter's shutdown, once jax is loaded: an interrupted flight
+    or compilation may still run in XLA's threads (rmp.sim.compiled.interruptible), which the
+    shutdown cannot unwind. Every file rmp writes is complete or absent already."""
+    import os
+
+    if "jax" in sys.modules:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
 
 
 @app.command(context_settings=EXTRA, epilog=epilog("rmp config controller=preconditioned controller.lam=2"))
@@ -88,11 +113,16 @@ def config(overrides: Optional[List[str]] = OVERRIDES) -> None:
     typer.echo(rconfig.to_yaml(rconfig.compose(overrides or [])), nl=False)
 
 
-def output_folder(out: Optional[Path], command: str) -> Path:
-    """``--out``, checked at once (a folder, writable), or a new folder under outputs/."""
-    from rmp.output.files import ensure_folder
+def output_folder(out, command: str) -> Path:
+    """``--out``, checked at once (a folder, writable), or a new folder under outputs/; every
+    write of the command is then confined to it (rmp.output.files.confine)."""
+    from rmp.output import files
 
-    return ensure_folder(out) if out is not None else new_output_dir(command)
+    if out is not None and str(out) == "":
+        raise UserError("--out '' names no folder; give one, e.g. --out outputs/run (or leave --out out)")
+    folder = files.ensure_folder(Path(out)) if out is not None else new_output_dir(command)
+    files.confine(folder)
+    return folder
 
 
 def new_output_dir(command: str) -> Path:
@@ -550,14 +580,16 @@ def diagnose(
 @user_errors
 def erratum(
     ctx: typer.Context,
-    out: Optional[Path] = typer.Option(None, "--out", help="Also write DIR/data/erratum.csv"),
+    out: Optional[Path] = typer.Option(
+        None, "--out", parser=str, metavar="DIR", help="Also write DIR/data/erratum.csv"
+    ),
 ) -> None:
     """Show the evidence of docs/erratum.md: printed vs corrected Lemma against Christoffel symbols."""
     from rmp.output import files
     from rmp.studies.erratum import erratum_table
 
     if out is not None:
-        files.ensure_folder(out)
+        out = output_folder(out, "erratum")
     table = erratum_table()
     summary = table.groupby("lam")[[c for c in table.columns if c.endswith("rel_err")]].max()
     typer.echo("relative error of T against the Christoffel symbols of g_mu (200 points; worst of 3 fields):")
@@ -611,8 +643,10 @@ def plot(
     view3d: bool = typer.Option(False, "--3d", metavar="", help="Also each experiment's flights in 3-D"),
 ) -> None:
     """Draw the paper's figures for every law FOLDER/data holds (and sweep heatmaps) into FOLDER/figures."""
+    from rmp.output import files
     from rmp.output.plots import plot_folder
 
+    files.confine(folder)
     for path in plot_folder(folder, log_errors, view3d):
         typer.echo(str(path))
 
@@ -625,12 +659,12 @@ def animate(
     fps: float = typer.Option(10.0, "--fps", help="Frames per second of simulated time"),
 ) -> None:
     """Write a GIF of the bodies flying the maze, one per law in FOLDER/data, into FOLDER/figures."""
+    from rmp.output import files
     from rmp.output.animate import animate as make_gif
 
+    files.confine(folder)
     if experiment not in ("exact", "inexact"):
         raise UserError(f"--experiment must be one of exact, inexact; got {experiment!r}")
-    if not fps > 0:
-        raise UserError(f"--fps must be > 0; got {fps}")
     typer.echo(str(make_gif(folder, experiment, fps)))
 
 
@@ -652,7 +686,10 @@ def main() -> None:
     import signal
 
     def interrupted(_signum, _frame):
+        INTERRUPTED.set()
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, interrupted)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, interrupted)
     sys.exit(app())

@@ -1,4 +1,10 @@
-"""The one error type for user mistakes; the CLI turns it into one line and exit code 2."""
+"""The one error type for user mistakes; the CLI turns it into one line and exit code 2. And
+the record that the process was told to stop, which outlives a KeyboardInterrupt that some
+callback swallowed."""
+
+import threading
+
+INTERRUPTED = threading.Event()  # set by the CLI's signal handlers (SIGINT, SIGTERM)
 
 
 class UserError(ValueError):
@@ -13,3 +19,10 @@ class RunError(RuntimeError):
 def one_line(text: object) -> str:
     """``text`` (an exception's message, say) with its white space folded onto one line."""
     return " ".join(str(text).split())
+
+
+def check_interrupt() -> None:
+    """Raise KeyboardInterrupt if the process was told to stop, even when the first
+    KeyboardInterrupt was swallowed (an exception in a finalizer or callback is 'ignored')."""
+    if INTERRUPTED.is_set():
+        raise KeyboardInterrupt

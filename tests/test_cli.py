@@ -217,6 +217,15 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
     assert refused.exit_code == 2 and "csv_sha256 must map file paths" in refused.stderr
     report = (tmp_path / "w1" / "REPORT.md").read_text()
     assert "lower position error: **" in report and "figures/exact_f10_u100.png" in report
+    edited = tmp_path / "edited"  # W5: the report's numbers are hashed too
+    shutil.copytree(tmp_path / "w1", edited)
+    (edited / "REPORT.md").write_text(
+        report.replace("lower position error: **", "lower position error: **99 % ", 1)
+    )
+    refused = runner.invoke(app, ["verify", str(edited)])
+    assert refused.exit_code == 2 and "REPORT.md does not match its sha256" in refused.stderr, refused.output
+    (edited / "REPORT.md").write_bytes(b"\xff\xfe\x00binary")
+    assert runner.invoke(app, ["verify", str(edited)]).exit_code == 2
 
 
 def test_module_entry_point_matches_console_script(tmp_path):

@@ -85,6 +85,9 @@ def test_sigkill_to_the_parent_leaves_no_worker_running(tmp_path):
 
 
 def test_a_killed_worker_is_one_line_and_the_sweep_resumes(tmp_path):
+    """And the chunks the message says were kept are the ones on disk (T15)."""
+    import re
+
     out = tmp_path / "sw"
     proc = _start(out)
     workers = [w for w in _first_chunk(proc, out) if "resource_tracker" not in " ".join(w.cmdline())]
@@ -94,4 +97,74 @@ def test_a_killed_worker_is_one_line_and_the_sweep_resumes(tmp_path):
         proc.returncode == 1 and "a worker process died" in stderr and len(stderr.strip().splitlines()) == 1
     ), stderr
     assert "Traceback" not in stderr
+    kept = int(re.search(r"\((\d+) of \d+ tasks finished and kept\)", stderr).group(1))
+    assert kept == len(list((out / ".sweep").glob("chunk_*.csv"))), stderr
     _resumes(out)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_ends_an_in_process_flight_at_once_and_writes_nothing(tmp_path, sig):
+    """F1: a long compiled flight in the command's own process ends within a second of the
+    signal (it computes in a helper thread while the main thread waits in slices)."""
+    out = tmp_path / "sim"
+    command = [sys.executable, "-m", "rmp", "simulate", "controller=euclidean", "sim.substeps=20000"]
+    proc = subprocess.Popen(
+        command + ["--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    time.sleep(10)  # composing, building the references, tracing: the flight is under way
+    assert proc.poll() is None
+    sent = time.monotonic()
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=30)
+    assert time.monotonic() - sent < 2, "the flight was waited for"
+    assert proc.returncode == 130 and stderr.strip().splitlines() == [
+        "rmp: interrupted; what finished is kept (the same command resumes a sweep)"
+    ], stderr
+    assert not out.exists()
+
+
+def test_a_swallowed_interrupt_still_ends_the_run_with_130(tmp_path):
+    """F2: a KeyboardInterrupt raised inside a finalizer is 'ignored' by Python; the signal's
+    record still ends the command at its next check, exit 130, not 0."""
+    script = tmp_path / "swallow.py"
+    script.write_text(
+        "import os, signal, sys\n"
+        "import rmp.cli as cli\n"
+        "import rmp.output.tables as tables\n"
+        "real = tables.reference_stage\n"
+        "class Finalized:\n"
+        "    def __del__(self):\n"
+        "        os.kill(os.getpid(), signal.SIGTERM)  # the handler's KeyboardInterrupt is swallowed here\n"
+        "def stage(cfg):\n"
+        "    Finalized()\n"
+        "    return real(cfg)\n"
+        "tables.reference_stage = stage\n"
+        "sys.argv = ['rmp', 'reference', '--out', sys.argv[1]]\n"
+        "cli.main()\n"
+    )
+    out = tmp_path / "ref"
+    done = subprocess.run(
+        [sys.executable, str(script), str(out)], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 130, (done.returncode, done.stderr)
+    assert "interrupted" in done.stderr.splitlines()[-1]
+
+
+def test_workers_killed_with_their_parent_during_start_up_do_not_linger(tmp_path):
+    """F5: PR_SET_PDEATHSIG is set before a worker imports anything heavy: a SIGKILL of the
+    parent while its workers start leaves none behind."""
+    out = tmp_path / "sw"
+    proc = _start(out)
+    start = time.monotonic()
+    workers = []
+    while time.monotonic() - start < 30 and len(workers) < 2:
+        workers = [
+            c
+            for c in psutil.Process(proc.pid).children(recursive=True)
+            if c.is_running() and "resource_tracker" not in " ".join(c.cmdline())
+        ]
+        time.sleep(0.02)
+    assert workers, "no worker started"
+    proc.kill()
+    proc.communicate(timeout=30)
+    assert _gone(workers, timeout=3.0), "workers outlived their parent by more than 3 s"

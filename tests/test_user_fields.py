@@ -92,11 +92,9 @@ def test_user_field_flies_simulate_sweep_and_diagnose(tmp_path):
 @pytest.mark.parametrize(
     "target, fragment",
     [
-        ("nowhere.field", "field._target_ = nowhere.field: cannot import it"),
-        (
-            "math.sin",
-            "field._target_ = math.sin is builtin_function_or_method; it must name a plain Python function",
-        ),
+        ("nowhere.field", "field._target_ = nowhere.field: nowhere is not a module of the working directory"),
+        ("math.sin", "field._target_ = math.sin: math is not a module of the working directory"),
+        ("rmp.world.fields.MazeField", "of rmp's own modules only rmp.examples holds fields"),
         ("tests.fields_for_tests.three_vectors", "cannot be differentiated"),
         (None, "field._target_ must name a function"),
     ],
@@ -120,10 +118,10 @@ def test_bad_user_fields_are_refused(tmp_path, target, fragment):
         ),
         (
             ["field._target_=pathlib.Path.write_text", "+field.data=1"],
-            "pathlib.Path.write_text: cannot import it",
+            "pathlib is not a module of the working directory",
         ),
-        (["field._target_=tests.fields_for_tests.Corridors.components"], "cannot import it"),
-        (["field._target_=pathlib.Path", "+field.x=1"], "is a class; it must name a plain Python function"),
+        (["field._target_=tests.fields_for_tests.Corridors.components"], "is not a module of the working"),
+        (["field._target_=pathlib.Path", "+field.x=1"], "pathlib is not a module of the working directory"),
         (
             ["field._target_=shutil.copyfile", "+field.src=/etc/hostname", "+field.dst={path}"],
             "must be a number",
@@ -143,3 +141,71 @@ def test_a_config_cannot_run_other_code_or_write_files(tmp_path, overrides, frag
     args = ["simulate", "--out", str(out), "field=python"] + [o.format(path=victim) for o in overrides]
     assert_refused(args, fragment, out)
     assert not victim.exists()
+
+
+@pytest.mark.parametrize(
+    "target",
+    ["venv.__main__.f", "antigravity.f", "unittest.__main__.main", "this.f", "os.spawnl", "subprocess.call"],
+)
+def test_a_module_is_judged_before_it_is_imported(tmp_path, monkeypatch, target):
+    """S1: naming a module never runs its top-level code: standard-library and installed modules
+    and __main__ modules are refused by where they are, before anything is imported (nothing
+    appears in the working directory, no module is loaded); the same through alt_field."""
+    import sys
+
+    monkeypatch.chdir(tmp_path)
+    module = target.rpartition(".")[0]
+    for node in ("field", "alt_field"):
+        out = tmp_path / "out"
+        assert_refused(
+            ["simulate", "--out", str(out), "field=python" if node == "field" else "field@alt_field=python"]
+            + [f"{node}._target_={target}"],
+            f"{node}._target_ = {target}",
+            out,
+        )
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+    assert module not in sys.modules or module.split(".")[0] in ("os", "subprocess", "unittest")
+
+
+def test_a_function_is_judged_by_where_it_is_defined_and_what_it_takes(tmp_path, monkeypatch):
+    """S2: a function of the user's module that is another module's (re-exported), or whose
+    signature does not take (x, y, z) and the config's keys, is refused before it is called."""
+    monkeypatch.chdir(tmp_path)
+    victim = tmp_path / "victim"
+    (tmp_path / "mine.py").write_text(
+        "from shutil import copyfile as copy\n"
+        "def two(x, y):\n    raise SystemExit('called')\n"
+        "def ok(x, y, z, speed=0.5):\n    return speed + 0 * x, 0 * y, 0 * z\n"
+    )
+    out = tmp_path / "out"
+    for target, extra, fragment in (
+        ("mine.copy", [], "defined in shutil, not in mine"),
+        ("mine.two", [], "does not take the config's arguments"),
+        ("mine.ok", ["+field.gain=2"], "does not take the config's arguments (gain)"),
+    ):
+        assert_refused(
+            ["simulate", "--out", str(out), "field=python", f"field._target_={target}", *extra], fragment, out
+        )
+    assert not victim.exists()
+    run_rmp(["config", "field=python", "field._target_=mine.ok"])
+
+
+def test_editing_a_helper_the_field_imports_changes_the_fingerprint(tmp_path, monkeypatch):
+    """W1: the fingerprint hashes every user module the field's module loads, transitively."""
+    from rmp.setup import build
+    from rmp.setup.compose import compose
+    from rmp.studies.sweep import fingerprint
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "helper.py").write_text("SPEED = 0.5\n")
+    (tmp_path / "lazy.py").write_text("GAIN = 2.0\n")
+    (tmp_path / "outer.py").write_text(
+        "import helper\n"
+        "def f(x, y, z):\n    import lazy\n    return helper.SPEED + 0 * x, 0 * y, lazy.GAIN * 0 * z\n"
+    )
+    cfg = compose(["field=python", "field._target_=outer.f", "sim.engine=numpy"])
+    files = build.user_modules(cfg)
+    assert [p.name for p in files] == ["helper.py", "lazy.py", "outer.py"]
+    before = fingerprint(cfg)
+    (tmp_path / "lazy.py").write_text("GAIN = 3.0\n")
+    assert fingerprint(cfg) != before

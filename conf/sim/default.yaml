@@ -8,3 +8,4 @@ body_radius: 0.0        # a run collides when closer than this to a wall [m]
 rtol: 1.0e-12           # the scipy engine's DOP853 tolerances
 atol: 1.0e-12
 max_memory_gb: 4.0      # refuse a run, batch or table that would hold more float64 arrays than this
+max_plant_steps: 1.0e8  # refuse a flight of more plant steps (duration x control_rate x substeps) than this

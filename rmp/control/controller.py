@@ -244,6 +244,7 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
     tau, finite = torque_input(ctrl.body, M, ctrl.saturation)
     for a in (nu, Omega_d, dOmega_d, tau):
         finite = finite & xp.isfinite(a).all(axis=-1)
+    finite = finite & xp.isfinite(dot(nu, nu)) & xp.isfinite(f)  # |nu| overflows before nu does
     command = Command(Input(f, tau), nu, e_q, e_v, R_d, Omega_d, dOmega_d, e_R, e_Omega, on, finite)
     return command, Memory(R_d, memory.R_d1, on, weight)
 

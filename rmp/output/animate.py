@@ -20,6 +20,9 @@ AXIS_COLORS = ("tab:purple", "tab:brown", "tab:cyan")  # body axes b1, b2, b3: n
 ROTATION = [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
 
 
+MIN_FPS, MAX_FPS, MAX_FRAMES = 0.01, 1000.0, 5000  # a GIF of at most 5000 frames
+
+
 def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_length: float = 0.15) -> Path:
     """Write ``folder``/figures/{stem}.gif: positions, body axes (xy projection), trails."""
     data = Path(folder) / "data"
@@ -34,6 +37,15 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
         for c in d.runs
     }
     t_end = min(r.t.iloc[-1] for r in tables.values())
+    if not (np.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise UserError(
+            f"--fps must be between {MIN_FPS:g} and {MAX_FPS:g} frames per second of flight; got {fps}"
+        )
+    if t_end * fps > MAX_FRAMES:
+        raise UserError(
+            f"{t_end:.4g} s of flight at {fps:g} frames per second is {t_end * fps:.3g} frames; a GIF "
+            f"holds at most {MAX_FRAMES}: lower --fps"
+        )
     times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)
     runs = {
         c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))

@@ -21,6 +21,26 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
+_ROOT: list[Path] = []  # the folder the running command may write in (confine)
+
+
+def confine(out: Path | None) -> None:
+    """Confine every later write of this process to ``out`` (None: no confinement): a path
+    that leaves it, through ``..`` or a symbolic link under it that points elsewhere, is
+    refused before anything is written. The command line sets it to each command's folder."""
+    _ROOT[:] = [] if out is None else [Path(out).resolve()]
+
+
+def _confined(path: Path) -> Path:
+    path = Path(path)
+    if _ROOT and not path.parent.resolve().is_relative_to(_ROOT[0]):
+        raise UserError(
+            f"refusing to write {path}: it resolves to {path.parent.resolve()}, outside the output folder "
+            f"{_ROOT[0]} (a symbolic link?)"
+        )
+    return path
+
+
 def write_text(path: Path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
     return write_bytes(path, text.encode("utf-8"))
@@ -28,26 +48,44 @@ def write_text(path: Path, text: str) -> Path:
 
 def write_bytes(path: Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temporary file, fsync, rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    return write_all([(Path(path), data)])[0]
+
+
+def write_all(items: list[tuple[Path, bytes]]) -> list[Path]:
+    """Write every (path, data) or none: each to a temporary file beside it (fsynced), and only
+    when all are written are they renamed into place. On any failure (a full disk, say) the
+    temporary files and the folders made for them are removed before the error goes on."""
+    made, temps = [], []
     try:
-        os.chmod(tmp, 0o666 & ~_UMASK)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        for path, data in items:
+            path = _confined(path)
+            missing = [d for d in (path.parent, *path.parent.parents) if not d.exists()]
+            for d in reversed(missing):
+                d.mkdir()
+                made.append(d)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            temps.append((Path(tmp), path))
+            os.chmod(tmp, 0o666 & ~_UMASK)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        for tmp, path in temps:
+            os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        for tmp, _ in temps:
+            tmp.unlink(missing_ok=True)
+        for d in reversed(made):
+            if d.exists() and not any(d.iterdir()):
+                d.rmdir()
         raise
-    return path
+    return [path for _, path in temps]
 
 
 @contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """A temporary path beside ``path`` for a writer that wants a file name; renamed on success."""
-    path = Path(path)
+    path = _confined(Path(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
     os.close(fd)
@@ -86,15 +124,20 @@ FIGURE_DIGITS, FIGURE_ZERO = 10, 1e-12  # docs/outputs.md: the float format of t
 
 
 def write_csv(path: Path, frame: pd.DataFrame) -> Path:
-    """Write ``frame`` as CSV (header row, no index) atomically. The figures' CSVs
-    (:func:`is_figure_data`) hold floats to FIGURE_DIGITS significant digits, with magnitudes
-    below FIGURE_ZERO (SI units) written as 0; every other table keeps each float's shortest
-    exact repr, since it is read back for decisions (resumed sweeps, tie-breaks)."""
+    """Write ``frame`` as CSV atomically (:func:`csv_bytes`)."""
+    return write_bytes(path, csv_bytes(path, frame))
+
+
+def csv_bytes(path: Path, frame: pd.DataFrame) -> bytes:
+    """``frame`` as CSV (header row, no index). The figures' CSVs (:func:`is_figure_data`) hold
+    floats to FIGURE_DIGITS significant digits, with magnitudes below FIGURE_ZERO (SI units)
+    written as 0; every other table keeps each float's shortest exact repr, since it is read
+    back for decisions (resumed sweeps, tie-breaks)."""
     if not is_figure_data(path):
-        return write_text(path, frame.to_csv(index=False, lineterminator="\n"))
+        return frame.to_csv(index=False, lineterminator="\n").encode("utf-8")
     floats = frame.select_dtypes("float").columns
     tidy = frame.assign(**{c: frame[c].mask(frame[c].abs() < FIGURE_ZERO, 0.0) for c in floats})
-    return write_text(path, tidy.to_csv(index=False, lineterminator="\n", float_format=f"%.{FIGURE_DIGITS}g"))
+    return tidy.to_csv(index=False, lineterminator="\n", float_format=f"%.{FIGURE_DIGITS}g").encode("utf-8")
 
 
 # ---- names and columns (README: Outputs) ----

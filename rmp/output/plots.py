@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from rmp.errors import UserError, one_line  # noqa: E402
+from rmp.errors import UserError, check_interrupt, one_line  # noqa: E402
 from rmp.output import files  # noqa: E402
 
 COLORS = {"euclidean": "red", "preconditioned": "blue", "hybrid": "green"}
@@ -35,14 +35,18 @@ UNITS = {  # the body is mass-normalised (Section IV-B): f is thrust per unit ma
 ERROR_PANELS = ("pos_err", "vel_err")
 
 
-def read_table(path: Path, columns) -> pd.DataFrame:
-    """The CSV at ``path`` with at least ``columns``, all finite; else a UserError naming them."""
+def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
+    """The CSV at ``path`` with at least ``columns``, all finite, and ``flags``, all true or
+    false; else a UserError naming them."""
     if not path.is_file():
         raise UserError(f"missing {path}")
     try:
         frame = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as exc:
         raise UserError(f"{path} is not a CSV table: {one_line(exc)}") from None
+    for column in flags:
+        if column not in frame.columns or frame[column].dtype != bool:
+            raise UserError(f"{path}: column '{column}' must hold True or False")
     for column in columns:
         if column not in frame.columns:
             raise UserError(
@@ -350,6 +354,8 @@ def save(fig: plt.Figure, stem: Path) -> list[Path]:
     """Write ``stem``.png (150 dpi) and ``stem``.pdf, atomically."""
     from rmp.output.files import write_bytes
 
+    check_interrupt()
+
     paths = []
     for ext, kwargs in ((".png", {"dpi": 150}), (".pdf", {"metadata": {"CreationDate": None}})):
         buffer = io.BytesIO()
@@ -377,7 +383,7 @@ def plot_folder(folder: Path, log_errors: bool = False, view3d: bool = False) ->
     if (folder / files.FIGURES).exists() and not (folder / files.FIGURES).is_dir():
         raise UserError(f"{folder / files.FIGURES} exists and is not a folder: nowhere to draw")
     loaded = [load_experiment(data, stem) for stem in stems]
-    tables = [(p.stem, read_table(p, ("objective", "index"))) for p in sweeps]
+    tables = [(p.stem, read_table(p, ("objective", "index"), flags=("success",))) for p in sweeps]
     written = []
     for d in loaded:
         written += save(paper_figure(d, log_errors), folder / "figures" / d.stem)
@@ -397,7 +403,7 @@ def _lambda_from(folder: Path) -> plt.Figure:
     joint = folder / files.LAMBDA_JOINT_BEST
     return lambda_figure(
         read_table(folder / files.LAMBDA_STUDY, ("lam", "pos_rms", "effort_l2")),
-        pd.read_csv(joint) if joint.is_file() else None,
+        read_table(joint, ("lam",)) if joint.is_file() else None,
     )
 
 
@@ -460,7 +466,9 @@ def _diagnose_from(folder: Path) -> list[tuple[str, plt.Figure]]:
         figures.append(
             (
                 f"diagnose_{experiment}",
-                diagnose_figure(table, pd.read_csv(walls) if walls.is_file() else None, experiment, law),
+                diagnose_figure(
+                    table, read_table(walls, files.WALL_COLUMNS) if walls.is_file() else None, experiment, law
+                ),
             )
         )
     return figures
@@ -685,7 +693,7 @@ STUDY_FIGURES = {
             "sensitivity",
             sensitivity_figure(
                 read_table(folder / files.SENSITIVITY_SUMMARY, ("lam", "share_better", "share_failed")),
-                pd.read_csv(folder / files.SENSITIVITY_DRIVERS),
+                read_table(folder / files.SENSITIVITY_DRIVERS),
             ),
         )
     ],

@@ -18,7 +18,6 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from rmp.output import files
-from rmp.output.files import write_csv, write_text
 from rmp.setup.build import (
     build_maze,
     build_reference,
@@ -162,13 +161,19 @@ class Stage:
 
 
 def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
-    """Write every output atomically under ``out``; CSV for frames, text otherwise. Every path
-    is checked to stay under ``out`` before anything is written."""
+    """Write every output under ``out``, all or none (rmp.output.files.write_all); CSV for
+    frames, text otherwise. Every path is checked to stay under ``out`` before anything is
+    written."""
     paths = {rel: files.under(out, rel) for rel in outputs}
-    return [
-        write_csv(paths[rel], item) if isinstance(item, pd.DataFrame) else write_text(paths[rel], item)
-        for rel, item in outputs.items()
-    ]
+    return files.write_all(
+        [
+            (
+                paths[rel],
+                files.csv_bytes(paths[rel], item) if isinstance(item, pd.DataFrame) else item.encode(),
+            )
+            for rel, item in outputs.items()
+        ]
+    )
 
 
 def reference_stage(cfg: DictConfig) -> Stage:

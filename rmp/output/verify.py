@@ -56,10 +56,34 @@ def verify_folder(folder: Path) -> list[str]:
     for name in FIGURES:
         _check_figure(folder / files.FIGURES / name)
     lines.append(f"figures: {', '.join(FIGURES)}")
+    manifest_path = folder / files.MANIFEST
+    try:
+        manifest = json.loads(manifest_path.read_text())
+        hashes, others = manifest["csv_sha256"], manifest["file_sha256"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UserError(f"{manifest_path} is missing or malformed: {exc}") from None
+    for key, table in (("csv_sha256", hashes), ("file_sha256", others)):
+        if not isinstance(table, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in table.items()
+        ):
+            raise UserError(f"{manifest_path}: {key} must map file paths to sha256 strings")
+    for rel, digest in (hashes | others).items():
+        path = folder / rel
+        if not path.resolve().is_relative_to(folder.resolve()):
+            raise UserError(f"{manifest_path} names {rel}, outside {folder}")
+        if not path.is_file() or hashlib.sha256(path.read_bytes()).hexdigest() != digest:
+            raise UserError(f"{path} does not match its sha256 in {manifest_path}")
+    missing = ({str(files.DATA / name) for name in SCHEMA} - set(hashes)) | (
+        {files.REPORT, files.COMPARE_MD} - set(others)
+    )
+    if missing:
+        raise UserError(f"{manifest_path} has no sha256 of {sorted(missing)[0]}")
+    lines.append(f"manifest.json: {len(hashes)} CSV and {len(others)} other files' sha256 match")
     report = folder / files.REPORT
-    if not report.is_file():
-        raise UserError(f"missing {report}")
-    text = report.read_text()
+    try:
+        text = report.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{report}: {one_line(exc)}") from None
     head = text.split("## The paper's protocol")[0]
     if "**Verdict.**" not in head or "| experiment | measure |" not in head:
         raise UserError(f"{report} does not open with the paired ablation's verdict and its table")
@@ -73,26 +97,6 @@ def verify_folder(folder: Path) -> list[str]:
         "REPORT.md: the paper's protocol, preconditioned lower position error / tied within the band: "
         + ", ".join(f"{e} {g} {a} % / {b} %" for (e, g), (a, b) in zip(PROTOCOL_ORDER, found))
     )
-    manifest_path = folder / files.MANIFEST
-    try:
-        manifest = json.loads(manifest_path.read_text())
-        hashes = manifest["csv_sha256"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise UserError(f"{manifest_path} is missing or malformed: {exc}") from None
-    if not isinstance(hashes, dict) or not all(
-        isinstance(k, str) and isinstance(v, str) for k, v in hashes.items()
-    ):
-        raise UserError(f"{manifest_path}: csv_sha256 must map file paths to sha256 strings")
-    for rel, digest in hashes.items():
-        path = folder / rel
-        if not path.resolve().is_relative_to(folder.resolve()):
-            raise UserError(f"{manifest_path} names {rel}, outside {folder}")
-        if not path.is_file() or hashlib.sha256(path.read_bytes()).hexdigest() != digest:
-            raise UserError(f"{path} does not match its sha256 in {manifest_path}")
-    missing = {str(files.DATA / name) for name in SCHEMA} - set(hashes)
-    if missing:
-        raise UserError(f"{manifest_path} has no sha256 of {sorted(missing)[0]}")
-    lines.append(f"manifest.json: {len(hashes)} CSV hashes match")
     tabs = {key: pd.read_csv(folder / name) for key, name in files.COMPARE_FILES.items()}
     return lines + verdict.terminal_lines(tabs, verdict.context_of(tabs), str(folder / files.COMPARE_MD))
 

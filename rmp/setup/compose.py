@@ -54,8 +54,20 @@ HYDRA_FLAGS = {
 }
 
 
+MAX_OVERRIDE = 4096  # characters of one override; a value this long is no config's
+
+
 def _refuse_flags(overrides: Sequence[str]) -> None:
-    """Hydra's own command-line flags, which rmp does not take, answered with rmp's equivalent."""
+    """Hydra's own command-line flags, which rmp does not take, answered with rmp's equivalent;
+    and overrides no config could hold: longer than MAX_OVERRIDE, keys deeper than
+    MAX_YAML_DEPTH."""
+    for o in overrides:
+        if not isinstance(o, str):
+            raise UserError(f"an override is KEY=VALUE text; got {o!r:.80}")
+        if len(o) > MAX_OVERRIDE:
+            raise UserError(f"override {o[:40]}... is {len(o)} characters long; at most {MAX_OVERRIDE}")
+        if o.partition("=")[0].count(".") >= MAX_YAML_DEPTH:
+            raise UserError(f"override key {o[:40]}... is nested deeper than {MAX_YAML_DEPTH} levels")
     for o in overrides:
         if not o.startswith("-"):
             continue
@@ -87,6 +99,18 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictC
         typed = isinstance(exc.__cause__, OmegaConfBaseException) and "Error merging override" in str(exc)
         cause = exc.__cause__ if typed else exc
         raise UserError(_explain(_one_line(cause), config_name, _full_key(cause))) from None
+    except (ValueError, OverflowError, RecursionError) as exc:  # a value Hydra's grammar cannot hold
+        raise UserError(f"bad override: {type(exc).__name__}: {_one_line(exc)[:200]}") from None
+    except (
+        TypeError,
+        KeyError,
+        AttributeError,
+        IndexError,
+    ) as exc:  # Hydra's own, on shapes it did not foresee
+        raise UserError(
+            f"cannot apply the overrides {' '.join(overrides)[:200]}: {type(exc).__name__}: "
+            f"{_one_line(exc)[:200]} (a config group takes an option's name, e.g. gains=exact_euclidean)"
+        ) from None
     return _checked(cfg, config_name)
 
 
@@ -95,13 +119,75 @@ def _checked(cfg: DictConfig, config_name: str = "config") -> DictConfig:
     experiment name), read-only."""
     _check_keys(cfg, config_name)
     name = cfg.experiment.get("name")
-    if not isinstance(name, str) or not PLAIN_NAME.fullmatch(name):
+    if not isinstance(name, str) or not PLAIN_NAME.fullmatch(name) or len(name) > 64:
         raise UserError(
             f"experiment.name becomes part of file names: it must be a plain name "
-            f"(letters, digits, _ and -); got {name!r}"
+            f"(letters, digits, _ and -, at most 64 of them); got {name!r:.80}"
         )
     OmegaConf.set_readonly(cfg, True)
     return cfg
+
+
+MAX_YAML_BYTES = 1 << 20  # a config or gains file larger than 1 MiB is not one rmp wrote
+MAX_YAML_DEPTH = 32  # rmp's deepest config section is 4 levels down
+
+
+def read_yaml(path: Path, option: str):
+    """The data of a YAML file from someone else (``--config``, ``--gains``), read as plain
+    data and refused before any parsing work can grow: larger than MAX_YAML_BYTES, any alias
+    or anchor (rmp writes none; aliases make a few bytes expand without bound), nesting deeper
+    than MAX_YAML_DEPTH, numbers too large for a float, interpolations (``${...}``)."""
+    try:
+        size = Path(path).stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise UserError(f"{option} {path}: {size} bytes, more than a config holds ({MAX_YAML_BYTES})")
+        text = Path(path).read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{option} {path}: {one_line(exc)}") from None
+    try:
+        data = yaml.load(text, Loader=_DataLoader)
+    except yaml.YAMLError as exc:
+        raise UserError(f"{option} {path}: not YAML: {one_line(exc)[:200]}") from None
+    except (ValueError, OverflowError, RecursionError) as exc:
+        raise UserError(f"{option} {path}: {one_line(exc)[:200]}") from None
+    _plain(data, option, path)
+    return data
+
+
+class _DataLoader(yaml.SafeLoader):
+    """YAML's safe loader that refuses aliases and anchors and bounds the nesting."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            raise yaml.YAMLError("aliases (*name) are not allowed")
+        event = self.peek_event()
+        if getattr(event, "anchor", None):
+            raise yaml.YAMLError("anchors (&name) are not allowed")
+        self._depth = getattr(self, "_depth", 0) + 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise yaml.YAMLError(f"nested deeper than {MAX_YAML_DEPTH} levels")
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+def _plain(value, option: str, path: Path, where: str = "") -> None:
+    """Refuse what no file of rmp's holds: numbers beyond float, interpolations, non-text keys."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if not isinstance(key, str):
+                raise UserError(f"{option} {path}: key {key!r} under '{where}' is not a name")
+            _plain(item, option, path, f"{where}.{key}" if where else key)
+    elif isinstance(value, list):
+        for item in value:
+            _plain(item, option, path, where)
+    elif isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**1023:
+        raise UserError(f"{option} {path}: {where} is a number too large for a float")
+    elif isinstance(value, str) and "${" in value:
+        raise UserError(
+            f"{option} {path}: {where} holds an interpolation ({value[:60]}); a saved config is resolved"
+        )
 
 
 GROUP_NAMES = ("experiment.name", "controller.name")  # what a group choice sets, not a key to set
@@ -115,12 +201,13 @@ def load(path: Path, overrides: Sequence[str] = (), filled: list | None = None) 
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     _refuse_flags(overrides)
-    try:
-        saved = OmegaConf.load(path)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, OmegaConfBaseException) as exc:
-        raise UserError(f"--config {path}: {one_line(exc)}") from None
-    if not isinstance(saved, DictConfig):
+    data = read_yaml(path, "--config")
+    if not isinstance(data, dict):
         raise UserError(f"--config {path}: not a config (a YAML mapping of rmp's sections)")
+    try:
+        saved = OmegaConf.create(data)
+    except OmegaConfBaseException as exc:
+        raise UserError(f"--config {path}: {one_line(exc)}") from None
     try:
         cfg = OmegaConf.merge(OmegaConf.structured(schema.RmpConfig), saved)
         parsed = OverridesParser.create().parse_overrides(list(overrides))
@@ -360,10 +447,7 @@ def gains_overrides(path: Path, overrides: Sequence[str] = ()) -> tuple[list[str
     which wins with a note) and records (config hash, rmp version, source, objective); an
     optional ``provenance`` mapping of names to numbers or text, reported, never applied
     (README: trust model)."""
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise UserError(f"--gains {path}: {one_line(exc)}") from None
+    data = read_yaml(path, "--gains")
     if not isinstance(data, dict) or any(k not in data for k in GAIN_KEYS):
         raise UserError(f"--gains {path} must map {', '.join(GAIN_KEYS)} to numbers")
     extra = [k for k in data if k not in GAIN_KEYS + ("context", "provenance")]
@@ -373,7 +457,7 @@ def gains_overrides(path: Path, overrides: Sequence[str] = ()) -> tuple[list[str
             f"{', '.join(GAIN_KEYS)}, context and provenance only"
         )
     bad = [k for k in GAIN_KEYS if isinstance(data[k], bool) or not isinstance(data[k], (int, float))]
-    bad += [k for k in GAIN_KEYS if k not in bad and not math.isfinite(data[k])]
+    bad += [k for k in GAIN_KEYS if k not in bad and not math.isfinite(float(data[k]))]
     if bad:
         raise UserError(f"--gains {path}: {bad[0]} must be a finite number; got {data[bad[0]]!r}")
     for section in ("context", "provenance"):

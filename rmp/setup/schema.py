@@ -130,6 +130,7 @@ class SimConfig:
     rtol: float = MISSING
     atol: float = MISSING
     max_memory_gb: float = 4.0
+    max_plant_steps: float = 1.0e8
 
 
 @dataclass

@@ -121,6 +121,33 @@ def _compiled():
     return jax.jit(_flight_function(), static_argnums=0)
 
 
+def interruptible(fn, *args):
+    """``fn(*args)`` computed to the end by XLA in a helper thread while this (the main) thread
+    waits in short slices, so that Ctrl-C or SIGTERM end the command within a fraction of a
+    second instead of after the flight; the abandoned computation ends with the process."""
+    import threading
+
+    import jax
+
+    if threading.current_thread() is not threading.main_thread():
+        return jax.block_until_ready(fn(*args))
+    box: dict = {}
+
+    def compute():
+        try:
+            box["value"] = jax.block_until_ready(fn(*args))
+        except BaseException as exc:  # noqa: BLE001 - handed to the waiting thread, which raises it
+            box["error"] = exc
+
+    worker = threading.Thread(target=compute, name="rmp-flight", daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(0.05)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
 def _reference_arrays(refs: Reference) -> tuple:
     return tuple(
         None if a is None else np.asarray(a)
@@ -152,7 +179,7 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega))
     ref = _reference_arrays(refs)
     d = None if draws is None else np.moveaxis(_pad(draws, B, size), 1, 0)  # (N + 1, B, 12)
-    carry, samples = _compiled()(_Static(static), arrays, x, ref, d)
+    carry, samples = interruptible(_compiled(), _Static(static), arrays, x, ref, d)
     carry = {
         "status": np.asarray(carry["status"])[:B],
         "stop": np.asarray(carry["stop"])[:B],

@@ -140,9 +140,9 @@ def _oracle_advance(flight: Flight, t: np.ndarray):
 def _numpy_flight(flight: Flight, x0: State, refs: Reference, draws, t: np.ndarray):
     """(carry, samples) of the flight as a Python loop over the control samples."""
     advance = rk_advance(flight) if flight.opts.engine == "numpy" else _oracle_advance(flight, t)
-    carry = start(flight, x0, refs.at(0), None if draws is None else draws[:, 0])
     samples = []
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):  # an overflowing run is marked diverged, not warned about
+        carry = start(flight, x0, refs.at(0), None if draws is None else draws[:, 0])
         for k in range(flight.N + 1):
             draw = None if draws is None else draws[:, k]
             carry, sample = step(flight, carry, k, refs.at(k), draw, advance)

@@ -96,8 +96,8 @@ class Flight:
 
 
 def metrics_start(xp, B: int, hybrid: bool, smooth: bool = False) -> dict:
-    """The running metrics before sample 0 (sums and peaks 0, clearance infinite; soft
-    maxima -inf, the soft minimum +inf)."""
+    """The running metrics before sample 0 (sums and peaks 0, clearance infinite until
+    :func:`start` gives it the start's; soft maxima -inf, the soft minimum +inf)."""
     zeros = xp.zeros(B)
     names = ("u2_l2", "u2_peak", "tau2_l2", "tau2_peak", "pos2_l2", "pos_settled", "att_settled")
     names += ("pos_sq", "vel_sq", "pos_max", "vel_max", "pos_final", "vel_final", "count")
@@ -245,14 +245,16 @@ def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
     xp = namespace(x0.p)
     B = len(x0.p)
     seen = x0 if draw0 is None else Noise.measured(x0, draw0)
+    clearance = _check(x0, x0.p, xp.full(B, xp.inf), flight.maze, flight.opts)[1]
+    metrics = metrics_start(xp, B, flight.ctrl.law.spec.switched, flight.opts.smooth is not None)
     return {
         "x": x0,
         "memory": initial_memory(flight.ctrl, seen, ref0, flight.gains),
         "active": xp.ones(B, dtype=bool),
         "status": xp.zeros(B, dtype=int),
         "stop": xp.full(B, flight.N),
-        "clearance": _check(x0, x0.p, xp.full(B, xp.inf), flight.maze, flight.opts)[1],
-        "metrics": metrics_start(xp, B, flight.ctrl.law.spec.switched, flight.opts.smooth is not None),
+        "clearance": clearance,
+        "metrics": metrics | {"clearance": clearance},  # a run stopped at once has its start's
     }
 
 

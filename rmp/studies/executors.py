@@ -36,9 +36,10 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
         raise UserError("--executor dask needs dask.distributed: pip install 'rmp[dask]'") from None
     try:
         client = Client(address, timeout=10)
-    except (OSError, TimeoutError, ValueError) as exc:
+    except Exception as exc:  # noqa: BLE001 - whatever answers there is not a scheduler rmp can use
+        kind = type(exc).__name__  # a server that is not Dask may announce an absurd length: MemoryError
         raise UserError(
-            f"--address {address}: cannot reach a Dask scheduler ({one_line(exc)[:200]})"
+            f"--address {address}: cannot reach a Dask scheduler ({kind}: {one_line(exc)[:200]})"
         ) from None
     return lambda tasks, worker: _dask_map(tasks, client, worker)
 
@@ -71,10 +72,16 @@ def process_pool(workers: int) -> Iterator[Optional[Executor]]:
 
 
 def _worker_started(counter) -> None:
-    """In each worker: leave Ctrl-C to the parent, and die with the parent (Linux: the kernel
-    sends SIGTERM when the parent exits, even by SIGKILL), so that no worker is orphaned. Then
-    take the next of the parent's cores (worker i: core i mod n) for this process alone, and
-    import jax."""
+    """In each worker: first die with the parent (Linux: the kernel sends SIGTERM when the parent
+    exits, even by SIGKILL), so that no worker is orphaned, even one still starting; leave
+    Ctrl-C to the parent. Then take the next of the parent's cores (worker i: core i mod n)
+    for this process alone, and import jax."""
+    if sys.platform.startswith("linux"):  # first: a parent killed during start-up takes us along
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:  # the parent died before the request took effect
+            os._exit(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(os, "sched_setaffinity"):
         with counter.get_lock():
@@ -84,12 +91,6 @@ def _worker_started(counter) -> None:
     from rmp.geometry.arrays import jax_numpy
 
     jax_numpy()  # import jax now, while the parent plans, not when the first chunk arrives
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-        if os.getppid() == 1:  # the parent died before the request took effect
-            os._exit(1)
 
 
 def _stop(pool: Executor) -> None:
@@ -119,8 +120,9 @@ def _pool_map(
     given = set()
     try:
         for future in as_completed(futures):
+            result = future.result()  # a dead worker's task raises here: not finished, not kept
             given.add(future)
-            yield futures[future], future.result()
+            yield futures[future], result
     except GeneratorExit:  # the caller stopped reading (its own interrupt): end the workers now
         _stop(pool)
         raise

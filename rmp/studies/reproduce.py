@@ -20,6 +20,7 @@ from typing import Callable, Iterator, Optional, Sequence
 from omegaconf import DictConfig, OmegaConf
 
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
+from rmp.errors import check_interrupt
 from rmp.geometry.arrays import compile_seconds
 from rmp.output import files, provenance, verdict
 from rmp.output.files import write_csv, write_text
@@ -57,11 +58,13 @@ class Timings:
 @contextmanager
 def _stage(timings: Timings, name: str, say: Callable[[str], None]) -> Iterator[None]:
     """Announce a stage and record its wall time and its compile time in this process."""
+    check_interrupt()
     say(name)
     start, compiled = time.perf_counter(), compile_seconds()
     yield
     timings.stages[name] = time.perf_counter() - start
     timings.compiling[name] = compile_seconds() - compiled
+    check_interrupt()
 
 
 def run(
@@ -176,8 +179,8 @@ def run(
         record = provenance.record(
             command, (), sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
         )
-        write_text(out / files.MANIFEST, json.dumps(manifest(out, finals, record), indent=2) + "\n")
         write_text(out / files.PROVENANCE, json.dumps(record, indent=2) + "\n")
+        write_text(out / files.MANIFEST, json.dumps(manifest(out, finals, record), indent=2) + "\n")
     return timings, verdict.terminal_lines(tabs, ctx, str(out / files.REPORT))
 
 
@@ -198,8 +201,16 @@ def _sha256(path: Path) -> str:
 
 
 def manifest(out: Path, finals, record: dict) -> dict:
-    """The provenance ``record``, the resolved configs and the sha256 of every CSV."""
-    csvs = sorted(p for p in out.rglob("*.csv") if files.CHECKPOINTS not in p.parts)
+    """The provenance ``record``, the resolved configs, the sha256 of every CSV and of every
+    other file of the folder (the report, the configs, the figures), checkpoints aside."""
+    written = sorted(
+        p
+        for p in out.rglob("*")
+        if p.is_file()
+        and p.name != files.MANIFEST
+        and files.CHECKPOINTS not in p.parts
+        and not p.name.startswith(".")
+    )
     return {
         **record,
         "configs": {
@@ -207,5 +218,6 @@ def manifest(out: Path, finals, record: dict) -> dict:
             for e in EXPERIMENTS
             for cfg in finals[e]
         },
-        "csv_sha256": {str(p.relative_to(out)): _sha256(p) for p in csvs},
+        "csv_sha256": {str(p.relative_to(out)): _sha256(p) for p in written if p.suffix == ".csv"},
+        "file_sha256": {str(p.relative_to(out)): _sha256(p) for p in written if p.suffix != ".csv"},
     }

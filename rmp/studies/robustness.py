@@ -41,6 +41,11 @@ def robustness_settings(cfg: DictConfig) -> dict:
     def whole(key):
         return _whole(number(node, key, path, low=0), f"{path}.{key}")
 
+    if whole("samples") > cfg.sweep.max_runs:
+        raise UserError(
+            f"{path}.samples = {whole('samples')} samples, each flown by every law on every experiment; "
+            f"sweep.max_runs is {cfg.sweep.max_runs}: raise it to go ahead"
+        )
     noise = node.get("noise")
     if not isinstance(noise, DictConfig):
         raise UserError(f"{path}.noise must map position, velocity, rates, attitude to numbers")

@@ -39,6 +39,11 @@ def settings(cfg: DictConfig) -> dict:
     if samples != int(samples) or seed != int(seed):
         raise UserError(f"{path}.samples and {path}.seed must be whole numbers; got {samples:g}, {seed:g}")
     method = choice(node, "method", path, METHODS)
+    if samples > cfg.sweep.max_runs:
+        raise UserError(
+            f"{path}.samples = {samples:.3g} samples, each an ablation of several flights; sweep.max_runs is "
+            f"{cfg.sweep.max_runs}: raise it to go ahead"
+        )
     if method == "sobol" and int(samples) & (int(samples) - 1):
         raise UserError(f"{path}.method=sobol needs a power of 2 samples; got {int(samples)}")
     lams = [float(v) for v in node.lams]
@@ -93,6 +98,8 @@ def sensitivity_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
         raise UserError(
             f"rmp study sensitivity needs controller=preconditioned; got {cfgs[0].controller.name}"
         )
+    from rmp.studies.sweep import validate
+
     tasks = []
     for j, point in enumerate(design(s)):
         values = dict(zip(s["ranges"], map(float, point)))
@@ -104,9 +111,17 @@ def sensitivity_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
             OmegaConf.update(run, "compare.lams", s["lams"], merge=False)
             OmegaConf.update(run, "compare.tensors", ["exact"], merge=False)
             OmegaConf.update(run, "sim.engine", s["engine"], merge=False)
+            try:  # what can be checked without flying is checked for every sample now
+                validate(run, reference=False)
+            except UserError as exc:
+                raise UserError(f"study.sensitivity sample {j} ({_point(values)}): {exc}") from None
             configs.append(OmegaConf.to_container(run))
         tasks.append({"sample": j, "values": values, "configs": configs})
     return tasks
+
+
+def _point(values: dict) -> str:
+    return ", ".join(f"{k}={v:.4g}" for k, v in values.items())
 
 
 def run_sample(task: dict) -> list[dict]:

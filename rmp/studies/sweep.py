@@ -110,13 +110,12 @@ def parse_axis(key: str, spec: Any, limit: int | None = None) -> list[float]:
         try:
             override = OverridesParser.create().parse_override(f"{key}={spec}")
             sweep = override.value() if override.is_sweep_override() else None
-            if isinstance(sweep, RangeSweep) and limit is not None and sweep.step:
-                n = max(0, int(np.ceil((sweep.stop - sweep.start) / sweep.step)))
-                if n > limit:
-                    raise UserError(
-                        f"sweep.grid.{key} alone has {n:.3g} values; sweep.max_runs is {limit}: raise it "
-                        f"(sweep.max_runs={n}) to go ahead"
-                    )
+            if isinstance(sweep, RangeSweep) and not sweep.step:
+                raise UserError(f"sweep.grid.{key}: {spec} has a step of 0")
+            if isinstance(sweep, RangeSweep) and limit is not None:
+                n = max(0.0, float(np.ceil((sweep.stop - sweep.start) / sweep.step)))
+                if not np.isfinite(n) or n > limit:
+                    raise UserError(f"sweep.grid.{key} alone has {n:.3g} values; {_raise_limit(limit, n)}")
             values = list(override.sweep_iterator()) if sweep is not None else [override.value()]
         except HydraException as exc:
             raise UserError(f"sweep.grid.{key}: {one_line(exc)}") from None
@@ -126,6 +125,14 @@ def parse_axis(key: str, spec: Any, limit: int | None = None) -> list[float]:
     if bad:
         raise UserError(f"sweep.grid.{key} must hold numbers; got {bad[0]!r}")
     return [float(v) for v in values]
+
+
+def _raise_limit(limit: int, size: float) -> str:
+    """The end of a refusal for a grid of ``size`` points: the limit, and the override that goes
+    ahead where that is a grid a machine could fly."""
+    if size > 1e12:
+        return f"sweep.max_runs is {limit}, and no machine flies that many"
+    return f"sweep.max_runs is {limit}: raise it (sweep.max_runs={int(size)}) to go ahead"
 
 
 def expand_grid(cfg: DictConfig) -> Grid:
@@ -143,7 +150,7 @@ def expand_grid(cfg: DictConfig) -> Grid:
     if size > limit:
         raise UserError(
             f"sweep.grid has {size:.3g} points, about {size * 0.02 / 3600:.3g} h of flights at 20 ms each on "
-            f"one core; sweep.max_runs is {limit}: raise it (sweep.max_runs={size}) to go ahead"
+            f"one core; {_raise_limit(limit, size)}"
         )
     return Grid(axes, tuple(itertools.product(*values)))
 
@@ -362,7 +369,10 @@ def run(
     stamp = state / files.FINGERPRINT
     key = fingerprint(sweep.cfg) + f":{sweep.chunk_size}"
     pattern = files.CHUNKS
-    found = stamp.read_text().strip() if stamp.exists() else None
+    try:
+        found = stamp.read_text(encoding="utf-8").strip() if stamp.exists() else None
+    except (OSError, UnicodeDecodeError):  # not a fingerprint rmp wrote: another sweep's
+        found = ""
     if found != key and (found is not None or list(state.glob(pattern))):
         if stale != "restart":
             raise UserError(
@@ -372,7 +382,7 @@ def run(
         for old in list(state.glob(pattern)) + list(state.glob(pattern + ".json")):
             old.unlink()
     tasks = sweep.tasks()
-    done = {i for i in range(len(tasks)) if _checkpoint_ok(state, i, tasks[i], say)}
+    done = {i for i in range(len(tasks)) if _checkpoint_ok(state, i, tasks[i], key, say)}
     if progress:
         progress(sum(len(tasks[i]["indices"]) for i in done), len(sweep.grid))
     todo = [i for i in range(len(tasks)) if i not in done]
@@ -381,7 +391,7 @@ def run(
         mapped = (mapper or connect("local"))([tasks[i] for i in todo], run_chunk)
         finished = sum(len(tasks[i]["indices"]) for i in done)
         for j, rows in mapped:
-            _checkpoint(state, todo[j], tasks[todo[j]], pd.DataFrame(rows))
+            _checkpoint(state, todo[j], tasks[todo[j]], key, pd.DataFrame(rows))
             finished += len(rows)
             if progress:
                 progress(finished, len(sweep.grid))
@@ -393,27 +403,33 @@ def _task_hash(task: dict) -> str:
     return hashlib.sha256(json.dumps([task["indices"], task["points"]]).encode()).hexdigest()
 
 
-def _checkpoint(state: Path, i: int, task: dict, rows: pd.DataFrame) -> None:
-    """Chunk i's rows, and beside them its record: row count, sha256 and its grid points."""
+def _checkpoint(state: Path, i: int, task: dict, key: str, rows: pd.DataFrame) -> None:
+    """Chunk i's rows, and beside them its record: row count, sha256, its grid points and the
+    fingerprint of the sweep that made it (a chunk copied from another sweep is not reused)."""
     path = write_csv(state / files.chunk_csv(i), rows)
     record = {
         "rows": len(rows),
         "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
         "task": _task_hash(task),
+        "fingerprint": key,
     }
     write_text(state / (files.chunk_csv(i) + ".json"), json.dumps(record) + "\n")
 
 
-def _checkpoint_ok(state: Path, i: int, task: dict, say: Callable[[str], None]) -> bool:
-    """Whether chunk i's checkpoint is there and matches its record; a damaged one is removed."""
+def _checkpoint_ok(state: Path, i: int, task: dict, key: str, say: Callable[[str], None]) -> bool:
+    """Whether chunk i's checkpoint is there and matches its record and this sweep; a damaged
+    one is removed."""
     path, record_path = state / files.chunk_csv(i), state / (files.chunk_csv(i) + ".json")
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         return False
+    if not path.is_file() or path.is_symlink():
+        raise UserError(f"{path} is not a checkpoint file (a folder or a link?); remove it to resume")
     try:
-        record = json.loads(record_path.read_text())
+        record = json.loads(record_path.read_text(encoding="utf-8"))
         ok = (
             record["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
             and record["task"] == _task_hash(task)
+            and record["fingerprint"] == key
             and record["rows"] == len(task["indices"]) == len(pd.read_csv(path))
         )
     except (OSError, ValueError, KeyError, TypeError, pd.errors.ParserError):

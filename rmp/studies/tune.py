@@ -24,7 +24,7 @@ from rmp.geometry.arrays import jax_numpy
 from rmp.output import files
 from rmp.output.tables import Output, config_outputs
 from rmp.setup.build import batch_setup, build_gains, choice, number, sim_engine
-from rmp.sim.compiled import differentiable_flight
+from rmp.sim.compiled import differentiable_flight, interruptible
 from rmp.sim.engine import prepare
 from rmp.sim.step import Smoothing
 from rmp.studies.sweep import (
@@ -161,7 +161,7 @@ def objective_and_gradient(cfg: DictConfig, s: TuneSettings) -> tuple[Callable, 
     def evaluate(theta: np.ndarray) -> tuple[float, float, np.ndarray]:
         key = np.asarray(theta, dtype=float).tobytes()
         if key not in last:
-            (value, penalty), grad = value_and_grad(jnp.asarray(theta, dtype=float))
+            (value, penalty), grad = interruptible(value_and_grad, jnp.asarray(theta, dtype=float))
             last.clear()
             last[key] = (float(value), float(penalty), np.asarray(grad, dtype=float))
         return last[key]
