@@ -1,3 +1,3 @@
 """rmp: Riemannian metric preconditioning of trajectory-tracking controllers."""
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

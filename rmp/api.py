@@ -39,6 +39,20 @@ def _overrides(overrides: tuple) -> list[str]:
     return list(overrides)
 
 
+def _value(value) -> str:
+    """A keyword argument's value in the override grammar: numbers and names as they are, lists
+    as [a,b]."""
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_value(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (int, float, str)):
+        return repr(float(value)) if isinstance(value, float) else str(value)
+    raise UserError(
+        f"a keyword override takes numbers, names or lists; got {value!r:.80} ({type(value).__name__})"
+    )
+
+
 def _path(value, name: str) -> Optional[Path]:
     if value is None or isinstance(value, (str, Path)):
         return None if value is None else Path(value)
@@ -75,11 +89,14 @@ class Flights:
         """One row per run: status, RMS / max / final position error, effort."""
         return self.stage.printed["runs"]
 
-    def plot(self, log_errors: bool = False):
-        """The paper's figure (Fig. 2 / 3) of these runs: a matplotlib Figure."""
-        return paper_figure(
-            load_experiment(files.DATA, run_stem(self.configs[0]), self.stage.outputs), log_errors
-        )
+    def plot(self, log_errors: bool = False, fig=None, ax=None):
+        """The paper's figure (Fig. 2 / 3) of these runs, as a matplotlib Figure of its own (pyplot's
+        current figure is left alone); drawn into ``fig`` or into ``ax``, five axes (trajectory,
+        position, velocity, torque, thrust), when given, as python-control's plots take them."""
+        if ax is not None and len(list(ax)) != 5:
+            raise UserError("ax must be five axes: trajectory, position, velocity, torque, thrust")
+        data = load_experiment(files.DATA, run_stem(self.configs[0]), self.stage.outputs)
+        return paper_figure(data, log_errors, fig=fig, axes=None if ax is None else list(ax))
 
     def save(self, out: Path) -> list[Path]:
         """Write what ``rmp simulate --out OUT`` writes (``rmp plot OUT`` draws it)."""
@@ -92,9 +109,11 @@ class Flights:
         )
 
 
-def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = None) -> Flights:
+def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = None, **keys) -> Flights:
     """Fly the closed loop of ``overrides``, as ``rmp simulate OVERRIDES [--gains G] [--config C]``:
-    with no ``controller=`` override, both of the paper's laws."""
+    with no ``controller=`` override, both of the paper's laws. Keyword arguments are overrides
+    too: fly(experiment="inexact", controller="preconditioned"), fly(**{"gains.kq": 5})."""
+    overrides = overrides + tuple(f"{k}={_value(v)}" for k, v in keys.items())
     cfgs, used, notes = simulate_configs(
         _overrides(overrides), _path(gains, "gains"), _path(config, "config")
     )

@@ -1,13 +1,17 @@
-"""The ``rmp`` command line: parse, compose configs, call library functions."""
+"""The ``rmp`` command line: parse options and overrides, call one function, print.
+
+Shared options are declared once (``typing.Annotated``); the studies that share one shape —
+compose a config per experiment, plan, fly on workers, write tables and figures — are
+registered from the table STUDIES.
+"""
 
 from __future__ import annotations
 
 import functools
 import sys
-from contextlib import contextmanager
-from datetime import datetime
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, List, Optional
+from typing import Annotated, Callable, List, Optional
 
 import typer
 
@@ -18,6 +22,26 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Riemannian metric preconditioning: experiments of the paper, from config to figures.",
 )
+study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
+app.add_typer(study_app, name="study")
+
+Overrides = Annotated[
+    Optional[List[str]],
+    typer.Argument(help="Hydra overrides, e.g. controller=preconditioned gains.kq=5", show_default=False),
+]
+Out = Annotated[
+    Optional[str],
+    typer.Option("--out", parser=str, metavar="DIR", help="Output folder (default: new under outputs/)"),
+]
+Force = Annotated[bool, typer.Option("--force", metavar="", help="Write into a --out that holds other files")]
+Quiet = Annotated[
+    bool, typer.Option("--quiet", metavar="", help="Print nothing but errors and the output folder")
+]
+Workers = Annotated[int, typer.Option("--workers", help="Worker processes")]
+Executor = Annotated[str, typer.Option("--executor", help="local | dask")]
+Address = Annotated[Optional[str], typer.Option("--address", help="Dask scheduler, e.g. tcp://HOST:8786")]
+Folder = Annotated[Path, typer.Argument(help="A folder an rmp command wrote")]
+EXTRA = {"allow_extra_args": False, "ignore_unknown_options": True}
 
 
 def _version(value: bool) -> None:
@@ -30,21 +54,11 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _main(
-    version: bool = typer.Option(
-        False, "--version", callback=_version, is_eager=True, help="Print rmp's version and exit"
-    ),
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print rmp's version and exit")
+    ] = False,
 ) -> None:
     """Riemannian metric preconditioning: experiments of the paper, from config to figures."""
-
-
-OVERRIDES = typer.Argument(
-    None, help="Hydra overrides, e.g. controller=preconditioned gains.kq=5", show_default=False
-)
-EXTRA = {"allow_extra_args": False, "ignore_unknown_options": True}
-OUT = typer.Option(
-    None, "--out", parser=str, metavar="DIR", help="Output folder (default: new under outputs/)"
-)
-QUIET = typer.Option(False, "--quiet", metavar="", help="Print nothing but errors")
 
 
 def epilog(*examples: str, groups: bool = True) -> str:
@@ -64,10 +78,14 @@ def epilog(*examples: str, groups: bool = True) -> str:
 
 
 def user_errors(fn: Callable) -> Callable:
-    """Turn a UserError into one line on stderr and exit code 2, with no traceback."""
+    """A UserError (or the machine's OSError) is one line on stderr and exit code 2, a RunError
+    exit 1, an interrupt exit 130; no traceback; the command's writes are confined to its
+    folder while it runs."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        from rmp.output import files
+
         try:
             result = fn(*args, **kwargs)
             check_interrupt()  # a signal whose KeyboardInterrupt a callback swallowed still ends the run
@@ -87,8 +105,6 @@ def user_errors(fn: Callable) -> Callable:
             typer.echo(f"rmp: error: {where}{exc.strerror or one_line(exc)}", err=True)
             raise typer.Exit(2) from None
         finally:
-            from rmp.output import files
-
             files.confine(None)
 
     return wrapper
@@ -106,76 +122,6 @@ def _leave_abandoned_flights(code: int) -> None:
         os._exit(code)
 
 
-@app.command(context_settings=EXTRA, epilog=epilog("rmp config controller=preconditioned controller.lam=2"))
-@user_errors
-def config(overrides: Optional[List[str]] = OVERRIDES) -> None:
-    """Print the resolved config (like Hydra's --cfg job)."""
-    typer.echo(rconfig.to_yaml(rconfig.compose(overrides or [])), nl=False)
-
-
-def output_folder(out, command: str) -> Path:
-    """``--out``, checked at once (a folder, writable), or a new folder under outputs/; every
-    write of the command is then confined to it (rmp.output.files.confine)."""
-    from rmp.output import files
-
-    if out is not None and str(out) == "":
-        raise UserError("--out '' names no folder; give one, e.g. --out outputs/run (or leave --out out)")
-    folder = files.ensure_folder(Path(out)) if out is not None else new_output_dir(command)
-    files.confine(folder)
-    return folder
-
-
-def new_output_dir(command: str) -> Path:
-    """A new folder outputs/{date}_{time}_{command}[_n] for a run without --out."""
-    stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    base = Path("outputs") / f"{stamp}_{command}"
-    path, n = base, 1
-    while path.exists():
-        path, n = base.with_name(f"{base.name}_{n}"), n + 1
-    return path
-
-
-EXECUTOR = typer.Option("local", "--executor", help="local | dask")
-ADDRESS = typer.Option(None, "--address", help="Dask scheduler, e.g. tcp://HOST:8786")
-
-
-def _check_executor(workers: int, executor: str, address: Optional[str]) -> None:
-    """--workers, --executor and --address, checked before anything runs."""
-    from rmp.studies.executors import EXECUTORS
-
-    _check_workers(workers)
-    if executor not in EXECUTORS:
-        raise UserError(f"--executor must be one of {', '.join(EXECUTORS)}; got {executor!r}")
-    if executor == "dask" and not address:
-        raise UserError("--executor dask needs --address tcp://HOST:PORT")
-
-
-def _check_workers(workers: int) -> int:
-    """``--workers``, which must be at least 1."""
-    if workers < 1:
-        raise UserError(f"--workers must be >= 1; got {workers}")
-    return workers
-
-
-def _table(frame) -> str:
-    return frame.to_string(index=False, float_format=lambda v: f"{v:.4g}")
-
-
-@app.command(context_settings=EXTRA, epilog=epilog("rmp reference --out outputs/ref reference.csv_dt=0.02"))
-@user_errors
-def reference(
-    ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    quiet: bool = QUIET,
-) -> None:
-    """Write both references, the quiver grid of X and config.yaml (Section V)."""
-    from rmp.output.tables import reference_stage
-
-    folder = output_folder(out, "reference")
-    _finish(ctx, reference_stage(rconfig.compose(overrides or [])), folder, quiet, overrides or [])
-
-
 def command_line(ctx: typer.Context) -> list[str]:
     """The running command as rmp parsed it: rmp, the command, each option given, the arguments."""
     words = ["rmp", *ctx.command_path.split()[1:]]
@@ -189,6 +135,12 @@ def command_line(ctx: typer.Context) -> list[str]:
     return words + arguments
 
 
+def _folder(out, command: str, force: bool) -> Path:
+    from rmp.output.files import output_folder
+
+    return output_folder(out, command, force)
+
+
 def _write(ctx: typer.Context, folder: Path, outputs: dict, overrides) -> list[Path]:
     """Write a command's ``outputs`` and its provenance.json (command line, overrides, versions)."""
     from rmp.output import provenance
@@ -197,304 +149,275 @@ def _write(ctx: typer.Context, folder: Path, outputs: dict, overrides) -> list[P
     return write_outputs(folder, outputs | provenance.output(outputs, command_line(ctx), overrides))
 
 
-def _finish(ctx: typer.Context, stage, out: Path, quiet: bool, overrides) -> None:
-    written = _write(ctx, out, stage.outputs, overrides)
+def _say(quiet: bool, *lines: str) -> None:
     if not quiet:
-        for title, frame in stage.printed.items():
-            typer.echo(f"{title}:\n{_table(frame)}\n")
-        typer.echo(f"wrote {len(written)} files under {out}")
+        for line in lines:
+            typer.echo(line)
+
+
+def _wrote(folder: Path, count: int, quiet: bool) -> None:
+    """The last line of a command that writes: where (printed under --quiet too)."""
+    typer.echo(str(folder) if quiet else f"wrote {count} files under {folder}")
+
+
+def _check_executor(workers: int, executor: str, address: Optional[str]) -> None:
+    """--workers, --executor and --address, checked before anything runs."""
+    from rmp.studies.executors import EXECUTORS
+
+    if workers < 1:
+        raise UserError(f"--workers must be >= 1; got {workers}")
+    if executor not in EXECUTORS:
+        raise UserError(f"--executor must be one of {', '.join(EXECUTORS)}; got {executor!r}")
+    if executor == "dask" and not address:
+        raise UserError("--executor dask needs --address tcp://HOST:PORT")
+
+
+def _notes(notes: list[str], quiet: bool) -> None:
+    for note in notes if not quiet else ():
+        typer.echo(f"rmp: note: {note}", err=True)
 
 
 @app.command(
     context_settings=EXTRA,
     epilog=epilog(
-        "rmp simulate experiment=inexact controller=preconditioned gains.kq=5 --out outputs/sim",
+        "rmp config controller=preconditioned controller.lam=2",
+        "rmp config --section gains experiment=inexact",
     ),
+)
+@user_errors
+def config(
+    overrides: Overrides = None,
+    section: Annotated[Optional[str], typer.Option("--section", help="Print one section, e.g. gains")] = None,
+    cfg: Annotated[
+        str, typer.Option("--cfg", help="job (what Hydra's --cfg job prints; the only kind)")
+    ] = "job",
+) -> None:
+    """Print the resolved config (like Hydra's --cfg job), or one section of it."""
+    if cfg != "job":
+        raise UserError(
+            f"--cfg {cfg}: rmp prints the job's config only (--cfg job); Hydra's own is not rmp's"
+        )
+    typer.echo(rconfig.to_yaml(rconfig.compose(overrides or []), section), nl=False)
+
+
+@app.command(context_settings=EXTRA, epilog=epilog("rmp reference --out outputs/ref reference.csv_dt=0.02"))
+@user_errors
+def reference(
+    ctx: typer.Context,
+    overrides: Overrides = None,
+    out: Out = None,
+    force: Force = False,
+    quiet: Quiet = False,
+):
+    """Write both references, the quiver grid of X and config.yaml (Section V)."""
+    from rmp.output.tables import reference_stage
+
+    folder = _folder(out, "reference", force)
+    stage = reference_stage(rconfig.compose(overrides or []))
+    _finish(ctx, stage, folder, quiet, overrides or [])
+
+
+def _finish(ctx: typer.Context, stage, folder: Path, quiet: bool, overrides) -> None:
+    """Write a stage's outputs, print its tables (units in the headers) and where it wrote."""
+    written = _write(ctx, folder, stage.outputs, overrides)
+    _show(stage, quiet)
+    _wrote(folder, len(written), quiet)
+
+
+def _show(stage, quiet: bool) -> None:
+    from rmp.output.terminal import table
+
+    _say(quiet, *(table(frame, title) + "\n" for title, frame in stage.printed.items()), *stage.notes)
+
+
+@app.command(
+    context_settings=EXTRA,
+    epilog=epilog("rmp simulate experiment=inexact controller=preconditioned gains.kq=5 --out outputs/sim"),
 )
 @user_errors
 def simulate(
     ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    gains: Optional[Path] = typer.Option(
-        None,
-        "--gains",
-        help="A gains file, e.g. a sweep's best_*.yaml: its gains, experiment, law and lambda",
-    ),
-    config_file: Optional[Path] = typer.Option(
-        None,
-        "--config",
-        help="Re-run saved configs: a config_*.yaml an output folder holds, or the folder (all of them)",
-    ),
-    quiet: bool = QUIET,
+    overrides: Overrides = None,
+    out: Out = None,
+    gains: Annotated[
+        Optional[Path],
+        typer.Option(
+            "--gains", help="A gains file, e.g. a sweep's best_*.yaml: its gains, experiment, law and lambda"
+        ),
+    ] = None,
+    config_file: Annotated[
+        Optional[Path],
+        typer.Option(
+            "--config", help="Re-run saved configs: a config_*.yaml an output folder holds, or the folder"
+        ),
+    ] = None,
+    force: Force = False,
+    quiet: Quiet = False,
 ) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
     from rmp.output.tables import simulate_stage
 
     cfgs, overrides, notes = rconfig.simulate_configs(overrides or [], gains, config_file)
-    for note in notes if not quiet else ():
-        typer.echo(f"rmp: note: {note}", err=True)
-    folder = output_folder(out, "simulate")
-    _finish(ctx, simulate_stage(cfgs), folder, quiet, overrides)
+    _notes(notes, quiet)
+    folder = _folder(out, "simulate", force)
+    stage = simulate_stage(cfgs)
+    _finish(ctx, stage, folder, quiet, overrides)
 
 
-@app.command(
-    context_settings=EXTRA,
-    epilog=epilog(
-        "rmp sweep experiment=inexact controller=preconditioned --out outputs/sw",
-        "rmp sweep sweep.grid.kq='1,5,9' sweep.grid.lam='range(0,5,0.5)' controller=preconditioned",
-    ),
-)
-@user_errors
-def sweep(
-    ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    workers: int = typer.Option(2, "--workers", help="Worker processes (local executor)"),
-    executor: str = EXECUTOR,
-    address: Optional[str] = ADDRESS,
-    quiet: bool = QUIET,
-) -> None:
+def _run_sweep(ctx, overrides, out, workers, executor, address, force, quiet) -> None:
     """Sweep a gain grid (Section V-A) in parallel; resumable; writes the table and the best gains."""
+    from rmp.output.terminal import progress, table
     from rmp.studies import executors
     from rmp.studies import sweep as rsweep
-    from rmp.studies.sweep import sweep_outputs
 
     _check_executor(workers, executor, address)
     cfg = rconfig.compose_sweep(list(overrides or []))
     plan = rsweep.plan(cfg)
     mapper = executors.connect(executor, workers, address)
-    folder = output_folder(out, "sweep")
-    with _progress(quiet, f"sweep {cfg.experiment.name} {cfg.controller.name}") as tick:
-        table = rsweep.run(
-            plan, folder, mapper, progress=tick, say=lambda line: typer.echo(f"rmp: {line}", err=True)
-        )
-    outputs, top = sweep_outputs(plan, table)
-    _write(ctx, folder, outputs, overrides or [])
-    if not quiet:
-        typer.echo(f"best five of {int(table['success'].sum())} successful / {len(table)}:")
-        typer.echo(_table(top) if len(top) else "(none succeeded)")
-        typer.echo(f"wrote {', '.join(str(p) for p in outputs)} under {folder}")
+    folder = _folder(out, "sweep", force)
+    with progress(quiet, f"sweep {cfg.experiment.name} {cfg.controller.name}") as tick:
+        say = lambda line: typer.echo(f"rmp: {line}", err=True)  # noqa: E731
+        found = rsweep.run(plan, folder, mapper, progress=tick, say=say)
+    outputs, top = rsweep.sweep_outputs(plan, found)
+    written = _write(ctx, folder, outputs, overrides or [])
+    title = f"best five of {int(found['success'].sum())} successful / {len(found)}"
+    _say(quiet, table(top, title) if len(top) else f"{title}: none succeeded")
+    _wrote(folder, len(written), quiet)
 
 
-@contextmanager
-def _progress(quiet: bool, label: str):
-    """A rich progress bar with ETA on stderr, or a line per tick where stderr is not a
-    terminal (a log file, CI); yields tick(done, total)."""
-    if quiet:
-        yield None
-        return
-    from rich.console import Console
+def _with_options(run: Callable, doc: str) -> Callable:
+    """A typer command taking the overrides and the shared options of the commands that fly on
+    workers (--out, --workers, --executor, --address, --force, --quiet), calling ``run``."""
 
-    if not Console(stderr=True).is_terminal:
-        import time
+    def command(
+        ctx: typer.Context,
+        overrides: Overrides = None,
+        out: Out = None,
+        workers: Workers = 2,
+        executor: Executor = "local",
+        address: Address = None,
+        force: Force = False,
+        quiet: Quiet = False,
+    ) -> None:
+        run(ctx, overrides, out, workers, executor, address, force, quiet)
 
-        start = time.perf_counter()
+    command.__doc__ = doc
+    return user_errors(command)
 
-        def line(done: int, total: int) -> None:
-            typer.echo(f"rmp: {label}: {done}/{total} after {time.perf_counter() - start:.1f} s", err=True)
 
-        yield line
-        return
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TextColumn("eta"),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=Console(stderr=True), transient=False) as bar:
-        task = bar.add_task(label, total=None)
-
-        def tick(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
-
-        yield tick
+app.command(
+    "sweep",
+    context_settings=EXTRA,
+    epilog=epilog(
+        "rmp sweep experiment=inexact controller=preconditioned --out outputs/sw",
+        "rmp sweep sweep.grid.kq='1,5,9' sweep.grid.lam='range(0,5,0.5)' controller=preconditioned",
+    ),
+)(_with_options(_run_sweep, _run_sweep.__doc__))
 
 
 @app.command(
     context_settings=EXTRA,
     epilog=epilog(
         "rmp tune --gains outputs/sw/best_inexact_preconditioned.yaml --out outputs/tuned",
-        "rmp tune experiment=exact controller=preconditioned tune.lam=true tune.iterations=40",
+        "rmp tune experiment=exact controller=preconditioned tune.lam=true tune.objective=tracking",
     ),
 )
 @user_errors
 def tune(
     ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    gains: Optional[Path] = typer.Option(
-        None, "--gains", help="Start from a gains file, e.g. a sweep's best_*.yaml (its law and lambda too)"
-    ),
-    quiet: bool = QUIET,
+    overrides: Overrides = None,
+    out: Out = None,
+    gains: Annotated[
+        Optional[Path], typer.Option("--gains", help="Start from a gains file (its law and lambda too)")
+    ] = None,
+    force: Force = False,
+    quiet: Quiet = False,
 ) -> None:
     """Tune the gains (and lambda) by gradient descent through the flight, then judge every
     iterate by the sweep's strict success test (docs/tune.md)."""
     from rmp.output.plots import plot_folder
+    from rmp.output.terminal import progress, table
     from rmp.studies.tune import COMPARISON
     from rmp.studies.tune import tune as run_tune
 
     (cfg,), overrides, notes = rconfig.simulate_configs(overrides or [], gains, None, "preconditioned")
-    for note in notes if not quiet else ():
-        typer.echo(f"rmp: note: {note}", err=True)
-    folder = output_folder(out, "tune")
-    with _progress(quiet, f"tune {cfg.experiment.name} {cfg.controller.name}") as tick:
+    _notes(notes, quiet)
+    folder = _folder(out, "tune", force)
+    with progress(quiet, f"tune {cfg.experiment.name} {cfg.controller.name}") as tick:
         outputs, message = run_tune(cfg, tick)
-    _write(ctx, folder, outputs, overrides)
+    written = _write(ctx, folder, outputs, overrides)
     figures = plot_folder(folder)
-    if not quiet:
-        shown = outputs[Path(COMPARISON)].drop(columns=["smooth_objective", "penalty"])
-        typer.echo(f"{message}\n{_table(shown.set_index('point').T.rename_axis('point').reset_index())}")
-        typer.echo(f"wrote {', '.join(p.name for p in outputs)} and {len(figures)} figures under {folder}")
+    shown = outputs[Path(COMPARISON)].drop(columns=["smooth_objective", "penalty"])
+    _say(quiet, table(shown.set_index("point").T.rename_axis("point").reset_index()), message)
+    _wrote(folder, len(written) + len(figures), quiet)
 
 
-study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
-app.add_typer(study_app, name="study")
-WORKERS = typer.Option(2, "--workers", help="Worker processes")
+@dataclass(frozen=True)
+class StudySpec:
+    """A command of one shape: a config per experiment (``controller`` unless chosen), the
+    work planned and checked by ``module.prepare(cfgs)``, flown by ``module.run(cfgs, work,
+    folder, mapper, tick) -> outputs``, written with its figures, and ``shown`` on the
+    terminal: the name of a table of the outputs (with its columns), or ``module.FUNCTION``
+    (cfgs, outputs, folder) -> text. Every study runs on local workers or a Dask cluster."""
+
+    command: str
+    doc: str
+    examples: tuple[str, ...]
+    controller: str
+    module: str
+    prepare: str
+    run: str
+    shown: tuple
 
 
-def _study(
-    ctx: typer.Context,
-    name: str,
-    overrides,
-    default_controller: str,
-    prepare: Callable,
-    run: Callable,
-    shown: Callable,
-    out: Optional[Path],
-    workers: int,
-    quiet: bool,
-    executor: str = "local",
-    address: Optional[str] = None,
-) -> None:
-    """Compose one config per experiment, ``prepare`` the study's work (refusing bad input
-    before anything runs), ``run`` it on ``executor`` (local workers or Dask), write its outputs
-    and figures, print ``shown``."""
-    from rmp.output.plots import plot_folder
-    from rmp.output.tables import config_outputs
-    from rmp.setup.compose import study_configs
-    from rmp.studies.executors import connect
-
-    _check_executor(workers, executor, address)
-    cfgs = study_configs(list(overrides or []), default_controller)
-    work = prepare(cfgs)
-    mapper = connect(executor, workers, address)
-    folder = output_folder(out, f"study_{name}")
-    with _progress(quiet, f"{name} study") as tick:
-        outputs = run(cfgs, work, folder, mapper, tick) | config_outputs(cfgs, ("experiment",))
-    _write(ctx, folder, outputs, overrides or [])
-    figures = plot_folder(folder)
-    if not quiet:
-        typer.echo(f"wrote {', '.join(p.name for p in outputs)} and {len(figures)} figures under {folder}")
-        result = shown(outputs)
-        typer.echo(result if isinstance(result, str) else _table(result))
-
-
-@study_app.command(
-    "lambda",
-    context_settings=EXTRA,
-    epilog=epilog("rmp study lambda study.lam.curve='range(0,3,0.5)' study.lam.joint=''"),
-)
-@user_errors
-def study_lambda(
-    ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    workers: int = WORKERS,
-    quiet: bool = QUIET,
-) -> None:
-    """lambda from study.lam.curve at the configured gains, and jointly with sweep.grid (study.lam.joint)."""
-    from rmp.studies.lambda_study import lambda_plans, lambda_study
-
-    _study(
-        ctx,
-        "lambda",
-        overrides,
+STUDIES = (
+    StudySpec(
+        "compare",
+        "The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0.",
+        ("rmp compare experiment=inexact compare.lams='[1,3,10]' --out outputs/cmp",),
         "preconditioned",
-        lambda_plans,
-        lambda_study,
-        lambda o: o[Path("lambda_study.csv")][
-            ["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]
-        ],
-        out,
-        workers,
-        quiet,
-    )
-
-
-@study_app.command(
-    "robustness",
-    context_settings=EXTRA,
-    epilog=epilog("rmp study robustness study.robustness.samples=200 study.robustness.seed=3"),
-)
-@user_errors
-def study_robustness(
-    ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    workers: int = WORKERS,
-    quiet: bool = QUIET,
-) -> None:
-    """Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise, per
-    law."""
-    from rmp.studies.robustness import robustness_study, robustness_tasks
-
-    _study(
-        ctx,
-        "robustness",
-        overrides,
-        "euclidean",
-        robustness_tasks,
-        lambda cfgs, tasks, folder, mapper, tick: robustness_study(cfgs, tasks, mapper, tick),
-        lambda o: o[Path("robustness_summary.csv")],
-        out,
-        workers,
-        quiet,
-    )
-
-
-@study_app.command(
-    "sensitivity",
-    context_settings=EXTRA,
-    epilog=epilog(
-        "rmp study sensitivity study.sensitivity.samples=64 --out outputs/sens",
-        "rmp study sensitivity study.sensitivity.method=sobol study.sensitivity.ranges.field.v0='[0.3,0.7]'",
+        "rmp.studies.compare",
+        "tasks",
+        "compare_study",
+        ("terminal",),
     ),
-)
-@user_errors
-def study_sensitivity(
-    ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    workers: int = WORKERS,
-    executor: str = EXECUTOR,
-    address: Optional[str] = ADDRESS,
-    quiet: bool = QUIET,
-) -> None:
-    """The paired ablation at the samples of a seeded design over what the paper does not report
-    (the fields' speed, centring, widths, gates; the second field); resumable."""
-    from rmp.output import files
-    from rmp.studies.sensitivity import sensitivity_study, sensitivity_tasks
-
-    _study(
-        ctx,
-        "sensitivity",
-        overrides,
+    StudySpec(
+        "study lambda",
+        "lambda from study.lam.curve at the configured gains, jointly with sweep.grid (study.lam.joint), "
+        "and the map of where the preconditioner helps.",
+        ("rmp study lambda study.lam.curve='range(0,3,0.5)' study.lam.joint=''",),
         "preconditioned",
-        sensitivity_tasks,
-        sensitivity_study,
-        lambda o: o[Path(files.SENSITIVITY_SUMMARY)][
+        "rmp.studies.lambda_study",
+        "lambda_plans",
+        "lambda_study",
+        ("lambda_study.csv", ["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]),
+    ),
+    StudySpec(
+        "study robustness",
+        "Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise, "
+        "per law.",
+        ("rmp study robustness study.robustness.samples=200 study.robustness.seed=3",),
+        "euclidean",
+        "rmp.studies.robustness",
+        "robustness_tasks",
+        "robustness_study",
+        ("robustness_summary.csv", None),
+    ),
+    StudySpec(
+        "study sensitivity",
+        "The paired ablation at the samples of a seeded design over what the paper does not report "
+        "(the fields' speed, centring, widths, gates; the second field); resumable.",
+        (
+            "rmp study sensitivity study.sensitivity.samples=64 --out outputs/sens",
+            "rmp study sensitivity study.sensitivity.method=sobol "
+            "study.sensitivity.ranges.field.v0='[0.3,0.7]'",
+        ),
+        "preconditioned",
+        "rmp.studies.sensitivity",
+        "sensitivity_tasks",
+        "sensitivity_study",
+        (
+            "sensitivity_summary.csv",
             [
                 "experiment",
                 "gain_set",
@@ -504,52 +427,52 @@ def study_sensitivity(
                 "share_tie",
                 "share_worse",
                 "verdict",
-            ]
-        ],
-        out,
-        workers,
-        quiet,
-        executor,
-        address,
-    )
-
-
-@app.command(
-    context_settings=EXTRA,
-    epilog=epilog("rmp compare experiment=inexact compare.lams='[1,3,10]' --out outputs/cmp"),
+            ],
+        ),
+    ),
 )
-@user_errors
-def compare(
-    ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    workers: int = WORKERS,
-    quiet: bool = QUIET,
-) -> None:
-    """The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0."""
-    from rmp.output import files
-    from rmp.output.verdict import terminal_lines
-    from rmp.studies import compare as cp
 
-    def run(cfgs, work, folder, mapper, tick):
-        tabs, _ = cp.run(cfgs, work, mapper, tick)
-        settings = cp.context(cfgs)
-        lines.extend(terminal_lines(tabs, settings, str(folder / files.COMPARE_MD)))
-        return cp.outputs(tabs, settings)
 
-    lines: list[str] = []
-    _study(
-        ctx,
-        "compare",
-        overrides,
-        "preconditioned",
-        cp.tasks,
-        run,
-        lambda o: "\n".join(lines),
-        out,
-        workers,
-        quiet,
-    )
+def _run_study(spec: StudySpec, ctx, overrides, out, workers, executor, address, force, quiet) -> None:
+    """Compose one config per experiment, plan and check the work before anything runs, fly it
+    on local workers or Dask, write its outputs and figures, print what the spec shows."""
+    import importlib
+
+    from rmp.output.plots import plot_folder
+    from rmp.output.tables import config_outputs
+    from rmp.output.terminal import progress, table
+    from rmp.studies.executors import connect
+
+    _check_executor(workers, executor, address)
+    module = importlib.import_module(spec.module)
+    cfgs = rconfig.study_configs(list(overrides or []), spec.controller)
+    work = getattr(module, spec.prepare)(cfgs)
+    mapper = connect(executor, workers, address)
+    folder = _folder(out, spec.command, force)
+    with progress(quiet, spec.command) as tick:
+        outputs = getattr(module, spec.run)(cfgs, work, folder, mapper, tick)
+    outputs |= config_outputs(cfgs, ("experiment",))
+    written = _write(ctx, folder, outputs, overrides or [])
+    figures = plot_folder(folder)
+    _wrote(folder, len(written) + len(figures), quiet)
+    name, *columns = spec.shown  # last: a verdict ends the output
+    if name.endswith(".csv"):
+        frame = outputs[Path(name)]
+        _say(quiet, table(frame[columns[0]] if columns[0] else frame))
+    else:
+        _say(quiet, getattr(module, name)(cfgs, outputs, folder))
+
+
+def _register(spec: StudySpec) -> None:
+    """A typer command for ``spec`` (rmp NAME, or rmp study NAME)."""
+    words = spec.command.split()
+    group, name = (study_app, words[1]) if words[0] == "study" else (app, spec.command)
+    command = _with_options(functools.partial(_run_study, spec), spec.doc)
+    group.command(name, context_settings=EXTRA, epilog=epilog(*spec.examples))(command)
+
+
+for _spec in STUDIES:
+    _register(_spec)
 
 
 @app.command(
@@ -559,90 +482,103 @@ def compare(
 @user_errors
 def diagnose(
     ctx: typer.Context,
-    overrides: Optional[List[str]] = OVERRIDES,
-    out: Optional[Path] = OUT,
-    quiet: bool = QUIET,
-) -> None:
+    overrides: Overrides = None,
+    out: Out = None,
+    force: Force = False,
+    quiet: Quiet = False,
+):
     """Frozen-time linearisation of the error dynamics along the reference, per law (Remark of Section IV)."""
     from rmp.output.plots import plot_folder
-    from rmp.setup.compose import study_configs
     from rmp.studies.diagnose import diagnose_stage
 
-    folder = output_folder(out, "diagnose")
-    stage = diagnose_stage(study_configs(list(overrides or []), "preconditioned"))
-    _finish(ctx, stage, folder, quiet, overrides or [])
-    figures = plot_folder(folder)
-    if not quiet:
-        typer.echo(f"and {len(figures)} figures under {folder / 'figures'}")
+    folder = _folder(out, "diagnose", force)
+    stage = diagnose_stage(rconfig.study_configs(list(overrides or []), "preconditioned"))
+    written = _write(ctx, folder, stage.outputs, overrides or []) + plot_folder(folder)
+    _show(stage, quiet)
+    _wrote(folder, len(written), quiet)
 
 
 @app.command(epilog=epilog("rmp erratum --out outputs/erratum", groups=False))
 @user_errors
 def erratum(
     ctx: typer.Context,
-    out: Optional[Path] = typer.Option(
-        None, "--out", parser=str, metavar="DIR", help="Also write DIR/data/erratum.csv"
-    ),
+    out: Annotated[
+        Optional[str],
+        typer.Option("--out", parser=str, metavar="DIR", help="Also write DIR/data/erratum.csv"),
+    ] = None,
+    force: Force = False,
 ) -> None:
     """Show the evidence of docs/erratum.md: printed vs corrected Lemma against Christoffel symbols."""
     from rmp.output import files
     from rmp.studies.erratum import erratum_table
 
-    if out is not None:
-        out = output_folder(out, "erratum")
-    table = erratum_table()
-    summary = table.groupby("lam")[[c for c in table.columns if c.endswith("rel_err")]].max()
+    folder = _folder(out, "erratum", force) if out is not None else None
+    found = erratum_table()
+    summary = found.groupby("lam")[[c for c in found.columns if c.endswith("rel_err")]].max()
     typer.echo("relative error of T against the Christoffel symbols of g_mu (200 points; worst of 3 fields):")
     typer.echo(summary.to_string(float_format=lambda v: f"{v:.2e}"))
-    if out is not None:
-        _write(ctx, out, {files.DATA / files.ERRATUM: table}, [])
+    if folder is not None:
+        _write(ctx, folder, {files.DATA / files.ERRATUM: found}, [])
 
 
 @app.command(
+    context_settings=EXTRA,
     epilog=epilog(
         "rmp reproduce --out outputs/paper --workers 2",
         "rmp reproduce --hybrid --out outputs/paper3",
-        groups=False,
-    )
+        "rmp reproduce field.v0=0.6 --out outputs/paper_v06",
+    ),
 )
 @user_errors
 def reproduce(
     ctx: typer.Context,
-    out: Path = typer.Option(Path("outputs/paper"), "--out", help="Output folder"),
-    workers: int = typer.Option(2, "--workers", help="Worker processes"),
-    hybrid: bool = typer.Option(
-        False, "--hybrid", metavar="", help="Also sweep and fly the hybrid law, a third curve"
-    ),
-    quiet: bool = typer.Option(False, "--quiet", metavar="", help="Print less"),
+    overrides: Overrides = None,
+    out: Annotated[
+        str, typer.Option("--out", parser=str, metavar="DIR", help="Output folder")
+    ] = "outputs/paper",
+    workers: Workers = 2,
+    hybrid: Annotated[
+        bool, typer.Option("--hybrid", metavar="", help="Also sweep and fly the hybrid law, a third curve")
+    ] = False,
+    force: Force = False,
+    quiet: Quiet = False,
 ) -> None:
-    """Reproduce the paper: references, four sweeps, four runs, CSVs, figures, GIF, REPORT.md."""
+    """Reproduce the paper: references, four sweeps, the paired ablation, the paper's CSVs, figures,
+    GIF, REPORT.md; overrides change the set-up (the manifest records them)."""
+    from rmp.output.terminal import progress
     from rmp.studies.reproduce import run
 
-    _check_workers(workers)
-    output_folder(out, "reproduce")
-    with _progress(quiet, "sweep runs") as tick:
+    _check_executor(workers, "local", None)
+    folder = _folder(out, "reproduce", force)
+    with progress(quiet, "sweep runs") as tick:
         timings, verdict = run(
-            out,
+            folder,
             workers,
             say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
             tick=tick,
             hybrid=hybrid,
             command=command_line(ctx),
+            overrides=list(overrides or []),
         )
-    if not quiet:
-        typer.echo("stage times:\n" + timings.table())
-        typer.echo(f"wrote {out}/REPORT.md, {out}/manifest.json, {out}/data, {out}/figures")
-        typer.echo("\n".join(verdict))
+    _say(
+        quiet, "stage times:\n" + timings.table(), f"wrote {folder}/REPORT.md, manifest.json, data/, figures/"
+    )
+    typer.echo("\n".join(verdict) if not quiet else str(folder))
 
 
 @app.command(epilog=epilog("rmp plot outputs/sim --log-errors", groups=False))
 @user_errors
 def plot(
-    folder: Path = typer.Argument(..., help="A folder with data/*.csv (and sweep CSVs)"),
-    log_errors: bool = typer.Option(False, "--log-errors", metavar="", help="Error panels on a log scale"),
-    view3d: bool = typer.Option(False, "--3d", metavar="", help="Also each experiment's flights in 3-D"),
+    folder: Folder,
+    log_errors: Annotated[
+        bool,
+        typer.Option("--log-errors", metavar="", help="Also the error panels on a log scale (*_log.png)"),
+    ] = False,
+    view3d: Annotated[
+        bool, typer.Option("--3d", metavar="", help="Also each experiment's flights in 3-D")
+    ] = False,
 ) -> None:
-    """Draw the paper's figures for every law FOLDER/data holds (and sweep heatmaps) into FOLDER/figures."""
+    """Draw every figure FOLDER's files allow (runs, references, sweeps, studies) into FOLDER/figures."""
     from rmp.output import files
     from rmp.output.plots import plot_folder
 
@@ -651,29 +587,32 @@ def plot(
         typer.echo(str(path))
 
 
-@app.command(epilog=epilog("rmp animate outputs/sim --experiment inexact --fps 20", groups=False))
+@app.command(epilog=epilog("rmp animate outputs/sim --fps 20", groups=False))
 @user_errors
 def animate(
-    folder: Path = typer.Argument(..., help="A folder with data/*.csv"),
-    experiment: str = typer.Option("exact", "--experiment", help="exact | inexact"),
-    fps: float = typer.Option(10.0, "--fps", help="Frames per second of simulated time"),
+    folder: Folder,
+    experiment: Annotated[
+        Optional[str], typer.Option("--experiment", help="exact | inexact (default: each the folder holds)")
+    ] = None,
+    fps: Annotated[float, typer.Option("--fps", help="Frames per second of simulated time")] = 10.0,
 ) -> None:
-    """Write a GIF of the bodies flying the maze, one per law in FOLDER/data, into FOLDER/figures."""
+    """Write a GIF of the bodies flying the maze, one per law, for each experiment in FOLDER/data."""
     from rmp.output import files
     from rmp.output.animate import animate as make_gif
+    from rmp.output.plots import experiment_stems
 
     files.confine(folder)
-    if experiment not in ("exact", "inexact"):
+    found = sorted({s.split("_")[0] for s in experiment_stems(Path(folder) / files.DATA)})
+    if experiment is not None and experiment not in ("exact", "inexact"):
         raise UserError(f"--experiment must be one of exact, inexact; got {experiment!r}")
-    typer.echo(str(make_gif(folder, experiment, fps)))
+    for name in [experiment] if experiment else found or ["exact"]:
+        typer.echo(str(make_gif(folder, name, fps)))
 
 
 @app.command(epilog=epilog("rmp verify outputs/paper", groups=False))
 @user_errors
-def verify(
-    folder: Path = typer.Argument(Path("outputs/paper"), help="A folder written by rmp reproduce"),
-) -> None:
-    """Check a reproduction: the paper's CSV schema, figures, GIF, REPORT.md and manifest hashes."""
+def verify(folder: Annotated[Path, typer.Argument(help="A reproduction's folder")] = Path("outputs/paper")):
+    """Check a reproduction: its CSVs' schema, figures, every file's sha256, REPORT.md, the verdict."""
     from rmp.output.verify import verify_folder
 
     for line in verify_folder(folder):

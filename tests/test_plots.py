@@ -136,13 +136,15 @@ def test_a_sweep_with_a_lambda_axis_gets_a_lambda_heatmap_with_its_successes():
         rows.append({"index": i, "gains.kR": 5.0, "gains.kq": kq, "gains.kv": 5.0, "gains.kOmega": 5.0})
         rows[-1] |= {"controller.lam": lam, "success": ok, "objective": 10 + kq + lam}
     fig = sweep_figure(pd.DataFrame(rows), "sweep_lam")
-    heat = fig.axes[2]  # the third heatmap (the colour bars come after the heatmaps)
+    (heat,) = [ax for ax in fig.axes if ax.images]  # a 2-D grid (lambda, kq): one heatmap
     assert heat.images[0].get_array().shape == (2, 3)  # kq rows, lambda columns
-    assert [t.get_text() for t in heat.get_xticklabels()] == ["0\n2 ok", "1\n2 ok", "2\n1 ok"]
-    crosses = [line for line in heat.lines if line.get_marker() == "x"]
-    assert [(c.get_xdata()[0], c.get_ydata()[0]) for c in crosses] == [(2, 0)]
+    assert [t.get_text() for t in heat.get_xticklabels()] == ["0", "1", "2"]
+    top = next(child for child in heat.child_axes)  # the successes per lambda, on top
+    assert [t.get_text() for t in top.get_xticklabels()] == ["2", "2", "1"]
+    crosses = next(line for line in heat.lines if line.get_marker() == "x")
+    assert list(zip(crosses.get_xdata(), crosses.get_ydata())) == [(2, 0)]
     one_lambda = sweep_figure(pd.DataFrame(rows).query("`controller.lam` == 0"), "sweep_one")
-    assert len(one_lambda.axes) == 4  # no lambda panel for a single lambda
+    assert len(one_lambda.axes) == 1 and one_lambda.axes[0].lines  # one axis left: a line
 
 
 @pytest.mark.parametrize(

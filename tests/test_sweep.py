@@ -129,7 +129,9 @@ def test_diverging_gains_complete_and_carry_no_nan(tmp_path):
     assert f"rmp: sweep exact euclidean: {len(table)}/{len(table)} after " in result.stderr  # not a terminal
     assert (table.loc[table["gains.kOmega"] == 500, "status"] == "diverged").all()
     assert not table.loc[table["gains.kOmega"] == 500, "success"].any()
-    assert not table.isna().any().any()
+    assert not table.drop(columns="objective").isna().any().any()  # the metrics up to the stop
+    assert table.loc[~table["success"], "objective"].isna().all()  # no objective for a failed run
+    assert table.nsmallest(1, "objective")["success"].all()
     best = yaml.safe_load((tmp_path / "best_exact_euclidean.yaml").read_text())
     assert best["kOmega"] == 2.575
     again = CliRunner().invoke(

@@ -70,7 +70,8 @@ def test_rmp_tune_lowers_the_objective_and_judges_every_iterate(tmp_path):
     run_rmp(["tune", "--quiet", "--out", str(tmp_path), *SHORT, *EASY, "tune.iterations=3"])
     path = pd.read_csv(tmp_path / "tune_path.csv")
     assert path["smooth_objective"].iloc[-1] < path["smooth_objective"].iloc[0]
-    assert len(path) >= 2 and path["success"].dtype == bool and not path.isna().any().any()
+    assert len(path) >= 2 and path["success"].dtype == bool
+    assert not path.drop(columns=["objective", "tune_objective"]).isna().any().any()
     compare = pd.read_csv(tmp_path / "tune_comparison.csv")
     assert list(compare["point"])[:2] == ["start", "optimiser's last iterate"]
     best = yaml.safe_load((tmp_path / "best_tuned_exact_preconditioned.yaml").read_text())

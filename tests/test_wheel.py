@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.slow
-def test_wheel_installs_and_finds_its_configs(tmp_path):
+def test_wheel_installs_and_finds_its_configs(tmp_path, monkeypatch):
     dist = tmp_path / "dist"
     subprocess.run(
         [sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir", str(dist), str(ROOT)],
@@ -48,6 +48,7 @@ def test_wheel_installs_and_finds_its_configs(tmp_path):
     outside = tmp_path / "elsewhere"
     outside.mkdir()
     rmp = env_dir / "bin" / "rmp"
+    monkeypatch.delenv("PYTHONPATH", raising=False)  # the wheel alone: no checkout on the path
     where = subprocess.run(
         [str(py), "-c", "import rmp, rmp.setup.compose as c; print(rmp.__file__); print(c.config_dir())"],
         cwd=outside,

@@ -60,13 +60,15 @@ def compile_seconds() -> float:
 
 
 def jax_numpy():
-    """jax.numpy with float64 on and the persistent compilation cache set up (once)."""
+    """jax.numpy with float64 on and the persistent compilation cache set up (once). Both are
+    jax's process-wide settings (the API section of the README says so): rmp computes in
+    float64, and it sets the cache folder only where the process has not chosen one."""
     import jax
 
     if not _SET_UP:
         jax.config.update("jax_enable_x64", True)
         folder = cache_folder()
-        if folder is not None:
+        if folder is not None and not jax.config.jax_compilation_cache_dir:
             jax.config.update("jax_compilation_cache_dir", str(folder))
             jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
             jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)

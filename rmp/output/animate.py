@@ -4,17 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from PIL import Image  # noqa: E402
-
-from rmp.errors import UserError  # noqa: E402
-from rmp.output import files  # noqa: E402
-from rmp.output.files import atomic_path  # noqa: E402
-from rmp.output.plots import COLORS, LABELS, experiment_stems, load_experiment, mark_ends, read_table  # noqa: E402
+from rmp.errors import UserError
+from rmp.output import files
+from rmp.output.files import atomic_path
+from rmp.output.plots import COLORS, LABELS, experiment_stems, load_experiment, mark_ends, read_table
 
 AXIS_COLORS = ("tab:purple", "tab:brown", "tab:cyan")  # body axes b1, b2, b3: not the laws' colours
 ROTATION = [f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)]
@@ -51,18 +49,25 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
         c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))
         for c, r in tables.items()
     }
-    fig, ax = plt.subplots(figsize=(4.4, 7.0), dpi=90)
+    fig = Figure(figsize=(6.0, 9.0), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
     for w in d.walls.itertuples():
         ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
     ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=1.5, label="reference")
     mark_ends(ax, d.reference, 6)
     ax.set_aspect("equal")
-    ax.set_axis_off()
-    fig.subplots_adjust(0.01, 0.15, 0.99, 0.95)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    fig.subplots_adjust(0.14, 0.16, 0.97, 0.95)
     artists = {}
-    for c in runs:
-        (trail,) = ax.plot([], [], color=COLORS[c], lw=1.5, label=LABELS[c])
-        (body,) = ax.plot([], [], "o", color=COLORS[c], ms=5)
+    for k, c in enumerate(runs):  # the first law's trail widest and behind: overlapping trails stay visible
+        width, style = (4.5, 3.0, 1.5)[min(k, 2)], ("-", "-", "--")[min(k, 2)]
+        (trail,) = ax.plot(
+            [], [], color=COLORS[c], lw=width, ls=style, alpha=0.55 if k == 0 else 0.9, label=LABELS[c]
+        )
+        (body,) = ax.plot([], [], "o", color=COLORS[c], ms=6, mec="black")
         axes = [ax.plot([], [], color=col, lw=1.5)[0] for col in AXIS_COLORS]
         artists[c] = (trail, body, axes)
     for name, col in zip(("b1", "b2", "b3"), AXIS_COLORS):
@@ -88,7 +93,6 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
         frame(k)
         fig.canvas.draw()
         images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3]).quantize(64))
-    plt.close(fig)
     target = Path(folder) / "figures" / f"{d.stem}.gif"
     with atomic_path(target) as tmp:
         images[0].save(

@@ -106,6 +106,56 @@ def under(out: Path, rel: Path) -> Path:
     return path
 
 
+REUSABLE = {  # a command's folder that the same command may write into again (resume, redraw)
+    "sweep": (".sweep",),
+    "study lambda": ("sweeps",),
+    "study sensitivity": (".sensitivity",),
+    "reproduce": ("sweeps", "manifest.json"),
+}
+
+
+def output_folder(out: Path | str | None, command: str, force: bool = False) -> Path:
+    """The folder a command writes in: ``--out`` (never '', a folder that can be written, and
+    empty unless it is this command's own — to resume or redraw — or ``force``), else a new
+    outputs/{date}_{time}_{command}; every later write of the process is confined to it."""
+    from datetime import datetime
+
+    if out is None:
+        stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+        base = Path("outputs") / f"{stamp}_{command.replace(' ', '_')}"
+        folder, n = base, 1
+        while folder.exists():
+            folder, n = base.with_name(f"{base.name}_{n}"), n + 1
+    else:
+        if str(out) == "":
+            raise UserError("--out '' names no folder; give one, e.g. --out outputs/run (or leave --out out)")
+        folder = ensure_folder(Path(out))
+        if folder.is_dir() and any(folder.iterdir()) and not force and not made_by(folder, command):
+            raise UserError(
+                f"--out {folder} already holds files that rmp {command} did not write; choose an empty or "
+                "new folder, or add --force to write among them"
+            )
+    confine(folder)
+    return folder
+
+
+def made_by(folder: Path, command: str) -> bool:
+    """Whether ``folder`` is a folder of ``command`` (its provenance.json says so, or it holds
+    that command's checkpoints)."""
+    import json
+
+    if any((folder / marker).exists() for marker in REUSABLE.get(command, ())):
+        return True
+    record = folder / PROVENANCE
+    try:
+        if record.stat().st_size > 1 << 20:
+            return False
+        words = str(json.loads(record.read_text(encoding="utf-8"))["command"]).split()
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+        return False
+    return words[1 : 1 + len(command.split())] == command.split()
+
+
 def ensure_folder(out: Path, option: str = "--out") -> Path:
     """``out`` as an output folder: refused at once if it exists and is not a folder, or cannot
     be written (so that no run is flown in vain)."""

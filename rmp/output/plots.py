@@ -4,19 +4,18 @@ from __future__ import annotations
 
 import io
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from rmp.errors import UserError, check_interrupt, one_line  # noqa: E402
-from rmp.output import files  # noqa: E402
+from rmp.errors import UserError, check_interrupt, one_line
+from rmp.output import files
 
 COLORS = {"euclidean": "red", "preconditioned": "blue", "hybrid": "green"}
 LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond.", "hybrid": "Hybrid"}
@@ -29,10 +28,17 @@ PANELS = (
 UNITS = {  # the body is mass-normalised (Section IV-B): f is thrust per unit mass
     "pos_err": "[m]",
     "vel_err": "[m/s]",
-    "u_norm": "[N m] (rad/s$^2$ if body.torque_input=acceleration)",
+    "u_norm": "[N m]",
     "f": "[m/s$^2$] (per unit mass)",
 }
 ERROR_PANELS = ("pos_err", "vel_err")
+
+
+def subplots(nrows: int = 1, ncols: int = 1, *, squeeze: bool = True, width_ratios=None, **figure) -> tuple:
+    """(figure, axes) as pyplot.subplots gives them, on a Figure of its own: rmp's figures never
+    touch pyplot's global state (a notebook's current figure, a worker's memory)."""
+    fig = Figure(**figure)
+    return fig, fig.subplots(nrows, ncols, squeeze=squeeze, width_ratios=width_ratios)
 
 
 def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
@@ -61,13 +67,16 @@ def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
 @dataclass(frozen=True)
 class ExperimentData:
     """What one figure draws: the reference, the runs of every law the folder holds, the
-    quiver and the walls."""
+    quiver and the walls; the gains (and λ) each law flew and the torque input, from the
+    folder's resolved configs (empty where it has none)."""
 
     stem: str
     reference: pd.DataFrame
     runs: dict[str, tuple[pd.DataFrame, pd.DataFrame]]
     quiver: pd.DataFrame
     walls: pd.DataFrame
+    flown: dict[str, str] = field(default_factory=dict)
+    torque_input: str = "moment"
 
 
 def experiment_stems(data: Path) -> list[str]:
@@ -103,13 +112,42 @@ def load_experiment(
         for c in COLORS
         if has(files.run_csv(stem, c, files.TRAJECTORY))
     }
+    configs = {c: _config(data.parent, files.config_yaml(f"{experiment}_{c}"), frames) for c in runs}
+    flown = {c: _gains_text(cfg) for c, cfg in configs.items() if cfg}
+    torque = next((cfg.get("body", {}).get("torque_input") for cfg in configs.values() if cfg), None)
     return ExperimentData(
         stem,
         read(files.REFERENCE_BY_EXPERIMENT[experiment], ("q_ref_x", "q_ref_y")),
         runs,
         read(files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS),
         read(files.WALLS, files.WALL_COLUMNS),
+        flown,
+        torque if torque in ("moment", "acceleration") else "moment",
     )
+
+
+def _config(folder: Path, name: str, frames) -> dict:
+    """A resolved config the folder holds (or the stage's outputs do), as plain data; {} if none
+    or unreadable (the figure then names no gains)."""
+    from rmp.setup.compose import read_yaml
+
+    try:
+        if frames is not None:
+            text = frames.get(Path(name))
+            import yaml
+
+            return yaml.safe_load(text) if isinstance(text, str) else {}
+        return read_yaml(folder / name, "config") if (folder / name).is_file() else {}
+    except (UserError, ValueError, TypeError):
+        return {}
+
+
+def _gains_text(cfg: dict) -> str:
+    """'(5.75, 5.75, 5.05, 5.05), λ = 1' of a plain config."""
+    gains = cfg.get("gains") or {}
+    values = ", ".join(f"{gains.get(k, float('nan')):g}" for k in ("kR", "kq", "kv", "kOmega"))
+    lam = (cfg.get("controller") or {}).get("lam")
+    return f"({values})" + (f", λ = {lam:g}" if isinstance(lam, (int, float)) else "")
 
 
 def mark_ends(ax, reference: pd.DataFrame, size: float) -> None:
@@ -127,13 +165,45 @@ def switch_times(errors: pd.DataFrame) -> np.ndarray:
     return errors["t"].to_numpy()[1:][on[1:] != on[:-1]]
 
 
-def paper_figure(d: ExperimentData, log_errors: bool = False) -> plt.Figure:
+TORQUE_UNITS = {
+    "moment": "[N m]",
+    "acceleration": "[rad/s$^2$] (the torque input is an angular acceleration)",
+}
+
+
+def coinciding(d: ExperimentData) -> dict[str, str]:
+    """law -> the earlier law whose errors and inputs it repeats to 1e-9 (say, a hybrid law that
+    never switched): the figure says so, since one curve hides the other."""
+    same, laws = {}, list(d.runs)
+    for i, c in enumerate(laws):
+        for other in laws[:i]:
+            a, b = d.runs[c][1], d.runs[other][1]
+            columns = [k for k, _ in PANELS]
+            if len(a) == len(b) and np.allclose(
+                a[columns].to_numpy(), b[columns].to_numpy(), rtol=0, atol=1e-9
+            ):
+                same[c] = other
+                break
+    return same
+
+
+def paper_figure(
+    d: ExperimentData, log_errors: bool = False, subtitle: str | None = None, fig=None, axes=None
+) -> Figure:
     """Figures 1-2 of the paper: (a) xy projection, (b)-(e) errors and inputs against time, for
-    every law the folder holds (the hybrid law's switches dotted); ``log_errors``: the error
-    panels on a log scale, where the convergence tail shows."""
-    fig = plt.figure(figsize=(11, 8.5), constrained_layout=True)
-    grid = fig.add_gridspec(2, 3, width_ratios=(1.15, 1, 1))
-    ax = fig.add_subplot(grid[:, 0])
+    every law the folder holds (the hybrid law's switches dotted), the body's start q₀ marked,
+    the gains each law flew in the title; ``log_errors``: the error panels on a log scale.
+    Drawn into ``axes`` (five: trajectory, position, velocity, torque, thrust) or ``fig`` when
+    given, else a new Figure."""
+    if axes is None:
+        fig = fig if fig is not None else Figure(figsize=(11, 8.5), layout="constrained")
+        grid = fig.add_gridspec(2, 3, width_ratios=(1.15, 1, 1))
+        axes = [fig.add_subplot(grid[:, 0])] + [fig.add_subplot(grid[i // 2, 1 + i % 2]) for i in range(4)]
+    fig = axes[0].figure
+    ax, same = axes[0], coinciding(d)
+    labels = {
+        c: LABELS[c] + (f" (= {LABELS[same[c]]}: the curves coincide)" if c in same else "") for c in d.runs
+    }
     for w in d.walls.itertuples():
         ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
     ax.quiver(
@@ -149,134 +219,251 @@ def paper_figure(d: ExperimentData, log_errors: bool = False) -> plt.Figure:
     )
     ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=2.5, label="Desired")
     for c, (traj, _) in d.runs.items():
-        ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, label=LABELS[c])
+        ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, ls="--" if c in same else "-", label=labels[c])
     mark_ends(ax, d.reference, 7)
+    starts = np.array([[traj.q_x.iloc[0], traj.q_y.iloc[0]] for traj, _ in d.runs.values()])
+    if len(starts):
+        ax.plot(*starts.T, "X", color="black", ms=8, ls="none", label="the body's start $q_0$")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title("(a) Trajectory, xy projection")
     ax.legend(loc="upper right", fontsize=8)
+    units = UNITS | {"u_norm": TORQUE_UNITS[d.torque_input]}
     for i, (column, title) in enumerate(PANELS):
-        axis = fig.add_subplot(grid[i // 2, 1 + i % 2])
+        axis = axes[1 + i]
         for c, (_, errors) in d.runs.items():
-            axis.plot(errors.t, errors[column], color=COLORS[c], lw=1.2, label=LABELS[c])
+            axis.plot(
+                errors.t,
+                errors[column],
+                color=COLORS[c],
+                lw=1.2,
+                ls="--" if c in same else "-",
+                label=labels[c],
+            )
             for t in switch_times(errors):
                 axis.axvline(t, color=COLORS[c], lw=0.8, ls=":")
         axis.set_title(f"({'bcde'[i]}) {title}")
         axis.set_xlabel("t [s]")
-        axis.set_ylabel(UNITS[column], fontsize=8)
+        axis.set_ylabel(units[column], fontsize=8)
         if log_errors and column in ERROR_PANELS:
             axis.set_yscale("log")
         if i == 0:
             axis.legend(fontsize=8)
     exact = d.stem.startswith("exact")
     title = "Tracking an integral curve of X" if exact else "Tracking a curve that is not integral for X"
-    fig.suptitle(f"{title} ({d.stem})")
+    gains = "; ".join(f"{LABELS[c]} {text}" for c, text in d.flown.items())
+    lines = [title + (f": {subtitle}" if subtitle else "")]
+    lines += [f"gains (k_R, k_q, k_v, k_Ω): {gains}"] if gains else []
+    fig.suptitle("\n".join(lines), fontsize=11)
     return fig
 
 
 AXIS_LABELS = {"kR": "$k_R$", "kq": "$k_q$", "kv": "$k_v$", "kOmega": r"$k_\Omega$", "lam": r"$\lambda$"}
 
 
-def view3d_figure(d: ExperimentData) -> plt.Figure:
-    """The flights in 3-D: the reference and every law's p(t), over the maze's walls drawn on
-    the floor of the figure (the lowest height flown)."""
+def view3d_figure(d: ExperimentData) -> Figure:
+    """The flights in 3-D: the reference and every law's p(t) over the maze's walls, drawn on
+    its floor z = 0, at equal scale on all three axes."""
     lacking = [c for c, (traj, _) in d.runs.items() if "q_z" not in traj] + (
         ["reference"] if "q_ref_z" not in d.reference else []
     )
     if lacking:
         raise UserError(f"--3d needs heights (q_z, q_ref_z); the CSVs of {', '.join(lacking)} have none")
-    fig = plt.figure(figsize=(7, 6), constrained_layout=True)
+    fig = Figure(figsize=(7, 7), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    heights = [d.reference.q_ref_z] + [traj.q_z for traj, _ in d.runs.values()]
-    floor = float(min(h.min() for h in heights))
     for w in d.walls.itertuples():
-        ax.plot([w.x0, w.x1], [w.y0, w.y1], [floor, floor], color="black", lw=1.5)
+        ax.plot([w.x0, w.x1], [w.y0, w.y1], [0.0, 0.0], color="black", lw=1.5)
     ref = d.reference
     ax.plot(ref.q_ref_x, ref.q_ref_y, ref.q_ref_z, "k--", lw=2, label="Desired")
     for c, (traj, _) in d.runs.items():
         ax.plot(traj.q_x, traj.q_y, traj.q_z, color=COLORS[c], lw=1.5, label=LABELS[c])
+    ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
     ax.legend(fontsize=8)
-    ax.set_title(f"{d.stem}: the flights in 3-D (walls on the floor)")
+    ax.set_title(f"{d.stem}: the flights in 3-D, equal scales (walls on the floor z = 0)")
     return fig
 
 
-def sweep_figure(table: pd.DataFrame, name: str) -> plt.Figure:
-    """Heatmaps of the least objective over (k_R, k_q), (k_v, k_Omega) and, for a sweep with
-    a lambda axis, (lambda, k_q) with the successes per lambda; x: no success."""
-    pairs = [("gains.kR", "gains.kq"), ("gains.kv", "gains.kOmega"), ("controller.lam", "gains.kq")]
-    pairs = [p for p in pairs if all(k in table.columns for k in p)]
-    pairs = [p for p in pairs if p[0] != "controller.lam" or table[p[0]].nunique() > 1]
-    fig, axes = plt.subplots(
-        1, max(len(pairs), 1), figsize=(5.5 * max(len(pairs), 1), 4.5), constrained_layout=True, squeeze=False
+def reference_figure(
+    references: dict[str, pd.DataFrame], quiver: pd.DataFrame, walls: pd.DataFrame
+) -> Figure:
+    """A reference folder (rmp reference): both references over the maze and the field X."""
+    fig, ax = subplots(figsize=(6, 7.5), layout="constrained")
+    for w in walls.itertuples():
+        ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
+    ax.quiver(
+        quiver.x,
+        quiver.y,
+        quiver.u,
+        quiver.v,
+        color=(0.4, 0.4, 1.0, 0.6),
+        angles="xy",
+        scale_units="xy",
+        scale=4.0,
+        width=0.004,
+        label="X",
     )
+    styles = {
+        "trajectory.csv": ("k--", "the integral curve of X (exact)"),
+        "inexact_trajectory.csv": ("m-.", "the other curve (inexact)"),
+    }
+    for name, ref in references.items():
+        style, label = styles[name]
+        ax.plot(ref.q_ref_x, ref.q_ref_y, style, lw=2, label=label)
+    mark_ends(ax, next(iter(references.values())), 7)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=8, loc="upper right")
+    fig.suptitle("The references and the maze field X (xy projection)")
+    return fig
+
+
+PAIRS = [("gains.kR", "gains.kq"), ("gains.kv", "gains.kOmega"), ("controller.lam", "gains.kq")]
+
+
+def sweep_axes(table: pd.DataFrame) -> list[str]:
+    """The grid's axes that take more than one value (the columns between index and success)."""
+    columns = list(table.columns)
+    axes = columns[columns.index("index") + 1 : columns.index("success")]
+    return [a for a in axes if table[a].nunique() > 1]
+
+
+def sweep_pairs(axes: list[str]) -> list[tuple[str, str]]:
+    """The heatmaps of a grid of three or more axes: the paper's pairs (k_R, k_q), (k_v, k_Ω)
+    and (λ, k_q) where the grid has them, the other axes two by two in grid order (an odd
+    one out with the first axis)."""
+    pairs = [p for p in PAIRS if all(k in axes for k in p)]
+    rest = [a for a in axes if not any(a in p for p in pairs)]
+    pairs += list(zip(rest[::2], rest[1::2]))
+    if len(rest) % 2:
+        pairs.append((rest[-1], next(a for a in axes if a != rest[-1])))
+    return pairs
+
+
+def _label(axis: str) -> str:
+    return AXIS_LABELS.get(axis.split(".")[-1], axis)
+
+
+def sweep_figure(table: pd.DataFrame, name: str, paper: dict[str, float] | None = None) -> Figure:
+    """The least objective over the sweep's other axes: against the one axis of a 1-D grid,
+    as a heatmap over the two of a 2-D grid, as one heatmap per pair (:func:`sweep_pairs`)
+    of a larger one; x: no success there, o: the selected point, ★: ``paper``'s point (the
+    paper's gains) where it lies on the grid; on a λ axis, the successes per λ on top."""
+    axes = sweep_axes(table)
+    if not axes:
+        raise UserError(f"{name}: the sweep has a single point; there is nothing to map")
     ok = table[table["success"]]
     chosen = ok.sort_values(["objective", "index"]).head(1)
-    for ax, (kx, ky) in zip(axes[0], pairs):
+    if len(axes) == 1:
+        return _sweep_line(table, ok, chosen, axes[0], name)
+    known = [p for p in PAIRS if set(p) == set(axes)]  # a 2-D grid of a known pair keeps its orientation
+    pairs = (known or [(axes[0], axes[1])]) if len(axes) == 2 else sweep_pairs(axes)
+    fig, grid = subplots(1, len(pairs), figsize=(5.5 * len(pairs), 4.8), layout="constrained", squeeze=False)
+    for ax, (kx, ky) in zip(grid[0], pairs):
         xs, ys = np.sort(table[kx].unique()), np.sort(table[ky].unique())
         best = ok.groupby([ky, kx])["objective"].min().unstack().reindex(index=ys, columns=xs)
-        image = ax.imshow(np.log10(best.to_numpy()), origin="lower", cmap="viridis", aspect="auto")
+        values = best.to_numpy(dtype=float)
+        image = ax.imshow(np.log10(values), origin="lower", cmap="viridis", aspect="auto")
         fig.colorbar(image, ax=ax, label="log10 least objective")
-        for iy, y in enumerate(ys):
-            for ix, x in enumerate(xs):
-                if np.isnan(best.iloc[iy, ix]):
-                    ax.plot(ix, iy, "x", color="red", ms=10)
+        none = np.argwhere(np.isnan(values))
+        ax.plot(none[:, 1], none[:, 0], "x", color="red", ms=10, ls="none", label="none succeeds")
         if len(chosen):
             row = chosen.iloc[0]
-            ax.plot(
-                list(xs).index(row[kx]), list(ys).index(row[ky]), "o", mfc="none", mec="white", ms=18, mew=2
-            )
-        ticks = [f"{v:g}" for v in xs]
-        if kx == "controller.lam":  # with the number of successful gain sets at each lambda
-            counts = ok.groupby(kx).size().reindex(xs, fill_value=0)
-            ticks = [f"{t}\n{n} ok" for t, n in zip(ticks, counts)]
-        ax.set_xticks(range(len(xs)), ticks)
+            at = (list(xs).index(row[kx]), list(ys).index(row[ky]))
+            ax.plot(*at, "o", mfc="none", mec="white", ms=18, mew=2, ls="none", label="selected")
+        if paper and kx in paper and ky in paper and paper[kx] in xs and paper[ky] in ys:
+            at = (list(xs).index(paper[kx]), list(ys).index(paper[ky]))
+            ax.plot(*at, "*", color="orange", mec="black", ms=16, ls="none", label="the paper's gains")
+        ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
         ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
-        ax.set_xlabel(AXIS_LABELS.get(kx.split(".")[-1], kx))
-        ax.set_ylabel(AXIS_LABELS.get(ky.split(".")[-1], ky))
-    fig.suptitle(f"{name}: least objective over the other gains (x: none succeeds, o: selected)")
+        if kx == "controller.lam":  # the number of successful gain sets at each lambda, on top
+            counts = ok.groupby(kx).size().reindex(xs, fill_value=0)
+            top = ax.secondary_xaxis("top")
+            top.set_xticks(range(len(xs)), [str(n) for n in counts], fontsize=7)
+            top.set_xlabel("successful gain sets", fontsize=8)
+        ax.set_xlabel(_label(kx))
+        ax.set_ylabel(_label(ky))
+        ax.legend(fontsize=7, loc="upper left", framealpha=0.6)
+    fig.suptitle(f"{name}: least objective over the other axes")
+    return fig
+
+
+def _sweep_line(table: pd.DataFrame, ok: pd.DataFrame, chosen: pd.DataFrame, axis: str, name: str) -> Figure:
+    """A 1-D grid: the least objective at each value of its axis; x where none succeeds."""
+    fig, ax = subplots(figsize=(6.5, 4.2), layout="constrained")
+    xs = np.sort(table[axis].unique())
+    best = ok.groupby(axis)["objective"].min().reindex(xs)
+    ax.plot(xs, best.to_numpy(), "o-", color="tab:blue", label="least objective")
+    none = xs[best.isna().to_numpy()]
+    ax.plot(
+        none,
+        np.full(len(none), 0.95),
+        "x",
+        color="red",
+        ms=10,
+        transform=ax.get_xaxis_transform(),
+        label="none succeeds",
+    )
+    if len(chosen):
+        ax.plot(
+            chosen.iloc[0][axis],
+            chosen.iloc[0]["objective"],
+            "o",
+            mfc="none",
+            mec="black",
+            ms=14,
+            label="selected",
+        )
+    if best.notna().any():
+        ax.set_yscale("log")
+    ax.set_xlabel(_label(axis))
+    ax.set_ylabel(r"$\|u\|^2_{L^2} + \frac{1}{4}\max\|u\|^2$")
+    ax.legend(fontsize=8)
+    fig.suptitle(f"{name}: the objective along {axis}")
     return fig
 
 
 EXPERIMENT_STYLE = {"exact": ("black", "o", "integral curve of X"), "inexact": ("purple", "s", "other curve")}
 
 
-def lambda_figure(curve: pd.DataFrame, joint_best: pd.DataFrame | None) -> plt.Figure:
-    """Tracking error and control effort against lambda: at fixed gains and, if run, at the
-    best gains of the joint sweep (lambda = 0 is the Euclidean law)."""
-    rows = [("fixed", curve)] + ([("joint", joint_best)] if joint_best is not None else [])
-    fig, axes = plt.subplots(
-        len(rows), 2, figsize=(10, 3.8 * len(rows)), constrained_layout=True, squeeze=False
+def lambda_figure(curve: pd.DataFrame, joint_best: pd.DataFrame | None) -> Figure:
+    """Tracking error and control effort against λ, one panel per experiment and measure, each
+    with its own y-axis (so the λ effect shows): at fixed gains and, if run, at the best gains
+    of the joint sweep (λ = 0 is the Euclidean law); x: fails the success test."""
+    rows = [("fixed", e, part) for e, part in curve.groupby("experiment", sort=False)]
+    if joint_best is not None:
+        rows += [("joint", e, part) for e, part in joint_best.groupby("experiment", sort=False)]
+    fig, axes = subplots(len(rows), 2, figsize=(10, 3.0 * len(rows)), layout="constrained", squeeze=False)
+    measures = (
+        ("pos_rms", r"RMS position error $\|e_q\|$ [m]"),
+        ("effort_l2", r"$\|u\|^2_{L^2}$ [(f²+‖τ‖²)·s]"),
     )
-    for (kind, table), row in zip(rows, axes):
-        for e, part in table.groupby("experiment", sort=False):
-            color, marker, label = EXPERIMENT_STYLE.get(e, ("gray", "x", e))
-            part = part.sort_values("lam")
-            for ax, column in zip(row, ("pos_rms", "effort_l2")):
+    for (kind, e, part), row in zip(rows, axes):
+        color, marker, name = EXPERIMENT_STYLE.get(e, ("gray", "x", e))
+        part = part.sort_values("lam")
+        where = "at the configured gains" if kind == "fixed" else "at the best gains of the joint sweep"
+        for ax, (column, label) in zip(row, measures):
+            ax.plot(part["lam"], pd.to_numeric(part[column], errors="coerce"), marker=marker, color=color)
+            if kind == "fixed" and "success" in part.columns:
+                failed = part[~part["success"].astype(bool)]
                 ax.plot(
-                    part["lam"],
-                    pd.to_numeric(part[column], errors="coerce"),
-                    marker=marker,
-                    color=color,
-                    label=label,
+                    failed["lam"],
+                    failed[column],
+                    "x",
+                    color="black",
+                    ms=8,
+                    ls="none",
+                    label="fails the success test",
                 )
-                if kind == "fixed" and "success" in part.columns:
-                    failed = part[~part["success"].astype(bool)]
-                    ax.plot(failed["lam"], failed[column], "x", color="red", ms=8)
-        what = (
-            "at the configured gains (x: fails the success test)"
-            if kind == "fixed"
-            else "at the best gains of the joint sweep"
-        )
-        row[0].set_ylabel(r"RMS position error $\|e_q\|$ [m]")
-        row[1].set_ylabel(r"$\|u\|^2_{L^2}$")
-        for ax in row:
+                if len(failed):
+                    ax.legend(fontsize=7)
             ax.set_xlabel(r"$\lambda$")
-            ax.set_title(what, fontsize=9)
-            ax.legend(fontsize=8)
+            ax.set_ylabel(label, fontsize=8)
+            ax.set_title(f"{name}: {label.split(' [')[0]} {where}", fontsize=9)
     fig.suptitle(r"The $\lambda$ study: $\mu = \lambda X$")
     return fig
 
@@ -303,7 +490,7 @@ CATEGORY_WORDS = {
 }
 
 
-def lambda_map_figure(points: pd.DataFrame) -> plt.Figure:
+def lambda_map_figure(points: pd.DataFrame) -> Figure:
     """Where over (λ, gains) the preconditioner helps, per experiment: the share of gain sets in
     each category against λ, and the category of every gain set (rows, ordered by k_q, k_v, k_R,
     k_Ω) at every λ (columns)."""
@@ -311,7 +498,7 @@ def lambda_map_figure(points: pd.DataFrame) -> plt.Figure:
 
     experiments = list(dict.fromkeys(points["experiment"]))
     names = list(CATEGORY_COLOURS)
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         2, len(experiments), figsize=(5.5 * len(experiments), 9), layout="constrained", squeeze=False
     )
     for col, e in enumerate(experiments):
@@ -344,13 +531,13 @@ def lambda_map_figure(points: pd.DataFrame) -> plt.Figure:
         axes[1, col].set_xlabel("λ")
         axes[1, col].set_ylabel(f"gain set ({len(grid)}, by k_q, k_v, k_R, k_Ω)")
         axes[1, col].set_yticks([])
-    handles = [plt.Rectangle((0, 0), 1, 1, color=CATEGORY_COLOURS[n]) for n in names]
+    handles = [Rectangle((0, 0), 1, 1, color=CATEGORY_COLOURS[n]) for n in names]
     fig.legend(handles, [CATEGORY_WORDS[n] for n in names], loc="outside lower center", ncol=4, fontsize=8)
     fig.suptitle("Where the preconditioner helps: every measure, each with its measured band")
     return fig
 
 
-def save(fig: plt.Figure, stem: Path) -> list[Path]:
+def save(fig: Figure, stem: Path) -> list[Path]:
     """Write ``stem``.png (150 dpi) and ``stem``.pdf, atomically."""
     from rmp.output.files import write_bytes
 
@@ -361,45 +548,65 @@ def save(fig: plt.Figure, stem: Path) -> list[Path]:
         buffer = io.BytesIO()
         fig.savefig(buffer, format=ext[1:], **kwargs)
         paths.append(write_bytes(stem.with_suffix(ext), buffer.getvalue()))
-    plt.close(fig)
     return paths
 
 
-def plot_folder(folder: Path, log_errors: bool = False, view3d: bool = False) -> list[Path]:
-    """Every figure the CSVs under ``folder``/data and ``folder`` allow, into ``folder``/figures
-    (the run figures' error panels on a log scale when ``log_errors``; each experiment's
-    flights in 3-D too when ``view3d``)."""
+def plot_folder(
+    folder: Path, log_errors: bool = False, view3d: bool = False, subtitle: str | None = None
+) -> list[Path]:
+    """Every figure the CSVs under ``folder``/data and ``folder`` allow, into ``folder``/figures:
+    the paper's figure per experiment (``subtitle`` says which gains; with ``log_errors`` also
+    its error panels on a log scale, as {stem}_log; with ``view3d`` also in 3-D), the
+    references of a reference folder, sweep heatmaps, the studies' figures."""
     folder = Path(folder)
     data = folder / "data"
     stems = experiment_stems(data)
     pattern = files.sweep_csv("*")
     sweeps = sorted(list(folder.glob(pattern)) + list((folder / files.SWEEPS).glob(f"*/{pattern}")))
     studies = [f for f in STUDY_FIGURES if (folder / f).is_file()]
-    if not stems and not sweeps and not studies:
+    references = [n for n in files.REFERENCE_FILES.values() if (data / n).is_file()]
+    if references and not ((data / files.VECTOR_FIELD).is_file() and (data / files.WALLS).is_file()):
+        references = []
+    if not stems and not sweeps and not studies and not references:
         raise UserError(
-            f"{data} has no run CSVs (*_euclidean_trajectory.csv) and {folder} no sweep_*.csv "
-            f"or {', '.join(STUDY_FIGURES)}"
+            f"{data} has no run CSVs (*_euclidean_trajectory.csv) or references, and {folder} no "
+            f"sweep_*.csv or {', '.join(STUDY_FIGURES)}"
         )
     if (folder / files.FIGURES).exists() and not (folder / files.FIGURES).is_dir():
         raise UserError(f"{folder / files.FIGURES} exists and is not a folder: nowhere to draw")
     loaded = [load_experiment(data, stem) for stem in stems]
-    tables = [(p.stem, read_table(p, ("objective", "index"), flags=("success",))) for p in sweeps]
+    tables = [(p.stem, read_table(p, ("index",), flags=("success",))) for p in sweeps]
     written = []
     for d in loaded:
-        written += save(paper_figure(d, log_errors), folder / "figures" / d.stem)
+        written += save(paper_figure(d, subtitle=subtitle), folder / "figures" / d.stem)
+        if log_errors:
+            written += save(paper_figure(d, True, subtitle), folder / "figures" / f"{d.stem}_log")
         if view3d:
             written += save(view3d_figure(d), folder / "figures" / f"{d.stem}_3d")
+    if not stems and references:
+        shown = {name: read_table(data / name, files.REFERENCE_COLUMNS) for name in references}
+        quiver = read_table(data / files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS)
+        walls = read_table(data / files.WALLS, files.WALL_COLUMNS)
+        written += save(reference_figure(shown, quiver, walls), folder / "figures" / "references")
     for name, table in tables:
         if "success" not in table.columns:
             raise UserError(f"{folder / name}.csv has no column 'success'")
-        written += save(sweep_figure(table, name), folder / "figures" / name)
+        written += save(sweep_figure(table, name, _paper_point(name)), folder / "figures" / name)
     for name in studies:
         for stem, fig in STUDY_FIGURES[name](folder):
             written += save(fig, folder / "figures" / stem)
     return written
 
 
-def _lambda_from(folder: Path) -> plt.Figure:
+def _paper_point(name: str) -> dict[str, float] | None:
+    """The paper's gains for a sweep named sweep_{experiment}_{law}, as grid axes."""
+    from rmp.output.paper import PAPER_GAINS
+
+    gains = PAPER_GAINS.get(tuple(name.removeprefix("sweep_").split("_", 1)))
+    return None if gains is None else dict(zip(("gains.kR", "gains.kq", "gains.kv", "gains.kOmega"), gains))
+
+
+def _lambda_from(folder: Path) -> Figure:
     joint = folder / files.LAMBDA_JOINT_BEST
     return lambda_figure(
         read_table(folder / files.LAMBDA_STUDY, ("lam", "pos_rms", "effort_l2")),
@@ -407,10 +614,10 @@ def _lambda_from(folder: Path) -> plt.Figure:
     )
 
 
-def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment: str, law: str) -> plt.Figure:
+def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment: str, law: str) -> Figure:
     """The diagnostic of the preconditioned law's form ``law`` over the maze (damping added along
     the motion) and over time: spectral abscissae, added damping and stiffness, tracking errors."""
-    fig = plt.figure(figsize=(12, 8.5), constrained_layout=True)
+    fig = Figure(figsize=(12, 8.5), layout="constrained")
     grid = fig.add_gridspec(3, 2, width_ratios=(1, 1.6))
     ax = fig.add_subplot(grid[:, 0])
     if walls is not None:
@@ -423,39 +630,56 @@ def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment:
     )
     fig.colorbar(dots, ax=ax, label="damping added along the motion [1/s] (blue: adds)", shrink=0.6)
     ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
     ax.set_title("(a) over the maze")
     t = table["t"]
     a1 = fig.add_subplot(grid[0, 1])
-    for name, color in (("euclidean", "red"), ("section5", "blue"), ("full", "tab:cyan")):
-        a1.plot(t, table[f"{name}_abscissa"], color=color, lw=1.2, label=name)
+    forms = (("euclidean", "red", "Euclidean"), ("section5", "blue", "preconditioned, Section V's form"))
+    for name, color, label in forms + (("full", "tab:cyan", "preconditioned, full form"),):
+        a1.plot(t, table[f"{name}_abscissa"], color=color, lw=1.2, label=label)
     a1.set_ylabel("max Re(eig A) [1/s]")
-    a1.set_title("(b) spectral abscissa of the 6x6 error matrix")
+    a1.set_title("(b) spectral abscissa of the 6x6 error matrix (below 0: decaying)")
     a1.legend(fontsize=8)
     a2 = fig.add_subplot(grid[1, 1], sharex=a1)
     for column, color, label in (
-        ("section5_damping_t", "blue", "damping, section5"),
-        ("full_damping_t", "tab:cyan", "damping, full"),
-        ("full_stiffness_t", "purple", "stiffness, full"),
+        ("section5_damping_t", "blue", "damping added, Section V's form [1/s]"),
+        ("full_damping_t", "tab:cyan", "damping added, full form [1/s]"),
+        ("full_stiffness_t", "purple", "stiffness added, full form [1/s²]"),
     ):
         a2.plot(t, table[column], color=color, lw=1.2, label=label)
     a2.axhline(0, color="gray", lw=0.8)
-    a2.set_title("(c) added along the motion, t' dK t and t' dD t")
+    a2.set_ylabel("[1/s], [1/s²]")
+    a2.set_title("(c) what the preconditioner adds along the motion, t'ΔD t and t'ΔK t")
     a2.legend(fontsize=8)
     a3 = fig.add_subplot(grid[2, 1], sharex=a1)
     if "pos_err_euclidean" in table.columns:
-        for name, color in (("euclidean", "red"), ("preconditioned", "blue")):
-            a3.plot(t, table[f"pos_err_{name}"], color=color, lw=1.2, label=name)
+        for name, color, label in (
+            ("euclidean", "red", "Euclidean law"),
+            ("preconditioned", "blue", "preconditioned law"),
+        ):
+            a3.plot(t, table[f"pos_err_{name}"], color=color, lw=1.2, label=label)
         a3.set_yscale("log")
-        a3.legend(fontsize=8)
     top = a3.get_ylim()[1] if a3.lines else 1
-    a3.fill_between(t, 0, top, where=table["helps"] == 1, color="blue", alpha=0.08, step="mid", label="helps")
-    a3.set_title("(d) simulated position error; shaded: the preconditioner helps", fontsize=10)
+    a3.fill_between(
+        t,
+        0,
+        top,
+        where=table["helps"] == 1,
+        color="blue",
+        alpha=0.08,
+        step="mid",
+        label="the Remark says it helps",
+    )
+    a3.legend(fontsize=8)
+    a3.set_ylabel("‖e_q‖ [m]")
+    a3.set_title("(d) simulated position error, same gains; shaded: the preconditioner helps", fontsize=10)
     a3.set_xlabel("t [s]")
     fig.suptitle(f"Frozen-time diagnostic, {experiment} experiment")
     return fig
 
 
-def _diagnose_from(folder: Path) -> list[tuple[str, plt.Figure]]:
+def _diagnose_from(folder: Path) -> list[tuple[str, Figure]]:
     walls = folder / files.DATA / files.WALLS
     summary = read_table(folder / files.DIAGNOSE_SUMMARY, ("share_of_time",))
     figures = []
@@ -474,13 +698,13 @@ def _diagnose_from(folder: Path) -> list[tuple[str, plt.Figure]]:
     return figures
 
 
-def robustness_figure(table: pd.DataFrame) -> plt.Figure:
+def robustness_figure(table: pd.DataFrame) -> Figure:
     """Per experiment: the distribution (empirical CDF) of the RMS position error and of the
     effort over the Monte-Carlo samples, one curve per law and Omega_d method (autodiff
     dashed); failed runs end the curve early."""
     experiments = list(dict.fromkeys(table["experiment"]))
-    fig, axes = plt.subplots(
-        len(experiments), 2, figsize=(10, 3.6 * len(experiments)), constrained_layout=True, squeeze=False
+    fig, axes = subplots(
+        len(experiments), 2, figsize=(10, 3.6 * len(experiments)), layout="constrained", squeeze=False
     )
     for e, row in zip(experiments, axes):
         for (c, o), part in table[table["experiment"] == e].groupby(["controller", "omega_d"], sort=False):
@@ -527,7 +751,7 @@ SET_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown",
 TENSOR_WORDS = {"exact": "corrected Lemma", "as_printed": "Lemma as printed"}
 
 
-def compare_figure(paired: pd.DataFrame) -> plt.Figure:
+def compare_figure(paired: pd.DataFrame) -> Figure:
     """The paired ablation against λ, whole flight: per experiment the change of the RMS and of
     the settled position error and of the effort, per gain set (colour) and tensor (line); the
     bar on each point is the band its verdict used, and the marker is the verdict (▼ better,
@@ -536,7 +760,7 @@ def compare_figure(paired: pd.DataFrame) -> plt.Figure:
 
     whole = paired[paired["segment"] == "all"]
     experiments = list(dict.fromkeys(whole["experiment"]))
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         len(COMPARE_ROWS),
         len(experiments),
         figsize=(max(5.8 * len(experiments), 9.0), 10.5),
@@ -596,35 +820,46 @@ def compare_figure(paired: pd.DataFrame) -> plt.Figure:
             ax.set_xlabel("λ")
             ax.set_ylabel(label)
             ax.set_title(f"{e}: preconditioned − λ = 0, same gains (below 0: better)", fontsize=9)
-    handles = [plt.Line2D([], [], color=SET_COLOURS[k % len(SET_COLOURS)], lw=2) for k in range(len(sets))]
+    handles = [Line2D([], [], color=SET_COLOURS[k % len(SET_COLOURS)], lw=2) for k in range(len(sets))]
     labels = [gains_text(name) for name in sets]
     for tensor, style in styles.items():
         if tensor in set(whole["tensor"]):
-            handles.append(plt.Line2D([], [], color="gray", ls=style))
+            handles.append(Line2D([], [], color="gray", ls=style))
             labels.append(TENSOR_WORDS[tensor])
     for verdict, (marker, filled) in VERDICT_MARKERS.items():
         handles.append(
-            plt.Line2D([], [], marker=marker, ls="none", mec="gray", mfc="gray" if filled else "white")
+            Line2D([], [], marker=marker, ls="none", mec="gray", mfc="gray" if filled else "white")
         )
         labels.append(VERDICT_LEGEND[verdict])
-    handles.append(plt.Line2D([], [], marker="x", ls="none", color="gray", mew=2))
+    handles.append(Line2D([], [], marker="x", ls="none", color="gray", mew=2))
     labels.append("a flight failed (collided, left the maze, diverged)")
     fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=8)
     fig.suptitle("Paired ablation: what the preconditioner changes at equal gains")
     return fig
 
 
-def tune_figure(path: pd.DataFrame) -> plt.Figure:
+def tune_figure(path: pd.DataFrame) -> Figure:
     """rmp tune: the objective at each iterate, smooth (what L-BFGS-B minimises) and strict (the
-    sweep's), beside the start's; x: fails the strict success test."""
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    sweep's), beside the start's; x: the effort of an iterate that fails the strict test (it
+    has no strict objective)."""
+    fig, ax = subplots(figsize=(7, 4), layout="constrained")
     ax.plot(path["iteration"], path["smooth_objective"], "o-", color="gray", ms=3, label="smooth objective")
     ax.plot(path["iteration"], path["objective"], "o-", color="blue", ms=4, label="strict objective")
     failed = path[~path["success"].astype(bool)]
-    ax.plot(
-        failed["iteration"], failed["objective"], "x", color="red", ms=9, mew=2, label="fails the strict test"
-    )
-    ax.axhline(path["objective"].iloc[0], color="black", ls="--", lw=1, label="start")
+    if len(failed):
+        effort = failed["effort_l2"] + failed["effort_peak_quarter"]
+        ax.plot(
+            failed["iteration"],
+            effort,
+            "x",
+            color="red",
+            ms=9,
+            mew=2,
+            label="fails the strict test (its effort)",
+        )
+    start = path["objective"].iloc[0]
+    if np.isfinite(start):
+        ax.axhline(start, color="black", ls="--", lw=1, label="start")
     ax.set_xlabel("L-BFGS-B iteration")
     ax.set_ylabel(r"$\|u\|^2_{L^2} + \frac{1}{4}\max\|u\|^2$")
     ax.legend(fontsize=8)
@@ -643,7 +878,7 @@ MEASURE_WORDS = {
 }
 
 
-def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> plt.Figure:
+def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> Figure:
     """rmp study sensitivity: per claim (experiment, gain set, λ, measure) the shares of the
     design's samples in which the preconditioner is clearly better, tied, clearly worse or
     failed; beside it Spearman's ρ of each parameter with the claim's difference, * where
@@ -656,7 +891,7 @@ def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> plt.Figu
     ]
     parameters = list(dict.fromkeys(drivers["parameter"])) if len(drivers) else []
     height = 1.2 + 0.22 * len(claims)
-    fig, (left, right) = plt.subplots(
+    fig, (left, right) = subplots(
         1, 2, figsize=(8 + 0.6 * max(len(parameters), 1), height), layout="constrained", width_ratios=(1.1, 1)
     )
     y = np.arange(len(claims))[::-1]
@@ -700,7 +935,7 @@ STUDY_FIGURES = {
     files.TUNE_PATH: lambda folder: [
         (
             "tune",
-            tune_figure(read_table(folder / files.TUNE_PATH, ("iteration", "smooth_objective", "objective"))),
+            tune_figure(read_table(folder / files.TUNE_PATH, ("iteration", "smooth_objective", "effort_l2"))),
         )
     ],
     files.ROBUSTNESS: lambda folder: [

@@ -10,35 +10,21 @@ import pandas as pd
 
 from rmp.control.laws import GAIN_KEYS
 from rmp.output import files, verdict
+from rmp.output.paper import PAPER_FRACTION, PAPER_GAINS, PAPER_SHARES
 from rmp.setup.build import build_maze
-from rmp.setup.compose import compose
 from rmp.world.maze import corridor_masks
 
-# Section V: the sweeps' choices (k_R, k_q, k_v, k_Omega) and the reported fractions of time
-# in which the preconditioned law has the lower position error.
-PAPER_GAINS = {
-    ("exact", "euclidean"): (5.75, 5.75, 7.525, 2.575),
-    ("exact", "preconditioned"): (5.75, 5.75, 5.05, 5.05),
-    ("inexact", "euclidean"): (15.25, 5.75, 7.525, 5.05),
-    ("inexact", "preconditioned"): (20.0, 5.75, 10.0, 7.525),
-}
-PAPER_FRACTION = {
-    "exact": "about 2/3 (higher during the first third)",
-    "inexact": "about 75 %, the Euclidean law better along the second corridor",
-}
 pct = verdict.pct
-PAPER_SHARES = {"exact": (2 / 3, "about 2/3"), "inexact": (0.75, "about 75 %")}  # the same, as numbers
 
 
 def _gains(cfg) -> tuple[float, ...]:
     return tuple(float(cfg.gains[k]) for k in GAIN_KEYS)
 
 
-def corridor_fractions(runs: Mapping[Path, pd.DataFrame], out: Path, stem: str) -> pd.DataFrame:
+def corridor_fractions(runs: Mapping[Path, pd.DataFrame], out: Path, stem: str, maze) -> pd.DataFrame:
     """Per corridor (of the preconditioned body's position): fraction of samples with the
     lower position and velocity error for the preconditioned law. ``runs``: the run CSVs'
     frames in full precision, by path (the files' 10 digits would tie some samples)."""
-    maze = build_maze(compose([]))
     data = Path(out) / files.DATA
     pre = runs[data / files.run_csv(stem, "preconditioned", files.ERRORS)]
     euc = runs[data / files.run_csv(stem, "euclidean", files.ERRORS)]
@@ -83,6 +69,7 @@ def report_markdown(
 ) -> str:
     """The text of REPORT.md; ``ablation``: the paired ablation's tables (rmp compare), whose
     verdict opens it; ``runs``: the frames of the run CSVs by path, in full precision."""
+    maze = build_maze(next(iter(finals.values()))[0])
     lines = [
         "# Reproduction of *Riemannian Metric Preconditioning for Trajectory Tracking*",
         "",
@@ -213,7 +200,7 @@ def report_markdown(
             lines += [
                 "By corridor (where the preconditioned body is):",
                 "",
-                _md(corridor_fractions(runs, folder, stem)),
+                _md(corridor_fractions(runs, folder, stem, maze)),
                 "",
             ]
             effort = pd.DataFrame(

@@ -158,6 +158,7 @@ class Stage:
     printed: dict[str, pd.DataFrame]
     curves: dict[str, IntegralCurve] = dc_field(default_factory=dict)
     frames: dict[str, pd.DataFrame] = dc_field(default_factory=dict)
+    notes: tuple[str, ...] = ()  # lines printed after the tables
 
 
 def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
@@ -240,7 +241,7 @@ def simulate_stage(
     summary.json."""
     stage = references or reference_stage(cfgs[0])
     outputs = {k: v for k, v in stage.outputs.items() if not files.is_config(k)}
-    summary, frames, rows = {}, {}, []
+    summary, frames, rows, notes = {}, {}, [], []
     for k, cfg in enumerate(cfgs):
         built = stage.curves.get(reference_name(cfg)) if _same_references(cfg, cfgs[0]) else None
         result = closed_loop(cfg, built) if results is None else results[k]
@@ -252,7 +253,25 @@ def simulate_stage(
         ]
         frames[name] = frame
         summary[name] = {"gains": {k: float(cfg.gains[k]) for k in cfg.gains}} | _run_summary(result)
-        rows.append({"controller": name} | {k: v for k, v in summary[name].items() if k != "gains"})
+        lam = cfg.controller.get("lam")
+        status = result.status[0] + (" (cut at sim.duration)" if "sim.duration" in result.message[0] else "")
+        rows.append(
+            {"controller": name, **summary[name]["gains"], "lam": 0.0 if lam is None else float(lam)}
+            | {k: v for k, v in summary[name].items() if k != "gains"}
+            | {"status": status}
+        )
+        if "precond_on" in frame:
+            on = frame["precond_on"].to_numpy()
+            times = frame["t"].to_numpy()[1:][on[1:] != on[:-1]]
+            turns = ", ".join(
+                f"{'on' if on[i + 1] else 'off'} at t = {t:.3f} s"
+                for i, t in zip(np.flatnonzero(on[1:] != on[:-1]), times)
+            )
+            notes.append(
+                f"{name}: the preconditioner switched {turns}"
+                if len(times)
+                else f"{name}: the preconditioner never switched on"
+            )
     if "euclidean" in frames and len(frames) > 1:
         # each law against the Euclidean one; the Euclidean against the preconditioned (or the other)
         rival = (
@@ -264,7 +283,6 @@ def simulate_stage(
         }
     outputs[Path(files.SUMMARY)] = json.dumps(summary, indent=2) + "\n"
     outputs |= config_outputs(cfgs, ("experiment", "controller"))
-    table = pd.DataFrame(rows)[
-        ["controller", "status", "pos_rms", "pos_max", "pos_final", "vel_rms", "u2_l2", "u2_peak"]
-    ]
-    return Stage(outputs, {"runs": table}, frames=frames)
+    columns = ["controller", "kR", "kq", "kv", "kOmega", "lam", "status", "pos_rms", "pos_max", "pos_final"]
+    table = pd.DataFrame(rows)[columns + ["vel_rms", "u2_l2", "u2_peak"]]
+    return Stage(outputs, {"runs": table}, frames=frames, notes=tuple(notes))

@@ -46,6 +46,13 @@ SHARE = re.compile(
 def verify_folder(folder: Path) -> list[str]:
     """One line per check passed; the first failure raises a UserError naming the file."""
     folder = Path(folder)
+    if not folder.is_dir():
+        raise UserError(f"{folder} is not a folder")
+    if not (folder / files.MANIFEST).is_file() and not files.made_by(folder, "reproduce"):
+        raise UserError(
+            f"{folder} is not a folder rmp reproduce wrote (it has no {files.MANIFEST}); rmp verify checks "
+            "reproductions, e.g. rmp verify outputs/paper"
+        )
     lines = []
     for name, columns in SCHEMA.items():
         read_table(folder / files.DATA / name, columns)
@@ -59,8 +66,8 @@ def verify_folder(folder: Path) -> list[str]:
     manifest_path = folder / files.MANIFEST
     try:
         manifest = json.loads(manifest_path.read_text())
-        hashes, others = manifest["csv_sha256"], manifest["file_sha256"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        hashes, others = manifest.get("csv_sha256"), manifest.get("file_sha256")
+    except (OSError, ValueError, AttributeError, TypeError) as exc:
         raise UserError(f"{manifest_path} is missing or malformed: {exc}") from None
     for key, table in (("csv_sha256", hashes), ("file_sha256", others)):
         if not isinstance(table, dict) or not all(

@@ -553,7 +553,7 @@ def closed_loop_batch(cfg: DictConfig, gains: Optional[np.ndarray], **options) -
 def batch_setup(
     cfg: DictConfig,
     gains: Optional[np.ndarray],
-    settle_time: float = 0.0,
+    settle_time: Optional[float] = None,
     record: Optional[bool] = None,
     lam: Optional[np.ndarray] = None,
     perturbation: Optional[Perturbation] = None,
@@ -563,7 +563,9 @@ def batch_setup(
     """The arguments of rmp.sim.engine.simulate (and prepare): ``cfg``'s controller for a batch
     of gain sets (rows kR, kq, kv, kOmega; None: cfg.gains) and, when given, one lambda and one
     perturbation (start, plant, noise) per run. Time series are kept when ``record`` (default:
-    only for cfg.gains, a batch of one); ``smooth``: also accumulate rmp tune's soft extremes."""
+    only for cfg.gains, a batch of one); the settled errors are taken from ``settle_time`` on
+    (default: the success test's, sweep.success.settle_time, so that pos_max_settled means the
+    same in every table); ``smooth``: also accumulate rmp tune's soft extremes."""
     maze = build_maze(cfg)
     curve = curve or build_reference(cfg, reference_name(cfg), maze)
     ctrl = build_controller(cfg, maze)
@@ -575,6 +577,8 @@ def batch_setup(
         if not ctrl.law.spec.preconditioned or (lam < 0).any():
             raise UserError("controller.lam must be >= 0, for the preconditioned or hybrid law")
         ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
+    if settle_time is None:  # one meaning of the settled error everywhere: the success test's
+        settle_time = number(cfg.sweep.success, "settle_time", "sweep.success", low=0, strict=False)
     opts = replace(
         build_sim(cfg, curve.t_f),
         record=gains is None if record is None else record,

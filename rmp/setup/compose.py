@@ -68,6 +68,12 @@ def _refuse_flags(overrides: Sequence[str]) -> None:
             raise UserError(f"override {o[:40]}... is {len(o)} characters long; at most {MAX_OVERRIDE}")
         if o.partition("=")[0].count(".") >= MAX_YAML_DEPTH:
             raise UserError(f"override key {o[:40]}... is nested deeper than {MAX_YAML_DEPTH} levels")
+        key, _, value = o.partition("=")
+        if key.lstrip("+~") == "hydra" or key.lstrip("+~").startswith("hydra."):
+            raise UserError(
+                f"{key.lstrip('+~')}: Hydra's own settings do nothing in rmp; a command writes where --out "
+                f"says (--out {value or 'DIR'})"
+            )
     for o in overrides:
         if not o.startswith("-"):
             continue
@@ -323,9 +329,15 @@ def chosen_option(overrides: Sequence[str], group: str) -> str | None:
     return picked[-1] if picked else None
 
 
-def to_yaml(cfg: DictConfig) -> str:
-    """The config as YAML, as Hydra's ``--cfg job`` prints it."""
-    return OmegaConf.to_yaml(cfg)
+def to_yaml(cfg: DictConfig, section: str | None = None) -> str:
+    """The config as YAML, as Hydra's ``--cfg job`` prints it; or only its ``section`` (a
+    dotted key, e.g. gains, controller.switch)."""
+    if section is None:
+        return OmegaConf.to_yaml(cfg)
+    node = OmegaConf.select(cfg, section, default=None)
+    if node is None:
+        raise UserError(_unknown_key(section))
+    return OmegaConf.to_yaml(node) if OmegaConf.is_config(node) else f"{node}\n"
 
 
 def study_configs(
@@ -348,13 +360,40 @@ def _saved_key_error(exc: OmegaConfBaseException, key: str | None) -> str:
 
 
 def _unknown_key(key: str, config_name: str = "config") -> str:
-    """'unknown key KEY' with the keys its section has in the default config."""
+    """'unknown key KEY' with the keys its section has in the default config, and the closest
+    key of the whole config (did you mean controller.lam?)."""
     parent = key.rpartition(".")[0]
-    node = compose((), config_name)
-    node = OmegaConf.select(node, parent) if parent else node
+    cfg = compose((), config_name)
+    node = OmegaConf.select(cfg, parent) if parent else cfg
     where = f"under '{parent}'" if parent else "at the top level"
     allowed = ", ".join(node.keys()) if isinstance(node, DictConfig) else "none (not a section)"
-    return f"unknown key '{key}'; keys {where}: {allowed}"
+    closest = _closest(key, cfg)
+    return f"unknown key '{key}'; keys {where}: {allowed}" + (f"; did you mean {closest}?" if closest else "")
+
+
+def _closest(key: str, cfg: DictConfig) -> str | None:
+    """The config's key closest to ``key`` (difflib), by the whole dotted path or by its last
+    part; the sections flown come first, so lam means controller.lam."""
+    import difflib
+
+    def paths(node, prefix=""):
+        for name, value in node.items():
+            yield f"{prefix}{name}"
+            if isinstance(value, dict):
+                yield from paths(value, f"{prefix}{name}.")
+
+    found = list(paths(OmegaConf.to_container(cfg, resolve=False)))
+    by_last = {}
+    for path in found:
+        by_last.setdefault(path.rpartition(".")[2], path)
+    same = [path for path in found if path.lower() == key.lower()]  # gains.kr: gains.kR
+    if same:
+        return same[0]
+    whole = difflib.get_close_matches(key, found, n=1, cutoff=0.75)
+    if whole:
+        return whole[0]
+    last = difflib.get_close_matches(key.rpartition(".")[2], list(by_last), n=1, cutoff=0.6)
+    return by_last[last[0]] if last else None
 
 
 def _one_line(exc: BaseException) -> str:
@@ -368,6 +407,14 @@ def _explain(message: str, config_name: str, full_key: str | None = None) -> str
     key = re.match(r"Could not override '([^']+)'", message)
     if key:
         return _unknown_key(key.group(1), config_name)
+    many = re.search(r"Ambiguous value for argument '([^'=]+)=([^']*)'", message)
+    if many:
+        name, values = many.groups()
+        axis = name.rpartition(".")[2]
+        return (
+            f"{name}={values} gives several values: to fly each, rmp sweep sweep.grid.{axis}='{values}'; "
+            f"to give a list, {name}=[{values}]"
+        )
     option = re.search(
         r"Could not find '([^']+)/([^']+)' Available options in '[^']+': (.*?) Config search", message
     )

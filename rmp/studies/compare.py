@@ -582,3 +582,15 @@ def outputs(tabs: dict[str, pd.DataFrame], ctx: text.Context) -> dict[Path, obje
     out: dict[Path, object] = {Path(name): tabs[key] for key, name in FILES.items()}
     out[Path(files.COMPARE_MD)] = text.compare_markdown(tabs, ctx)
     return out
+
+
+def compare_study(cfgs: Sequence[DictConfig], work: list[dict], out: Path, mapper, progress=None) -> dict:
+    """``rmp compare``: fly ``work`` and return the ablation's files (its tables and COMPARE.md)."""
+    tabs, _ = run(cfgs, work, mapper, progress)
+    return outputs(tabs, context(cfgs))
+
+
+def terminal(cfgs: Sequence[DictConfig], written: dict, folder: Path) -> str:
+    """The verdict of the files ``written``, in at most six lines."""
+    tabs = {key: written[Path(name)] for key, name in FILES.items()}
+    return "\n".join(text.terminal_lines(tabs, context(cfgs), str(Path(folder) / files.COMPARE_MD)))

@@ -20,14 +20,14 @@ from typing import Callable, Iterator, Optional, Sequence
 from omegaconf import DictConfig, OmegaConf
 
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
-from rmp.errors import check_interrupt
+from rmp.errors import UserError, check_interrupt
 from rmp.geometry.arrays import compile_seconds
 from rmp.output import files, provenance, verdict
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
 from rmp.output.tables import reference_stage, simulate_stage, write_outputs
 from rmp.setup.build import closed_loop_from_container
-from rmp.setup.compose import EXPERIMENTS, compose, gains_overrides
+from rmp.setup.compose import EXPERIMENTS, chosen_option, compose, gains_overrides
 from rmp.studies import compare
 from rmp.studies.erratum import erratum_table
 from rmp.studies.executors import pool_mapper, process_pool
@@ -74,6 +74,7 @@ def run(
     tick: Optional[Callable[[int, int], None]] = None,
     hybrid: bool = False,
     command: Sequence[str] = ("rmp", "reproduce"),
+    overrides: Sequence[str] = (),
 ) -> tuple[Timings, list[str]]:
     """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs;
     ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown. Returns
@@ -81,7 +82,16 @@ def run(
     out = Path(out)
     timings = Timings()
     laws = CONTROLLERS + (("hybrid",) if hybrid else ())
-    base = {e: {c: compose([f"experiment={e}", f"controller={c}"]) for c in laws} for e in EXPERIMENTS}
+    picked = [o for o in overrides if chosen_option([o], "experiment") or chosen_option([o], "controller")]
+    if picked:
+        raise UserError(f"rmp reproduce flies both experiments and every law; {picked[0]} cannot choose one")
+    extra = list(overrides)
+    base = {
+        e: {c: compose([f"experiment={e}", f"controller={c}", *extra]) for c in laws} for e in EXPERIMENTS
+    }
+    best = {
+        (e, c): out / files.SWEEPS / f"{e}_{c}" / files.best_gains(f"{e}_{c}") for e in base for c in laws
+    }
     plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
     total = sum(len(p.grid) for p in plans.values())
     with _stage(timings, "erratum evidence", say):
@@ -106,13 +116,7 @@ def run(
                 tables[(e, c)] = table
                 done += len(sweep.grid)
         with _stage(timings, "paired ablation and the paper's runs", say):
-            finals = {
-                e: [
-                    _with_best(base[e][c], out / files.SWEEPS / f"{e}_{c}" / files.best_gains(f"{e}_{c}"))
-                    for c in laws
-                ]
-                for e in EXPERIMENTS
-            }
+            finals = {e: [_with_best(base[e][c], best[(e, c)], extra) for c in laws] for e in EXPERIMENTS}
             # one batch per experiment and tensor: all four gain sets at every lambda; the
             # Euclidean runs are its lambda = 0 flights, the preconditioned ones its lambda = 1
             pre_cfgs = [base[e]["preconditioned"] for e in EXPERIMENTS]
@@ -169,7 +173,8 @@ def run(
     with _stage(timings, "figures and heatmaps", say):
         from rmp.output.plots import plot_folder
 
-        plot_folder(out)
+        plot_folder(out, subtitle="with the gains this reproduction's sweep selects")
+        plot_folder(out / files.PAPER_GAINS, subtitle="with the gains the paper reports (Section V)")
     with _stage(timings, "animation", say):
         from rmp.output.animate import animate
 
@@ -177,7 +182,7 @@ def run(
     with _stage(timings, "REPORT.md and manifest.json", say):
         write_text(out / files.REPORT, report_markdown(out, summaries, tables, finals, tabs, ctx, runs))
         record = provenance.record(
-            command, (), sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
+            command, extra, sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
         )
         write_text(out / files.PROVENANCE, json.dumps(record, indent=2) + "\n")
         write_text(out / files.MANIFEST, json.dumps(manifest(out, finals, record), indent=2) + "\n")
@@ -188,12 +193,12 @@ def _gain_row(cfg: DictConfig) -> list[float]:
     return [float(cfg.gains[k]) for k in GAIN_KEYS]
 
 
-def _with_best(cfg: DictConfig, best: Path) -> DictConfig:
+def _with_best(cfg: DictConfig, best: Path, overrides: Sequence[str] = ()) -> DictConfig:
     """``cfg`` with the sweep's selected gains, or the paper's when no point succeeded."""
     if not best.exists():
         return cfg
     chosen = [f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"]
-    return compose(gains_overrides(best, chosen)[0] + chosen)
+    return compose(gains_overrides(best, chosen)[0] + chosen + list(overrides))
 
 
 def _sha256(path: Path) -> str:

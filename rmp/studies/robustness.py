@@ -178,7 +178,7 @@ def run_robustness_chunk(task: dict) -> list[dict]:
 
 
 def robustness_study(
-    cfgs: Sequence[DictConfig], tasks: list[dict], mapper: Mapper, progress: Progress = None
+    cfgs: Sequence[DictConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
     """Run the :func:`robustness_tasks` of ``cfgs`` (the Monte-Carlo of docs/studies.md): every
     sample under every law and experiment; returns the per-run table, the summary and the

@@ -239,7 +239,8 @@ SCORE_COLUMNS = ("success", "reason", "status") + METRIC_COLUMNS
 
 def score_batch(result, test: SuccessTest, effort: str) -> list[dict]:
     """Per run of ``result``: success and reason by ``test``, status, stop time, the objective
-    and its parts, and every metric."""
+    (NaN where the run fails the test: the objective is defined over the successful runs) and
+    its parts, and every metric."""
     rows = []
     for j in range(len(result.status)):
         m = {k: float(v[j]) for k, v in result.metrics.items()}
@@ -250,7 +251,7 @@ def score_batch(result, test: SuccessTest, effort: str) -> list[dict]:
                 "success": ok,
                 "reason": reason,
                 "status": result.status[j],
-                "objective": l2 + peak,
+                "objective": l2 + peak if ok else np.nan,  # no objective for a failed run: nsmallest skips it
                 "effort_l2": l2,
                 "effort_peak_quarter": peak,
                 "stop_time": float(result.t[result.stop[j]]),
