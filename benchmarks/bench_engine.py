@@ -24,15 +24,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
+from rmp.config.compose import compose  # noqa: E402
 from rmp.control.laws import Gains  # noqa: E402
-from rmp.setup.build import (  # noqa: E402
-    build_controller,
-    build_initial_state,
-    build_maze,
-    build_reference,
-    build_sim,
-)
-from rmp.setup.compose import compose  # noqa: E402
+from rmp.flights.experiment import Experiment, build_sim  # noqa: E402
 from rmp.sim.engine import simulate  # noqa: E402
 
 BATCHES = (1, 64, 625)
@@ -46,11 +40,8 @@ def grid(n: int) -> Gains:
 
 
 def setup(controller: str, engine: str):
-    cfg = compose([f"controller={controller}", f"sim.engine={engine}"])
-    maze = build_maze(cfg)
-    curve = build_reference(cfg, "field", maze)
-    ctrl = build_controller(cfg, maze)
-    return cfg, maze, curve, ctrl, replace(build_sim(cfg, curve.t_f), record=False)
+    exp = Experiment.build(compose([f"controller={controller}", f"sim.engine={engine}"]))
+    return exp, exp.maze, exp.curve, exp.controller, replace(build_sim(exp.cfg, exp.curve.t_f), record=False)
 
 
 def timed(fn):
@@ -62,9 +53,9 @@ def timed(fn):
 
 
 def flights(controller: str, engine: str, batch: int):
-    cfg, maze, curve, ctrl, opts = setup(controller, engine)
+    exp, maze, curve, ctrl, opts = setup(controller, engine)
     gains = grid(batch)
-    x0 = build_initial_state(cfg, ctrl, curve, gains, maze)
+    x0 = exp.start(gains)
     return lambda: simulate(ctrl, curve, maze, gains, x0, opts)
 
 

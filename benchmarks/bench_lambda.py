@@ -16,8 +16,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from rmp.setup.build import closed_loop_batch  # noqa: E402
-from rmp.setup.compose import compose  # noqa: E402
+from rmp.config.compose import compose  # noqa: E402
+from rmp.flights.experiment import fly  # noqa: E402
 
 
 def main() -> None:
@@ -28,13 +28,13 @@ def main() -> None:
     cfg = compose([f"experiment={args.experiment}", "controller=preconditioned"])
     lams = np.linspace(0.0, 5.0, args.count)
     gains = np.tile([[float(cfg.gains[k]) for k in ("kR", "kq", "kv", "kOmega")]], (len(lams), 1))
-    closed_loop_batch(cfg, gains, lam=lams)  # compile both batch shapes and build the reference first:
-    closed_loop_batch(cfg, gains[:1], lam=lams[:1])  # what is timed is the flying
+    fly(cfg, gains, lam=lams)  # compile both batch shapes and build the reference first:
+    fly(cfg, gains[:1], lam=lams[:1])  # what is timed is the flying
     start = time.perf_counter()
-    batch = closed_loop_batch(cfg, gains, lam=lams)
+    batch = fly(cfg, gains, lam=lams)
     batched = time.perf_counter() - start
     start = time.perf_counter()
-    alone = [closed_loop_batch(cfg, gains[:1], lam=[lam]) for lam in lams]
+    alone = [fly(cfg, gains[:1], lam=[lam]) for lam in lams]
     one_by_one = time.perf_counter() - start
     diff = max(abs(batch.metrics["pos_rms"][i] - a.metrics["pos_rms"][0]) for i, a in enumerate(alone))
     print(

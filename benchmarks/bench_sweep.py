@@ -19,16 +19,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
+from rmp.config.compose import compose  # noqa: E402
 from rmp.control.laws import Gains  # noqa: E402
-from rmp.setup.build import (
-    build_controller,
-    build_gains,
-    build_initial_state,
-    build_maze,
-    build_reference,
-    build_sim,
-)  # noqa: E402
-from rmp.setup.compose import compose  # noqa: E402
+from rmp.flights.experiment import Experiment, build_sim  # noqa: E402
 from rmp.sim.engine import simulate  # noqa: E402
 from rmp.studies.executors import connect  # noqa: E402
 from rmp.studies.sweep import (
@@ -38,12 +31,10 @@ from rmp.studies.sweep import (
 
 
 def oracle_seconds_per_flight(cfg, runs: int) -> float:
-    maze = build_maze(cfg)
-    curve = build_reference(cfg, "field" if cfg.experiment.name == "exact" else "alt_field", maze)
-    ctrl = build_controller(cfg, maze)
-    paper = build_gains(cfg)
+    exp = Experiment.build(cfg)
+    maze, curve, ctrl, paper = exp.maze, exp.curve, exp.controller, exp.gains
     gains = Gains.of(*(np.repeat(getattr(paper, k), runs) for k in ("kR", "kq", "kv", "kOmega")))
-    x0 = build_initial_state(cfg, ctrl, curve, gains, maze)
+    x0 = exp.start(gains)
     opts = replace(build_sim(cfg, curve.t_f), engine="scipy", record=False)
     start = time.perf_counter()
     simulate(ctrl, curve, maze, gains, x0, opts)

@@ -17,13 +17,14 @@ from pathlib import Path
 from typing import Optional
 
 import pandas as pd
-from omegaconf import DictConfig
 
+from rmp.config.compose import compose, simulate_configs
+from rmp.config.schema import RmpConfig
 from rmp.errors import UserError
 from rmp.output import files, provenance
 from rmp.output.plots import load_experiment, paper_figure
-from rmp.output.tables import Stage, run_stem, simulate_stage, write_outputs
-from rmp.setup.compose import compose, simulate_configs
+from rmp.output.tables import Stage, run_stem, write_outputs
+from rmp.studies.runs import simulate
 
 __all__ = ["Flights", "config", "fly"]
 
@@ -61,8 +62,8 @@ def _path(value, name: str) -> Optional[Path]:
     )
 
 
-def config(*overrides: str) -> DictConfig:
-    """The resolved config of ``overrides`` (read-only), as ``rmp config`` prints it."""
+def config(*overrides: str) -> RmpConfig:
+    """The resolved, typed and checked config of ``overrides``, as ``rmp config`` prints it."""
     return compose(_overrides(overrides))
 
 
@@ -70,7 +71,7 @@ def config(*overrides: str) -> DictConfig:
 class Flights:
     """The runs of one :func:`fly`: their configs, and the outputs ``rmp simulate`` writes."""
 
-    configs: tuple[DictConfig, ...]
+    configs: tuple[RmpConfig, ...]
     overrides: tuple[str, ...]
     stage: Stage
 
@@ -119,4 +120,4 @@ def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = 
     )
     for note in notes:  # an override that wins over the gains file's context
         warnings.warn(note, stacklevel=2)
-    return Flights(tuple(cfgs), tuple(used), simulate_stage(cfgs))
+    return Flights(tuple(cfgs), tuple(used), simulate(cfgs))

@@ -1,13 +1,14 @@
 """The ``rmp`` command line: parse options and overrides, call one function, print.
 
-Shared options are declared once (``typing.Annotated``); the studies that share one shape —
-compose a config per experiment, plan, fly on workers, write tables and figures — are
-registered from the table STUDIES.
+Every option is declared once (OPTIONS, ``typing.Annotated``); every command is a row of
+COMMANDS (its options, examples and the function it calls) and the studies of
+rmp.studies.registry.STUDIES are registered from that table too.
 """
 
 from __future__ import annotations
 
 import functools
+import inspect
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,8 +16,8 @@ from typing import Annotated, Callable, List, Optional
 
 import typer
 
+from rmp.config import compose as rconfig
 from rmp.errors import INTERRUPTED, RunError, UserError, check_interrupt, one_line
-from rmp.setup import compose as rconfig
 
 app = typer.Typer(
     no_args_is_help=True,
@@ -24,24 +25,45 @@ app = typer.Typer(
 )
 study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
 app.add_typer(study_app, name="study")
+OVERRIDES_HELP = "Hydra overrides, e.g. controller=preconditioned gains.kq=5"
 
-Overrides = Annotated[
-    Optional[List[str]],
-    typer.Argument(help="Hydra overrides, e.g. controller=preconditioned gains.kq=5", show_default=False),
-]
-Out = Annotated[
-    Optional[str],
-    typer.Option("--out", parser=str, metavar="DIR", help="Output folder (default: new under outputs/)"),
-]
-Force = Annotated[bool, typer.Option("--force", metavar="", help="Write into a --out that holds other files")]
-Quiet = Annotated[
-    bool, typer.Option("--quiet", metavar="", help="Print nothing but errors and the output folder")
-]
-Workers = Annotated[int, typer.Option("--workers", help="Worker processes")]
-Executor = Annotated[str, typer.Option("--executor", help="local | dask")]
-Address = Annotated[Optional[str], typer.Option("--address", help="Dask scheduler, e.g. tcp://HOST:8786")]
-Folder = Annotated[Path, typer.Argument(help="A folder an rmp command wrote")]
-EXTRA = {"allow_extra_args": False, "ignore_unknown_options": True}
+
+def _opt(kind, default, flag: str, help: str, **kw) -> tuple:
+    """An option of OPTIONS: (its annotation, its default)."""
+    return Annotated[kind, typer.Option(flag, help=help, **kw)], default
+
+
+FLAG, OUT = {"metavar": ""}, {"parser": str, "metavar": "DIR"}
+OPTIONS = {  # name: (annotation, default), each option of every command declared once
+    "overrides": (
+        Annotated[Optional[List[str]], typer.Argument(help=OVERRIDES_HELP, show_default=False)],
+        None,
+    ),
+    "folder": (Annotated[Path, typer.Argument(help="A folder an rmp command wrote")], ...),
+    "out": _opt(Optional[str], None, "--out", "Output folder (default: new under outputs/)", **OUT),
+    "paper_out": _opt(str, "outputs/paper", "--out", "Output folder", **OUT),
+    "erratum_out": _opt(Optional[str], None, "--out", "Also write DIR/data/erratum.csv", **OUT),
+    "gains": _opt(Optional[Path], None, "--gains", "A gains file, e.g. a sweep's best_*.yaml: its gains, "
+                  "experiment, law and lambda"),
+    "config_file": _opt(Optional[Path], None, "--config", "Re-run saved configs: a config_*.yaml an output "
+                        "folder holds, or the folder"),
+    "workers": _opt(int, 2, "--workers", "Worker processes"),
+    "executor": _opt(str, "local", "--executor", "local | dask"),
+    "address": _opt(Optional[str], None, "--address", "Dask scheduler, e.g. tcp://HOST:8786"),
+    "hybrid": _opt(bool, False, "--hybrid", "Also sweep and fly the hybrid law, a third curve", **FLAG),
+    "section": _opt(Optional[str], None, "--section", "Print one section, e.g. gains"),
+    "cfg": _opt(str, "job", "--cfg", "job (what Hydra's --cfg job prints; the only kind)"),
+    "log_errors": _opt(bool, False, "--log-errors", "Also the error panels on a log scale (*_log.png)",
+                       **FLAG),
+    "view3d": _opt(bool, False, "--3d", "Also each experiment's flights in 3-D", **FLAG),
+    "experiment": _opt(Optional[str], None, "--experiment", "exact | inexact (default: each the folder "
+                       "holds)"),
+    "fps": _opt(float, 10.0, "--fps", "Frames per second of simulated time"),
+    "force": _opt(bool, False, "--force", "Write into a --out that holds other files", **FLAG),
+    "quiet": _opt(bool, False, "--quiet", "Print nothing but errors and the output folder", **FLAG),
+}  # fmt: skip
+WRITES = ("out", "force", "quiet")
+FLIES = ("overrides", "out", "workers", "executor", "address", "force", "quiet")
 
 
 def _version(value: bool) -> None:
@@ -90,12 +112,9 @@ def user_errors(fn: Callable) -> Callable:
             result = fn(*args, **kwargs)
             check_interrupt()  # a signal whose KeyboardInterrupt a callback swallowed still ends the run
             return result
-        except UserError as exc:
+        except (UserError, RunError) as exc:
             typer.echo(f"rmp: error: {exc}", err=True)
-            raise typer.Exit(2) from None
-        except RunError as exc:
-            typer.echo(f"rmp: error: {exc}", err=True)
-            raise typer.Exit(1) from None
+            raise typer.Exit(2 if isinstance(exc, UserError) else 1) from None
         except KeyboardInterrupt:
             typer.echo("rmp: interrupted; what finished is kept (the same command resumes a sweep)", err=True)
             _leave_abandoned_flights(130)
@@ -135,488 +154,315 @@ def command_line(ctx: typer.Context) -> list[str]:
     return words + arguments
 
 
-def _folder(out, command: str, force: bool) -> Path:
-    from rmp.output.files import output_folder
+@dataclass
+class Run:
+    """One command's parsed options (each command gives the ones it takes), and what every
+    command does with them: its folder, its workers, its notes, its writing and printing."""
 
-    return output_folder(out, command, force)
+    ctx: typer.Context
+    overrides: Optional[List[str]] = None
+    folder: Optional[Path] = None
+    out: Optional[str] = None
+    gains: Optional[Path] = None
+    config_file: Optional[Path] = None
+    workers: int = 2
+    executor: str = "local"
+    address: Optional[str] = None
+    hybrid: bool = False
+    section: Optional[str] = None
+    cfg: str = "job"
+    log_errors: bool = False
+    view3d: bool = False
+    experiment: Optional[str] = None
+    fps: float = 10.0
+    force: bool = False
+    quiet: bool = False
 
+    def __post_init__(self) -> None:
+        self.overrides = list(self.overrides or [])
 
-def _write(ctx: typer.Context, folder: Path, outputs: dict, overrides) -> list[Path]:
-    """Write a command's ``outputs`` and its provenance.json (command line, overrides, versions)."""
-    from rmp.output import provenance
-    from rmp.output.tables import write_outputs
+    def output_folder(self, command: str) -> Path:
+        from rmp.output.files import output_folder
 
-    return write_outputs(folder, outputs | provenance.output(outputs, command_line(ctx), overrides))
+        return output_folder(self.out, command, self.force)
 
-
-def _say(quiet: bool, *lines: str) -> None:
-    if not quiet:
-        for line in lines:
+    def say(self, *lines: str) -> None:
+        for line in lines if not self.quiet else ():
             typer.echo(line)
 
+    def notes(self, notes: list[str]) -> None:
+        for note in notes if not self.quiet else ():
+            typer.echo(f"rmp: note: {note}", err=True)
 
-def _wrote(folder: Path, count: int, quiet: bool) -> None:
-    """The last line of a command that writes: where (printed under --quiet too)."""
-    typer.echo(str(folder) if quiet else f"wrote {count} files under {folder}")
+    def mapper(self):
+        from rmp.studies.executors import connect
+
+        return connect(self.executor, self.workers, self.address)
+
+    def finish(self, folder: Path, outputs: dict, overrides, printed=(), figures: bool = False) -> None:
+        """Write ``outputs`` and provenance.json (command line, overrides, versions), draw the
+        folder's figures when asked, print ``printed`` (units in the headers) and where it wrote."""
+        from rmp.output import provenance
+        from rmp.output.tables import write_outputs
+
+        meta = provenance.output(outputs, command_line(self.ctx), list(overrides))
+        written = write_outputs(folder, outputs | meta)
+        if figures:
+            from rmp.output.plots import plot_folder
+
+            written += plot_folder(folder)
+        self.say(*printed)
+        typer.echo(str(folder) if self.quiet else f"wrote {len(written)} files under {folder}")
+
+    def stage(self, folder: Path, stage, overrides, figures: bool = False) -> None:
+        """:meth:`finish` for a Stage (its outputs, printed tables and notes)."""
+        from rmp.output.terminal import table
+
+        printed = [table(frame, title) + "\n" for title, frame in stage.printed.items()] + list(stage.notes)
+        self.finish(folder, stage.outputs, overrides, printed, figures)
 
 
-def _check_executor(workers: int, executor: str, address: Optional[str]) -> None:
-    """--workers, --executor and --address, checked before anything runs."""
-    from rmp.studies.executors import EXECUTORS
-
-    if workers < 1:
-        raise UserError(f"--workers must be >= 1; got {workers}")
-    if executor not in EXECUTORS:
-        raise UserError(f"--executor must be one of {', '.join(EXECUTORS)}; got {executor!r}")
-    if executor == "dask" and not address:
-        raise UserError("--executor dask needs --address tcp://HOST:PORT")
-
-
-def _notes(notes: list[str], quiet: bool) -> None:
-    for note in notes if not quiet else ():
-        typer.echo(f"rmp: note: {note}", err=True)
-
-
-@app.command(
-    context_settings=EXTRA,
-    epilog=epilog(
-        "rmp config controller=preconditioned controller.lam=2",
-        "rmp config --section gains experiment=inexact",
-    ),
-)
-@user_errors
-def config(
-    overrides: Overrides = None,
-    section: Annotated[Optional[str], typer.Option("--section", help="Print one section, e.g. gains")] = None,
-    cfg: Annotated[
-        str, typer.Option("--cfg", help="job (what Hydra's --cfg job prints; the only kind)")
-    ] = "job",
-) -> None:
+def _config(run: Run) -> None:
     """Print the resolved config (like Hydra's --cfg job), or one section of it."""
-    if cfg != "job":
+    if run.cfg != "job":
         raise UserError(
-            f"--cfg {cfg}: rmp prints the job's config only (--cfg job); Hydra's own is not rmp's"
+            f"--cfg {run.cfg}: rmp prints the job's config only (--cfg job); Hydra's own is not rmp's"
         )
-    typer.echo(rconfig.to_yaml(rconfig.compose(overrides or []), section), nl=False)
+    typer.echo(rconfig.to_yaml(rconfig.compose(run.overrides), run.section), nl=False)
 
 
-@app.command(context_settings=EXTRA, epilog=epilog("rmp reference --out outputs/ref reference.csv_dt=0.02"))
-@user_errors
-def reference(
-    ctx: typer.Context,
-    overrides: Overrides = None,
-    out: Out = None,
-    force: Force = False,
-    quiet: Quiet = False,
-):
+def _reference(run: Run) -> None:
     """Write both references, the quiver grid of X and config.yaml (Section V)."""
-    from rmp.output.tables import reference_stage
+    from rmp.studies.runs import references
 
-    folder = _folder(out, "reference", force)
-    stage = reference_stage(rconfig.compose(overrides or []))
-    _finish(ctx, stage, folder, quiet, overrides or [])
-
-
-def _finish(ctx: typer.Context, stage, folder: Path, quiet: bool, overrides) -> None:
-    """Write a stage's outputs, print its tables (units in the headers) and where it wrote."""
-    written = _write(ctx, folder, stage.outputs, overrides)
-    _show(stage, quiet)
-    _wrote(folder, len(written), quiet)
+    folder = run.output_folder("reference")
+    run.stage(folder, references(rconfig.compose(run.overrides)), run.overrides)
 
 
-def _show(stage, quiet: bool) -> None:
-    from rmp.output.terminal import table
-
-    _say(quiet, *(table(frame, title) + "\n" for title, frame in stage.printed.items()), *stage.notes)
-
-
-@app.command(
-    context_settings=EXTRA,
-    epilog=epilog("rmp simulate experiment=inexact controller=preconditioned gains.kq=5 --out outputs/sim"),
-)
-@user_errors
-def simulate(
-    ctx: typer.Context,
-    overrides: Overrides = None,
-    out: Out = None,
-    gains: Annotated[
-        Optional[Path],
-        typer.Option(
-            "--gains", help="A gains file, e.g. a sweep's best_*.yaml: its gains, experiment, law and lambda"
-        ),
-    ] = None,
-    config_file: Annotated[
-        Optional[Path],
-        typer.Option(
-            "--config", help="Re-run saved configs: a config_*.yaml an output folder holds, or the folder"
-        ),
-    ] = None,
-    force: Force = False,
-    quiet: Quiet = False,
-) -> None:
+def _simulate(run: Run) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
-    from rmp.output.tables import simulate_stage
+    from rmp.studies.runs import simulate
 
-    cfgs, overrides, notes = rconfig.simulate_configs(overrides or [], gains, config_file)
-    _notes(notes, quiet)
-    folder = _folder(out, "simulate", force)
-    stage = simulate_stage(cfgs)
-    _finish(ctx, stage, folder, quiet, overrides)
+    cfgs, overrides, notes = rconfig.simulate_configs(run.overrides, run.gains, run.config_file)
+    run.notes(notes)
+    run.stage(run.output_folder("simulate"), simulate(cfgs), overrides)
 
 
-def _run_sweep(ctx, overrides, out, workers, executor, address, force, quiet) -> None:
+def _sweep(run: Run) -> None:
     """Sweep a gain grid (Section V-A) in parallel; resumable; writes the table and the best gains."""
     from rmp.output.terminal import progress, table
-    from rmp.studies import executors
-    from rmp.studies import sweep as rsweep
+    from rmp.studies import sweep
 
-    _check_executor(workers, executor, address)
-    cfg = rconfig.compose_sweep(list(overrides or []))
-    plan = rsweep.plan(cfg)
-    mapper = executors.connect(executor, workers, address)
-    folder = _folder(out, "sweep", force)
-    with progress(quiet, f"sweep {cfg.experiment.name} {cfg.controller.name}") as tick:
+    mapper = run.mapper()
+    plan = sweep.plan(rconfig.compose_sweep(run.overrides))
+    folder = run.output_folder("sweep")
+    with progress(run.quiet, f"sweep {plan.cfg.experiment.name} {plan.cfg.controller.name}") as tick:
         say = lambda line: typer.echo(f"rmp: {line}", err=True)  # noqa: E731
-        found = rsweep.run(plan, folder, mapper, progress=tick, say=say)
-    outputs, top = rsweep.sweep_outputs(plan, found)
-    written = _write(ctx, folder, outputs, overrides or [])
+        found = sweep.run(plan, folder, mapper, progress=tick, say=say)
+    outputs, top = sweep.sweep_outputs(plan, found)
     title = f"best five of {int(found['success'].sum())} successful / {len(found)}"
-    _say(quiet, table(top, title) if len(top) else f"{title}: none succeeded")
-    _wrote(folder, len(written), quiet)
+    run.finish(
+        folder, outputs, run.overrides, [table(top, title) if len(top) else f"{title}: none succeeded"]
+    )
 
 
-def _with_options(run: Callable, doc: str) -> Callable:
-    """A typer command taking the overrides and the shared options of the commands that fly on
-    workers (--out, --workers, --executor, --address, --force, --quiet), calling ``run``."""
-
-    def command(
-        ctx: typer.Context,
-        overrides: Overrides = None,
-        out: Out = None,
-        workers: Workers = 2,
-        executor: Executor = "local",
-        address: Address = None,
-        force: Force = False,
-        quiet: Quiet = False,
-    ) -> None:
-        run(ctx, overrides, out, workers, executor, address, force, quiet)
-
-    command.__doc__ = doc
-    return user_errors(command)
-
-
-app.command(
-    "sweep",
-    context_settings=EXTRA,
-    epilog=epilog(
-        "rmp sweep experiment=inexact controller=preconditioned --out outputs/sw",
-        "rmp sweep sweep.grid.kq='1,5,9' sweep.grid.lam='range(0,5,0.5)' controller=preconditioned",
-    ),
-)(_with_options(_run_sweep, _run_sweep.__doc__))
-
-
-@app.command(
-    context_settings=EXTRA,
-    epilog=epilog(
-        "rmp tune --gains outputs/sw/best_inexact_preconditioned.yaml --out outputs/tuned",
-        "rmp tune experiment=exact controller=preconditioned tune.lam=true tune.objective=tracking",
-    ),
-)
-@user_errors
-def tune(
-    ctx: typer.Context,
-    overrides: Overrides = None,
-    out: Out = None,
-    gains: Annotated[
-        Optional[Path], typer.Option("--gains", help="Start from a gains file (its law and lambda too)")
-    ] = None,
-    force: Force = False,
-    quiet: Quiet = False,
-) -> None:
+def _tune(run: Run) -> None:
     """Tune the gains (and lambda) by gradient descent through the flight, then judge every
     iterate by the sweep's strict success test (docs/tune.md)."""
-    from rmp.output.plots import plot_folder
-    from rmp.output.terminal import progress, table
-    from rmp.studies.tune import COMPARISON
-    from rmp.studies.tune import tune as run_tune
+    from rmp.output.terminal import progress
+    from rmp.studies import tune
 
-    (cfg,), overrides, notes = rconfig.simulate_configs(overrides or [], gains, None, "preconditioned")
-    _notes(notes, quiet)
-    folder = _folder(out, "tune", force)
-    with progress(quiet, f"tune {cfg.experiment.name} {cfg.controller.name}") as tick:
-        outputs, message = run_tune(cfg, tick)
-    written = _write(ctx, folder, outputs, overrides)
-    figures = plot_folder(folder)
-    shown = outputs[Path(COMPARISON)].drop(columns=["smooth_objective", "penalty"])
-    _say(quiet, table(shown.set_index("point").T.rename_axis("point").reset_index()), message)
-    _wrote(folder, len(written) + len(figures), quiet)
+    (cfg,), overrides, notes = rconfig.simulate_configs(run.overrides, run.gains, None, "preconditioned")
+    run.notes(notes)
+    folder = run.output_folder("tune")
+    with progress(run.quiet, f"tune {cfg.experiment.name} {cfg.controller.name}") as tick:
+        outputs, message = tune.tune(cfg, tick)
+    run.finish(folder, outputs, overrides, [tune.terminal(outputs), message], figures=True)
 
 
-@dataclass(frozen=True)
-class StudySpec:
-    """A command of one shape: a config per experiment (``controller`` unless chosen), the
-    work planned and checked by ``module.prepare(cfgs)``, flown by ``module.run(cfgs, work,
-    folder, mapper, tick) -> outputs``, written with its figures, and ``shown`` on the
-    terminal: the name of a table of the outputs (with its columns), or ``module.FUNCTION``
-    (cfgs, outputs, folder) -> text. Every study runs on local workers or a Dask cluster."""
-
-    command: str
-    doc: str
-    examples: tuple[str, ...]
-    controller: str
-    module: str
-    prepare: str
-    run: str
-    shown: tuple
-
-
-STUDIES = (
-    StudySpec(
-        "compare",
-        "The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0.",
-        ("rmp compare experiment=inexact compare.lams='[1,3,10]' --out outputs/cmp",),
-        "preconditioned",
-        "rmp.studies.compare",
-        "tasks",
-        "compare_study",
-        ("terminal",),
-    ),
-    StudySpec(
-        "study lambda",
-        "lambda from study.lam.curve at the configured gains, jointly with sweep.grid (study.lam.joint), "
-        "and the map of where the preconditioner helps.",
-        ("rmp study lambda study.lam.curve='range(0,3,0.5)' study.lam.joint=''",),
-        "preconditioned",
-        "rmp.studies.lambda_study",
-        "lambda_plans",
-        "lambda_study",
-        ("lambda_study.csv", ["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]),
-    ),
-    StudySpec(
-        "study robustness",
-        "Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise, "
-        "per law.",
-        ("rmp study robustness study.robustness.samples=200 study.robustness.seed=3",),
-        "euclidean",
-        "rmp.studies.robustness",
-        "robustness_tasks",
-        "robustness_study",
-        ("robustness_summary.csv", None),
-    ),
-    StudySpec(
-        "study sensitivity",
-        "The paired ablation at the samples of a seeded design over what the paper does not report "
-        "(the fields' speed, centring, widths, gates; the second field); resumable.",
-        (
-            "rmp study sensitivity study.sensitivity.samples=64 --out outputs/sens",
-            "rmp study sensitivity study.sensitivity.method=sobol "
-            "study.sensitivity.ranges.field.v0='[0.3,0.7]'",
-        ),
-        "preconditioned",
-        "rmp.studies.sensitivity",
-        "sensitivity_tasks",
-        "sensitivity_study",
-        (
-            "sensitivity_summary.csv",
-            [
-                "experiment",
-                "gain_set",
-                "lam",
-                "measure",
-                "share_better",
-                "share_tie",
-                "share_worse",
-                "verdict",
-            ],
-        ),
-    ),
-)
-
-
-def _run_study(spec: StudySpec, ctx, overrides, out, workers, executor, address, force, quiet) -> None:
+def _study(spec, run: Run) -> None:
     """Compose one config per experiment, plan and check the work before anything runs, fly it
-    on local workers or Dask, write its outputs and figures, print what the spec shows."""
+    on local workers or Dask, write its outputs and figures, print its terminal text."""
     import importlib
 
-    from rmp.output.plots import plot_folder
     from rmp.output.tables import config_outputs
-    from rmp.output.terminal import progress, table
-    from rmp.studies.executors import connect
+    from rmp.output.terminal import progress
 
-    _check_executor(workers, executor, address)
     module = importlib.import_module(spec.module)
-    cfgs = rconfig.study_configs(list(overrides or []), spec.controller)
+    mapper = run.mapper()
+    cfgs = rconfig.study_configs(run.overrides, spec.controller)
     work = getattr(module, spec.prepare)(cfgs)
-    mapper = connect(executor, workers, address)
-    folder = _folder(out, spec.command, force)
-    with progress(quiet, spec.command) as tick:
+    folder = run.output_folder(spec.command)
+    with progress(run.quiet, spec.command) as tick:
         outputs = getattr(module, spec.run)(cfgs, work, folder, mapper, tick)
     outputs |= config_outputs(cfgs, ("experiment",))
-    written = _write(ctx, folder, outputs, overrides or [])
-    figures = plot_folder(folder)
-    _wrote(folder, len(written) + len(figures), quiet)
-    name, *columns = spec.shown  # last: a verdict ends the output
-    if name.endswith(".csv"):
-        frame = outputs[Path(name)]
-        _say(quiet, table(frame[columns[0]] if columns[0] else frame))
-    else:
-        _say(quiet, getattr(module, name)(cfgs, outputs, folder))
+    run.finish(folder, outputs, run.overrides, figures=True)
+    run.say(module.terminal(cfgs, outputs, folder))  # last: a verdict ends the output
 
 
-def _register(spec: StudySpec) -> None:
-    """A typer command for ``spec`` (rmp NAME, or rmp study NAME)."""
-    words = spec.command.split()
-    group, name = (study_app, words[1]) if words[0] == "study" else (app, spec.command)
-    command = _with_options(functools.partial(_run_study, spec), spec.doc)
-    group.command(name, context_settings=EXTRA, epilog=epilog(*spec.examples))(command)
-
-
-for _spec in STUDIES:
-    _register(_spec)
-
-
-@app.command(
-    context_settings=EXTRA,
-    epilog=epilog("rmp diagnose experiment=inexact diagnose.gains=own --out outputs/why"),
-)
-@user_errors
-def diagnose(
-    ctx: typer.Context,
-    overrides: Overrides = None,
-    out: Out = None,
-    force: Force = False,
-    quiet: Quiet = False,
-):
+def _diagnose(run: Run) -> None:
     """Frozen-time linearisation of the error dynamics along the reference, per law (Remark of Section IV)."""
-    from rmp.output.plots import plot_folder
     from rmp.studies.diagnose import diagnose_stage
 
-    folder = _folder(out, "diagnose", force)
-    stage = diagnose_stage(rconfig.study_configs(list(overrides or []), "preconditioned"))
-    written = _write(ctx, folder, stage.outputs, overrides or []) + plot_folder(folder)
-    _show(stage, quiet)
-    _wrote(folder, len(written), quiet)
+    folder = run.output_folder("diagnose")
+    stage = diagnose_stage(rconfig.study_configs(run.overrides, "preconditioned"))
+    run.stage(folder, stage, run.overrides, figures=True)
 
 
-@app.command(epilog=epilog("rmp erratum --out outputs/erratum", groups=False))
-@user_errors
-def erratum(
-    ctx: typer.Context,
-    out: Annotated[
-        Optional[str],
-        typer.Option("--out", parser=str, metavar="DIR", help="Also write DIR/data/erratum.csv"),
-    ] = None,
-    force: Force = False,
-) -> None:
+def _erratum(run: Run) -> None:
     """Show the evidence of docs/erratum.md: printed vs corrected Lemma against Christoffel symbols."""
     from rmp.output import files
     from rmp.studies.erratum import erratum_table
 
-    folder = _folder(out, "erratum", force) if out is not None else None
+    folder = run.output_folder("erratum") if run.out is not None else None
     found = erratum_table()
     summary = found.groupby("lam")[[c for c in found.columns if c.endswith("rel_err")]].max()
     typer.echo("relative error of T against the Christoffel symbols of g_mu (200 points; worst of 3 fields):")
     typer.echo(summary.to_string(float_format=lambda v: f"{v:.2e}"))
     if folder is not None:
-        _write(ctx, folder, {files.DATA / files.ERRATUM: found}, [])
+        from rmp.output import provenance
+        from rmp.output.tables import write_outputs
+
+        outputs = {files.DATA / files.ERRATUM: found}
+        write_outputs(folder, outputs | provenance.output(outputs, command_line(run.ctx), []))
 
 
-@app.command(
-    context_settings=EXTRA,
-    epilog=epilog(
-        "rmp reproduce --out outputs/paper --workers 2",
-        "rmp reproduce --hybrid --out outputs/paper3",
-        "rmp reproduce field.v0=0.6 --out outputs/paper_v06",
-    ),
-)
-@user_errors
-def reproduce(
-    ctx: typer.Context,
-    overrides: Overrides = None,
-    out: Annotated[
-        str, typer.Option("--out", parser=str, metavar="DIR", help="Output folder")
-    ] = "outputs/paper",
-    workers: Workers = 2,
-    hybrid: Annotated[
-        bool, typer.Option("--hybrid", metavar="", help="Also sweep and fly the hybrid law, a third curve")
-    ] = False,
-    force: Force = False,
-    quiet: Quiet = False,
-) -> None:
+def _reproduce(run: Run) -> None:
     """Reproduce the paper: references, four sweeps, the paired ablation, the paper's CSVs, figures,
     GIF, REPORT.md; overrides change the set-up (the manifest records them)."""
     from rmp.output.terminal import progress
-    from rmp.studies.reproduce import run
+    from rmp.studies.executors import connect
+    from rmp.studies.reproduce import run as reproduce
 
-    _check_executor(workers, "local", None)
-    folder = _folder(out, "reproduce", force)
-    with progress(quiet, "sweep runs") as tick:
-        timings, verdict = run(
-            folder,
-            workers,
-            say=(lambda s: None) if quiet else (lambda s: typer.echo(f"stage: {s}", err=True)),
-            tick=tick,
-            hybrid=hybrid,
-            command=command_line(ctx),
-            overrides=list(overrides or []),
+    connect("local", run.workers)  # --workers checked before anything runs
+    folder = run.output_folder("reproduce")
+    announce = (lambda s: None) if run.quiet else (lambda s: typer.echo(f"stage: {s}", err=True))
+    with progress(run.quiet, "sweep runs") as tick:
+        timings, verdict = reproduce(
+            folder, run.workers, announce, tick, run.hybrid, command_line(run.ctx), run.overrides
         )
-    _say(
-        quiet, "stage times:\n" + timings.table(), f"wrote {folder}/REPORT.md, manifest.json, data/, figures/"
-    )
-    typer.echo("\n".join(verdict) if not quiet else str(folder))
+    run.say("stage times:\n" + timings.table(), f"wrote {folder}/REPORT.md, manifest.json, data/, figures/")
+    typer.echo("\n".join(verdict) if not run.quiet else str(folder))
 
 
-@app.command(epilog=epilog("rmp plot outputs/sim --log-errors", groups=False))
-@user_errors
-def plot(
-    folder: Folder,
-    log_errors: Annotated[
-        bool,
-        typer.Option("--log-errors", metavar="", help="Also the error panels on a log scale (*_log.png)"),
-    ] = False,
-    view3d: Annotated[
-        bool, typer.Option("--3d", metavar="", help="Also each experiment's flights in 3-D")
-    ] = False,
-) -> None:
+def _plot(run: Run) -> None:
     """Draw every figure FOLDER's files allow (runs, references, sweeps, studies) into FOLDER/figures."""
     from rmp.output import files
     from rmp.output.plots import plot_folder
 
-    files.confine(folder)
-    for path in plot_folder(folder, log_errors, view3d):
+    files.confine(run.folder)
+    for path in plot_folder(run.folder, run.log_errors, run.view3d):
         typer.echo(str(path))
 
 
-@app.command(epilog=epilog("rmp animate outputs/sim --fps 20", groups=False))
-@user_errors
-def animate(
-    folder: Folder,
-    experiment: Annotated[
-        Optional[str], typer.Option("--experiment", help="exact | inexact (default: each the folder holds)")
-    ] = None,
-    fps: Annotated[float, typer.Option("--fps", help="Frames per second of simulated time")] = 10.0,
-) -> None:
+def _animate(run: Run) -> None:
     """Write a GIF of the bodies flying the maze, one per law, for each experiment in FOLDER/data."""
     from rmp.output import files
-    from rmp.output.animate import animate as make_gif
+    from rmp.output.animate import animate
     from rmp.output.plots import experiment_stems
 
-    files.confine(folder)
-    found = sorted({s.split("_")[0] for s in experiment_stems(Path(folder) / files.DATA)})
-    if experiment is not None and experiment not in ("exact", "inexact"):
-        raise UserError(f"--experiment must be one of exact, inexact; got {experiment!r}")
-    for name in [experiment] if experiment else found or ["exact"]:
-        typer.echo(str(make_gif(folder, name, fps)))
+    files.confine(run.folder)
+    found = sorted({s.split("_")[0] for s in experiment_stems(Path(run.folder) / files.DATA)})
+    if run.experiment is not None and run.experiment not in ("exact", "inexact"):
+        raise UserError(f"--experiment must be one of exact, inexact; got {run.experiment!r}")
+    for name in [run.experiment] if run.experiment else found or ["exact"]:
+        typer.echo(str(animate(run.folder, name, run.fps)))
 
 
-@app.command(epilog=epilog("rmp verify outputs/paper", groups=False))
-@user_errors
-def verify(folder: Annotated[Path, typer.Argument(help="A reproduction's folder")] = Path("outputs/paper")):
+def _verify(run: Run) -> None:
     """Check a reproduction: its CSVs' schema, figures, every file's sha256, REPORT.md, the verdict."""
     from rmp.output.verify import verify_folder
 
-    for line in verify_folder(folder):
+    for line in verify_folder(run.folder):
         typer.echo(line)
+
+
+@dataclass(frozen=True)
+class Command:
+    """A command: its name (``study NAME`` under rmp study), the function it calls, its options
+    (names of OPTIONS), its help examples and whether it takes overrides."""
+
+    name: str
+    call: Callable
+    options: tuple[str, ...]
+    examples: tuple[str, ...] = ()
+    doc: Optional[str] = None
+    folder_default: Optional[str] = None
+
+    def register(self) -> None:
+        group, name = (
+            (study_app, self.name.split()[1]) if self.name.startswith("study ") else (app, self.name)
+        )
+        takes = "overrides" in self.options
+        settings = {"allow_extra_args": False, "ignore_unknown_options": True} if takes else {}
+        examples = self.examples or EXAMPLES[self.name]
+        group.command(name, context_settings=settings, epilog=epilog(*examples, groups=takes))(self.typer())
+
+    def typer(self) -> Callable:
+        """The typer function: ctx and the options' parameters, as OPTIONS declares them."""
+        kind = inspect.Parameter.POSITIONAL_OR_KEYWORD
+        params = [inspect.Parameter("ctx", kind, annotation=typer.Context)]
+        for option in self.options:
+            annotation, default = OPTIONS[option]
+            if option == "folder" and self.folder_default:
+                default = Path(self.folder_default)
+            name = {"paper_out": "out", "erratum_out": "out"}.get(option, option)
+            params.append(inspect.Parameter(name, kind, annotation=annotation, default=default))
+        call = self.call
+
+        def command(ctx: typer.Context, **options) -> None:
+            call(Run(ctx, **options))
+
+        command.__signature__ = inspect.Signature(params)
+        command.__annotations__ = {p.name: p.annotation for p in params}
+        command.__doc__ = " ".join((self.doc or call.__doc__).split())
+        command.__name__ = self.name.replace(" ", "_")
+        return user_errors(command)
+
+
+EXAMPLES = {
+    "config": ("rmp config controller=preconditioned controller.lam=2",
+               "rmp config --section gains experiment=inexact"),
+    "reference": ("rmp reference --out outputs/ref reference.csv_dt=0.02",),
+    "simulate": ("rmp simulate experiment=inexact controller=preconditioned gains.kq=5 --out outputs/sim",),
+    "sweep": ("rmp sweep experiment=inexact controller=preconditioned --out outputs/sw",
+              "rmp sweep sweep.grid.kq='1,5,9' sweep.grid.lam='range(0,5,0.5)' controller=preconditioned"),
+    "tune": ("rmp tune --gains outputs/sw/best_inexact_preconditioned.yaml --out outputs/tuned",
+             "rmp tune experiment=exact controller=preconditioned tune.lam=true tune.objective=tracking"),
+    "diagnose": ("rmp diagnose experiment=inexact diagnose.gains=own --out outputs/why",),
+    "erratum": ("rmp erratum --out outputs/erratum",),
+    "reproduce": ("rmp reproduce --out outputs/paper --workers 2",
+                  "rmp reproduce --hybrid --out outputs/paper3",
+                  "rmp reproduce field.v0=0.6 --out outputs/paper_v06"),
+    "plot": ("rmp plot outputs/sim --log-errors",),
+    "animate": ("rmp animate outputs/sim --fps 20",),
+    "verify": ("rmp verify outputs/paper",),
+}  # fmt: skip
+COMMANDS = (
+    Command("config", _config, ("overrides", "section", "cfg")),
+    Command("reference", _reference, ("overrides", *WRITES)),
+    Command("simulate", _simulate, ("overrides", "out", "gains", "config_file", "force", "quiet")),
+    Command("sweep", _sweep, FLIES),
+    Command("tune", _tune, ("overrides", "out", "gains", "force", "quiet")),
+    Command("diagnose", _diagnose, ("overrides", *WRITES)),
+    Command("erratum", _erratum, ("erratum_out", "force")),
+    Command("reproduce", _reproduce, ("overrides", "paper_out", "workers", "hybrid", "force", "quiet")),
+    Command("plot", _plot, ("folder", "log_errors", "view3d")),
+    Command("animate", _animate, ("folder", "experiment", "fps")),
+    Command("verify", _verify, ("folder",), folder_default="outputs/paper"),
+)
+
+
+def _register() -> None:
+    from rmp.studies.registry import STUDIES
+
+    for command in COMMANDS:
+        command.register()
+    for spec in STUDIES:
+        Command(spec.command, functools.partial(_study, spec), FLIES, spec.examples, spec.doc).register()
+
+
+_register()
 
 
 def main() -> None:

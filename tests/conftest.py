@@ -13,8 +13,8 @@ import pytest
 # processes the tests start), not to the user's.
 os.environ.setdefault("RMP_JAX_CACHE", str(Path(tempfile.gettempdir()) / "rmp-tests-jax-cache"))
 
-from rmp.setup.build import build_field, build_maze, build_reference
-from rmp.setup.compose import compose
+from rmp.config.compose import compose
+from rmp.flights.experiment import build_field, build_maze, build_reference
 
 FD8 = ((1, 4 / 5), (2, -1 / 5), (3, 4 / 105), (4, -1 / 280))
 
@@ -80,7 +80,7 @@ def assert_provenance(out, command):
     config file it lists is there and is one config that ``rmp simulate --config`` can load."""
     import json
 
-    from rmp.setup.compose import load
+    from rmp.config.compose import load
 
     record = json.loads((out / "provenance.json").read_text())
     assert record["command"].startswith(f"rmp {command}"), record["command"]

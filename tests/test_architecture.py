@@ -10,11 +10,13 @@ import rmp
 
 LAYERS = (
     "errors",
+    "runtime",
     "geometry",
     "world",
     "control",
     "sim",
-    "setup",
+    "config",
+    "flights",
     "output",
     "studies",
     "api",
@@ -89,3 +91,21 @@ def test_no_import_cycles():
     for m in GRAPH:
         if m not in state:
             visit(m, (m,))
+
+
+def test_only_the_config_layer_sees_hydras_and_omegaconfs_nodes():
+    """Composition and validation turn the nodes into the typed config once (rmp.config); no
+    module above imports DictConfig or OmegaConf (or hydra)."""
+    seen = []
+    for path in sorted(ROOT.rglob("*.py")):
+        module = _module(path)
+        if module.startswith("rmp.config"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            seen += [f"{module} imports {n}" for n in names if n.split(".")[0] in ("omegaconf", "hydra")]
+    assert not seen, "\n".join(seen)

@@ -62,7 +62,7 @@ def test_each_commands_help_has_an_example_and_the_config_groups(path, overrides
     one option are those of the packaged conf/ tree, listed here by walking it."""
     import shlex
 
-    from rmp.setup.compose import RAW_KEYS, compose_sweep, config_dir
+    from rmp.config.compose import RAW_KEYS, compose_sweep, config_dir
 
     result = CliRunner(env={"COLUMNS": "400"}).invoke(app, [*path, "--help"])
     assert result.exit_code == 0
@@ -123,12 +123,12 @@ def test_hydras_flags_are_answered_with_rmps_equivalent(args, fragment, tmp_path
 
 
 def test_a_run_cut_short_by_the_duration_says_so():
-    from rmp.setup.build import closed_loop
-    from rmp.setup.compose import compose
+    from rmp.config.compose import compose
+    from rmp.flights.experiment import fly
 
-    (message,) = closed_loop(compose(["sim.duration=0.5"])).message
+    (message,) = fly(compose(["sim.duration=0.5"])).message
     assert message.startswith("reached sim.duration = 0.5 s (the reference goes on to t_f = ")
-    assert closed_loop(compose(["sim.duration=100", "sim.engine=numpy", "sim.control_rate=50"])).message == (
+    assert fly(compose(["sim.duration=100", "sim.engine=numpy", "sim.control_rate=50"])).message == (
         "reached the end of the reference",
     )
 

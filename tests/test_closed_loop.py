@@ -11,16 +11,9 @@ import pytest
 from typer.testing import CliRunner
 
 from rmp.cli import app
+from rmp.config.compose import compose
 from rmp.control.laws import Gains
-from rmp.setup.build import (
-    build_controller,
-    build_initial_state,
-    build_maze,
-    build_reference,
-    build_sim,
-    closed_loop,
-)
-from rmp.setup.compose import compose
+from rmp.flights.experiment import Experiment, build_sim, fly
 from rmp.sim.engine import simulate
 from tests.conftest import assert_refused, run_rmp
 
@@ -43,11 +36,8 @@ LAWS = [
 
 
 def _parts(overrides):
-    cfg = compose(overrides)
-    maze = build_maze(cfg)
-    curve = build_reference(cfg, "field", maze)
-    ctrl = build_controller(cfg, maze)
-    return cfg, maze, curve, ctrl, build_sim(cfg, curve.t_f)
+    exp = Experiment.build(compose(overrides))
+    return exp, exp.maze, exp.curve, exp.controller, build_sim(exp.cfg, exp.curve.t_f)
 
 
 @pytest.mark.parametrize("law", LAWS, ids=lambda o: "-".join(x.split("=")[1] for x in o))
@@ -58,7 +48,7 @@ def test_zero_error_stays_small_and_shrinks_at_first_order(law):
     errors = []
     for rate in (250, 500, 1000):
         overrides = law + ON_REFERENCE + [f"sim.control_rate={rate}", "sim.duration=4", "sim.engine=numpy"]
-        result = closed_loop(compose(overrides))
+        result = fly(compose(overrides))
         assert result.status == ("ok",)
         errors.append(result.metrics["pos_max"][0])
     errors = np.array(errors)
@@ -68,7 +58,7 @@ def test_zero_error_stays_small_and_shrinks_at_first_order(law):
 
 
 def test_rotation_stays_orthogonal_over_a_whole_run():
-    result = closed_loop(compose(["controller=preconditioned"]))
+    result = fly(compose(["controller=preconditioned"]))
     R = result.series.R[0, : result.stop[0] + 1]
     assert np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max() <= 1e-12
 
@@ -77,9 +67,9 @@ def test_integrator_is_fourth_order_under_step_halving():
     """Control period fixed; the plant's RKMK4 step halved: differences shrink 16-fold. On the
     numpy engine: the step is the jax engine's own lines (tests/test_engines.py), and each
     substep count would be another compiled program."""
-    cfg, maze, curve, ctrl, opts = _parts(["controller=preconditioned", "sim.duration=1", "sim.engine=numpy"])
+    exp, maze, curve, ctrl, opts = _parts(["controller=preconditioned", "sim.duration=1", "sim.engine=numpy"])
     gains = Gains.of([5.75, 20.0], [5.75, 10.0], [5.05, 10.0], [5.05, 10.0])
-    x0 = build_initial_state(cfg, ctrl, curve, gains, maze)
+    x0 = exp.start(gains)
     p = [simulate(ctrl, curve, maze, gains, x0, replace(opts, substeps=n)).series.p for n in (1, 2, 4, 8)]
     diffs = np.array([np.abs(a - b).max() for a, b in zip(p[:-1], p[1:])])
     orders = np.log2(diffs[:-1] / diffs[1:])
@@ -92,8 +82,8 @@ GAIN_SETS = Gains.of([5.75, 15.25, 20.0], [5.75, 5.75, 10.0], [7.525, 7.525, 10.
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["euclidean", "preconditioned"])
 def test_the_jax_engine_agrees_with_the_scipy_oracle(controller):
-    cfg, maze, curve, ctrl, opts = _parts([f"controller={controller}", "sim.engine=jax"])
-    x0 = build_initial_state(cfg, ctrl, curve, GAIN_SETS, maze)
+    exp, maze, curve, ctrl, opts = _parts([f"controller={controller}", "sim.engine=jax"])
+    x0 = exp.start(GAIN_SETS)
     compiled = simulate(ctrl, curve, maze, GAIN_SETS, x0, opts)
     oracle = simulate(ctrl, curve, maze, GAIN_SETS, x0, replace(opts, engine="scipy"))
     assert compiled.status == oracle.status == ("ok",) * 3
@@ -105,10 +95,10 @@ def test_the_jax_engine_agrees_with_the_scipy_oracle(controller):
 def test_a_batch_equals_its_runs_one_by_one(controller, engine, atol):
     """Runs never interact. Under jax a batch compiles to another program than a single run, so
     equal up to rounding (XLA vectorises by shape), not bitwise."""
-    cfg, maze, curve, ctrl, opts = _parts(
+    exp, maze, curve, ctrl, opts = _parts(
         [f"controller={controller}", "sim.duration=3", f"sim.engine={engine}"]
     )
-    x0 = build_initial_state(cfg, ctrl, curve, GAIN_SETS, maze)
+    x0 = exp.start(GAIN_SETS)
     batch = simulate(ctrl, curve, maze, GAIN_SETS, x0, opts)
     for i in range(len(GAIN_SETS)):
         single = simulate(
@@ -116,7 +106,7 @@ def test_a_batch_equals_its_runs_one_by_one(controller, engine, atol):
             curve,
             maze,
             GAIN_SETS.take([i]),
-            build_initial_state(cfg, ctrl, curve, GAIN_SETS.take([i]), maze),
+            exp.start(GAIN_SETS.take([i])),
             opts,
         )
         np.testing.assert_allclose(single.series.p[0], batch.series.p[i], rtol=0, atol=atol)
@@ -145,11 +135,11 @@ def test_diverging_gains_are_marked_and_write_no_nan(tmp_path):
 
 
 def test_mixed_batch_keeps_the_good_runs_going():
-    cfg, maze, curve, ctrl, opts = _parts(
+    exp, maze, curve, ctrl, opts = _parts(
         ["controller=euclidean", "saturation.tau_max=1e12", "sim.duration=3"]
     )
     gains = Gains.of([5.75, 5.75], [5.75, 5.75], [7.525, 7.525], [2.575, 500.0])
-    result = simulate(ctrl, curve, maze, gains, build_initial_state(cfg, ctrl, curve, gains, maze), opts)
+    result = simulate(ctrl, curve, maze, gains, exp.start(gains), opts)
     assert result.status == ("ok", "diverged")
     assert result.stop[0] == len(result.t) - 1 and result.stop[1] < 10
     assert all(np.isfinite(v).all() for v in result.metrics.values())
@@ -213,7 +203,7 @@ def test_bad_simulate_input_is_refused_and_nothing_written(tmp_path, override, f
 def test_an_overflowing_command_is_diverged_not_ok(tmp_path, gains):
     """||tau|| overflowing to inf would scale tau to exactly 0 and fly on unsteered: the run
     must be reported diverged, and its CSVs finite."""
-    result = closed_loop(compose(["controller=euclidean", "sim.duration=1", *gains]))
+    result = fly(compose(["controller=euclidean", "sim.duration=1", *gains]))
     assert result.status == ("diverged",), result.message
     run_rmp(["simulate", "--quiet", "--out", str(tmp_path), "controller=euclidean", "sim.duration=1", *gains])
     errors = pd.read_csv(tmp_path / "data" / "exact_f10_u100_euclidean_errors_control.csv")
@@ -221,18 +211,19 @@ def test_an_overflowing_command_is_diverged_not_ok(tmp_path, gains):
 
 
 def test_rmp_simulate_builds_each_reference_once(monkeypatch):
-    """Two laws on one experiment: the references stage builds both curves, the flights reuse them."""
-    import rmp.output.tables as tables
-    import rmp.setup.build as build
+    """Two laws on one experiment: the maze, X and each reference are built once; the second
+    law's flight and the references' outputs reuse them."""
+    import rmp.flights.experiment as experiment
+    from rmp.studies import runs
 
-    calls, real = [], build.build_reference
-
-    def counted(cfg, name, maze):
-        calls.append(name)
-        return real(cfg, name, maze)
-
-    monkeypatch.setattr(build, "build_reference", counted)
-    monkeypatch.setattr(tables, "build_reference", counted)
+    calls = {"build_reference": [], "build_maze": [], "build_field": []}
+    for name, made in calls.items():
+        real = getattr(experiment, name)
+        monkeypatch.setattr(
+            experiment, name, lambda *a, real=real, made=made, **k: made.append(a[1:2]) or real(*a, **k)
+        )
     cfgs = [compose([f"controller={c}", "sim.duration=0.2"]) for c in ("euclidean", "preconditioned")]
-    tables.simulate_stage(cfgs)
-    assert sorted(calls) == ["alt_field", "field"]
+    runs.simulate(cfgs)
+    assert sorted(calls["build_reference"]) == [("alt_field",), ("field",)]
+    assert len(calls["build_maze"]) == 1
+    assert sorted(calls["build_field"]) == [("alt_field",), ("field",)]  # X once, the other field once

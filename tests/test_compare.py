@@ -5,9 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rmp.setup.build import closed_loop
-from rmp.setup.compose import compose
+from rmp.config.compose import compose
+from rmp.control.laws import GAIN_KEYS
+from rmp.flights.experiment import fly
 from rmp.studies import compare as cp
+from rmp.studies import traces as tr
+from rmp.studies import verdicts as vd
 from tests.conftest import assert_provenance, assert_refused
 
 SHORT = ["sim.duration=1.0", "compare.lams=[1]", "compare.tensors=[exact]"]
@@ -16,10 +19,10 @@ SHORT = ["sim.duration=1.0", "compare.lams=[1]", "compare.tensors=[exact]"]
 def test_slow_root_and_fitted_decay_rate():
     for kq, kv in ((5.75, 7.525), (5.75, 2.575), (20.0, 0.1)):
         roots = np.roots([1.0, kv, kq])
-        assert cp.slow_rate(kq, kv) == pytest.approx(-roots.real.max())
+        assert tr.slow_rate(kq, kv) == pytest.approx(-roots.real.max())
     t = np.arange(0, 6, 0.002)
-    assert cp.decay_rate(t, 0.3 * np.exp(-0.86 * t), (2.0, 5.0)) == pytest.approx(0.86)
-    assert np.isnan(cp.decay_rate(t[t < 4], np.exp(-t[t < 4]), (2.0, 5.0)))  # stopped before the window ends
+    assert tr.decay_rate(t, 0.3 * np.exp(-0.86 * t), (2.0, 5.0)) == pytest.approx(0.86)
+    assert np.isnan(tr.decay_rate(t[t < 4], np.exp(-t[t < 4]), (2.0, 5.0)))  # stopped before the window ends
 
 
 def _trace(pos, lam, gains=(1.0, 2.0, 3.0, 4.0), status="ok", period=0.01, refine=1):
@@ -28,7 +31,7 @@ def _trace(pos, lam, gains=(1.0, 2.0, 3.0, 4.0), status="ok", period=0.01, refin
     pos = np.asarray(pos, dtype=float)
     n = len(pos)
     ones = np.ones(n)
-    return cp.Trace(
+    return tr.Trace(
         "exact", "exact", lam, gains, refine, status, status, status == "ok", status,
         np.arange(n) * period, period / refine, 3.0,
         ones, pos**2, (pos / 2) ** 2, ones * refine, pos, ones, pos, pos / 2, ones,
@@ -37,7 +40,7 @@ def _trace(pos, lam, gains=(1.0, 2.0, 3.0, 4.0), status="ok", period=0.01, refin
 
 
 def _settings(*overrides):
-    return cp.settings(compose(["controller=preconditioned", *overrides]))
+    return vd.settings(compose(["controller=preconditioned", *overrides]))
 
 
 def test_pairing_splits_transient_and_rest_and_judges_each():
@@ -50,7 +53,7 @@ def test_pairing_splits_transient_and_rest_and_judges_each():
     pre = np.where(t < split, 0.5 * base, base - 1e-9)
     sets = {"exact": {"g": [1.0, 2.0, 3.0, 4.0]}}
     s = _settings("compare.band=fixed")
-    tabs = cp.tables([_trace(base, 0.0), _trace(pre, 1.0)], {}, sets, s)
+    tabs = vd.tables([_trace(base, 0.0), _trace(pre, 1.0)], {}, sets, s)
     rows = tabs["paired"][tabs["paired"]["measure"] == "pos_rms"].set_index("segment")
     assert rows.loc["transient", "verdict"] == "better" and rows.loc["transient", "share_better"] == 1.0
     assert rows.loc["rest", "verdict"] == "tie" and rows.loc["rest", "share_tie"] == 1.0
@@ -62,7 +65,7 @@ def test_pairing_splits_transient_and_rest_and_judges_each():
     assert effort["base"] == pytest.approx((len(t) - 1) * 0.01 + 0.01) and effort["verdict"] == "tie"
     (v,) = tabs["verdicts"].itertuples()
     assert (v.tracking, v.effort, v.outcome) == ("better", "tie", "better")
-    failed = cp.tables([_trace(base, 0.0), _trace(pre[:100], 1.0, status="collided")], {}, sets, s)["paired"]
+    failed = vd.tables([_trace(base, 0.0), _trace(pre[:100], 1.0, status="collided")], {}, sets, s)["paired"]
     assert set(failed.loc[failed["measure"] != "success", "verdict"]) == {"failed"}
     assert failed["t_to"].max() == pytest.approx(0.99)
 
@@ -75,7 +78,7 @@ def test_the_measured_band_is_the_sum_of_both_flights_errors():
     sets = {"exact": {"g": [1.0, 2.0, 3.0, 4.0]}}
     s = _settings("compare.band=measured", "compare.refine=4")
     fine = {t_.key: t_ for t_ in (_trace(base + 3e-5, 0.0, refine=4), _trace(pre - 1e-5, 1.0, refine=4))}
-    tabs = cp.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, s)
+    tabs = vd.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, s)
     row = tabs["paired"].query("measure == 'pos_rms' and segment == 'all'").iloc[0]
     rms = lambda x: np.sqrt(np.mean(x**2))  # noqa: E731
     expected = (abs(rms(pre) - rms(pre - 1e-5)) + abs(rms(base) - rms(base + 3e-5))) * 4 / 3
@@ -84,7 +87,7 @@ def test_the_measured_band_is_the_sum_of_both_flights_errors():
     runs = tabs["runs"].set_index("lam")
     assert runs.loc[1.0, "pos_rms_error"] == pytest.approx(abs(rms(pre) - rms(pre - 1e-5)) * 4 / 3)
     fine[(*_trace(pre, 1.0).key,)] = _trace(pre[:300] - 1e-5, 1.0, refine=4, status="collided")
-    unresolved = cp.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, s)["verdicts"]
+    unresolved = vd.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, s)["verdicts"]
     assert unresolved.iloc[0]["outcome"] == "unresolved"
 
 
@@ -95,11 +98,11 @@ def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
     work = [task for task in cp.tasks([cfg]) if task["refine"] == 1]
     (task,) = work
     result, _ = cp.run_task(task)
-    euclid = closed_loop(
+    euclid = fly(
         compose(["experiment=exact", "controller=euclidean", "sim.engine=numpy", "sim.duration=1.0"])
     )
     twin = cp.flown_result(
-        work, {0: result}, "exact", [float(euclid.gains.__dict__[k][0]) for k in cp.GAIN_KEYS], 0.0, None
+        work, {0: result}, "exact", [float(euclid.gains.__dict__[k][0]) for k in GAIN_KEYS], 0.0, None
     )
     for name in ("p", "R", "Omega", "f", "tau"):
         np.testing.assert_array_equal(getattr(twin.series, name), getattr(euclid.series, name))

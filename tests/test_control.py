@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rmp.config.compose import compose
 from rmp.control.controller import (
     Controller,
     Memory,
@@ -14,9 +15,8 @@ from rmp.control.controller import (
     finite_difference_rates,
 )
 from rmp.control.laws import REGISTRY, Gains, Law
+from rmp.flights.experiment import fly
 from rmp.geometry.so3 import vee
-from rmp.setup.build import closed_loop
-from rmp.setup.compose import compose
 from rmp.world.body import Body, State
 from rmp.world.reference import Reference
 from tests.conftest import assert_refused
@@ -93,13 +93,11 @@ def test_finite_difference_omega_d_converges_at_second_and_first_order(curves):
 @pytest.mark.parametrize("law", ["section5", "full"])
 def test_lambda_zero_gives_the_euclidean_law_exactly(law):
     common = ["sim.duration=2.0", "gains=exact_euclidean"]
-    euclid = closed_loop(compose(common + ["controller=euclidean"]))
-    pre = closed_loop(
-        compose(common + ["controller=preconditioned", f"controller.law={law}", "controller.lam=0"])
-    )
+    euclid = fly(compose(common + ["controller=euclidean"]))
+    pre = fly(compose(common + ["controller=preconditioned", f"controller.law={law}", "controller.lam=0"]))
     for name in ("p", "R", "Omega", "f", "tau"):
         np.testing.assert_array_equal(getattr(pre.series, name), getattr(euclid.series, name))
-    pre1 = closed_loop(compose(common + ["controller=preconditioned", f"controller.law={law}"]))
+    pre1 = fly(compose(common + ["controller=preconditioned", f"controller.law={law}"]))
     assert np.abs(pre1.series.p - euclid.series.p).max() > 1e-4
 
 
@@ -128,7 +126,7 @@ def test_every_law_and_form_the_registry_allows_flies(name, form):
     """Each combination flies; a hybrid law whose switch is always on from the start, with no
     fade, is its preconditioned form exactly (so its full form gets X at p_d too)."""
     law = [f"controller={name}", "sim.duration=0.5"] + ([f"controller.law={form}"] if form else [])
-    result = closed_loop(compose(law))
+    result = fly(compose(law))
     assert result.status == ("ok",) and np.isfinite(result.series.p).all()
     if REGISTRY[name].switched:
         always = [
@@ -139,7 +137,7 @@ def test_every_law_and_form_the_registry_allows_flies(name, form):
             "controller.switch.ramp=0",
             "gains=exact_hybrid",
         ]
-        pure = closed_loop(
+        pure = fly(
             compose(
                 [
                     "controller=preconditioned",
@@ -149,7 +147,7 @@ def test_every_law_and_form_the_registry_allows_flies(name, form):
                 ]
             )
         )
-        np.testing.assert_array_equal(closed_loop(compose(law + always)).series.p, pure.series.p)
+        np.testing.assert_array_equal(fly(compose(law + always)).series.p, pure.series.p)
 
 
 @pytest.mark.parametrize(

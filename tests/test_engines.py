@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from rmp.config.compose import compose
 from rmp.control.controller import RATES, thrust, translational_command
 from rmp.control.laws import GAIN_KEYS
+from rmp.flights.experiment import Experiment, build_field, build_maze, fly
 from rmp.geometry.arrays import jax_numpy
-from rmp.setup.build import build_controller, build_field, build_maze, closed_loop, closed_loop_batch
-from rmp.setup.compose import compose
 from rmp.sim.engine import Noise, Perturbation
 from rmp.world.body import State
 from tests.conftest import assert_refused, central_difference, run_rmp
@@ -39,9 +39,7 @@ GAIN_ROWS = np.array(
 
 @pytest.mark.parametrize("flight", FLIGHTS, ids=lambda o: "-".join(x.split("=")[1] for x in o))
 def test_jax_flies_as_numpy_does(flight):
-    numpy, jax = (
-        closed_loop(compose(flight + ["sim.duration=2", f"sim.engine={e}"])) for e in ("numpy", "jax")
-    )
+    numpy, jax = (fly(compose(flight + ["sim.duration=2", f"sim.engine={e}"])) for e in ("numpy", "jax"))
     assert numpy.status == jax.status == ("ok",)
     assert np.abs(numpy.series.p - jax.series.p).max() <= 1e-9
     assert np.abs(numpy.series.tau - jax.series.tau).max() <= 1e-6
@@ -54,7 +52,7 @@ def test_a_zero_error_start_stays_on_the_reference_under_jax(law):
     """Zero error stays zero up to the zero-order hold's O(T) (~1e-4 m over 4 s at 500 Hz)."""
     from tests.test_closed_loop import ON_REFERENCE
 
-    result = closed_loop(compose([f"controller={law}", *ON_REFERENCE, "sim.duration=4", "sim.engine=jax"]))
+    result = fly(compose([f"controller={law}", *ON_REFERENCE, "sim.duration=4", "sim.engine=jax"]))
     assert result.status == ("ok",) and result.metrics["pos_max"][0] < 2e-4
 
 
@@ -68,7 +66,7 @@ def test_jax_flies_noise_and_perturbations_as_numpy_does():
     )
     gains = np.repeat(GAIN_ROWS[:1], 2, axis=0)
     runs = [
-        closed_loop_batch(
+        fly(
             compose(["controller=preconditioned", "sim.duration=1", f"sim.engine={e}"]),
             gains,
             record=True,
@@ -84,7 +82,7 @@ def test_jax_flies_noise_and_perturbations_as_numpy_does():
 def test_failures_have_the_same_status_message_and_stop_in_both_engines(experiment):
     """Runs that collide, diverge (a non-finite command or the bound) and fly on, in one batch."""
     runs = [
-        closed_loop_batch(
+        fly(
             compose([f"experiment={experiment}", "saturation.tau_max=1e9", f"sim.engine={e}"]),
             GAIN_ROWS,
             record=False,
@@ -101,7 +99,7 @@ def test_a_run_leaving_the_maze_stops_alike_in_both_engines():
     """Pushed back out through the open start of corridor 1 by a constant force along -y."""
     perturbation = Perturbation(np.zeros((1, 3)), np.ones((1, 3)), np.ones(1), np.array([[0.0, -30.0, 0.0]]))
     runs = [
-        closed_loop_batch(
+        fly(
             compose([f"sim.engine={e}"]),
             GAIN_ROWS[:1],
             record=False,
@@ -116,9 +114,7 @@ def test_a_run_leaving_the_maze_stops_alike_in_both_engines():
 
 def test_autodiff_omega_d_is_lees_chain_for_the_euclidean_law():
     analytic, autodiff = (
-        closed_loop(
-            compose(["controller=euclidean", "sim.engine=jax", "sim.duration=1", f"controller.omega_d={o}"])
-        )
+        fly(compose(["controller=euclidean", "sim.engine=jax", "sim.duration=1", f"controller.omega_d={o}"]))
         for o in ("analytic", "autodiff")
     )
     assert np.abs(analytic.series.p - autodiff.series.p).max() <= 1e-12
@@ -132,14 +128,12 @@ def test_autodiff_rates_are_derivatives_of_nu_along_the_models_flow(form, rng):
     by s; (f b3)' = f' b3 + f R (Omega x e3) with f' = d(nu . b3)/ds."""
     jnp = jax_numpy()
     cfg = compose(["controller=preconditioned", f"controller.law={form}", "controller.lam=2"])
-    maze = build_maze(cfg)
-    ctrl = build_controller(cfg, maze)
+    experiment = Experiment.build(cfg)
+    ctrl, curve = experiment.controller, experiment.curve
     from rmp.control.laws import Gains
     from rmp.geometry.so3 import exp
-    from rmp.setup.build import build_reference, reference_name
     from rmp.world.reference import Reference
 
-    curve = build_reference(cfg, reference_name(cfg), maze)
     ref = curve.sample(np.array([1.3])).with_field(ctrl.field)
     ref = Reference(*(None if a is None else a[0] for a in ref.__dict__.values()))
     B = 3

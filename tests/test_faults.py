@@ -130,15 +130,15 @@ def test_a_swallowed_interrupt_still_ends_the_run_with_130(tmp_path):
     script.write_text(
         "import os, signal, sys\n"
         "import rmp.cli as cli\n"
-        "import rmp.output.tables as tables\n"
-        "real = tables.reference_stage\n"
+        "import rmp.studies.runs as runs\n"
+        "real = runs.references\n"
         "class Finalized:\n"
         "    def __del__(self):\n"
         "        os.kill(os.getpid(), signal.SIGTERM)  # the handler's KeyboardInterrupt is swallowed here\n"
         "def stage(cfg):\n"
         "    Finalized()\n"
         "    return real(cfg)\n"
-        "tables.reference_stage = stage\n"
+        "runs.references = stage\n"
         "sys.argv = ['rmp', 'reference', '--out', sys.argv[1]]\n"
         "cli.main()\n"
     )

@@ -7,8 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rmp.setup.compose import study_configs
-from rmp.studies.sensitivity import design, settings
+from rmp.config.compose import study_configs
+from rmp.config.values import replaced
+from rmp.studies.sensitivity import design, ranges
 from tests.conftest import assert_provenance, assert_refused, run_rmp
 
 # t_max below the ~9.4 s the default reference needs: those samples' references fail
@@ -21,14 +22,13 @@ FAST = [
 
 def test_the_latin_hypercube_puts_one_sample_in_each_stratum_of_every_range():
     (cfg,) = study_configs(["experiment=exact", "study.sensitivity.samples=8"], "preconditioned")
-    s = settings(cfg)
-    points = design(s)
-    assert points.shape == (8, len(s["ranges"]))
-    for k, (low, high) in enumerate(s["ranges"].values()):
+    points = design(cfg)
+    assert points.shape == (8, len(ranges(cfg)))
+    for k, (low, high) in enumerate(ranges(cfg).values()):
         strata = np.floor((points[:, k] - low) / (high - low) * 8).astype(int)
         assert sorted(strata) == list(range(8))
-    np.testing.assert_array_equal(design(s), points)  # seeded
-    assert not np.array_equal(design(s | {"seed": 1}), points)
+    np.testing.assert_array_equal(design(cfg), points)  # seeded
+    assert not np.array_equal(design(replaced(cfg, {"study.sensitivity.seed": 1})), points)
 
 
 @pytest.mark.slow

@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from rmp.config.compose import compose
 from rmp.control.laws import Switch
-from rmp.setup.build import closed_loop_batch
-from rmp.setup.compose import compose
+from rmp.flights.experiment import fly
 from tests.conftest import assert_provenance, assert_refused, run_rmp
 
 SHORT = ["sim.duration=2"]
@@ -22,9 +22,9 @@ def _series(result):
 
 
 def test_lambda_zero_is_the_euclidean_law_exactly():
-    euclidean = closed_loop_batch(compose(["controller=euclidean"] + SHORT), GAINS, record=True)
-    zero = closed_loop_batch(compose(["controller=preconditioned"] + SHORT), GAINS, record=True, lam=[0.0])
-    one = closed_loop_batch(compose(["controller=preconditioned"] + SHORT), GAINS, record=True, lam=[1.0])
+    euclidean = fly(compose(["controller=euclidean"] + SHORT), GAINS, record=True)
+    zero = fly(compose(["controller=preconditioned"] + SHORT), GAINS, record=True, lam=[0.0])
+    one = fly(compose(["controller=preconditioned"] + SHORT), GAINS, record=True, lam=[1.0])
     assert np.array_equal(_series(euclidean), _series(zero))
     assert not np.allclose(_series(euclidean), _series(one))  # lambda does act
 
@@ -32,9 +32,9 @@ def test_lambda_zero_is_the_euclidean_law_exactly():
 def test_a_batch_of_lambdas_equals_each_lambda_alone():
     lams = [0.0, 0.5, 3.0]
     cfg = compose(["controller=preconditioned"] + SHORT)
-    batch = closed_loop_batch(cfg, np.repeat(GAINS, 3, axis=0), record=True, lam=lams)
+    batch = fly(cfg, np.repeat(GAINS, 3, axis=0), record=True, lam=lams)
     for i, lam in enumerate(lams):
-        alone = closed_loop_batch(
+        alone = fly(
             compose(["controller=preconditioned", f"controller.lam={lam}"] + SHORT), GAINS, record=True
         )
         np.testing.assert_allclose(batch.series.p[i], alone.series.p[0], rtol=0, atol=1e-12)
@@ -65,7 +65,7 @@ def test_lambda_study_writes_the_curve_with_lambda_zero_equal_to_euclidean(tmp_p
     joint = pd.read_csv(out / "lambda_joint.csv")
     assert list(curve["lam"]) == [0.0, 2.0] and len(joint) == 4
     gains = curve.loc[0, ["kR", "kq", "kv", "kOmega"]].to_numpy(float)[None]
-    euclidean = closed_loop_batch(compose(["controller=euclidean"] + SHORT), gains)
+    euclidean = fly(compose(["controller=euclidean"] + SHORT), gains)
     assert curve.loc[0, "pos_rms"] == pytest.approx(euclidean.metrics["pos_rms"][0], rel=1e-12)
     assert curve.loc[0, "effort_l2"] == pytest.approx(euclidean.metrics["u2_l2"][0], rel=1e-12)
     best = pd.read_csv(out / "lambda_joint_best.csv")
@@ -80,7 +80,7 @@ def test_lambda_study_writes_the_curve_with_lambda_zero_equal_to_euclidean(tmp_p
     for kq in (5.75, 10.5):
         at = joint[joint["kq"] == kq].set_index("lam")
         g = np.array([[5.75, kq, 5.05, 5.05]] * 2)
-        fine = closed_loop_batch(
+        fine = fly(
             compose(["controller=preconditioned", "sim.control_rate=2000", *SHORT]),
             g,
             lam=[1.0, 0.0],
@@ -123,7 +123,7 @@ def test_hysteresis_switches_once_across_a_noisy_threshold():
 
 
 def test_hybrid_law_switches_once_and_matches_its_two_limits(tmp_path):
-    hybrid = closed_loop_batch(compose(["controller=hybrid", "sim.duration=5"]), GAINS, record=True)
+    hybrid = fly(compose(["controller=hybrid", "sim.duration=5"]), GAINS, record=True)
     assert hybrid.status == ("ok",) and hybrid.metrics["switches"][0] == 1
     on = hybrid.series.on[0]
     assert not on[0] and on[-1] and _switches(on) == 1
@@ -140,10 +140,8 @@ def test_hybrid_law_switches_once_and_matches_its_two_limits(tmp_path):
     errors = pd.read_csv(tmp_path / "sim" / "data" / "exact_f10_u100_hybrid_errors_control.csv")
     assert set(errors["precond_on"]) <= {0, 1}
     for overrides, law in ((never, "euclidean"), (always, "preconditioned")):
-        pure = closed_loop_batch(compose([f"controller={law}"] + SHORT), GAINS, record=True)
-        assert np.array_equal(
-            _series(closed_loop_batch(compose(overrides), GAINS, record=True)), _series(pure)
-        ), law
+        pure = fly(compose([f"controller={law}"] + SHORT), GAINS, record=True)
+        assert np.array_equal(_series(fly(compose(overrides), GAINS, record=True)), _series(pure)), law
 
 
 @pytest.mark.parametrize(
@@ -243,15 +241,13 @@ def test_a_perturbation_of_nothing_is_the_nominal_run():
     nothing = Perturbation(
         np.zeros((1, 3)), np.ones((1, 3)), np.ones(1), np.zeros((1, 3)), Noise((0, 0, 0, 0), np.array([5]))
     )
-    nominal = closed_loop_batch(cfg, GAINS, record=True)
-    perturbed = closed_loop_batch(cfg, GAINS, record=True, perturbation=nothing)
+    nominal = fly(cfg, GAINS, record=True)
+    perturbed = fly(cfg, GAINS, record=True, perturbation=nothing)
     # equal up to rounding (R^T R v != v in the last bit), which the finite-difference Omega_d
     # (a second difference over T^2 = 4e-6 s^2) amplifies to about 1e-9
     np.testing.assert_allclose(_series(perturbed), _series(nominal), rtol=0, atol=1e-8)
     noisy = replace(nothing, noise=Noise((0, 0, 0.01, 0.002), np.array([5])))
-    assert not np.allclose(
-        _series(closed_loop_batch(cfg, GAINS, record=True, perturbation=noisy)), _series(nominal)
-    )
+    assert not np.allclose(_series(fly(cfg, GAINS, record=True, perturbation=noisy)), _series(nominal))
 
 
 def test_plant_errors_enter_the_equations_of_motion():
@@ -330,8 +326,8 @@ def test_perturbed_plant_agrees_with_the_scipy_oracle():
         Noise((0, 0, 0.01, 0.002), np.array([3, 4])),
     )
     gains = np.repeat(GAINS, 2, axis=0)
-    batched = closed_loop_batch(cfg, gains, record=True, perturbation=perturbation)
-    oracle = closed_loop_batch(
+    batched = fly(cfg, gains, record=True, perturbation=perturbation)
+    oracle = fly(
         compose(["controller=preconditioned", "sim.duration=0.5", "sim.engine=scipy"]),
         gains,
         record=True,

@@ -18,7 +18,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from typer.testing import CliRunner
 
 from rmp.cli import app
-from rmp.setup.compose import compose, compose_sweep
+from rmp.config.compose import compose, compose_sweep
 from rmp.studies.executors import connect
 from rmp.studies.sweep import expand_grid, plan, run
 from tests.conftest import assert_provenance, assert_refused
@@ -185,7 +185,7 @@ def test_bad_sweep_input_is_refused_and_nothing_written(tmp_path, args, fragment
     [
         # the period must not exceed t_f: known only with the reference, which plan() builds once
         (["~sweep.grid.kR", "~sweep.grid.kv", "sweep.grid.control_rate=0.01,500"], "control period <= t_f"),
-        (["sweep.grid.substeps=1,1.5,2"], "sim.substeps must be a positive integer; got 1.5"),
+        (["sweep.grid.substeps=1,1.5,2"], "sim.substeps: Value '1.5' of type 'float' could not be converted to Integer"),
         (
             ["controller=hybrid", "sweep.grid.q_on=0.01,0.3", "sweep.grid.q_off=0.2,0.5"],
             "controller.switch.q_on must be < controller.switch.q_off",
@@ -224,7 +224,7 @@ def test_a_best_gains_file_flies_its_experiment_and_law(tmp_path):
     lambda and gains; an override of the law wins, with a note."""
     import yaml
 
-    from rmp.setup.compose import compose
+    from rmp.config.compose import compose
     from tests.conftest import run_rmp
 
     sweep_out, sim_out = tmp_path / "sweep", tmp_path / "sim"
@@ -246,7 +246,7 @@ def test_a_best_gains_file_flies_its_experiment_and_law(tmp_path):
     assert_provenance(sweep_out, "sweep")
     assert "--gains" in assert_provenance(sim_out, "simulate")["command"]
     assert flown["controller"]["lam"] == 2.0 and flown["gains"]["kq"] == data["kq"]
-    from rmp.setup.compose import gains_overrides
+    from rmp.config.compose import gains_overrides
 
     overrides, notes = gains_overrides(best, ["controller=euclidean"])
     assert "controller=preconditioned" not in overrides and not any(

@@ -111,9 +111,9 @@ def test_a_field_that_returns_nan_stops_with_one_line(tmp_path):
 
 
 def test_nan_field_message_names_the_point():
+    from rmp.config.compose import compose
     from rmp.errors import UserError
-    from rmp.setup.build import build_maze, build_reference
-    from rmp.setup.compose import compose
+    from rmp.flights.experiment import build_maze, build_reference
 
     cfg = compose(["field=python", "field._target_=tests.fields_for_tests.nan_field"])
     maze = build_maze(cfg)
@@ -157,8 +157,8 @@ def test_figures_that_is_a_file_and_junk_figures_are_refused(tmp_path):
 def test_damaged_or_foreign_checkpoints_are_recomputed_never_merged(tmp_path):
     """A truncated chunk, a garbage chunk and a deleted fingerprint: the resumed table is the
     table of a fresh run, bit for bit, and each bad chunk is reported."""
+    from rmp.config.compose import compose_sweep
     from rmp.errors import UserError
-    from rmp.setup.compose import compose_sweep
     from rmp.studies.executors import connect
     from rmp.studies.sweep import plan, run
 
@@ -198,7 +198,7 @@ BAD_INPUTS = [
     (["simulate", "reference.csv_dt=1e-8"], "reference.csv_dt = 1e-08 would need about"),
     (["simulate", "sim.control_rate=1e8"], "sim.max_plant_steps is 1e+08"),
     (["sweep", "sweep.grid.kq=range(0,1e7)"], "sweep.max_runs is 1000000"),
-    (["sweep", "sweep.grid.substeps=1,1.5,2"], "sim.substeps must be a positive integer; got 1.5"),
+    (["sweep", "sweep.grid.substeps=1,1.5,2"], "sim.substeps: Value '1.5' of type 'float' could not be converted to Integer"),
     (["sweep", "sweep.grid.control_rate=500,1e8"], "sim.max_plant_steps is 1e+08"),
     (
         ["sweep", "controller=hybrid", "sweep.grid.q_on=0.01,0.3", "sweep.grid.q_off=0.2,0.5"],
@@ -309,7 +309,7 @@ def test_chunks_copied_from_another_sweep_are_recomputed(tmp_path):
     checkpoints (same grid, same chunk indices) are not merged."""
     import shutil
 
-    from rmp.setup.compose import compose_sweep
+    from rmp.config.compose import compose_sweep
     from rmp.studies.executors import connect
     from rmp.studies.sweep import plan, run
 

@@ -12,8 +12,9 @@ import pytest
 import yaml
 from scipy.special import logsumexp
 
-from rmp.setup.build import batch_setup
-from rmp.setup.compose import compose
+from rmp.config.compose import compose
+from rmp.config.values import replaced
+from rmp.flights.experiment import Experiment
 from rmp.sim.engine import simulate
 from rmp.sim.step import Smoothing
 from tests.conftest import assert_provenance, assert_refused, run_rmp
@@ -26,7 +27,7 @@ EASY = ["sweep.success.final_tol=1", "sweep.success.settle_tol=1", "sweep.succes
 def test_the_soft_extremes_are_log_sum_exp_of_the_recorded_samples(engine):
     cfg = compose(["controller=preconditioned", "sim.duration=0.5", f"sim.engine={engine}"])
     smooth = Smoothing(peak=2.0, position=0.01, attitude=0.02, clearance=0.05)
-    args = batch_setup(cfg, None, settle_time=0.2, record=True, smooth=smooth)
+    args = Experiment.build(cfg).setup(None, settle_time=0.2, record=True, smooth=smooth)
     result = simulate(*args)
     s, m = result.series, {k: v[0] for k, v in result.metrics.items()}
     u2 = s.f[0] ** 2 + (s.tau[0] ** 2).sum(-1)
@@ -48,13 +49,13 @@ def test_the_soft_extremes_are_log_sum_exp_of_the_recorded_samples(engine):
 
 @pytest.mark.slow
 def test_the_gradient_matches_central_differences_with_the_penalties_active():
-    from rmp.studies.tune import objective_and_gradient, settings
+    from rmp.studies.tune import objective_and_gradient
 
     cfg = compose(
         ["controller=preconditioned", "tune.lam=true", *SHORT, "sweep.success.settle_tol=0.05"]
         + ["sweep.success.final_tol=0.05", "sweep.success.settle_att_tol=2"]
     )
-    evaluate, theta0, names = objective_and_gradient(cfg, settings(cfg))
+    evaluate, theta0, names = objective_and_gradient(Experiment.build(cfg))
     assert names == ["log_kR", "log_kq", "log_kv", "log_kOmega", "lam"]
     value, penalty, grad = evaluate(theta0)
     assert penalty > 0  # the settled and final errors exceed 5 cm: the penalty's gradient is tested too
@@ -87,23 +88,23 @@ def test_rmp_tune_lowers_the_objective_and_judges_every_iterate(tmp_path):
 @pytest.mark.slow
 def test_the_tracking_objective_adds_the_weighted_integral_of_the_position_error():
     """Smooth and strict alike: J_track - J = w * sum_k ||e_q||^2 T, the last from the recorded
-    series of the same flight."""
-    from rmp.studies.tune import _judge, objective_and_gradient, settings
+    series of the same flight (a successful one: a failed flight has no objective)."""
+    from rmp.studies.tune import _judge, objective_and_gradient
 
     tracking = ["tune.objective=tracking", "tune.tracking_weight=500"]
-    cfg = compose(["controller=preconditioned", *SHORT, *tracking])
-    s = settings(cfg)
-    paper = replace(s, objective="paper")
-    evaluate, theta0, _ = objective_and_gradient(cfg, s)
+    experiment = Experiment.build(compose(["controller=preconditioned", *SHORT, *EASY, *tracking]))
+    paper = Experiment.build(replaced(experiment.cfg, {"tune.objective": "paper"}))
+    evaluate, theta0, _ = objective_and_gradient(experiment)
     value, penalty, _ = evaluate(theta0)
-    plain = objective_and_gradient(cfg, paper)[0](theta0)
-    flown = simulate(*batch_setup(cfg, None, record=True))
+    plain = objective_and_gradient(paper)[0](theta0)
+    flown = experiment.fly(None, record=True)
     pos = np.linalg.norm(flown.series.e_q[0], axis=-1)
     integral = np.sum(pos[:-1] ** 2) * (flown.t[1] - flown.t[0])
     assert value - plain[0] == pytest.approx(500 * integral, rel=1e-9) and penalty == plain[1]
     path = pd.DataFrame([{"gains.kR": 5.75, "gains.kq": 5.75, "gains.kv": 5.05, "gains.kOmega": 5.05}])
     path["controller.lam"] = 1.0
-    judged = _judge(cfg, s, path).iloc[0]
+    judged = _judge(experiment, path).iloc[0]
+    assert judged["success"], judged["reason"]
     assert judged["tune_objective"] - judged["objective"] == pytest.approx(500 * integral, rel=1e-9)
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rmp.setup.build import build_field, build_maze, build_reference
-from rmp.setup.compose import compose
+from rmp.config.compose import compose
+from rmp.flights.experiment import build_field, build_maze, build_reference
 from tests.conftest import assert_refused, central_difference, run_rmp
 
 USER = ["field=python", "field._target_=rmp.examples.maze_follower.corridors"]
@@ -192,8 +192,8 @@ def test_a_function_is_judged_by_where_it_is_defined_and_what_it_takes(tmp_path,
 
 def test_editing_a_helper_the_field_imports_changes_the_fingerprint(tmp_path, monkeypatch):
     """W1: the fingerprint hashes every user module the field's module loads, transitively."""
-    from rmp.setup import build
-    from rmp.setup.compose import compose
+    from rmp.config.compose import compose
+    from rmp.flights.user import user_modules
     from rmp.studies.sweep import fingerprint
 
     monkeypatch.chdir(tmp_path)
@@ -204,7 +204,7 @@ def test_editing_a_helper_the_field_imports_changes_the_fingerprint(tmp_path, mo
         "def f(x, y, z):\n    import lazy\n    return helper.SPEED + 0 * x, 0 * y, lazy.GAIN * 0 * z\n"
     )
     cfg = compose(["field=python", "field._target_=outer.f", "sim.engine=numpy"])
-    files = build.user_modules(cfg)
+    files = user_modules(cfg)
     assert [p.name for p in files] == ["helper.py", "lazy.py", "outer.py"]
     before = fingerprint(cfg)
     (tmp_path / "lazy.py").write_text("GAIN = 3.0\n")

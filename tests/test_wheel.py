@@ -50,7 +50,7 @@ def test_wheel_installs_and_finds_its_configs(tmp_path, monkeypatch):
     rmp = env_dir / "bin" / "rmp"
     monkeypatch.delenv("PYTHONPATH", raising=False)  # the wheel alone: no checkout on the path
     where = subprocess.run(
-        [str(py), "-c", "import rmp, rmp.setup.compose as c; print(rmp.__file__); print(c.config_dir())"],
+        [str(py), "-c", "import rmp, rmp.config.compose as c; print(rmp.__file__); print(c.config_dir())"],
         cwd=outside,
         check=True,
         capture_output=True,
@@ -83,7 +83,7 @@ def test_an_editable_install_reads_the_checkouts_conf_and_holds_no_copy():
     import json
     from importlib import metadata
 
-    import rmp.setup.compose as compose
+    import rmp.config.compose as compose
 
     dist = metadata.distribution("rmp")
     direct = json.loads(dist.read_text("direct_url.json") or "{}")

@@ -23,58 +23,8 @@ MIN_FPS, MAX_FPS, MAX_FRAMES = 0.01, 1000.0, 5000  # a GIF of at most 5000 frame
 
 def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_length: float = 0.15) -> Path:
     """Write ``folder``/figures/{stem}.gif: positions, body axes (xy projection), trails."""
-    data = Path(folder) / "data"
-    stems = [s for s in experiment_stems(data) if s.startswith(experiment + "_")]
-    if not stems:
-        raise UserError(
-            f"{data} has no CSVs of experiment '{experiment}' (*_{{{','.join(COLORS)}}}_trajectory.csv)"
-        )
-    d = load_experiment(data, stems[0])
-    tables = {
-        c: read_table(data / files.run_csv(d.stem, c, files.TRAJECTORY), ("t", "q_x", "q_y", *ROTATION))
-        for c in d.runs
-    }
-    t_end = min(r.t.iloc[-1] for r in tables.values())
-    if not (np.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
-        raise UserError(
-            f"--fps must be between {MIN_FPS:g} and {MAX_FPS:g} frames per second of flight; got {fps}"
-        )
-    if t_end * fps > MAX_FRAMES:
-        raise UserError(
-            f"{t_end:.4g} s of flight at {fps:g} frames per second is {t_end * fps:.3g} frames; a GIF "
-            f"holds at most {MAX_FRAMES}: lower --fps"
-        )
-    times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)
-    runs = {
-        c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))
-        for c, r in tables.items()
-    }
-    fig = Figure(figsize=(6.0, 9.0), dpi=100)
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
-    for w in d.walls.itertuples():
-        ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
-    ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=1.5, label="reference")
-    mark_ends(ax, d.reference, 6)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(alpha=0.3)
-    fig.subplots_adjust(0.14, 0.16, 0.97, 0.95)
-    artists = {}
-    for k, c in enumerate(runs):  # the first law's trail widest and behind: overlapping trails stay visible
-        width, style = (4.5, 3.0, 1.5)[min(k, 2)], ("-", "-", "--")[min(k, 2)]
-        (trail,) = ax.plot(
-            [], [], color=COLORS[c], lw=width, ls=style, alpha=0.55 if k == 0 else 0.9, label=LABELS[c]
-        )
-        (body,) = ax.plot([], [], "o", color=COLORS[c], ms=6, mec="black")
-        axes = [ax.plot([], [], color=col, lw=1.5)[0] for col in AXIS_COLORS]
-        artists[c] = (trail, body, axes)
-    for name, col in zip(("b1", "b2", "b3"), AXIS_COLORS):
-        ax.plot([], [], color=col, lw=2.5, label=f"body axis {name}")
-    # below the maze, where it hides nothing, in a size a GIF viewer shows legibly
-    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=9, frameon=False)
-    title = ax.set_title("", fontsize=10)
+    d, runs, times = _flights(Path(folder) / "data", experiment, fps)
+    fig, artists, title = _scene(d, runs)
 
     def frame(k: int) -> None:
         t = times[k]
@@ -95,12 +45,66 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
         images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3]).quantize(64))
     target = Path(folder) / "figures" / f"{d.stem}.gif"
     with atomic_path(target) as tmp:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=int(round(1000 / fps)),
-            loop=0,
-        )
+        duration = int(round(1000 / fps))
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0)
     return target
+
+
+def _flights(data: Path, experiment: str, fps: float):
+    """(the experiment's data, per law its times, x, y and attitudes, the frames' times), with
+    ``fps`` checked against MIN_FPS, MAX_FPS and MAX_FRAMES."""
+    stems = [s for s in experiment_stems(data) if s.startswith(experiment + "_")]
+    if not stems:
+        raise UserError(
+            f"{data} has no CSVs of experiment '{experiment}' (*_{{{','.join(COLORS)}}}_trajectory.csv)"
+        )
+    d = load_experiment(data, stems[0])
+    tables = {
+        c: read_table(data / files.run_csv(d.stem, c, files.TRAJECTORY), ("t", "q_x", "q_y", *ROTATION))
+        for c in d.runs
+    }
+    t_end = min(r.t.iloc[-1] for r in tables.values())
+    if not (np.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS):
+        raise UserError(
+            f"--fps must be between {MIN_FPS:g} and {MAX_FPS:g} frames per second of flight; got {fps}"
+        )
+    if t_end * fps > MAX_FRAMES:
+        raise UserError(
+            f"{t_end:.4g} s of flight at {fps:g} frames per second is {t_end * fps:.3g} frames; a GIF "
+            f"holds at most {MAX_FRAMES}: lower --fps"
+        )
+    runs = {
+        c: (r.t.to_numpy(), r.q_x.to_numpy(), r.q_y.to_numpy(), r[ROTATION].to_numpy().reshape(-1, 3, 3))
+        for c, r in tables.items()
+    }
+    return d, runs, np.arange(0.0, t_end + 1e-9, 1.0 / fps)
+
+
+def _scene(d, runs: dict):
+    """(the figure with the maze, the reference and the legend; per law its trail, body and
+    body axes, still empty; the title)."""
+    fig = Figure(figsize=(6.0, 9.0), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    for w in d.walls.itertuples():
+        ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
+    ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=1.5, label="reference")
+    mark_ends(ax, d.reference, 6)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(alpha=0.3)
+    fig.subplots_adjust(0.14, 0.16, 0.97, 0.95)
+    artists = {}
+    for k, c in enumerate(runs):  # the first law's trail widest and behind: overlapping trails stay visible
+        width, style = (4.5, 3.0, 1.5)[min(k, 2)], ("-", "-", "--")[min(k, 2)]
+        (trail,) = ax.plot(
+            [], [], color=COLORS[c], lw=width, ls=style, alpha=0.55 if k == 0 else 0.9, label=LABELS[c]
+        )
+        (body,) = ax.plot([], [], "o", color=COLORS[c], ms=6, mec="black")
+        artists[c] = (trail, body, [ax.plot([], [], color=col, lw=1.5)[0] for col in AXIS_COLORS])
+    for name, col in zip(("b1", "b2", "b3"), AXIS_COLORS):
+        ax.plot([], [], color=col, lw=2.5, label=f"body axis {name}")
+    # below the maze, where it hides nothing, in a size a GIF viewer shows legibly
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=9, frameon=False)
+    return fig, artists, ax.set_title("", fontsize=10)

@@ -129,7 +129,7 @@ def load_experiment(
 def _config(folder: Path, name: str, frames) -> dict:
     """A resolved config the folder holds (or the stage's outputs do), as plain data; {} if none
     or unreadable (the figure then names no gains)."""
-    from rmp.setup.compose import read_yaml
+    from rmp.config.compose import read_yaml
 
     try:
         if frames is not None:
@@ -199,48 +199,17 @@ def paper_figure(
         fig = fig if fig is not None else Figure(figsize=(11, 8.5), layout="constrained")
         grid = fig.add_gridspec(2, 3, width_ratios=(1.15, 1, 1))
         axes = [fig.add_subplot(grid[:, 0])] + [fig.add_subplot(grid[i // 2, 1 + i % 2]) for i in range(4)]
-    fig = axes[0].figure
-    ax, same = axes[0], coinciding(d)
+    fig, same = axes[0].figure, coinciding(d)
     labels = {
         c: LABELS[c] + (f" (= {LABELS[same[c]]}: the curves coincide)" if c in same else "") for c in d.runs
     }
-    for w in d.walls.itertuples():
-        ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
-    ax.quiver(
-        d.quiver.x,
-        d.quiver.y,
-        d.quiver.u,
-        d.quiver.v,
-        color=(0.4, 0.4, 1.0, 0.6),
-        angles="xy",
-        scale_units="xy",
-        scale=4.0,
-        width=0.004,
-    )
-    ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=2.5, label="Desired")
-    for c, (traj, _) in d.runs.items():
-        ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, ls="--" if c in same else "-", label=labels[c])
-    mark_ends(ax, d.reference, 7)
-    starts = np.array([[traj.q_x.iloc[0], traj.q_y.iloc[0]] for traj, _ in d.runs.values()])
-    if len(starts):
-        ax.plot(*starts.T, "X", color="black", ms=8, ls="none", label="the body's start $q_0$")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title("(a) Trajectory, xy projection")
-    ax.legend(loc="upper right", fontsize=8)
+    _trajectory_panel(axes[0], d, same, labels)
     units = UNITS | {"u_norm": TORQUE_UNITS[d.torque_input]}
     for i, (column, title) in enumerate(PANELS):
         axis = axes[1 + i]
         for c, (_, errors) in d.runs.items():
-            axis.plot(
-                errors.t,
-                errors[column],
-                color=COLORS[c],
-                lw=1.2,
-                ls="--" if c in same else "-",
-                label=labels[c],
-            )
+            ls = "--" if c in same else "-"
+            axis.plot(errors.t, errors[column], color=COLORS[c], lw=1.2, ls=ls, label=labels[c])
             for t in switch_times(errors):
                 axis.axvline(t, color=COLORS[c], lw=0.8, ls=":")
         axis.set_title(f"({'bcde'[i]}) {title}")
@@ -257,6 +226,27 @@ def paper_figure(
     lines += [f"gains (k_R, k_q, k_v, k_Ω): {gains}"] if gains else []
     fig.suptitle("\n".join(lines), fontsize=11)
     return fig
+
+
+def _trajectory_panel(ax, d: ExperimentData, same: dict, labels: dict) -> None:
+    """Panel (a): the walls, the quiver of X, the desired curve, each law's flight and the start."""
+    for w in d.walls.itertuples():
+        ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
+    q = d.quiver
+    style = {"angles": "xy", "scale_units": "xy", "scale": 4.0, "width": 0.004}
+    ax.quiver(q.x, q.y, q.u, q.v, color=(0.4, 0.4, 1.0, 0.6), **style)
+    ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=2.5, label="Desired")
+    for c, (traj, _) in d.runs.items():
+        ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, ls="--" if c in same else "-", label=labels[c])
+    mark_ends(ax, d.reference, 7)
+    starts = np.array([[traj.q_x.iloc[0], traj.q_y.iloc[0]] for traj, _ in d.runs.values()])
+    if len(starts):
+        ax.plot(*starts.T, "X", color="black", ms=8, ls="none", label="the body's start $q_0$")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("(a) Trajectory, xy projection")
+    ax.legend(loc="upper right", fontsize=8)
 
 
 AXIS_LABELS = {"kR": "$k_R$", "kq": "$k_q$", "kv": "$k_v$", "kOmega": r"$k_\Omega$", "lam": r"$\lambda$"}
@@ -756,8 +746,6 @@ def compare_figure(paired: pd.DataFrame) -> Figure:
     the settled position error and of the effort, per gain set (colour) and tensor (line); the
     bar on each point is the band its verdict used, and the marker is the verdict (▼ better,
     ○ tied, ▲ worse, × failed at the top edge). Below zero the preconditioner is better."""
-    from rmp.output.verdict import gains_text
-
     whole = paired[paired["segment"] == "all"]
     experiments = list(dict.fromkeys(whole["experiment"]))
     fig, axes = subplots(
@@ -768,49 +756,17 @@ def compare_figure(paired: pd.DataFrame) -> Figure:
         squeeze=False,
     )
     sets = list(dict.fromkeys(whole["gain_set"]))
-    styles = {"exact": "-", "as_printed": "--"}
     for col, e in enumerate(experiments):
         for row, (measure, label, scale) in enumerate(COMPARE_ROWS):
             ax = axes[row, col]
             ax.axhline(0, color="black", lw=0.8)
             part = whole[(whole["experiment"] == e) & (whole["measure"] == measure)]
             for k, name in enumerate(sets):
-                colour = SET_COLOURS[k % len(SET_COLOURS)]
                 for tensor, lines in part[part["gain_set"] == name].groupby("tensor", sort=False):
-                    lines = lines.sort_values("lam")
-                    x = lines["lam"].to_numpy() * 1.04 ** (k - (len(sets) - 1) / 2)  # spread the gain sets
-                    unit = (
-                        1000.0
-                        if scale == "mm"
-                        else 100.0 / np.maximum(np.abs(lines["base"].to_numpy()), 1e-300)
+                    spread = 1.04 ** (k - (len(sets) - 1) / 2)  # the gain sets side by side
+                    _ablation_line(
+                        ax, lines.sort_values("lam"), SET_COLOURS[k % len(SET_COLOURS)], tensor, scale, spread
                     )
-                    y, band = lines["diff"].to_numpy() * unit, lines["band"].to_numpy() * unit
-                    flown = lines["verdict"].to_numpy() != "failed"
-                    ax.plot(x[flown], y[flown], styles.get(tensor, ":"), color=colour, lw=1)
-                    ax.errorbar(
-                        x[flown], y[flown], yerr=band[flown], fmt="none", ecolor=colour, capsize=2, lw=0.8
-                    )
-                    for verdict, (marker, filled) in VERDICT_MARKERS.items():
-                        at = flown & (lines["verdict"].to_numpy() == verdict)
-                        ax.plot(
-                            x[at],
-                            y[at],
-                            marker,
-                            ls="none",
-                            ms=6,
-                            mec=colour,
-                            mfc=colour if filled else "white",
-                        )
-                    if (~flown).any():
-                        ax.plot(
-                            x[~flown],
-                            np.full((~flown).sum(), 0.97),
-                            "x",
-                            ms=8,
-                            mew=2,
-                            color=colour,
-                            transform=ax.get_xaxis_transform(),
-                        )
             ax.set_xscale("log")
             if scale == "percent":  # effort changes span 1 % to thousands of %
                 ax.set_yscale("symlog", linthresh=10)
@@ -820,10 +776,39 @@ def compare_figure(paired: pd.DataFrame) -> Figure:
             ax.set_xlabel("λ")
             ax.set_ylabel(label)
             ax.set_title(f"{e}: preconditioned − λ = 0, same gains (below 0: better)", fontsize=9)
+    _compare_legend(fig, sets, set(whole["tensor"]))
+    fig.suptitle("Paired ablation: what the preconditioner changes at equal gains")
+    return fig
+
+
+TENSOR_STYLES = {"exact": "-", "as_printed": "--"}
+
+
+def _ablation_line(ax, lines: pd.DataFrame, colour, tensor: str, scale: str, spread: float) -> None:
+    """One gain set's and tensor's differences against λ: the line, the bands as error bars,
+    the verdicts as markers, a failed flight as × at the top edge."""
+    x = lines["lam"].to_numpy() * spread
+    unit = 1000.0 if scale == "mm" else 100.0 / np.maximum(np.abs(lines["base"].to_numpy()), 1e-300)
+    y, band = lines["diff"].to_numpy() * unit, lines["band"].to_numpy() * unit
+    flown = lines["verdict"].to_numpy() != "failed"
+    ax.plot(x[flown], y[flown], TENSOR_STYLES.get(tensor, ":"), color=colour, lw=1)
+    ax.errorbar(x[flown], y[flown], yerr=band[flown], fmt="none", ecolor=colour, capsize=2, lw=0.8)
+    for verdict, (marker, filled) in VERDICT_MARKERS.items():
+        at = flown & (lines["verdict"].to_numpy() == verdict)
+        ax.plot(x[at], y[at], marker, ls="none", ms=6, mec=colour, mfc=colour if filled else "white")
+    if (~flown).any():
+        top = np.full((~flown).sum(), 0.97)
+        ax.plot(x[~flown], top, "x", ms=8, mew=2, color=colour, transform=ax.get_xaxis_transform())
+
+
+def _compare_legend(fig: Figure, sets: list[str], tensors: set[str]) -> None:
+    """The gain sets' colours, the tensors' line styles, the verdicts' markers."""
+    from rmp.output.verdict import gains_text
+
     handles = [Line2D([], [], color=SET_COLOURS[k % len(SET_COLOURS)], lw=2) for k in range(len(sets))]
     labels = [gains_text(name) for name in sets]
-    for tensor, style in styles.items():
-        if tensor in set(whole["tensor"]):
+    for tensor, style in TENSOR_STYLES.items():
+        if tensor in tensors:
             handles.append(Line2D([], [], color="gray", ls=style))
             labels.append(TENSOR_WORDS[tensor])
     for verdict, (marker, filled) in VERDICT_MARKERS.items():
@@ -834,8 +819,6 @@ def compare_figure(paired: pd.DataFrame) -> Figure:
     handles.append(Line2D([], [], marker="x", ls="none", color="gray", mew=2))
     labels.append("a flight failed (collided, left the maze, diverged)")
     fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=8)
-    fig.suptitle("Paired ablation: what the preconditioner changes at equal gains")
-    return fig
 
 
 def tune_figure(path: pd.DataFrame) -> Figure:

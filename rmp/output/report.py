@@ -11,14 +11,13 @@ import pandas as pd
 from rmp.control.laws import GAIN_KEYS
 from rmp.output import files, verdict
 from rmp.output.paper import PAPER_FRACTION, PAPER_GAINS, PAPER_SHARES
-from rmp.setup.build import build_maze
 from rmp.world.maze import corridor_masks
 
 pct = verdict.pct
 
 
 def _gains(cfg) -> tuple[float, ...]:
-    return tuple(float(cfg.gains[k]) for k in GAIN_KEYS)
+    return tuple(float(getattr(cfg.gains, k)) for k in GAIN_KEYS)
 
 
 def corridor_fractions(runs: Mapping[Path, pd.DataFrame], out: Path, stem: str, maze) -> pd.DataFrame:
@@ -66,11 +65,21 @@ def report_markdown(
     ablation: dict[str, pd.DataFrame],
     ctx: verdict.Context,
     runs: Mapping[Path, pd.DataFrame],
+    maze,
 ) -> str:
     """The text of REPORT.md; ``ablation``: the paired ablation's tables (rmp compare), whose
-    verdict opens it; ``runs``: the frames of the run CSVs by path, in full precision."""
-    maze = build_maze(next(iter(finals.values()))[0])
-    lines = [
+    verdict opens it; ``runs``: the frames of the run CSVs by path, in full precision; ``maze``
+    places them in corridors."""
+    tied = _tied(ablation["protocol"], ctx.lam)
+    lines = _opening(ablation, ctx) + _protocol(summaries, tied) + _selected_gains(tables, finals)
+    for e, stem in zip(("exact", "inexact"), files.PAPER_STEMS):
+        lines += _experiment(out, e, stem, summaries, runs, maze, tied)
+    return "\n".join(lines + _closing(tables))
+
+
+def _opening(ablation: dict[str, pd.DataFrame], ctx: verdict.Context) -> list[str]:
+    """The title, how the numbers were made, and the paired ablation's verdict."""
+    return [
         "# Reproduction of *Riemannian Metric Preconditioning for Trajectory Tracking*",
         "",
         "Written by `rmp reproduce`. Every number below is computed from the flights whose files are in",
@@ -89,17 +98,23 @@ def report_markdown(
         "![paired ablation](figures/compare_lambda.png)",
         "",
     ]
-    protocol = ablation["protocol"]
+
+
+def _tied(protocol: pd.DataFrame, lam: float):
+    """(experiment, 0 selected | 1 paper's gains) -> the protocol's share of time in which the
+    two laws' flights tie within the band, as text."""
 
     def tied(e: str, which: int) -> str:
-        """The protocol's share of time in which the two laws' flights tie within the band."""
         label = ("selected_preconditioned", "preconditioned")[which]
-        at = (
-            (protocol["experiment"] == e)
-            & (protocol["precond_gains"] == label)
-            & (protocol["lam"] == ctx.lam)
-        )
+        at = (protocol["experiment"] == e) & (protocol["precond_gains"] == label) & (protocol["lam"] == lam)
         return pct(protocol[at].iloc[0]["tie"])
+
+    return tied
+
+
+def _protocol(summaries: dict, tied) -> list[str]:
+    """The paper's protocol, each law with its own gains: the share of the flight in which the
+    preconditioned law has the lower position error, beside the paper's."""
 
     def share(e: str, which: int) -> str:
         lower = summaries[(e, which)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
@@ -116,7 +131,7 @@ def report_markdown(
             for e in ("exact", "inexact")
         ]
     )
-    lines += [
+    return [
         "## The paper's protocol: each law with its own gains",
         "",
         "This is how the paper compares the laws. It mixes two effects, the preconditioner and the",
@@ -132,7 +147,11 @@ def report_markdown(
         "paper does not report it.",
         "",
     ]
-    lines += [
+
+
+def _selected_gains(tables: dict, finals: dict) -> list[str]:
+    """Each sweep's successes and selected gains beside the paper's, and how many differ."""
+    lines = [
         "## Selected gains",
         "",
         "The sweep (Section V-A; docs/sweep.md) over the paper's 625-point grid, objective",
@@ -164,67 +183,79 @@ def report_markdown(
             "(docs/sweep.md, docs/experiment.md).",
             "",
         ]
-    for e, stem in zip(("exact", "inexact"), files.PAPER_STEMS):
-        title = (
-            "Tracking an integral curve of X"
-            if e == "exact"
-            else "Tracking a curve that is not integral for X"
-        )
-        lines += [f"## {title} (`{e}`)", "", f"![{stem}](figures/{stem}.png)", ""]
-        for which, folder, label in (
-            (0, Path(out), "the selected gains"),
-            (1, Path(out) / files.PAPER_GAINS, "the paper's gains (Section V), same set-up"),
-        ):
-            s = summaries[(e, which)]
-            frac = s["comparison"]["preconditioned"]
+    return lines
+
+
+def _experiment(out: Path, e: str, stem: str, summaries: dict, runs, maze, tied) -> list[str]:
+    """One experiment's section: its figure, and with each gain source the shares of lower
+    error, the hybrid law's switching, the shares by corridor, the effort and errors."""
+    title = (
+        "Tracking an integral curve of X" if e == "exact" else "Tracking a curve that is not integral for X"
+    )
+    lines = [f"## {title} (`{e}`)", "", f"![{stem}](figures/{stem}.png)", ""]
+    for which, folder, label in (
+        (0, Path(out), "the selected gains"),
+        (1, Path(out) / files.PAPER_GAINS, "the paper's gains (Section V), same set-up"),
+    ):
+        s = summaries[(e, which)]
+        frac = s["comparison"]["preconditioned"]
+        lines += [
+            f"### With {label}",
+            "",
+            f"- Preconditioned law with the lower position error: "
+            f"**{pct(frac['pos_err_lower_fraction'])}** "
+            f"of the time; the flights tie within the band {tied(e, which)} of the time "
+            f"(paper: {PAPER_FRACTION[e]}).",
+            f"- Lower velocity error: **{pct(frac['vel_err_lower_fraction'])}** of the time"
+            f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.",
+            "",
+        ]
+        if "hybrid" in s["comparison"]:
             lines += [
-                f"### With {label}",
-                "",
-                f"- Preconditioned law with the lower position error: "
-                f"**{pct(frac['pos_err_lower_fraction'])}** "
-                f"of the time; the flights tie within the band {tied(e, which)} of the time "
-                f"(paper: {PAPER_FRACTION[e]}).",
-                f"- Lower velocity error: **{pct(frac['vel_err_lower_fraction'])}** of the time"
-                f"{' (paper: about 75 %)' if e == 'inexact' else ' (paper: similar to the position error)'}.",
+                f"- Hybrid law (docs/studies.md) with a lower position error than the Euclidean law: "
+                f"{pct(s['comparison']['hybrid']['pos_err_lower_fraction'])} of the time; "
+                f"preconditioner on "
+                f"{pct(s['hybrid']['precond_fraction'])} of the time, "
+                f"{int(s['hybrid']['switches'])} switch(es).",
                 "",
             ]
-            if "hybrid" in s["comparison"]:
-                lines += [
-                    f"- Hybrid law (docs/studies.md) with a lower position error than the Euclidean law: "
-                    f"{pct(s['comparison']['hybrid']['pos_err_lower_fraction'])} of the time; "
-                    f"preconditioner on "
-                    f"{pct(s['hybrid']['precond_fraction'])} of the time, "
-                    f"{int(s['hybrid']['switches'])} switch(es).",
-                    "",
-                ]
-            lines += [
-                "By corridor (where the preconditioned body is):",
-                "",
-                _md(corridor_fractions(runs, folder, stem, maze)),
-                "",
-            ]
-            effort = pd.DataFrame(
-                [
-                    {
-                        "controller": c,
-                        "gains": str(tuple(s[c]["gains"].values())),
-                        "status": s[c]["status"],
-                        "RMS position error [m]": s[c]["pos_rms"],
-                        "final position error [m]": s[c]["pos_final"],
-                        "RMS velocity error [m/s]": s[c]["vel_rms"],
-                        "‖u‖²_L2": s[c]["u2_l2"],
-                        "max ‖u‖²": s[c]["u2_peak"],
-                        "‖τ‖²_L2": s[c]["tau2_l2"],
-                    }
-                    for c in s
-                    if c != "comparison"
-                ]
-            )
-            lines += ["Control effort and errors (‖u‖² = f² + ‖τ‖²):", "", _md(effort), ""]
-    lines += ["## Sweeps", ""]
+        lines += [
+            "By corridor (where the preconditioned body is):",
+            "",
+            _md(corridor_fractions(runs, folder, stem, maze)),
+            "",
+        ]
+        lines += ["Control effort and errors (‖u‖² = f² + ‖τ‖²):", "", _md(_effort(s)), ""]
+    return lines
+
+
+def _effort(s: dict) -> pd.DataFrame:
+    """Each law's status, errors and effort of one summary.json."""
+    return pd.DataFrame(
+        [
+            {
+                "controller": c,
+                "gains": str(tuple(s[c]["gains"].values())),
+                "status": s[c]["status"],
+                "RMS position error [m]": s[c]["pos_rms"],
+                "final position error [m]": s[c]["pos_final"],
+                "RMS velocity error [m/s]": s[c]["vel_rms"],
+                "‖u‖²_L2": s[c]["u2_l2"],
+                "max ‖u‖²": s[c]["u2_peak"],
+                "‖τ‖²_L2": s[c]["tau2_l2"],
+            }
+            for c in s
+            if c != "comparison"
+        ]
+    )
+
+
+def _closing(tables: dict) -> list[str]:
+    """The sweeps' figures, the animation and the erratum."""
+    lines = ["## Sweeps", ""]
     for e, c in tables:
         lines += [f"![sweep {e} {c}](figures/sweep_{e}_{c}.png)", ""]
-    lines += [
+    return lines + [
         "## Animation",
         "",
         f"![exact](figures/{files.PAPER_STEMS[0]}.gif)",
@@ -235,4 +266,3 @@ def report_markdown(
         "`data/erratum.csv` compares both forms with the Christoffel symbols of g_μ.",
         "",
     ]
-    return "\n".join(lines)

@@ -1,5 +1,6 @@
 """Results as pandas DataFrames with the column names of the paper's figures, and the
-outputs of one command (tables and texts keyed by their path under the output folder).
+outputs of one command (tables and texts keyed by their path under the output folder). Nothing
+here builds or flies: it turns built references and flown Results into frames and files.
 
 Each stage returns its outputs without writing; :func:`write_outputs` writes them once
 everything is computed, so bad input never leaves a half-written folder.
@@ -11,29 +12,19 @@ import json
 from dataclasses import dataclass
 from dataclasses import field as dc_field
 from pathlib import Path
-from typing import Optional, Sequence, Union
+from typing import Sequence, Union
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig, OmegaConf
 
+from rmp.config.compose import to_yaml
 from rmp.output import files
-from rmp.setup.build import (
-    build_maze,
-    build_reference,
-    check_memory,
-    closed_loop,
-    reference_name,
-    reference_options,
-)
-from rmp.setup.compose import to_yaml
 from rmp.sim.result import Result
 from rmp.world.fields import SmoothField
 from rmp.world.maze import Maze
 from rmp.world.reference import IntegralCurve, Reference
 
 Output = Union[pd.DataFrame, str]
-REFERENCE_KEYS = ("maze", "field", "alt_field", "reference")  # what a reference is made of
 
 # The two experiments' reference CSVs, as the paper's figures name them.
 
@@ -177,40 +168,35 @@ def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
     )
 
 
-def reference_stage(cfg: DictConfig) -> Stage:
-    """Both references, the quiver grid of X, their comparison and the resolved config."""
-    maze = build_maze(cfg)
-    options = reference_options(cfg)
-    curves = {name: build_reference(cfg, name, maze) for name in files.REFERENCE_FILES}
+def reference_outputs(cfg, maze: Maze, curves: dict[str, IntegralCurve], check_memory) -> Stage:
+    """Both references sampled every reference.csv_dt, the quiver grid of X, the walls, the
+    references' comparison and the resolved config, as a Stage (``check_memory(key, value,
+    floats)`` refuses samplings too large)."""
+    r = cfg.reference
     outputs: dict[Path, Output] = {}
     rows = []
     for name, curve in curves.items():
-        check_memory(cfg, "reference.csv_dt", curve.t_f / options["csv_dt"] * 16)
-        ref = curve.sample(curve.grid(options["csv_dt"]))
+        check_memory("reference.csv_dt", r.csv_dt, curve.t_f / r.csv_dt * 16)
+        ref = curve.sample(curve.grid(r.csv_dt))
         outputs[files.DATA / files.REFERENCE_FILES[name]] = reference_frame(ref)
         rows.append(reference_summary(name, curve, ref, maze))
     outputs[files.DATA / files.VECTOR_FIELD] = vector_field_frame(
-        curves["field"].field, maze, options["quiver_step"], options["quiver_z"]
+        curves["field"].field, maze, r.quiver_step, r.quiver_z
     )
     outputs[files.DATA / files.WALLS] = walls_frame(maze)
-    comparison = compare_references(curves["field"], curves["alt_field"], maze, options["csv_dt"])
+    comparison = compare_references(curves["field"], curves["alt_field"], maze, r.csv_dt)
     outputs[files.DATA / files.REFERENCE_COMPARISON] = comparison
     outputs |= config_outputs([cfg])
     return Stage(outputs, {"references": pd.DataFrame(rows), "comparison": comparison}, curves)
 
 
-def config_outputs(cfgs: Sequence[DictConfig], by: Sequence[str] = ()) -> dict[Path, str]:
+def config_outputs(cfgs: Sequence, by: Sequence[str] = ()) -> dict[Path, str]:
     """One resolved config per run, config_{names of by}.yaml (config.yaml alone); each one
     re-runs with ``rmp simulate --config``."""
-    return {Path(files.config_yaml("_".join(cfg[k].name for k in by))): to_yaml(cfg) for cfg in cfgs}
+    return {Path(files.config_yaml("_".join(getattr(cfg, k).name for k in by))): to_yaml(cfg) for cfg in cfgs}
 
 
-def _same_references(a: DictConfig, b: DictConfig) -> bool:
-    """Whether two configs make the same references (so one build serves both)."""
-    return all(OmegaConf.to_container(a[k]) == OmegaConf.to_container(b[k]) for k in REFERENCE_KEYS)
-
-
-def run_stem(cfg: DictConfig) -> str:
+def run_stem(cfg) -> str:
     """The paper's file stem of ``cfg``'s runs, {experiment}_f{f_max:g}_u{tau_max:g}."""
     return files.run_stem(cfg.experiment.name, cfg.saturation.f_max, cfg.saturation.tau_max)
 
@@ -233,45 +219,30 @@ def lower_error_fractions(a: pd.DataFrame, b: pd.DataFrame) -> dict[str, float]:
     }
 
 
-def simulate_stage(
-    cfgs: Sequence[DictConfig], results: Optional[Sequence[Result]] = None, references: Optional[Stage] = None
-) -> Stage:
-    """The closed-loop runs of ``cfgs`` (one per controller; ``results`` if already run) with
-    the paper's CSVs, the references (``references`` if already built), config.yaml and
-    summary.json."""
-    stage = references or reference_stage(cfgs[0])
-    outputs = {k: v for k, v in stage.outputs.items() if not files.is_config(k)}
+def runs_outputs(cfgs: Sequence, results: Sequence[Result], references: Stage) -> Stage:
+    """The flown runs of ``cfgs`` (one per law, ``results``) as the paper's CSVs, with the
+    references' outputs, summary.json, one config per run and the printed table."""
+    outputs = {k: v for k, v in references.outputs.items() if not files.is_config(k)}
     summary, frames, rows, notes = {}, {}, [], []
-    for k, cfg in enumerate(cfgs):
-        built = stage.curves.get(reference_name(cfg)) if _same_references(cfg, cfgs[0]) else None
-        result = closed_loop(cfg, built) if results is None else results[k]
+    for cfg, result in zip(cfgs, results):
         frame = run_frame(result, 0)
-        stem, name = run_stem(cfg), cfg.controller.name
+        stem, name = run_stem(cfg), str(cfg.controller.name)
         outputs[files.DATA / files.run_csv(stem, name, files.TRAJECTORY)] = frame[files.TRAJECTORY_COLUMNS]
         outputs[files.DATA / files.run_csv(stem, name, files.ERRORS)] = frame[
             files.ERROR_COLUMNS + [c for c in ("precond_on",) if c in frame]
         ]
         frames[name] = frame
-        summary[name] = {"gains": {k: float(cfg.gains[k]) for k in cfg.gains}} | _run_summary(result)
-        lam = cfg.controller.get("lam")
+        gains = {k: float(getattr(cfg.gains, k)) for k in ("kR", "kq", "kv", "kOmega")}
+        summary[name] = {"gains": gains} | _run_summary(result)
+        lam = cfg.controller.lam
         status = result.status[0] + (" (cut at sim.duration)" if "sim.duration" in result.message[0] else "")
         rows.append(
-            {"controller": name, **summary[name]["gains"], "lam": 0.0 if lam is None else float(lam)}
+            {"controller": name, **gains, "lam": 0.0 if lam is None else float(lam)}
             | {k: v for k, v in summary[name].items() if k != "gains"}
             | {"status": status}
         )
         if "precond_on" in frame:
-            on = frame["precond_on"].to_numpy()
-            times = frame["t"].to_numpy()[1:][on[1:] != on[:-1]]
-            turns = ", ".join(
-                f"{'on' if on[i + 1] else 'off'} at t = {t:.3f} s"
-                for i, t in zip(np.flatnonzero(on[1:] != on[:-1]), times)
-            )
-            notes.append(
-                f"{name}: the preconditioner switched {turns}"
-                if len(times)
-                else f"{name}: the preconditioner never switched on"
-            )
+            notes.append(_switches(name, frame))
     if "euclidean" in frames and len(frames) > 1:
         # each law against the Euclidean one; the Euclidean against the preconditioned (or the other)
         rival = (
@@ -281,8 +252,20 @@ def simulate_stage(
             name: lower_error_fractions(frame, frames["euclidean" if name != "euclidean" else rival])
             for name, frame in frames.items()
         }
-    outputs[Path(files.SUMMARY)] = json.dumps(summary, indent=2) + "\n"
+    outputs[Path(files.SUMMARY)] = json.dumps(summary, indent=2, allow_nan=False) + "\n"
     outputs |= config_outputs(cfgs, ("experiment", "controller"))
     columns = ["controller", "kR", "kq", "kv", "kOmega", "lam", "status", "pos_rms", "pos_max", "pos_final"]
     table = pd.DataFrame(rows)[columns + ["vel_rms", "u2_l2", "u2_peak"]]
-    return Stage(outputs, {"runs": table}, frames=frames, notes=tuple(notes))
+    return Stage(outputs, {"runs": table}, references.curves, frames, tuple(notes))
+
+
+def _switches(name: str, frame: pd.DataFrame) -> str:
+    """When the hybrid law's preconditioner switched, in words."""
+    on = frame["precond_on"].to_numpy()
+    changed = np.flatnonzero(on[1:] != on[:-1])
+    if not len(changed):
+        return f"{name}: the preconditioner never switched on"
+    t = frame["t"].to_numpy()[1:]
+    return f"{name}: the preconditioner switched " + ", ".join(
+        f"{'on' if on[i + 1] else 'off'} at t = {t[i]:.3f} s" for i in changed
+    )

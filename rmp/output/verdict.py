@@ -283,71 +283,73 @@ def details(tabs: dict[str, pd.DataFrame], ctx: Context) -> list[str]:
     """Per experiment: ΔRMS position error and Δeffort by gain set, tensor and λ; after the
     transient and by corridor at the law's λ; the paper's protocol; why."""
     paired, protocol, why = tabs["paired"], tabs["protocol"], tabs["why"]
-    first, lines = ctx.tensors[0], []
+    lines = []
     for e in dict.fromkeys(paired["experiment"]):
         part = paired[paired["experiment"] == e]
         whole = part[part["segment"] == "all"]
         title = TITLES.get(e, e)
-        lines += [f"### {title[0].upper() + title[1:]} (`{e}`)", ""]
-        lines += [
-            "Whole flight, preconditioned − λ = 0: ΔRMS position error, Δ‖u‖²_L2 and their verdicts:",
-            "",
-        ]
-        lams = sorted(whole["lam"].unique())
-        lines += ["| gain set (kR, kq, kv, kΩ) | tensor | " + " | ".join(f"λ = {v:g}" for v in lams) + " |"]
-        lines += ["|" + "---|" * (2 + len(lams))]
-        for (label, tensor), group in whole.groupby(["gain_set", "tensor"], sort=False):
-            cells = []
-            for v in lams:
-                at = group[group["lam"] == v].set_index("measure")
-                if at.empty:
-                    cells.append("")
-                    continue
-                pos, u2 = at.loc["pos_rms"], at.loc["u2_l2"]
-                cells.append(
-                    f"{_mm(pos['diff'])} ({WORDS[pos['verdict']]}), "
-                    f"{100 * u2['rel_diff']:+.0f} % ({WORDS[u2['verdict']]})"
-                )
-            lines.append(f"| {label} {_gains(group.iloc[0])} | {tensor} | " + " | ".join(cells) + " |")
-        lines.append("")
+        lines += [f"### {title[0].upper() + title[1:]} (`{e}`)", ""] + _lambda_table(whole)
         failed = whole[(whole["verdict"] == "failed") & (whole["measure"] == "pos_rms")]
         for r in failed.itertuples():
             lines.append(
                 f"- {r.gain_set} gains, {r.tensor} tensor, λ = {r.lam:g}: {r.status} / λ = 0 {r.base_status}."
             )
-        here = (part["lam"] == ctx.lam) & (part["tensor"] == first) & (part["measure"] == "pos_rms")
-        for r in part[here & (part["segment"] == "rest")].itertuples():
-            lines.append(
-                f"- {r.gain_set} gains at λ = {ctx.lam:g}, after the transient "
-                f"(from t = {r.split_time:.2f} s, "
-                f"when the λ = 0 flight's ‖e_q‖ first falls below {1000 * ctx.transient_tol:g} mm): the "
-                f"preconditioned flight's position error is clearly lower {pct(r.share_better)}, tied "
-                f"{pct(r.share_tie)} and clearly higher {pct(r.share_worse)} of the time "
-                f"(ΔRMS {_mm(r.diff)}, "
-                f"{WORDS[r.verdict]})."
-            )
-        corridors = part[here & part["segment"].str.startswith("corridor")]
-        for label, group in corridors.groupby("gain_set", sort=False):
-            lines.append(
-                f"- {label} gains at λ = {ctx.lam:g}, ΔRMS by corridor of p_d: "
-                + ", ".join(
-                    f"{r.segment[-1]}: {_mm(r.diff)} ({WORDS[r.verdict]})" for r in group.itertuples()
-                )
-                + "."
-            )
+        lines += _segment_lines(part, ctx)
         lines += _protocol_lines(protocol[protocol["experiment"] == e], whole, ctx, e)
-        for r in why[why["experiment"] == e].itertuples():
-            lines.append(
-                f"- Why, {r.gain_set} gains: along the reference the preconditioner at λ = {r.lam:g} adds "
-                f"damping from {r.added_damping_min:+.3f} to {r.added_damping_max:+.3f} /s (median "
-                f"{r.added_damping_median:+.3f}), at most {pct(r.added_damping_max_over_kv)} of "
-                f"k_v = {r.kv:g}; "
-                f"the slow root of s² + k_v s + k_q decays at {r.slow_rate:.3f} /s, and log‖e_q‖ on "
-                f"{ctx.fit_window[0]:g}–{ctx.fit_window[1]:g} s decays at {_rate(r.decay_rate_lam0)} (λ = 0) "
-                f"and {_rate(r.decay_rate)} (λ = {r.lam:g})."
-            )
-        lines.append("")
+        lines += [_why_line(r, ctx) for r in why[why["experiment"] == e].itertuples()] + [""]
     return lines
+
+
+def _lambda_table(whole: pd.DataFrame) -> list[str]:
+    """Whole flights: ΔRMS position error and Δ‖u‖²_L2 with their verdicts, by gain set and
+    tensor (rows) and λ (columns)."""
+    lines = ["Whole flight, preconditioned − λ = 0: ΔRMS position error, Δ‖u‖²_L2 and their verdicts:", ""]
+    lams = sorted(whole["lam"].unique())
+    lines += ["| gain set (kR, kq, kv, kΩ) | tensor | " + " | ".join(f"λ = {v:g}" for v in lams) + " |"]
+    lines += ["|" + "---|" * (2 + len(lams))]
+    for (label, tensor), group in whole.groupby(["gain_set", "tensor"], sort=False):
+        cells = []
+        for v in lams:
+            at = group[group["lam"] == v].set_index("measure")
+            if at.empty:
+                cells.append("")
+                continue
+            pos, u2 = at.loc["pos_rms"], at.loc["u2_l2"]
+            effort = f"{100 * u2['rel_diff']:+.0f} % ({WORDS[u2['verdict']]})"
+            cells.append(f"{_mm(pos['diff'])} ({WORDS[pos['verdict']]}), {effort}")
+        lines.append(f"| {label} {_gains(group.iloc[0])} | {tensor} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def _segment_lines(part: pd.DataFrame, ctx: Context) -> list[str]:
+    """At the law's λ and first tensor: the position error after the transient, and ΔRMS by
+    corridor of p_d, per gain set."""
+    here = (part["lam"] == ctx.lam) & (part["tensor"] == ctx.tensors[0]) & (part["measure"] == "pos_rms")
+    lines = [
+        f"- {r.gain_set} gains at λ = {ctx.lam:g}, after the transient (from t = {r.split_time:.2f} s, "
+        f"when the λ = 0 flight's ‖e_q‖ first falls below {1000 * ctx.transient_tol:g} mm): the "
+        f"preconditioned flight's position error is clearly lower {pct(r.share_better)}, tied "
+        f"{pct(r.share_tie)} and clearly higher {pct(r.share_worse)} of the time "
+        f"(ΔRMS {_mm(r.diff)}, {WORDS[r.verdict]})."
+        for r in part[here & (part["segment"] == "rest")].itertuples()
+    ]
+    corridors = part[here & part["segment"].str.startswith("corridor")]
+    for label, group in corridors.groupby("gain_set", sort=False):
+        cells = ", ".join(f"{r.segment[-1]}: {_mm(r.diff)} ({WORDS[r.verdict]})" for r in group.itertuples())
+        lines.append(f"- {label} gains at λ = {ctx.lam:g}, ΔRMS by corridor of p_d: {cells}.")
+    return lines
+
+
+def _why_line(r, ctx: Context) -> str:
+    """The damping the preconditioner adds along the reference beside the fitted decay rates."""
+    return (
+        f"- Why, {r.gain_set} gains: along the reference the preconditioner at λ = {r.lam:g} adds "
+        f"damping from {r.added_damping_min:+.3f} to {r.added_damping_max:+.3f} /s (median "
+        f"{r.added_damping_median:+.3f}), at most {pct(r.added_damping_max_over_kv)} of k_v = {r.kv:g}; "
+        f"the slow root of s² + k_v s + k_q decays at {r.slow_rate:.3f} /s, and log‖e_q‖ on "
+        f"{ctx.fit_window[0]:g}–{ctx.fit_window[1]:g} s decays at {_rate(r.decay_rate_lam0)} (λ = 0) "
+        f"and {_rate(r.decay_rate)} (λ = {r.lam:g})."
+    )
 
 
 def _rate(x: float) -> str:

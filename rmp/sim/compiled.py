@@ -5,7 +5,7 @@ model, maze, options, batch shape) and compiled with XLA in float64. Gains, lamb
 start, reference samples and noise draws are arguments, so a new gain grid reuses the
 compiled flight. Batches are padded to a few shapes (1, 2, 4, ..., 64, then multiples of
 64), repeating the last run, so a sweep's chunks share one compilation. Compiled flights
-are kept in jax's persistent cache (rmp.geometry.arrays.cache_folder).
+are kept in jax's persistent cache (rmp.runtime.cache_folder).
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ import numpy as np
 
 from rmp.control.controller import Memory
 from rmp.control.laws import GAIN_KEYS, Gains
-from rmp.geometry.arrays import content_key, jax_numpy
+from rmp.geometry.arrays import jax_numpy
+from rmp.runtime import content_key
 from rmp.sim.step import Flight, rk_advance, start, step
 from rmp.world.body import Body, State
 from rmp.world.reference import Reference

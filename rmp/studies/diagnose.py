@@ -8,109 +8,90 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
 
+from rmp.config.compose import with_controller
+from rmp.config.schema import RmpConfig
 from rmp.errors import UserError
+from rmp.flights.experiment import Experiment, build_gains
 from rmp.geometry import linearisation as dg
 from rmp.output import files
 from rmp.output.tables import Output, Stage, config_outputs, run_frame, walls_frame
-from rmp.setup.build import (
-    autodiff,
-    build_controller,
-    build_field,
-    build_gains,
-    build_maze,
-    build_reference,
-    choice,
-    closed_loop,
-    flag,
-    number,
-    reference_name,
-    with_controller,
-)
 from rmp.world.maze import corridor_masks
 from rmp.world.reference import field_derivatives
 
 
-def diagnose_stage(cfgs: Sequence[DictConfig]) -> Stage:
+def diagnose_stage(cfgs: Sequence[RmpConfig]) -> Stage:
     """The frozen-time diagnostic (docs/studies.md) along each experiment's reference, with the
     two laws flown for comparison when ``diagnose.simulate``; one config per experiment,
     its controller the preconditioned law."""
     outputs: dict[Path, Output] = {}
     summaries = []
     for cfg in cfgs:
-        node, path = cfg.diagnose, "diagnose"
-        dt, tol = number(node, "dt", path, low=0), number(node, "tol", path, low=0, strict=False)
-        mode = choice(node, "gains", path, ("same", "own"))
-        fly = flag(node, "simulate", path)
         if cfg.controller.name != "preconditioned":
             raise UserError(f"rmp diagnose needs controller=preconditioned; got {cfg.controller.name}")
-        maze = build_maze(cfg)
-        curve = build_reference(cfg, reference_name(cfg), maze)
-        law = build_controller(cfg, maze).law
-        field = build_field(cfg, "field", maze)
-        e = cfg.experiment.name
-        euclid_cfg = with_controller(cfg, "euclidean", cfg.gains if mode == "same" else None)
+        d, e = cfg.diagnose, cfg.experiment.name
+        experiment = Experiment.build(cfg)
+        euclid_cfg = with_controller(cfg, "euclidean", cfg.gains if d.gains == "same" else None)
         gains = {"euclidean": build_gains(euclid_cfg)} | {
-            name: build_gains(cfg) for name in ("section5", "full")
+            name: experiment.gains for name in ("section5", "full")
         }
-        ref = curve.sample(curve.grid(dt))
-        X, DX, H = field_derivatives(field, "hessian", ref.p, autodiff(cfg))
-        lam = float(law.lam)
-        cols: dict[str, np.ndarray] = {
-            "t": ref.t,
-            "x": ref.p[:, 0],
-            "y": ref.p[:, 1],
-            "z": ref.p[:, 2],
-            "corridor": maze.corridor_index(ref.p) + 1,
-            "speed": np.linalg.norm(ref.v, axis=-1),
-        }
-        abscissa = {}
-        for name in dg.DIAGNOSED_LAWS:
-            dK, dD = dg.added_stiffness_damping(name, lam * X, lam * DX, lam * H, ref.v, law.tensor)
-            g = gains[name]
-            K, D = g.kq[0] * np.eye(3) + dK, g.kv[0] * np.eye(3) + dD
-            w = dg.eigenvalues(dg.error_matrix(K, D))
-            abscissa[name] = w.real[:, 0]
-            cols |= {f"{name}_abscissa": abscissa[name]}
-            if name != "euclidean":
-                lo, hi = dg.symmetric_range(dK)
-                dlo, dhi = dg.symmetric_range(dD)
-                cols |= {
-                    f"{name}_stiffness_t": dg.tangential(dK, ref.v),
-                    f"{name}_stiffness_min": lo,
-                    f"{name}_stiffness_max": hi,
-                    f"{name}_damping_t": dg.tangential(dD, ref.v),
-                    f"{name}_damping_min": dlo,
-                    f"{name}_damping_max": dhi,
-                }
-            cols |= {
-                f"{name}_eig{k + 1}_{part}": getattr(w[:, k], part)
-                for k in range(6)
-                for part in ("real", "imag")
-            }
-        flown = law.form
-        damping, stiffness = cols[f"{flown}_damping_t"], cols[f"{flown}_stiffness_t"]
-        delta = abscissa[flown] - abscissa["euclidean"]
-        cols |= {
-            "helps": ((damping > tol) & (stiffness > -tol)).astype(int),
-            "hurts": ((damping < -tol) | (stiffness < -tol)).astype(int),
-            "abscissa_change": delta,
-            "slower": (delta > tol).astype(int),
-            "faster": (delta < -tol).astype(int),
-        }
-        if fly:
-            for name, run_cfg in (("euclidean", euclid_cfg), ("preconditioned", cfg)):
-                frame = run_frame(closed_loop(run_cfg), 0)
+        ref = experiment.curve.sample(experiment.curve.grid(d.dt))
+        cols = frozen_time(experiment, ref, gains)
+        if d.simulate:
+            flights = (
+                ("euclidean", Experiment.build(euclid_cfg, experiment)),
+                ("preconditioned", experiment),
+            )
+            for name, flown in flights:
+                frame = run_frame(flown.fly(), 0)
                 cols[f"pos_err_{name}"] = np.interp(ref.t, frame["t"], frame["pos_err"])
         table = pd.DataFrame(cols)
         outputs[files.DATA / files.diagnose_csv(e)] = table
-        summaries.append(_diagnose_summary(e, flown, table, fly))
+        summaries.append(_diagnose_summary(e, experiment.controller.law.form, table, d.simulate))
     summary = pd.concat(summaries, ignore_index=True)
-    outputs[files.DATA / files.WALLS] = walls_frame(maze)
+    outputs[files.DATA / files.WALLS] = walls_frame(experiment.maze)
     outputs[Path(files.DIAGNOSE_SUMMARY)] = summary
     outputs |= config_outputs(cfgs, ("experiment",))
     return Stage(outputs, {"frozen-time diagnostic (fractions of time)": summary})
+
+
+def frozen_time(experiment: Experiment, ref, gains: dict) -> dict[str, np.ndarray]:
+    """The columns of one experiment's diagnostic along the reference samples ``ref``: for each
+    diagnosed law (with ``gains`` by law) the spectral abscissa and the six eigenvalues of the
+    error dynamics; for the preconditioned ones the added stiffness and damping (along the
+    motion, and their symmetric range); whether the flown law's preconditioner helps or hurts
+    (diagnose.tol)."""
+    cfg, law = experiment.cfg, experiment.controller.law
+    X, DX, H = field_derivatives(experiment.field, "hessian", ref.p, cfg.sim.engine == "jax")
+    lam, tol = float(law.lam), cfg.diagnose.tol
+    cols: dict[str, np.ndarray] = {"t": ref.t, "x": ref.p[:, 0], "y": ref.p[:, 1], "z": ref.p[:, 2]}
+    cols |= {"corridor": experiment.maze.corridor_index(ref.p) + 1, "speed": np.linalg.norm(ref.v, axis=-1)}
+    abscissa = {}
+    for name in dg.DIAGNOSED_LAWS:
+        dK, dD = dg.added_stiffness_damping(name, lam * X, lam * DX, lam * H, ref.v, law.tensor)
+        g = gains[name]
+        K, D = g.kq[0] * np.eye(3) + dK, g.kv[0] * np.eye(3) + dD
+        w = dg.eigenvalues(dg.error_matrix(K, D))
+        abscissa[name] = w.real[:, 0]
+        cols |= {f"{name}_abscissa": abscissa[name]}
+        if name != "euclidean":
+            lo, hi = dg.symmetric_range(dK)
+            dlo, dhi = dg.symmetric_range(dD)
+            cols |= {f"{name}_stiffness_t": dg.tangential(dK, ref.v), f"{name}_stiffness_min": lo}
+            cols |= {f"{name}_stiffness_max": hi, f"{name}_damping_t": dg.tangential(dD, ref.v)}
+            cols |= {f"{name}_damping_min": dlo, f"{name}_damping_max": dhi}
+        cols |= {
+            f"{name}_eig{k + 1}_{part}": getattr(w[:, k], part) for k in range(6) for part in ("real", "imag")
+        }
+    damping, stiffness = cols[f"{law.form}_damping_t"], cols[f"{law.form}_stiffness_t"]
+    delta = abscissa[law.form] - abscissa["euclidean"]
+    return cols | {
+        "helps": ((damping > tol) & (stiffness > -tol)).astype(int),
+        "hurts": ((damping < -tol) | (stiffness < -tol)).astype(int),
+        "abscissa_change": delta,
+        "slower": (delta > tol).astype(int),
+        "faster": (delta < -tol).astype(int),
+    }
 
 
 def _diagnose_summary(experiment: str, law: str, table: pd.DataFrame, fly: bool) -> pd.DataFrame:

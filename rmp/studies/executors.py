@@ -28,6 +28,12 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
     ``local`` runs ``workers`` spawned processes (one BLAS thread each); ``dask`` connects
     now to the scheduler at ``address``, so an unreachable one fails before anything runs.
     """
+    if workers < 1:
+        raise UserError(f"--workers must be >= 1; got {workers}")
+    if executor not in EXECUTORS:
+        raise UserError(f"--executor must be one of {', '.join(EXECUTORS)}; got {executor!r}")
+    if executor == "dask" and not address:
+        raise UserError("--executor dask needs --address tcp://HOST:PORT")
     if executor == "local":
         return lambda tasks, worker: _local_map(tasks, workers, worker)
     try:

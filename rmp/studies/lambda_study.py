@@ -11,12 +11,12 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig, OmegaConf
 
+from rmp.config.schema import RmpConfig
+from rmp.config.values import replaced, select
 from rmp.errors import UserError
 from rmp.output import files
 from rmp.studies import paired as pr
-from rmp.studies.compare import settings as compare_settings
 from rmp.studies.executors import Mapper
 from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, SweepPlan, best, plan
 from rmp.studies.sweep import run as run_sweep
@@ -24,22 +24,21 @@ from rmp.studies.sweep import run as run_sweep
 Progress = Optional[Callable[[int, int], None]]  # (runs done, runs in all)
 
 
-def _with_grid(cfg: DictConfig, axes: dict[str, str], keep_gain_grid: bool, refine: int = 1) -> DictConfig:
+def _with_grid(cfg: RmpConfig, axes: dict[str, str], keep_gain_grid: bool, refine: int = 1) -> RmpConfig:
     """``cfg`` whose sweep grid is ``axes`` (after the gain grid when ``keep_gain_grid``), at
     ``refine`` times the control rate."""
-    container = OmegaConf.to_container(cfg, resolve=True)
-    container["sim"]["control_rate"] = float(cfg.sim.control_rate) * refine
-    grid = dict(container["sweep"].get("grid") or {}) if keep_gain_grid else {}
-    container["sweep"]["grid"] = {**axes, **grid}
-    container["sweep"]["chunk_size"] = (
-        cfg.study.lam.chunk_size if not keep_gain_grid else cfg.sweep.chunk_size
+    grid = dict(cfg.sweep.grid) if keep_gain_grid else {}
+    return replaced(
+        cfg,
+        {
+            "sim.control_rate": float(cfg.sim.control_rate) * refine,
+            "sweep.grid": {**axes, **grid},
+            "sweep.chunk_size": cfg.study.lam.chunk_size if not keep_gain_grid else cfg.sweep.chunk_size,
+        },
     )
-    merged = OmegaConf.create(container)
-    OmegaConf.set_readonly(merged, True)
-    return merged
 
 
-def lambda_plans(cfgs: Sequence[DictConfig]) -> list[tuple[str, str, SweepPlan]]:
+def lambda_plans(cfgs: Sequence[RmpConfig]) -> list[tuple[str, str, SweepPlan]]:
     """(experiment, kind, plan) of the lambda study, validated before anything runs: kind
     ``curve`` is lambda at the configured gains, ``joint`` lambda times the gain grid, and
     ``joint_fine`` the same at compare.refine times the control rate, for the map's measured
@@ -55,7 +54,7 @@ def lambda_plans(cfgs: Sequence[DictConfig]) -> list[tuple[str, str, SweepPlan]]
             (e, "curve", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.curve}, keep_gain_grid=False)))
         )
         if cfg.study.lam.joint not in (None, ""):
-            band = compare_settings(cfg).band
+            band = pr.band_rule(cfg.compare)
             for kind, refine in [("joint", 1)] + ([("joint_fine", band.refine)] if band.measured else []):
                 grid = {LAMBDA_AXIS: cfg.study.lam.joint}
                 plans.append((e, kind, plan(_with_grid(cfg, grid, keep_gain_grid=True, refine=refine))))
@@ -63,7 +62,7 @@ def lambda_plans(cfgs: Sequence[DictConfig]) -> list[tuple[str, str, SweepPlan]]
 
 
 def lambda_study(
-    cfgs: Sequence[DictConfig],
+    cfgs: Sequence[RmpConfig],
     plans: list[tuple[str, str, SweepPlan]],
     out: Path,
     mapper: Mapper,
@@ -84,7 +83,7 @@ def lambda_study(
         )
         before += len(sweep.grid)
         cfg = sweep.cfg
-        gains = {} if kind != "curve" else {a: float(OmegaConf.select(cfg, a)) for a in GAIN_AXES}
+        gains = {} if kind != "curve" else {a: float(select(cfg, a)) for a in GAIN_AXES}
         parts[kind].append(table.assign(experiment=e, controller=cfg.controller.name, **gains))
         if kind == "joint":
             for lam, rows in table.groupby(LAMBDA_AXIS, sort=True):
@@ -105,7 +104,7 @@ def lambda_study(
     if best_rows:
         outputs[Path(files.LAMBDA_JOINT_BEST)] = pd.DataFrame(best_rows)  # empty cells where none succeeded
     if parts["joint"]:
-        rule = compare_settings(cfgs[0]).band
+        rule = pr.band_rule(cfgs[0].compare)
         fine = pd.concat(parts["joint_fine"], ignore_index=True) if parts["joint_fine"] else None
         outputs |= lambda_map(pd.concat(parts["joint"], ignore_index=True), fine, rule)
     return outputs
@@ -174,3 +173,11 @@ def _tidy(table: pd.DataFrame) -> pd.DataFrame:
     table = table.rename(columns={LAMBDA_AXIS: "lam", **{a: a.split(".")[1] for a in GAIN_AXES}})
     first = ["experiment", "controller", "lam", *(a.split(".")[1] for a in GAIN_AXES)]
     return table[first + [c for c in table.columns if c not in first + ["index"]]]
+
+
+def terminal(cfgs, outputs: dict, folder: Path) -> str:
+    """The lambda curve at the configured gains, as a table."""
+    from rmp.output.terminal import table
+
+    frame = outputs[Path(files.LAMBDA_STUDY)]
+    return table(frame[["experiment", "lam", "success", "pos_rms", "effort_l2", "objective"]])

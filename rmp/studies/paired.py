@@ -18,9 +18,8 @@ from typing import Literal, Mapping, Optional
 
 import numpy as np
 
-from rmp.errors import UserError
+from rmp.config.schema import CompareConfig
 
-BAND_MODES = ("measured", "fixed")
 VERDICTS = ("better", "tie", "worse", "failed", "unresolved")
 OUTCOMES = ("better", "trade-off", "worse", "tie", "failed", "unresolved")
 KINDS = ("tracking", "effort", "success")
@@ -101,13 +100,9 @@ class BandRule:
         )
 
 
-def band_rule(mode: str, refine: float, position: float, velocity: float, relative: float) -> BandRule:
-    """A BandRule from checked config values (``compare.band``, ``compare.refine``, ``compare.tie``)."""
-    if mode not in BAND_MODES:
-        raise UserError(f"compare.band must be one of {', '.join(BAND_MODES)}; got {mode!r}")
-    if refine != int(refine) or refine < 2:
-        raise UserError(f"compare.refine must be a whole number >= 2; got {refine!r}")
-    return BandRule(mode, int(refine), position, velocity, relative)
+def band_rule(c: CompareConfig) -> BandRule:
+    """The BandRule of the ``compare`` section (compare.band, compare.refine, compare.tie)."""
+    return BandRule(str(c.band), int(c.refine), c.tie.position, c.tie.velocity, c.tie.relative)
 
 
 def judge(name: str, a: float, b: float, band: float) -> str:

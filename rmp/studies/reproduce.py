@@ -17,18 +17,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
-from omegaconf import DictConfig, OmegaConf
-
+from rmp.config.compose import EXPERIMENTS, chosen_option, compose, gains_overrides
+from rmp.config.schema import RmpConfig
+from rmp.config.values import plain
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
 from rmp.errors import UserError, check_interrupt
-from rmp.geometry.arrays import compile_seconds
+from rmp.flights.experiment import build_maze, fly_recorded
 from rmp.output import files, provenance, verdict
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
-from rmp.output.tables import reference_stage, simulate_stage, write_outputs
-from rmp.setup.build import closed_loop_from_container
-from rmp.setup.compose import EXPERIMENTS, chosen_option, compose, gains_overrides
-from rmp.studies import compare
+from rmp.output.tables import write_outputs
+from rmp.runtime import compile_seconds
+from rmp.studies import compare, runs
 from rmp.studies.erratum import erratum_table
 from rmp.studies.executors import pool_mapper, process_pool
 from rmp.studies.sweep import plan, sweep_outputs
@@ -79,97 +79,23 @@ def run(
     """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs;
     ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown. Returns
     the stage times and the verdict in a few lines."""
-    out = Path(out)
-    timings = Timings()
+    out, timings = Path(out), Timings()
     laws = CONTROLLERS + (("hybrid",) if hybrid else ())
-    picked = [o for o in overrides if chosen_option([o], "experiment") or chosen_option([o], "controller")]
-    if picked:
-        raise UserError(f"rmp reproduce flies both experiments and every law; {picked[0]} cannot choose one")
-    extra = list(overrides)
-    base = {
-        e: {c: compose([f"experiment={e}", f"controller={c}", *extra]) for c in laws} for e in EXPERIMENTS
-    }
-    best = {
-        (e, c): out / files.SWEEPS / f"{e}_{c}" / files.best_gains(f"{e}_{c}") for e in base for c in laws
-    }
+    base = _configs(laws, overrides)
     plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
-    total = sum(len(p.grid) for p in plans.values())
     with _stage(timings, "erratum evidence", say):
         write_csv(out / files.DATA / files.ERRATUM, erratum_table())
-    tables = {}
     with process_pool(workers) as pool:
         mapper = pool_mapper(pool)
-        done = 0
-        for (e, c), sweep in plans.items():
-            with _stage(timings, f"sweep {e} {c} ({len(sweep.grid)} runs)", say):
-                folder = out / files.SWEEPS / f"{e}_{c}"
-                table = run_sweep(
-                    sweep,
-                    folder,
-                    mapper,
-                    stale="restart",
-                    progress=None if tick is None else (lambda d, n, o=done: tick(o + d, total)),
-                    say=say,
-                )
-                outputs, _ = sweep_outputs(sweep, table)
-                write_outputs(folder, outputs)
-                tables[(e, c)] = table
-                done += len(sweep.grid)
+        tables = _sweeps(out, plans, mapper, timings, say, tick)
         with _stage(timings, "paired ablation and the paper's runs", say):
-            finals = {e: [_with_best(base[e][c], best[(e, c)], extra) for c in laws] for e in EXPERIMENTS}
-            # one batch per experiment and tensor: all four gain sets at every lambda; the
-            # Euclidean runs are its lambda = 0 flights, the preconditioned ones its lambda = 1
-            pre_cfgs = [base[e]["preconditioned"] for e in EXPERIMENTS]
-            selected = {
-                e: {f"selected_{c}": _gain_row(cfg) for c, cfg in zip(laws, finals[e]) if c in CONTROLLERS}
+            finals = {
+                e: [_with_best(base[e][c], _best_file(out, e, c), overrides) for c in laws]
                 for e in EXPERIMENTS
             }
-            work = compare.tasks(pre_cfgs, selected)
-            tabs, flown = compare.run(pre_cfgs, work, mapper)
-            ctx = compare.context(pre_cfgs, PAPER_SHARES)
-            write_outputs(out, compare.outputs(tabs, ctx))
-            hybrid_runs = {}
-            if hybrid:
-                jobs = [
-                    (
-                        OmegaConf.to_container(finals[e][-1]),
-                        [_gain_row(finals[e][-1]), _gain_row(base[e]["hybrid"])],
-                    )
-                    for e in EXPERIMENTS
-                ]
-                done = list(
-                    pool.map(closed_loop_from_container, *zip(*jobs))
-                    if pool
-                    else (closed_loop_from_container(*job) for job in jobs)
-                )
-                hybrid_runs = dict(zip(EXPERIMENTS, done))
-            references = reference_stage(base[EXPERIMENTS[0]][CONTROLLERS[0]])
-            summaries, runs = {}, {}
-            for e in EXPERIMENTS:
-                for folder, cfgs, which in (
-                    (out, finals[e], 0),
-                    (out / files.PAPER_GAINS, [base[e][c] for c in laws], 1),
-                ):
-                    results = [
-                        hybrid_runs[e].take(which)
-                        if cfg.controller.name == "hybrid"
-                        else compare.flown_result(
-                            work,
-                            flown,
-                            e,
-                            _gain_row(cfg),
-                            0.0 if cfg.controller.name == "euclidean" else float(cfg.controller.lam),
-                            cfg.controller.get("tensor"),
-                        )
-                        for cfg in cfgs
-                    ]
-                    stage = simulate_stage(cfgs, results, references)
-                    outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
-                    runs |= {folder / rel: item for rel, item in outputs.items() if not isinstance(item, str)}
-                    outputs[Path(f"summary_{e}.json")] = stage.outputs[Path(files.SUMMARY)]
-                    outputs |= {rel: text for rel, text in stage.outputs.items() if files.is_config(rel)}
-                    write_outputs(folder, outputs)
-                    summaries[(e, which)] = json.loads(stage.outputs[Path(files.SUMMARY)])
+            work, tabs, flown, ctx = _ablation(out, base, finals, laws, mapper)
+            hybrid_runs = _hybrid_runs(base, finals, pool) if hybrid else {}
+            summaries, flights = _paper_runs(out, base, finals, laws, work, flown, hybrid_runs)
     with _stage(timings, "figures and heatmaps", say):
         from rmp.output.plots import plot_folder
 
@@ -180,20 +106,119 @@ def run(
 
         animate(out, "exact")
     with _stage(timings, "REPORT.md and manifest.json", say):
-        write_text(out / files.REPORT, report_markdown(out, summaries, tables, finals, tabs, ctx, runs))
-        record = provenance.record(
-            command, extra, sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
+        write_text(
+            out / files.REPORT,
+            report_markdown(
+                out,
+                summaries,
+                tables,
+                finals,
+                tabs,
+                ctx,
+                flights,
+                build_maze(base[EXPERIMENTS[0]][CONTROLLERS[0]]),
+            ),
         )
+        configs = sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
+        record = provenance.record(command, list(overrides), configs)
         write_text(out / files.PROVENANCE, json.dumps(record, indent=2) + "\n")
         write_text(out / files.MANIFEST, json.dumps(manifest(out, finals, record), indent=2) + "\n")
     return timings, verdict.terminal_lines(tabs, ctx, str(out / files.REPORT))
 
 
-def _gain_row(cfg: DictConfig) -> list[float]:
-    return [float(cfg.gains[k]) for k in GAIN_KEYS]
+def _configs(laws: Sequence[str], overrides: Sequence[str]) -> dict[str, dict[str, RmpConfig]]:
+    """Every experiment's config for every law, with the user's ``overrides`` (which cannot
+    choose an experiment or a law: the reproduction flies them all)."""
+    picked = [o for o in overrides if chosen_option([o], "experiment") or chosen_option([o], "controller")]
+    if picked:
+        raise UserError(f"rmp reproduce flies both experiments and every law; {picked[0]} cannot choose one")
+    return {
+        e: {c: compose([f"experiment={e}", f"controller={c}", *overrides]) for c in laws} for e in EXPERIMENTS
+    }
 
 
-def _with_best(cfg: DictConfig, best: Path, overrides: Sequence[str] = ()) -> DictConfig:
+def _best_file(out: Path, experiment: str, law: str) -> Path:
+    return out / files.SWEEPS / f"{experiment}_{law}" / files.best_gains(f"{experiment}_{law}")
+
+
+def _sweeps(out: Path, plans: dict, mapper, timings: Timings, say, tick) -> dict:
+    """The four (six with the hybrid law) gain sweeps, each checkpointed in its folder with its
+    table, best gains file and config; their tables by (experiment, law)."""
+    tables, done, total = {}, 0, sum(len(p.grid) for p in plans.values())
+    for (e, c), sweep in plans.items():
+        with _stage(timings, f"sweep {e} {c} ({len(sweep.grid)} runs)", say):
+            folder = out / files.SWEEPS / f"{e}_{c}"
+            progress = None if tick is None else (lambda d, n, o=done: tick(o + d, total))
+            table = run_sweep(sweep, folder, mapper, stale="restart", progress=progress, say=say)
+            write_outputs(folder, sweep_outputs(sweep, table)[0])
+            tables[(e, c)] = table
+            done += len(sweep.grid)
+    return tables
+
+
+def _ablation(out: Path, base: dict, finals: dict, laws: Sequence[str], mapper) -> tuple:
+    """The paired ablation with the paper's and the selected gains, written to ``out``: one
+    batch per experiment and tensor, all four gain sets at every lambda (the Euclidean runs
+    are its lambda = 0 flights, the preconditioned ones its lambda = 1). (tasks, tables,
+    Results by task, verdict context)."""
+    pre_cfgs = [base[e]["preconditioned"] for e in EXPERIMENTS]
+    selected = {
+        e: {f"selected_{c}": _gain_row(cfg) for c, cfg in zip(laws, finals[e]) if c in CONTROLLERS}
+        for e in EXPERIMENTS
+    }
+    work = compare.tasks(pre_cfgs, selected)
+    tabs, flown = compare.run(pre_cfgs, work, mapper)
+    ctx = compare.context(pre_cfgs, PAPER_SHARES)
+    write_outputs(out, compare.outputs(tabs, ctx))
+    return work, tabs, flown, ctx
+
+
+def _hybrid_runs(base: dict, finals: dict, pool) -> dict:
+    """Per experiment, the hybrid law flown with its selected gains and with the configured ones."""
+    jobs = [(finals[e][-1], [_gain_row(finals[e][-1]), _gain_row(base[e]["hybrid"])]) for e in EXPERIMENTS]
+    done = pool.map(fly_recorded, *zip(*jobs)) if pool else (fly_recorded(*job) for job in jobs)
+    return dict(zip(EXPERIMENTS, done))
+
+
+def _paper_runs(out: Path, base: dict, finals: dict, laws, work, flown, hybrid_runs) -> tuple[dict, dict]:
+    """The paper's CSVs, with the selected gains (``out``) and the paper's (``out``/paper_gains):
+    the ablation's flights (the hybrid law's own), with the references. (summary.json's content
+    by (experiment, 0 selected | 1 paper's), every run's table by path)."""
+    references = runs.references(base[EXPERIMENTS[0]][CONTROLLERS[0]])
+    summaries, tables = {}, {}
+    for e in EXPERIMENTS:
+        for folder, cfgs, which in (
+            (out, finals[e], 0),
+            (out / files.PAPER_GAINS, [base[e][c] for c in laws], 1),
+        ):
+            results = [
+                hybrid_runs[e].take(which)
+                if cfg.controller.name == "hybrid"
+                else compare.flown_result(
+                    work,
+                    flown,
+                    e,
+                    _gain_row(cfg),
+                    0.0 if cfg.controller.name == "euclidean" else float(cfg.controller.lam),
+                    cfg.controller.tensor,
+                )
+                for cfg in cfgs
+            ]
+            stage = runs.simulate(cfgs, results, references)
+            outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
+            tables |= {folder / rel: item for rel, item in outputs.items() if not isinstance(item, str)}
+            outputs[Path(f"summary_{e}.json")] = stage.outputs[Path(files.SUMMARY)]
+            outputs |= {rel: text for rel, text in stage.outputs.items() if files.is_config(rel)}
+            write_outputs(folder, outputs)
+            summaries[(e, which)] = json.loads(stage.outputs[Path(files.SUMMARY)])
+    return summaries, tables
+
+
+def _gain_row(cfg: RmpConfig) -> list[float]:
+    return [float(getattr(cfg.gains, k)) for k in GAIN_KEYS]
+
+
+def _with_best(cfg: RmpConfig, best: Path, overrides: Sequence[str] = ()) -> RmpConfig:
     """``cfg`` with the sweep's selected gains, or the paper's when no point succeeded."""
     if not best.exists():
         return cfg
@@ -219,7 +244,7 @@ def manifest(out: Path, finals, record: dict) -> dict:
     return {
         **record,
         "configs": {
-            f"{cfg.experiment.name}_{cfg.controller.name}": OmegaConf.to_container(cfg)
+            f"{cfg.experiment.name}_{cfg.controller.name}": plain(cfg)
             for e in EXPERIMENTS
             for cfg in finals[e]
         },

@@ -8,15 +8,17 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig, OmegaConf
 
+from rmp.config.compose import with_controller
+from rmp.config.schema import RmpConfig, RobustnessConfig
+from rmp.config.values import replaced
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
+from rmp.flights.experiment import Experiment, check
 from rmp.output import files
-from rmp.setup.build import with_controller
 from rmp.studies.executors import Mapper
 from rmp.studies.lambda_study import Progress
-from rmp.studies.sweep import success_test, validate
+from rmp.studies.sweep import score_batch
 
 ROBUSTNESS_COLUMNS = (
     "pos_rms",
@@ -31,64 +33,16 @@ ROBUSTNESS_COLUMNS = (
 )
 
 
-def robustness_settings(cfg: DictConfig) -> dict:
-    """``study.robustness``, validated, as a plain dict."""
-    from rmp.control.laws import LAW_NAMES
-    from rmp.setup.build import number
-
-    node, path = cfg.study.robustness, "study.robustness"
-
-    def whole(key):
-        return _whole(number(node, key, path, low=0), f"{path}.{key}")
-
-    if whole("samples") > cfg.sweep.max_runs:
-        raise UserError(
-            f"{path}.samples = {whole('samples')} samples, each flown by every law on every experiment; "
-            f"sweep.max_runs is {cfg.sweep.max_runs}: raise it to go ahead"
-        )
-    noise = node.get("noise")
-    if not isinstance(noise, DictConfig):
-        raise UserError(f"{path}.noise must map position, velocity, rates, attitude to numbers")
-    controllers = list(node.get("controllers") or [])
-    bad = [c for c in controllers if c not in LAW_NAMES]
-    if not controllers or bad:
-        raise UserError(f"{path}.controllers must list some of {', '.join(LAW_NAMES)}; got {controllers!r}")
-    omega_d = list(node.get("omega_d") or [])
-    if not omega_d or any(o not in ("finite_difference", "autodiff") for o in omega_d):
-        raise UserError(f"{path}.omega_d must list some of finite_difference, autodiff; got {omega_d!r}")
-    return {
-        "samples": whole("samples"),
-        "seed": _whole(number(node, "seed", path, low=0, strict=False), f"{path}.seed"),
-        "chunk_size": whole("chunk_size"),
-        "controllers": controllers,
-        "omega_d": omega_d,
-        "offset_radius": number(node, "offset_radius", path, low=0, strict=False),
-        "mass": number(node, "mass", path, low=0, strict=False, high=0.9),
-        "inertia": number(node, "inertia", path, low=0, strict=False, high=0.9),
-        "force": number(node, "force", path, low=0, strict=False),
-        "noise": [
-            number(noise, k, f"{path}.noise", low=0, strict=False)
-            for k in ("position", "velocity", "rates", "attitude")
-        ],
-    }
-
-
-def _whole(value: float, name: str) -> int:
-    if value != int(value):
-        raise UserError(f"{name} must be a whole number; got {value:g}")
-    return int(value)
-
-
-def draw(settings: dict, sample: int) -> dict:
+def draw(settings: RobustnessConfig, sample: int) -> dict:
     """Sample ``sample``'s start offset, model errors and noise seed, from its own stream
     default_rng([seed, sample]): the same for every law and experiment, and for any chunking."""
-    rng = np.random.default_rng([settings["seed"], sample])
+    rng = np.random.default_rng([settings.seed, sample])
     direction = rng.standard_normal(3)
-    offset = direction / np.linalg.norm(direction) * settings["offset_radius"] * rng.uniform() ** (1 / 3)
-    mass = 1.0 + settings["mass"] * rng.uniform(-1, 1)
-    inertia = 1.0 + settings["inertia"] * rng.uniform(-1, 1, 3)
+    offset = direction / np.linalg.norm(direction) * settings.offset_radius * rng.uniform() ** (1 / 3)
+    mass = 1.0 + settings.mass * rng.uniform(-1, 1)
+    inertia = 1.0 + settings.inertia * rng.uniform(-1, 1, 3)
     direction = rng.standard_normal(3)
-    force = direction / np.linalg.norm(direction) * settings["force"] * rng.uniform()
+    force = direction / np.linalg.norm(direction) * settings.force * rng.uniform()
     return {
         "sample": sample,
         **{f"offset_{c}": v for c, v in zip("xyz", offset)},
@@ -99,54 +53,40 @@ def draw(settings: dict, sample: int) -> dict:
     }
 
 
-def robustness_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
-    """The Monte-Carlo's chunks as plain dicts: per experiment, law and Omega_d method,
-    ``chunk_size`` samples;
-    every config is checked here (the reference, which no law changes, once per experiment),
-    so bad input fails before anything runs."""
-    from rmp.setup.build import array
-
+def robustness_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
+    """The Monte-Carlo's chunks: per experiment, law and Omega_d method, ``chunk_size``
+    samples; what a flight would refuse is refused here (the reference, which no law changes,
+    and every sample's start, once per experiment), before anything runs."""
     tasks = []
     for cfg in cfgs:
-        settings = robustness_settings(cfg)
-        success = success_test(cfg).__dict__
-        for k, (c, omega_d) in enumerate(
-            (c, o) for c in settings["controllers"] for o in settings["omega_d"]
-        ):
-            law_cfg = OmegaConf.merge(with_controller(cfg, c), {"controller": {"omega_d": omega_d}})
-            maze, curve = validate(law_cfg, reference=k == 0)
-            if k == 0:
-                start = curve.position(np.zeros(1))[0] + array(
-                    cfg.experiment.initial, "offset", "experiment.initial", (3,)
-                )
-                starts = start + np.array(
-                    [[draw(settings, j)[f"offset_{x}"] for x in "xyz"] for j in range(settings["samples"])]
-                )
-                outside = ~maze.inside(starts) | (maze.clearance(starts) <= 0)
-                if outside.any():
-                    raise UserError(
-                        f"study.robustness.offset_radius = {settings['offset_radius']:g} puts the start "
-                        f"of sample "
-                        f"{int(np.argmax(outside))} ({starts[np.argmax(outside)].round(3).tolist()}) "
-                        f"outside the maze"
-                    )
-            container = OmegaConf.to_container(law_cfg, resolve=True)
-            for first in range(0, settings["samples"], settings["chunk_size"]):
-                samples = list(range(first, min(first + settings["chunk_size"], settings["samples"])))
+        r = cfg.study.robustness
+        experiment = Experiment.build(cfg)
+        start = experiment.curve.position(np.zeros(1))[0] + np.asarray(
+            cfg.experiment.initial.offset, dtype=float
+        )
+        starts = start + np.array([[draw(r, j)[f"offset_{x}"] for x in "xyz"] for j in range(r.samples)])
+        outside = ~experiment.maze.inside(starts) | (experiment.maze.clearance(starts) <= 0)
+        if outside.any():
+            raise UserError(
+                f"study.robustness.offset_radius = {r.offset_radius:g} puts the start of sample "
+                f"{int(np.argmax(outside))} ({starts[np.argmax(outside)].round(3).tolist()}) outside the maze"
+            )
+        for c, omega_d in ((c, o) for c in r.controllers for o in r.omega_d):
+            law_cfg = replaced(with_controller(cfg, str(c)), {"controller.omega_d": str(omega_d)})
+            check(law_cfg, reference=False)
+            for first in range(0, r.samples, r.chunk_size):
                 tasks.append(
-                    {"config": container, "samples": samples, "settings": settings, "success": success}
+                    {"config": law_cfg, "samples": list(range(first, min(first + r.chunk_size, r.samples)))}
                 )
     return tasks
 
 
 def run_robustness_chunk(task: dict) -> list[dict]:
     """Worker entry point: fly one chunk of Monte-Carlo samples as one batch."""
-    from rmp.setup.build import closed_loop_batch
     from rmp.sim.engine import Noise, Perturbation
-    from rmp.studies.sweep import SuccessTest, score_batch
 
-    cfg = OmegaConf.create(task["config"])
-    settings = task["settings"]
+    cfg = task["config"]
+    settings, test = cfg.study.robustness, cfg.sweep.success
     draws = [draw(settings, s) for s in task["samples"]]
 
     def column(*names):
@@ -155,20 +95,20 @@ def run_robustness_chunk(task: dict) -> list[dict]:
     def xyz(prefix):
         return column(*(f"{prefix}_{c}" for c in "xyz"))
 
+    n = settings.noise
     perturbation = Perturbation(
         xyz("offset"),
         xyz("inertia_scale"),
         column("mass_ratio")[:, 0],
         xyz("force"),
-        Noise(tuple(settings["noise"]), column("noise_seed")[:, 0]),
+        Noise((n.position, n.velocity, n.rates, n.attitude), column("noise_seed")[:, 0]),
     )
-    gains = np.tile([[float(cfg.gains[k]) for k in GAIN_KEYS]], (len(draws), 1))
-    test = SuccessTest(**task["success"])
-    result = closed_loop_batch(cfg, gains, settle_time=test.settle_time, perturbation=perturbation)
+    gains = np.tile([[float(getattr(cfg.gains, k)) for k in GAIN_KEYS]], (len(draws), 1))
+    result = Experiment.build(cfg).fly(gains, settle_time=test.settle_time, perturbation=perturbation)
     head = {
         "experiment": cfg.experiment.name,
-        "controller": cfg.controller.name,
-        "omega_d": cfg.controller.omega_d,
+        "controller": str(cfg.controller.name),
+        "omega_d": str(cfg.controller.omega_d),
     }
     columns = ("status", "success", "reason", "stop_time") + ROBUSTNESS_COLUMNS
     return [
@@ -178,7 +118,7 @@ def run_robustness_chunk(task: dict) -> list[dict]:
 
 
 def robustness_study(
-    cfgs: Sequence[DictConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
+    cfgs: Sequence[RmpConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
     """Run the :func:`robustness_tasks` of ``cfgs`` (the Monte-Carlo of docs/studies.md): every
     sample under every law and experiment; returns the per-run table, the summary and the
@@ -231,3 +171,10 @@ def robustness_summary(table: pd.DataFrame) -> pd.DataFrame:
             )
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def terminal(cfgs, outputs: dict, folder: Path) -> str:
+    """The summary per experiment, law and Omega_d method, as a table."""
+    from rmp.output.terminal import table
+
+    return table(outputs[Path(files.ROBUSTNESS_SUMMARY)])

@@ -18,104 +18,67 @@ from typing import Sequence
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig, OmegaConf
 
+from rmp.config.schema import RmpConfig
+from rmp.config.validate import leaves
+from rmp.config.values import from_plain, plain, replaced, select
 from rmp.errors import RunError, UserError, one_line
+from rmp.flights.experiment import check
 from rmp.output import files
 from rmp.output.files import write_text
-from rmp.setup.build import choice, number
 from rmp.studies.executors import Mapper
 from rmp.studies.lambda_study import Progress
-from rmp.studies.sweep import _leaves
 
-METHODS = ("lhs", "sobol")
 STATE = ".sensitivity"
 
 
-def settings(cfg: DictConfig) -> dict:
-    """``study.sensitivity``, validated, as a plain dict (ranges as dotted key -> (low, high))."""
-    node, path = cfg.study.sensitivity, "study.sensitivity"
-    samples, seed = number(node, "samples", path, low=0), number(node, "seed", path, low=0, strict=False)
-    if samples != int(samples) or seed != int(seed):
-        raise UserError(f"{path}.samples and {path}.seed must be whole numbers; got {samples:g}, {seed:g}")
-    method = choice(node, "method", path, METHODS)
-    if samples > cfg.sweep.max_runs:
-        raise UserError(
-            f"{path}.samples = {samples:.3g} samples, each an ablation of several flights; sweep.max_runs is "
-            f"{cfg.sweep.max_runs}: raise it to go ahead"
-        )
-    if method == "sobol" and int(samples) & (int(samples) - 1):
-        raise UserError(f"{path}.method=sobol needs a power of 2 samples; got {int(samples)}")
-    lams = [float(v) for v in node.lams]
-    if not lams or min(lams) <= 0:
-        raise UserError(f"{path}.lams must list lambdas > 0; got {lams}")
-    ranges = {}
-    container = OmegaConf.to_container(cfg, resolve=True)
-    keys = dict(_leaves({k: v for k, v in container.items() if k != "study"}))  # what a range may name
-    for key, pair in _leaves(OmegaConf.to_container(node.ranges)):
-        low_high = isinstance(pair, list) and len(pair) == 2
-        if not low_high or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair):
-            raise UserError(f"{path}.ranges.{key} must be [low, high]; got {pair!r}")
-        if not pair[0] < pair[1]:
-            raise UserError(f"{path}.ranges.{key} must have low < high; got {pair}")
-        current = keys.get(key)
+def ranges(cfg: RmpConfig) -> dict[str, tuple[float, float]]:
+    """``study.sensitivity.ranges`` (each [low, high], checked when composed) as dotted key ->
+    (low, high); each key must name a real-valued key of the flown config (a user's field has
+    no field.v0)."""
+    out = {}
+    for key, (low, high) in leaves(cfg.study.sensitivity.ranges):
+        current = select(cfg, key) if key.split(".")[0] != "study" else None
         if isinstance(current, bool) or not isinstance(current, float):
-            raise UserError(f"{path}.ranges.{key}: '{key}' is not a real-valued config key")
-        ranges[key] = (float(pair[0]), float(pair[1]))
-    if not ranges:
-        raise UserError(f"{path}.ranges is empty: nothing to sample")
-    engine = choice(node, "engine", path, ("numpy", "jax"))
-    share = number(node, "share", path, low=0.5, strict=True, high=1.0)
-    return {
-        "share": share,
-        "samples": int(samples),
-        "seed": int(seed),
-        "method": method,
-        "lams": lams,
-        "ranges": ranges,
-        "engine": engine,
-    }
+            raise UserError(f"study.sensitivity.ranges.{key}: '{key}' is not a real-valued config key")
+        out[key] = (float(low), float(high))
+    return out
 
 
-def design(s: dict) -> np.ndarray:
+def design(cfg: RmpConfig) -> np.ndarray:
     """(samples, parameters) points of the seeded design, scaled to the ranges."""
     from scipy.stats import qmc
 
-    d = len(s["ranges"])
-    if s["method"] == "lhs":
-        unit = qmc.LatinHypercube(d=d, seed=np.random.default_rng(s["seed"])).random(s["samples"])
+    s, bounds = cfg.study.sensitivity, ranges(cfg)
+    seed = np.random.default_rng(s.seed)
+    if s.method == "lhs":
+        unit = qmc.LatinHypercube(d=len(bounds), seed=seed).random(s.samples)
     else:
-        unit = qmc.Sobol(d=d, scramble=True, seed=np.random.default_rng(s["seed"])).random(s["samples"])
-    low, high = np.array(list(s["ranges"].values())).T
+        unit = qmc.Sobol(d=len(bounds), scramble=True, seed=seed).random(s.samples)
+    low, high = np.array(list(bounds.values())).T
     return low + unit * (high - low)
 
 
-def sensitivity_tasks(cfgs: Sequence[DictConfig]) -> list[dict]:
-    """One task per sample: its values and both experiments' configs with them (plain dicts),
+def sensitivity_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
+    """One task per sample: its values and both experiments' configs with them (plain data),
     flown with the paired ablation's settings ``lams`` and the exact tensor."""
-    s = settings(cfgs[0])
     if cfgs[0].controller.name != "preconditioned":
         raise UserError(
             f"rmp study sensitivity needs controller=preconditioned; got {cfgs[0].controller.name}"
         )
-    from rmp.studies.sweep import validate
-
+    s = cfgs[0].study.sensitivity
+    study = {"compare.lams": list(s.lams), "compare.tensors": ["exact"], "sim.engine": str(s.engine)}
     tasks = []
-    for j, point in enumerate(design(s)):
-        values = dict(zip(s["ranges"], map(float, point)))
+    for j, point in enumerate(design(cfgs[0])):
+        values = dict(zip(ranges(cfgs[0]), map(float, point)))
         configs = []
         for cfg in cfgs:
-            run = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-            for key, value in values.items():
-                OmegaConf.update(run, key, value, merge=False)
-            OmegaConf.update(run, "compare.lams", s["lams"], merge=False)
-            OmegaConf.update(run, "compare.tensors", ["exact"], merge=False)
-            OmegaConf.update(run, "sim.engine", s["engine"], merge=False)
             try:  # what can be checked without flying is checked for every sample now
-                validate(run, reference=False)
+                run = replaced(cfg, values | study)
+                check(run, reference=False)
             except UserError as exc:
                 raise UserError(f"study.sensitivity sample {j} ({_point(values)}): {exc}") from None
-            configs.append(OmegaConf.to_container(run))
+            configs.append(plain(run))
         tasks.append({"sample": j, "values": values, "configs": configs})
     return tasks
 
@@ -132,7 +95,7 @@ def run_sample(task: dict) -> list[dict]:
 
     record = {"sample": task["sample"], "values": task["values"], "claims": []}
     try:
-        cfgs = [OmegaConf.create(c) for c in task["configs"]]
+        cfgs = [from_plain(c) for c in task["configs"]]
         tabs, _ = cp.run(cfgs, cp.tasks(cfgs), connect("local", 1))
     except (UserError, RunError) as exc:
         return [record | {"status": "failed", "reason": one_line(exc)}]
@@ -151,7 +114,7 @@ def _fingerprint(tasks: list[dict]) -> str:
 
 
 def sensitivity_study(
-    cfgs: Sequence[DictConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
+    cfgs: Sequence[RmpConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
     """Fly the samples not yet in ``out``/.sensitivity (the same design resumes; another one
     starts over) and return the tables: the samples, the claims per sample (long), their
@@ -187,12 +150,12 @@ def sensitivity_study(
         [{"sample": r["sample"], **c} for r in ordered for c in r["claims"]],
         columns=["sample", *CLAIM, *RESULT],
     )
-    s = settings(cfgs[0])
+    share = cfgs[0].study.sensitivity.share
     used = {cfg.experiment.name: cfg.experiment.reference_field for cfg in cfgs}
     return {
         Path(files.SENSITIVITY_SAMPLES): samples,
         Path(files.SENSITIVITY): claims,
-        Path(files.SENSITIVITY_SUMMARY): summary(claims, samples, s["share"]),
+        Path(files.SENSITIVITY_SUMMARY): summary(claims, samples, share),
         Path(files.SENSITIVITY_DRIVERS): drivers(samples, claims, names, used),
     }
 
@@ -284,3 +247,21 @@ def drivers(
     table = pd.DataFrame(rows, columns=[*CLAIM, "parameter", "samples", "spearman", "p_value"])
     p = table["p_value"].to_numpy()
     return table.assign(p_holm=holm(p), p_bh=benjamini_hochberg(p))
+
+
+def terminal(cfgs, outputs: dict, folder: Path) -> str:
+    """Each claim's shares over the samples and its verdict, as a table."""
+    from rmp.output.terminal import table
+
+    frame = outputs[Path(files.SENSITIVITY_SUMMARY)]
+    columns = [
+        "experiment",
+        "gain_set",
+        "lam",
+        "measure",
+        "share_better",
+        "share_tie",
+        "share_worse",
+        "verdict",
+    ]
+    return table(frame[columns])

@@ -15,35 +15,26 @@ import itertools
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Optional
+from typing import Callable, Iterable, Optional
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig, OmegaConf
 
+from rmp.config.compose import parse_axis, raise_limit
+from rmp.config.schema import RmpConfig, SuccessConfig
+from rmp.config.validate import leaves
+from rmp.config.values import canonical_json, plain, replaced, select
 from rmp.control.laws import GAIN_KEYS, REGISTRY
-from rmp.errors import UserError, one_line
+from rmp.errors import UserError
+from rmp.flights.experiment import Experiment, check, check_memory
+from rmp.flights.user import user_modules
 from rmp.output import files
 from rmp.output.files import write_csv, write_text
 from rmp.output.tables import Output, config_outputs
-from rmp.setup.build import (
-    build_controller,
-    build_gains,
-    build_maze,
-    build_reference,
-    build_sim,
-    check_memory,
-    choice,
-    closed_loop_batch,
-    number,
-    reference_name,
-    user_modules,
-)
 from rmp.studies.executors import Mapper, connect
 
 GAIN_AXES = tuple(f"gains.{k}" for k in GAIN_KEYS)
 LAMBDA_AXIS = "controller.lam"  # batched like the gains: one simulation for many lambdas
-EFFORTS = ("thrust_and_torque", "torque")
 REFERENCE_SECTIONS = ("field", "alt_field", "reference", "maze", "experiment")
 METRIC_COLUMNS = (
     "objective",
@@ -71,22 +62,13 @@ class Grid:
         return len(self.points)
 
 
-def _leaves(node: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
-    if isinstance(node, dict):
-        for key, value in node.items():
-            yield from _leaves(value, f"{prefix}{key}.")
-    else:
-        yield prefix[:-1], node
-
-
 NOT_FLOWN = ("sweep", "study", "tune", "compare", "diagnose")  # sections no flight of a sweep reads
 
 
-def resolve_key(cfg: DictConfig, key: str) -> str:
+def resolve_key(cfg: RmpConfig, key: str) -> str:
     """The dotted config path an axis names: itself, or the unique key ending in ``.key``."""
-    container = OmegaConf.to_container(cfg, resolve=True)
-    flown = {k: v for k, v in container.items() if k not in NOT_FLOWN}
-    paths = [path for path, _ in _leaves(flown)]
+    flown = {k: v for k, v in plain(cfg).items() if k not in NOT_FLOWN}
+    paths = [path for path, _ in leaves(flown)]
     if key in paths:
         return key
     matches = [p for p in paths if p.endswith("." + key)]
@@ -97,48 +79,9 @@ def resolve_key(cfg: DictConfig, key: str) -> str:
     raise UserError(f"sweep.grid.{key} is ambiguous; name one of {', '.join(matches)}")
 
 
-def parse_axis(key: str, spec: Any, limit: int | None = None) -> list[float]:
-    """The values of one axis: Hydra sweep syntax ("1,5,9", "range(0,5,0.5)") or a list; a
-    range longer than ``limit`` is refused before its values are made."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-    from hydra.core.override_parser.types import RangeSweep
-    from hydra.errors import HydraException
-
-    if isinstance(spec, (list, tuple)):
-        values = list(spec)
-    else:
-        try:
-            override = OverridesParser.create().parse_override(f"{key}={spec}")
-            sweep = override.value() if override.is_sweep_override() else None
-            if isinstance(sweep, RangeSweep) and not sweep.step:
-                raise UserError(f"sweep.grid.{key}: {spec} has a step of 0")
-            if isinstance(sweep, RangeSweep) and limit is not None:
-                n = max(0.0, float(np.ceil((sweep.stop - sweep.start) / sweep.step)))
-                if not np.isfinite(n) or n > limit:
-                    raise UserError(f"sweep.grid.{key} alone has {n:.3g} values; {_raise_limit(limit, n)}")
-            values = list(override.sweep_iterator()) if sweep is not None else [override.value()]
-        except HydraException as exc:
-            raise UserError(f"sweep.grid.{key}: {one_line(exc)}") from None
-    if not values:
-        raise UserError(f"sweep.grid.{key} is empty")
-    bad = [v for v in values if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)]
-    if bad:
-        raise UserError(f"sweep.grid.{key} must hold numbers; got {bad[0]!r}")
-    return [float(v) for v in values]
-
-
-def _raise_limit(limit: int, size: float) -> str:
-    """The end of a refusal for a grid of ``size`` points: the limit, and the override that goes
-    ahead where that is a grid a machine could fly."""
-    if size > 1e12:
-        return f"sweep.max_runs is {limit}, and no machine flies that many"
-    return f"sweep.max_runs is {limit}: raise it (sweep.max_runs={int(size)}) to go ahead"
-
-
-def expand_grid(cfg: DictConfig) -> Grid:
+def expand_grid(cfg: RmpConfig) -> Grid:
     """The product of ``cfg.sweep.grid``'s axes, first axis slowest (as Hydra's basic sweeper)."""
-    grid = OmegaConf.to_container(cfg.sweep, resolve=True).get("grid") or {}
-    items = list(_leaves(grid))
+    items = list(leaves(dict(cfg.sweep.grid)))
     if not items:
         raise UserError("sweep.grid is empty; give at least one axis, e.g. sweep.grid.kq='1,5,9'")
     axes = tuple(resolve_key(cfg, key) for key, _ in items)
@@ -150,36 +93,13 @@ def expand_grid(cfg: DictConfig) -> Grid:
     if size > limit:
         raise UserError(
             f"sweep.grid has {size:.3g} points, about {size * 0.02 / 3600:.3g} h of flights at 20 ms each on "
-            f"one core; {_raise_limit(limit, size)}"
+            f"one core; {raise_limit(limit, size)}"
         )
     return Grid(axes, tuple(itertools.product(*values)))
 
 
-@dataclass(frozen=True)
-class SuccessTest:
-    """What "successfully solve the tracking problem" means (docs/sweep.md)."""
-
-    final_tol: float  # final position error [m]
-    settle_time: float  # from this time on ...
-    settle_tol: float  # ... the position error stays below this [m]
-    settle_att_tol: float  # ... and the attitude error ||e_R|| below this
-    body_radius: float  # never closer than this to a wall [m]
-
-
-def success_test(cfg: DictConfig) -> SuccessTest:
-
-    node, path = cfg.sweep.success, "sweep.success"
-    return SuccessTest(
-        number(node, "final_tol", path, low=0),
-        number(node, "settle_time", path, low=0, strict=False),
-        number(node, "settle_tol", path, low=0),
-        number(node, "settle_att_tol", path, low=0),
-        number(node, "body_radius", path, low=0, strict=False),
-    )
-
-
-def judge(status: str, message: str, metrics: dict[str, float], test: SuccessTest) -> tuple[bool, str]:
-    """(success, reason) of one run."""
+def judge(status: str, message: str, metrics: dict[str, float], test: SuccessConfig) -> tuple[bool, str]:
+    """(success, reason) of one run by ``sweep.success`` (docs/sweep.md)."""
     if status != "ok":
         return False, message
     if metrics["min_clearance"] < test.body_radius:
@@ -210,10 +130,10 @@ def objective_parts(metrics: dict[str, float], effort: str) -> tuple[float, floa
 
 
 def run_chunk(task: dict) -> list[dict]:
-    """Worker entry point: run one chunk (a plain dict) and return its rows."""
-
-    axes = task["axes"]
-    test = SuccessTest(**task["success"])
+    """Worker entry point: fly one chunk (its config, checked by :func:`plan`, and its grid
+    points) and return its rows."""
+    axes, cfg = task["axes"], task["config"]
+    test = cfg.sweep.success
     rows: dict[int, dict] = {}
     other = [a for a in axes if a not in GAIN_AXES + (LAMBDA_AXIS,)]
     groups: dict[tuple, list[tuple[int, tuple]]] = {}
@@ -221,15 +141,11 @@ def run_chunk(task: dict) -> list[dict]:
         values = dict(zip(axes, point))
         groups.setdefault(tuple(values[a] for a in other), []).append((index, values))
     for setting, members in groups.items():
-        run_cfg = OmegaConf.create(task["config"])
-        for key, value in zip(other, setting):
-            OmegaConf.update(run_cfg, key, value, merge=False)
-        gains = np.array(
-            [[values.get(a, OmegaConf.select(run_cfg, a)) for a in GAIN_AXES] for _, values in members]
-        )
+        run_cfg = replaced(cfg, dict(zip(other, setting)), check=False) if other else cfg
+        gains = np.array([[values.get(a, select(run_cfg, a)) for a in GAIN_AXES] for _, values in members])
         lam = np.array([values[LAMBDA_AXIS] for _, values in members]) if LAMBDA_AXIS in axes else None
-        result = closed_loop_batch(run_cfg, gains, settle_time=test.settle_time, lam=lam)
-        for (index, values), scored in zip(members, score_batch(result, test, task["effort"])):
+        result = Experiment.build(run_cfg).fly(gains, settle_time=test.settle_time, lam=lam)
+        for (index, values), scored in zip(members, score_batch(result, test, str(cfg.sweep.effort))):
             rows[index] = {"index": index, **values} | {k: scored[k] for k in SCORE_COLUMNS}
     return [rows[i] for i in sorted(rows)]
 
@@ -237,7 +153,7 @@ def run_chunk(task: dict) -> list[dict]:
 SCORE_COLUMNS = ("success", "reason", "status") + METRIC_COLUMNS
 
 
-def score_batch(result, test: SuccessTest, effort: str) -> list[dict]:
+def score_batch(result, test: SuccessConfig, effort: str) -> list[dict]:
     """Per run of ``result``: success and reason by ``test``, status, stop time, the objective
     (NaN where the run fails the test: the objective is defined over the successful runs) and
     its parts, and every metric."""
@@ -270,15 +186,10 @@ def source_hash() -> str:
     return digest.hexdigest()
 
 
-def _resolved_json(cfg: DictConfig) -> bytes:
-    """The resolved config as canonical JSON, the bytes its hashes are taken of."""
-    return json.dumps(OmegaConf.to_container(cfg, resolve=True), sort_keys=True).encode()
-
-
-def fingerprint(cfg: DictConfig) -> str:
+def fingerprint(cfg: RmpConfig) -> str:
     """A hash of the resolved config (the sweep section included), of rmp's source and of every
     user module the config's fields import (editing your field invalidates the checkpoints)."""
-    digest = hashlib.sha256(_resolved_json(cfg))
+    digest = hashlib.sha256(canonical_json(cfg))
     digest.update(source_hash().encode())
     for path in user_modules(cfg):
         digest.update(str(path).encode() + b"\0" + path.read_bytes())
@@ -287,70 +198,47 @@ def fingerprint(cfg: DictConfig) -> str:
 
 @dataclass(frozen=True)
 class SweepPlan:
-    """What a sweep will run: its config, grid, chunks and where it checkpoints."""
+    """What a sweep will run: its config and grid, cut into chunks of sweep.chunk_size."""
 
-    cfg: DictConfig
+    cfg: RmpConfig
     grid: Grid
-    chunk_size: int
-    effort: str
-    success: SuccessTest
+
+    @property
+    def chunk_size(self) -> int:
+        return int(self.cfg.sweep.chunk_size)
 
     def tasks(self) -> list[dict]:
-        container = OmegaConf.to_container(self.cfg, resolve=True)
-        container.pop("sweep", None)
         out = []
         for start in range(0, len(self.grid), self.chunk_size):
             idx = list(range(start, min(start + self.chunk_size, len(self.grid))))
-            out.append(
-                {
-                    "config": container,
-                    "axes": list(self.grid.axes),
-                    "indices": idx,
-                    "points": [list(self.grid.points[i]) for i in idx],
-                    "success": self.success.__dict__,
-                    "effort": self.effort,
-                }
-            )
+            points = [list(self.grid.points[i]) for i in idx]
+            out.append({"config": self.cfg, "axes": list(self.grid.axes), "indices": idx, "points": points})
         return out
 
 
-def plan(cfg: DictConfig) -> SweepPlan:
-    """Validate ``cfg.sweep`` and the config each grid point makes, before anything runs."""
-
+def plan(cfg: RmpConfig) -> SweepPlan:
+    """The grid of ``cfg.sweep``, every config it makes checked before anything flies: each
+    setting of the keys other than the gains and lambda, with those at their least and largest
+    values (the reference built where a setting moves it)."""
     grid = expand_grid(cfg)
-    node = cfg.sweep
-    size = number(node, "chunk_size", "sweep", low=0)
-    if size != int(size):
-        raise UserError(f"sweep.chunk_size must be a positive integer; got {size:g}")
-    container = OmegaConf.to_container(cfg, resolve=True)
     batched = [i for i, a in enumerate(grid.axes) if a in GAIN_AXES + (LAMBDA_AXIS,)]
     other = [i for i in range(len(grid.axes)) if i not in batched]
     moves_reference = any(grid.axes[i].split(".")[0] in REFERENCE_SECTIONS for i in other)
     extremes = [(min(v), max(v)) for v in zip(*grid.points)]
     t_f = None
-    for setting in dict.fromkeys(tuple(p[i] for i in other) for p in grid.points):  # every setting
-        for end in (0, 1):  # the batched axes (gains, lambda) at their least and largest values
-            probe = OmegaConf.create(container)
-            for i, value in zip(other, setting):
-                OmegaConf.update(probe, grid.axes[i], value, merge=False)
-            for i in batched:
-                OmegaConf.update(probe, grid.axes[i], extremes[i][end], merge=False)
+    for setting in dict.fromkeys(tuple(p[i] for i in other) for p in grid.points):
+        for end in (0, 1):
+            values = {grid.axes[i]: value for i, value in zip(other, setting)}
+            values |= {grid.axes[i]: extremes[i][end] for i in batched}
+            probe = replaced(cfg, values)
             fly_reference = end == 0 and (moves_reference or t_f is None)
-            curve = validate(probe, reference=fly_reference, t_f=None if fly_reference else t_f)[1]
+            curve = check(probe, reference=fly_reference, t_f=None if fly_reference else t_f)
             t_f = curve.t_f if curve is not None else t_f
-            check_memory(probe, "sim.control_rate", size * (t_f * float(probe.sim.control_rate) + 1))
-    return SweepPlan(cfg, grid, int(size), choice(node, "effort", "sweep", EFFORTS), success_test(cfg))
-
-
-def validate(cfg: DictConfig, reference: bool, t_f: Optional[float] = None):
-    """Raise the UserError a run of ``cfg`` would raise (the reference only when asked, else
-    with the reference's known ``t_f``); return the maze and the reference (None when not asked)."""
-    maze = build_maze(cfg)
-    build_controller(cfg, maze)
-    build_gains(cfg)
-    curve = build_reference(cfg, reference_name(cfg), maze) if reference else None
-    build_sim(cfg, curve.t_f if curve is not None else np.inf if t_f is None else t_f)
-    return maze, curve
+            size = probe.sweep.chunk_size
+            check_memory(
+                probe, "sim.control_rate", probe.sim.control_rate, size * (t_f * probe.sim.control_rate + 1)
+            )
+    return SweepPlan(cfg, grid)
 
 
 def run(
@@ -447,7 +335,7 @@ def best(table: pd.DataFrame, count: int = 1) -> pd.DataFrame:
     return ok.sort_values(["objective", "index"], kind="stable").head(count)
 
 
-def best_yaml(row: pd.Series, axes: Iterable[str], cfg: DictConfig, source: str) -> str:
+def best_yaml(row: pd.Series, axes: Iterable[str], cfg: RmpConfig, source: str) -> str:
     """A gains file for ``rmp simulate --gains FILE``: kR..kOmega; the context they were found
     in (experiment, law, lambda: applied by --gains; the config's sha256 and rmp's version:
     recorded); as provenance (recorded, never applied) the other swept keys of the point."""
@@ -456,14 +344,14 @@ def best_yaml(row: pd.Series, axes: Iterable[str], cfg: DictConfig, source: str)
     axes = list(axes)
     lines = [f"# best of {source}: objective {row['objective']:.6g}"]
     for axis in GAIN_AXES:
-        value = row[axis] if axis in axes else OmegaConf.select(cfg, axis)
+        value = row[axis] if axis in axes else select(cfg, axis)
         lines.append(f"{axis.split('.')[1]}: {float(value)!r}")
     lines += ["context:", f"  experiment: {cfg.experiment.name}", f"  controller: {cfg.controller.name}"]
     if REGISTRY[cfg.controller.name].preconditioned:
         lam = row[LAMBDA_AXIS] if LAMBDA_AXIS in axes else cfg.controller.lam
         lines.append(f"  lam: {float(lam)!r}")
     lines += [
-        f"  config_sha256: {hashlib.sha256(_resolved_json(cfg)).hexdigest()}",
+        f"  config_sha256: {hashlib.sha256(canonical_json(cfg)).hexdigest()}",
         f"  rmp_version: {version('rmp')}",
         f"  source: {source}",
         f"  objective: {float(row['objective'])!r}",

@@ -10,32 +10,23 @@ successful iterate of least objective, the start included.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
 
+from rmp.config.schema import RmpConfig
 from rmp.control.laws import GAIN_KEYS, REGISTRY
 from rmp.errors import UserError
+from rmp.flights.experiment import Experiment
 from rmp.geometry.arrays import jax_numpy
 from rmp.output import files
 from rmp.output.tables import Output, config_outputs
-from rmp.setup.build import batch_setup, build_gains, choice, number, sim_engine
 from rmp.sim.compiled import differentiable_flight, interruptible
 from rmp.sim.engine import prepare
 from rmp.sim.step import Smoothing
-from rmp.studies.sweep import (
-    EFFORTS,
-    GAIN_AXES,
-    LAMBDA_AXIS,
-    SuccessTest,
-    best_yaml,
-    score_batch,
-    success_test,
-)
+from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, best_yaml, score_batch
 
 PATH, COMPARISON = files.TUNE_PATH, files.TUNE_COMPARISON
 STRICT = (
@@ -48,31 +39,11 @@ STRICT = (
     "pos_final",
 )
 STRICT += ("pos_max_settled", "att_max_settled", "min_clearance")
-OBJECTIVES = ("paper", "tracking")
 
 
-@dataclass(frozen=True)
-class TuneSettings:
-    """conf/tune: what is tuned, how far, the smoothing and the penalty weight."""
-
-    lam: bool
-    iterations: int
-    gain_bounds: tuple[float, float]
-    lam_bounds: tuple[float, float]
-    smooth: Smoothing
-    penalty: float
-    effort: str
-    test: SuccessTest
-    objective: str = (
-        "paper"  # paper: the sweep's | tracking: plus tracking_weight * the integral of ||e_q||^2
-    )
-    tracking_weight: float = 0.0
-
-
-def settings(cfg: DictConfig) -> TuneSettings:
-    """``cfg.tune``, checked (and that the flight can be differentiated) before anything flies."""
-    node = cfg.tune
-    if sim_engine(cfg) != "jax":
+def check_tunable(cfg: RmpConfig) -> None:
+    """Refuse a config whose flight ``rmp tune`` cannot differentiate with its start held fixed."""
+    if cfg.sim.engine != "jax":
         raise UserError("rmp tune differentiates the jax engine's flight: it needs sim.engine=jax")
     initial = cfg.experiment.initial
     if initial.attitude != "identity" or initial.rates != "zero":
@@ -80,48 +51,25 @@ def settings(cfg: DictConfig) -> TuneSettings:
             "rmp tune holds the start fixed, so it must not depend on the gains: "
             "experiment.initial.attitude=identity and experiment.initial.rates=zero"
         )
-    lam = bool(node.lam)
-    if lam and not REGISTRY[cfg.controller.name].preconditioned:
+    if cfg.tune.lam and not REGISTRY[cfg.controller.name].preconditioned:
         raise UserError(f"tune.lam=true needs a preconditioned law; controller is {cfg.controller.name}")
-    iterations = number(node, "iterations", "tune", low=0)
-    if iterations != int(iterations):
-        raise UserError(f"tune.iterations must be a positive integer; got {iterations:g}")
-    bounds = {}
-    for key, positive in (("gains", True), ("lam", False)):  # gains are tuned in log space
-        pair = list(node.bounds[key])
-        numbers = len(pair) == 2 and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair
-        )
-        if not numbers or not ((pair[0] > 0) if positive else (pair[0] >= 0)) or not pair[0] < pair[1]:
-            raise UserError(
-                f"tune.bounds.{key} must be [low, high] with {'0 <' if positive else '0 <='} low < high; "
-                f"got {pair}"
-            )
-        bounds[key] = (float(pair[0]), float(pair[1]))
-    smooth = Smoothing(
-        *(number(node.smooth, k, "tune.smooth", low=0) for k in ("peak", "position", "attitude", "clearance"))
-    )
-    return TuneSettings(
-        lam,
-        int(iterations),
-        bounds["gains"],
-        bounds["lam"],
-        smooth,
-        number(node, "penalty", "tune", low=0, strict=False),
-        choice(cfg.sweep, "effort", "sweep", EFFORTS),
-        success_test(cfg),
-        choice(node, "objective", "tune", OBJECTIVES),
-        number(node, "tracking_weight", "tune", low=0, strict=False),
+
+
+def smoothing(cfg: RmpConfig) -> Smoothing:
+    """``tune.smooth``: the soft extremes' temperatures."""
+    return Smoothing(
+        *(float(getattr(cfg.tune.smooth, k)) for k in ("peak", "position", "attitude", "clearance"))
     )
 
 
-def smooth_objective(m: dict, s: TuneSettings, samples: int):
+def smooth_objective(m: dict, cfg: RmpConfig, samples: int):
     """(objective, penalty) of one run's running metrics ``m`` (jax arrays): the effort with
-    the soft peak, plus ``s.penalty`` times the squared relative violations of the success
-    test and the share of the flight not flown (a run that stops early)."""
+    the soft peak, plus ``tune.penalty`` times the squared relative violations of the success
+    test and the share of the flight not flown (a run that stops early); with
+    ``tune.objective=tracking`` also tracking_weight times the integral of ||e_q||^2."""
     jnp = jax_numpy()
-    key = "u2" if s.effort == "thrust_and_torque" else "tau2"
-    t = s.test
+    s, t = cfg.tune, cfg.sweep.success
+    key = "u2" if cfg.sweep.effort == "thrust_and_torque" else "tau2"
 
     def over(value, limit):
         return jnp.maximum(value / limit - 1.0, 0.0) ** 2
@@ -134,24 +82,30 @@ def smooth_objective(m: dict, s: TuneSettings, samples: int):
     return m[f"{key}_l2"][0] + 0.25 * m[f"{key}_soft"][0] + tracking + s.penalty * penalty, penalty
 
 
-def objective_and_gradient(cfg: DictConfig, s: TuneSettings) -> tuple[Callable, np.ndarray, list[str]]:
+def objective_and_gradient(experiment: Experiment) -> tuple[Callable, np.ndarray, list[str]]:
     """(theta -> (objective, penalty, gradient) as numpy, the start theta, the names of theta):
     theta = log gains, then lambda when tuned; compiled once."""
     import jax
 
     jnp = jax_numpy()
-    gains = np.array([[float(cfg.gains[k]) for k in GAIN_KEYS]])
+    cfg = experiment.cfg
+    s = cfg.tune
+    gains = np.array([[float(getattr(cfg.gains, k)) for k in GAIN_KEYS]])
     preconditioned = REGISTRY[cfg.controller.name].preconditioned
     lam0 = float(cfg.controller.lam) if preconditioned else 0.0
-    setup = batch_setup(
-        cfg, gains, s.test.settle_time, record=False, lam=[lam0] if preconditioned else None, smooth=s.smooth
+    setup = experiment.setup(
+        gains,
+        cfg.sweep.success.settle_time,
+        record=False,
+        lam=[lam0] if preconditioned else None,
+        smooth=smoothing(cfg),
     )
     flight, refs, _, t = prepare(*setup)
     metrics_of = differentiable_flight(flight, setup[4], refs)
 
     def loss(theta):
         lam = theta[4] if s.lam else jnp.asarray(lam0)
-        value, penalty = smooth_objective(metrics_of(jnp.exp(theta[:4]), lam), s, len(t))
+        value, penalty = smooth_objective(metrics_of(jnp.exp(theta[:4]), lam), cfg, len(t))
         return value, penalty
 
     value_and_grad = jax.jit(jax.value_and_grad(loss, has_aux=True))
@@ -174,22 +128,22 @@ def objective_and_gradient(cfg: DictConfig, s: TuneSettings) -> tuple[Callable, 
 
 
 def tune(
-    cfg: DictConfig, progress: Optional[Callable[[int, int], None]] = None
+    cfg: RmpConfig, progress: Optional[Callable[[int, int], None]] = None
 ) -> tuple[dict[Path, Output], str]:
     """Run ``rmp tune`` on ``cfg`` (its gains are the start); returns its outputs and the
     optimiser's closing message."""
     from scipy.optimize import minimize
 
-    s = settings(cfg)
-    build_gains(cfg)
-    evaluate, theta0, names = objective_and_gradient(cfg, s)
-    bounds = [tuple(np.log(s.gain_bounds))] * 4 + ([s.lam_bounds] if s.lam else [])
+    check_tunable(cfg)
+    s, experiment = cfg.tune, Experiment.build(cfg)
+    evaluate, theta0, names = objective_and_gradient(experiment)
+    bounds = [tuple(np.log(s.bounds.gains))] * 4 + ([tuple(s.bounds.lam)] if s.lam else [])
     theta0 = np.clip(theta0, [b[0] for b in bounds], [b[1] for b in bounds])
     rows = []
 
     def record(theta: np.ndarray) -> None:
         value, penalty, grad = evaluate(theta)
-        rows.append({"iteration": len(rows), **_point(theta, s, cfg), "smooth_objective": value})
+        rows.append({"iteration": len(rows), **_point(theta, cfg), "smooth_objective": value})
         rows[-1] |= {"penalty": penalty, "grad_norm": float(np.linalg.norm(grad))}
         if progress:
             progress(len(rows) - 1, s.iterations)
@@ -210,13 +164,13 @@ def tune(
         callback=lambda intermediate_result: record(intermediate_result.x),
     )
     path = pd.DataFrame(rows)
-    path = pd.concat([path, _judge(cfg, s, path)], axis=1)
+    path = pd.concat([path, _judge(experiment, path)], axis=1)
     return outputs(cfg, path), f"L-BFGS-B: {result.message} after {result.nit} iterations\n" + summary(
-        path, s
+        path, str(s.objective)
     )
 
 
-def summary(path: pd.DataFrame, s: TuneSettings) -> str:
+def summary(path: pd.DataFrame, objective: str) -> str:
     """The start and the selected point in one line each: the objective tuned, the paper's
     objective, the RMS position error and the success test."""
     ok = path[path["success"]]
@@ -227,35 +181,35 @@ def summary(path: pd.DataFrame, s: TuneSettings) -> str:
             lines.append("selected: none (no iterate passes the strict success test)")
             continue
         lines.append(
-            f"{label}: {s.objective} objective {row['tune_objective']:.6g}, the paper's objective "
+            f"{label}: {objective} objective {row['tune_objective']:.6g}, the paper's objective "
             f"{row['objective']:.6g}, RMS position error {row['pos_rms']:.4g} m, success test "
             f"{'passed' if row['success'] else 'failed: ' + row['reason']}"
         )
     return "\n".join(lines)
 
 
-def _point(theta: np.ndarray, s: TuneSettings, cfg: DictConfig) -> dict:
+def _point(theta: np.ndarray, cfg: RmpConfig) -> dict:
     point = {axis: float(np.exp(theta[i])) for i, axis in enumerate(GAIN_AXES)}
     if REGISTRY[cfg.controller.name].preconditioned:
-        point[LAMBDA_AXIS] = float(theta[4]) if s.lam else float(cfg.controller.lam)
+        point[LAMBDA_AXIS] = float(theta[4]) if cfg.tune.lam else float(cfg.controller.lam)
     return point
 
 
-def _judge(cfg: DictConfig, s: TuneSettings, path: pd.DataFrame) -> pd.DataFrame:
+def _judge(experiment: Experiment, path: pd.DataFrame) -> pd.DataFrame:
     """Every iterate flown again (one batch) and judged by the sweep's strict test."""
-    from rmp.setup.build import closed_loop_batch
-
+    cfg = experiment.cfg
+    test, s = cfg.sweep.success, cfg.tune
     lam = path[LAMBDA_AXIS].to_numpy() if LAMBDA_AXIS in path else None
-    result = closed_loop_batch(
-        cfg, path[list(GAIN_AXES)].to_numpy(), settle_time=s.test.settle_time, record=False, lam=lam
+    result = experiment.fly(
+        path[list(GAIN_AXES)].to_numpy(), settle_time=test.settle_time, record=False, lam=lam
     )
-    scored = pd.DataFrame(score_batch(result, s.test, s.effort))
+    scored = pd.DataFrame(score_batch(result, test, str(cfg.sweep.effort)))
     weight = s.tracking_weight if s.objective == "tracking" else 0.0
     scored["tune_objective"] = scored["objective"] + weight * scored["pos2_l2"]
     return scored[["success", "reason", "status", *STRICT]]
 
 
-def outputs(cfg: DictConfig, path: pd.DataFrame) -> dict[Path, Output]:
+def outputs(cfg: RmpConfig, path: pd.DataFrame) -> dict[Path, Output]:
     """tune_path.csv, tune_comparison.csv (the grid's best, the optimiser's last iterate, the
     point selected), the selected point as a gains file, config.yaml."""
     name = f"{cfg.experiment.name}_{cfg.controller.name}"
@@ -275,3 +229,11 @@ def outputs(cfg: DictConfig, path: pd.DataFrame) -> dict[Path, Output]:
         axes = list(GAIN_AXES) + ([LAMBDA_AXIS] if LAMBDA_AXIS in path else [])
         out[Path(files.best_gains(f"tuned_{name}"))] = best_yaml(chosen, axes, cfg, PATH)
     return out | config_outputs([cfg])
+
+
+def terminal(outputs: dict) -> str:
+    """The start, the optimiser's last iterate and the point selected, side by side."""
+    from rmp.output.terminal import table
+
+    shown = outputs[Path(COMPARISON)].drop(columns=["smooth_objective", "penalty"])
+    return table(shown.set_index("point").T.rename_axis("point").reset_index())

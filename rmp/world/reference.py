@@ -9,7 +9,8 @@ import numpy as np
 from scipy.integrate import OdeSolution, solve_ivp
 
 from rmp.errors import UserError
-from rmp.geometry.arrays import content_key, jax_numpy
+from rmp.geometry.arrays import jax_numpy
+from rmp.runtime import content_key
 from rmp.world.fields import SmoothField
 
 

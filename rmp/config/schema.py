@@ -1,16 +1,19 @@
 """The config schema: one structured config (dataclasses, registered in Hydra's ConfigStore) per
 group, so that composition rejects unknown keys (typos and ``+key`` additions alike) and values
-of the wrong type, naming the key. Cross-field checks (inside the maze, q_on < q_off,
-f_min < f_max) are rmp.setup.build's. Arrays are ``Any`` here: build checks their shapes.
+of the wrong type, naming the key; the fixed choices are enums. Composition turns the result
+into these dataclasses (``OmegaConf.to_object``) and rmp.config.validate checks the values and
+the rules between them, once: every layer above receives this typed config.
 
-A field node (``field``, ``alt_field``) is the maze field (``MazeFieldConfig``, checked when it
-is built) or a user's ``_target_`` with keyword arguments of the user's choosing.
+A field node (``field``, ``alt_field``) is the maze field (``MazeFieldConfig``'s keys, checked
+by validate) or a user's ``_target_`` with keyword arguments of the user's choosing, so it is
+a plain mapping here.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from dataclasses import field as dc_field
+from enum import StrEnum
 from typing import Any, Dict, List, Optional
 
 from hydra.core.config_store import ConfigStore
@@ -19,17 +22,102 @@ from omegaconf import MISSING
 SCHEMA_NAME = "rmp_schema"
 
 
+class LawName(StrEnum):  # the members' names are their values: the YAML rmp writes shows the value
+    euclidean = "euclidean"
+    preconditioned = "preconditioned"
+    hybrid = "hybrid"
+
+
+class Form(StrEnum):
+    section5 = "section5"
+    full = "full"
+
+
+class Tensor(StrEnum):
+    exact = "exact"
+    as_printed = "as_printed"
+
+
+class OmegaD(StrEnum):
+    finite_difference = "finite_difference"
+    analytic = "analytic"
+    autodiff = "autodiff"
+
+
+class Engine(StrEnum):
+    jax = "jax"
+    numpy = "numpy"
+    scipy = "scipy"
+
+
+class TorqueInput(StrEnum):
+    moment = "moment"
+    acceleration = "acceleration"
+
+
+class ReferenceField(StrEnum):
+    field = "field"
+    alt_field = "alt_field"
+
+
+class Attitude(StrEnum):
+    identity = "identity"
+    desired = "desired"
+
+
+class Velocity(StrEnum):
+    zero = "zero"
+    reference = "reference"
+
+
+class Rates(StrEnum):
+    zero = "zero"
+    desired = "desired"
+
+
+class Effort(StrEnum):
+    thrust_and_torque = "thrust_and_torque"
+    torque = "torque"
+
+
+class BandMode(StrEnum):
+    measured = "measured"
+    fixed = "fixed"
+
+
+class Design(StrEnum):
+    lhs = "lhs"
+    sobol = "sobol"
+
+
+class DiagnoseGains(StrEnum):
+    same = "same"
+    own = "own"
+
+
+class Objective(StrEnum):
+    paper = "paper"
+    tracking = "tracking"
+
+
+class Blend(StrEnum):
+    normalized = "normalized"
+    sum = "sum"
+
+
 @dataclass
 class MazeConfig:
     z_min: float = MISSING
     z_max: float = MISSING
-    walls: Any = MISSING
-    centre_line: Any = MISSING
-    boxes: Any = MISSING
+    walls: List[List[float]] = MISSING
+    centre_line: List[List[float]] = MISSING
+    boxes: List[List[float]] = MISSING
 
 
 @dataclass
 class MazeFieldConfig:
+    """The maze field's keys (Section V-A), for validate; a field node itself is a mapping."""
+
     kind: str = "maze"
     v0: float = MISSING
     alpha: float = MISSING
@@ -38,21 +126,21 @@ class MazeFieldConfig:
     gamma: float = MISSING
     sigma: float = MISSING
     gate_width: float = MISSING
-    gates: Any = MISSING
-    offsets: Any = MISSING
+    gates: List[List[float]] = MISSING
+    offsets: List[float] = MISSING
     wave_amplitude: float = MISSING
     wave_omega: float = MISSING
     wave_phase: float = MISSING
     saturation: float = MISSING
     saturation_order: int = MISSING
-    blend: str = MISSING
+    blend: Blend = MISSING
     eps: float = MISSING
 
 
 @dataclass
 class ReferenceConfig:
-    p0: Any = MISSING
-    p_end: Any = MISSING
+    p0: List[float] = MISSING
+    p_end: List[float] = MISSING
     end_radius: float = MISSING
     t_max: float = MISSING
     rtol: float = MISSING
@@ -64,16 +152,16 @@ class ReferenceConfig:
 
 @dataclass
 class InitialConfig:
-    offset: Any = MISSING
-    attitude: str = MISSING
-    velocity: str = MISSING
-    rates: str = MISSING
+    offset: List[float] = MISSING
+    attitude: Attitude = MISSING
+    velocity: Velocity = MISSING
+    rates: Rates = MISSING
 
 
 @dataclass
 class ExperimentConfig:
     name: str = MISSING
-    reference_field: str = MISSING
+    reference_field: ReferenceField = MISSING
     initial: InitialConfig = dc_field(default_factory=InitialConfig)
 
 
@@ -90,11 +178,11 @@ class SwitchConfig:
 class ControllerConfig:
     """Every law's keys; those a law does not use stay null (rmp.control.laws.REGISTRY)."""
 
-    name: str = MISSING
-    omega_d: str = "finite_difference"
-    law: Optional[str] = None
+    name: LawName = MISSING
+    omega_d: OmegaD = OmegaD.finite_difference
+    law: Optional[Form] = None
     lam: Optional[float] = None
-    tensor: Optional[str] = None
+    tensor: Optional[Tensor] = None
     switch: Optional[SwitchConfig] = None
 
 
@@ -115,15 +203,15 @@ class SaturationConfig:
 
 @dataclass
 class BodyConfig:
-    inertia: Any = MISSING
-    torque_input: str = MISSING
+    inertia: List[float] = MISSING
+    torque_input: TorqueInput = MISSING
 
 
 @dataclass
 class SimConfig:
     control_rate: float = MISSING
     substeps: int = MISSING
-    engine: str = MISSING
+    engine: Engine = MISSING
     duration: Optional[float] = None
     bound: float = MISSING
     body_radius: float = MISSING
@@ -144,16 +232,16 @@ class SuccessConfig:
 
 @dataclass
 class SweepConfig:
-    grid: Dict[str, Any] = dc_field(default_factory=dict)
+    grid: Dict[str, Any] = dc_field(default_factory=dict)  # axes in Hydra's sweep syntax, parsed by the sweep
     chunk_size: int = MISSING
     max_runs: int = 1_000_000
-    effort: str = MISSING
+    effort: Effort = MISSING
     success: SuccessConfig = dc_field(default_factory=SuccessConfig)
 
 
 @dataclass
 class LambdaStudyConfig:
-    curve: Any = MISSING
+    curve: Any = MISSING  # Hydra's sweep syntax, parsed by the study
     joint: Any = MISSING
     chunk_size: int = MISSING
 
@@ -170,8 +258,8 @@ class NoiseConfig:
 class RobustnessConfig:
     samples: int = MISSING
     seed: int = MISSING
-    controllers: List[str] = MISSING
-    omega_d: List[str] = dc_field(default_factory=lambda: ["finite_difference"])
+    controllers: List[LawName] = MISSING
+    omega_d: List[OmegaD] = dc_field(default_factory=lambda: [OmegaD.finite_difference])
     offset_radius: float = MISSING
     mass: float = MISSING
     inertia: float = MISSING
@@ -184,11 +272,11 @@ class RobustnessConfig:
 class SensitivityConfig:
     samples: int = MISSING
     seed: int = MISSING
-    method: str = MISSING
+    method: Design = MISSING
     lams: List[float] = MISSING
-    engine: str = MISSING
+    engine: Engine = MISSING
     share: float = MISSING
-    ranges: Dict[str, Any] = dc_field(default_factory=dict)
+    ranges: Dict[str, Any] = dc_field(default_factory=dict)  # KEY: [low, high], nested by section
 
 
 @dataclass
@@ -201,7 +289,7 @@ class StudyConfig:
 @dataclass
 class DiagnoseConfig:
     dt: float = MISSING
-    gains: str = MISSING
+    gains: DiagnoseGains = MISSING
     tol: float = MISSING
     simulate: bool = MISSING
 
@@ -215,14 +303,14 @@ class TieConfig:
 
 @dataclass
 class CompareConfig:
-    lams: Any = MISSING
-    tensors: Any = MISSING
-    gain_sets: Any = MISSING
-    band: str = MISSING
+    lams: List[float] = MISSING
+    tensors: List[Tensor] = MISSING
+    gain_sets: List[str] = MISSING
+    band: BandMode = MISSING
     refine: int = MISSING
     tie: TieConfig = dc_field(default_factory=TieConfig)
     transient_tol: float = MISSING
-    fit_window: Any = MISSING
+    fit_window: List[float] = MISSING
 
 
 @dataclass
@@ -246,7 +334,7 @@ class TuneConfig:
     bounds: TuneBoundsConfig = dc_field(default_factory=TuneBoundsConfig)
     smooth: SmoothConfig = dc_field(default_factory=SmoothConfig)
     penalty: float = MISSING
-    objective: str = MISSING
+    objective: Objective = MISSING
     tracking_weight: float = MISSING
 
 

@@ -6,22 +6,24 @@ import dataclasses
 import math
 import re
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
+import numpy as np
 import yaml
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
 from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
+from rmp.config import schema
+from rmp.config.validate import validate
+from rmp.config.values import plain, select
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS, LAW_NAMES, REGISTRY
 from rmp.errors import UserError, one_line
-from rmp.setup import schema
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 EXPERIMENTS = ("exact", "inexact")  # Section V-A (an integral curve of X) and V-B (another curve)
-PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 RAW_KEYS = ("study.lam.curve", "study.lam.joint")  # values in Hydra's sweep syntax, kept as strings
 
 
@@ -86,8 +88,14 @@ def _refuse_flags(overrides: Sequence[str]) -> None:
         )
 
 
-def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
-    """The resolved config for ``overrides`` (Hydra override grammar); UserError on bad input."""
+def compose(overrides: Sequence[str] = (), config_name: str = "config") -> schema.RmpConfig:
+    """The resolved, typed and checked config for ``overrides`` (Hydra override grammar);
+    UserError on bad input."""
+    return typed(_node(overrides, config_name), config_name)
+
+
+def _node(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
+    """Hydra's composition of ``overrides``, resolved (the config as OmegaConf nodes)."""
     _refuse_flags(overrides)
     schema.register()
     try:
@@ -102,36 +110,32 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictC
             "(a key under a section that is null for this choice?)"
         ) from None
     except (HydraException, OmegaConfBaseException) as exc:
-        typed = isinstance(exc.__cause__, OmegaConfBaseException) and "Error merging override" in str(exc)
-        cause = exc.__cause__ if typed else exc
+        merged = isinstance(exc.__cause__, OmegaConfBaseException) and "Error merging override" in str(exc)
+        cause = exc.__cause__ if merged else exc
         raise UserError(_explain(_one_line(cause), config_name, _full_key(cause))) from None
     except (ValueError, OverflowError, RecursionError) as exc:  # a value Hydra's grammar cannot hold
         raise UserError(f"bad override: {type(exc).__name__}: {_one_line(exc)[:200]}") from None
-    except (
-        TypeError,
-        KeyError,
-        AttributeError,
-        IndexError,
-    ) as exc:  # Hydra's own, on shapes it did not foresee
+    except (TypeError, KeyError, AttributeError, IndexError) as exc:  # Hydra's, on shapes it did not foresee
         raise UserError(
             f"cannot apply the overrides {' '.join(overrides)[:200]}: {type(exc).__name__}: "
             f"{_one_line(exc)[:200]} (a config group takes an option's name, e.g. gains=exact_euclidean)"
         ) from None
-    return _checked(cfg, config_name)
-
-
-def _checked(cfg: DictConfig, config_name: str = "config") -> DictConfig:
-    """``cfg`` after the checks past the schema's (keys of maze field nodes, file-name-safe
-    experiment name), read-only."""
-    _check_keys(cfg, config_name)
-    name = cfg.experiment.get("name")
-    if not isinstance(name, str) or not PLAIN_NAME.fullmatch(name) or len(name) > 64:
-        raise UserError(
-            f"experiment.name becomes part of file names: it must be a plain name "
-            f"(letters, digits, _ and -, at most 64 of them); got {name!r:.80}"
-        )
-    OmegaConf.set_readonly(cfg, True)
     return cfg
+
+
+def typed(node: DictConfig, config_name: str = "config") -> schema.RmpConfig:
+    """The schema's dataclasses of a composed node (after the checks past the schema's: the keys
+    of maze field nodes), with every value checked (rmp.config.validate): the one place where
+    a config is checked."""
+    _check_keys(node, config_name)
+    try:
+        cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema.RmpConfig), node))
+    except OmegaConfBaseException as exc:
+        key = _full_key(exc)
+        if isinstance(exc, MissingMandatoryValue) and key in ("field._target_", "alt_field._target_"):
+            raise UserError(f"{key} must name a function, e.g. mypackage.fields.swirl; got ???") from None
+        raise UserError(_explain(_one_line(exc), config_name, key)) from None
+    return validate(cfg)
 
 
 MAX_YAML_BYTES = 1 << 20  # a config or gains file larger than 1 MiB is not one rmp wrote
@@ -199,7 +203,7 @@ def _plain(value, option: str, path: Path, where: str = "") -> None:
 GROUP_NAMES = ("experiment.name", "controller.name")  # what a group choice sets, not a key to set
 
 
-def load(path: Path, overrides: Sequence[str] = (), filled: list | None = None) -> DictConfig:
+def load(path: Path, overrides: Sequence[str] = (), filled: list | None = None) -> schema.RmpConfig:
     """A saved resolved config (an output folder's ``config_*.yaml``), held to the same schema
     and checks as a composed one, with ``overrides`` KEY=VALUE on top (no group choices: the
     file already made them). Keys the file lacks (one written by an older rmp) take the
@@ -238,7 +242,7 @@ def load(path: Path, overrides: Sequence[str] = (), filled: list | None = None) 
             raise UserError(_saved_key_error(exc, key)) from None
     missing = sorted(OmegaConf.missing_keys(cfg))
     if missing:
-        defaults = compose()
+        defaults = _node()
         for key in missing:
             value = OmegaConf.select(defaults, key, default=None)
             if value is None or key in GROUP_NAMES:
@@ -250,7 +254,7 @@ def load(path: Path, overrides: Sequence[str] = (), filled: list | None = None) 
         OmegaConf.resolve(cfg)
     except OmegaConfBaseException as exc:
         raise UserError(f"--config {path}: {_one_line(exc)}") from None
-    return _checked(cfg)
+    return typed(cfg)
 
 
 def _check_keys(node: DictConfig, config_name: str, path: str = "") -> None:
@@ -278,7 +282,7 @@ def _full_key(exc: BaseException) -> str | None:
     return found.group(1) if found else None
 
 
-def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> DictConfig:
+def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> schema.RmpConfig:
     """compose() where ``sweep.grid.KEY=VALUES`` sets a grid axis to the raw sweep string
     (``1,5,9``, ``range(0,5,0.5)``), which Hydra's compose would refuse as a multirun value,
     and ``~sweep.grid[.KEY]`` removes axes; grid overrides apply in order, after the rest.
@@ -292,9 +296,9 @@ def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> DictConf
             raw_ops.append((key, value.strip().strip("'\"")))
         else:
             rest.append(o)
-    cfg = compose(rest)
+    cfg = _node(rest)
     if not grid_ops and not raw_ops:
-        return cfg
+        return typed(cfg)
     container = OmegaConf.to_container(cfg)
     for key, value in raw_ops:
         node = container
@@ -318,9 +322,44 @@ def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> DictConf
         else:
             grid[key[len("sweep.grid.") :]] = value
     container["sweep"]["grid"] = grid
-    merged = OmegaConf.create(container)
-    OmegaConf.set_readonly(merged, True)
-    return merged
+    return typed(OmegaConf.create(container))
+
+
+def parse_axis(key: str, spec: Any, limit: int | None = None) -> list[float]:
+    """The values of one axis: Hydra sweep syntax ("1,5,9", "range(0,5,0.5)") or a list; a
+    range longer than ``limit`` is refused before its values are made."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import RangeSweep
+
+    if isinstance(spec, (list, tuple)):
+        values = list(spec)
+    else:
+        try:
+            override = OverridesParser.create().parse_override(f"{key}={spec}")
+            sweep = override.value() if override.is_sweep_override() else None
+            if isinstance(sweep, RangeSweep) and not sweep.step:
+                raise UserError(f"sweep.grid.{key}: {spec} has a step of 0")
+            if isinstance(sweep, RangeSweep) and limit is not None:
+                n = max(0.0, float(np.ceil((sweep.stop - sweep.start) / sweep.step)))
+                if not np.isfinite(n) or n > limit:
+                    raise UserError(f"sweep.grid.{key} alone has {n:.3g} values; {raise_limit(limit, n)}")
+            values = list(override.sweep_iterator()) if sweep is not None else [override.value()]
+        except HydraException as exc:
+            raise UserError(f"sweep.grid.{key}: {one_line(exc)}") from None
+    if not values:
+        raise UserError(f"sweep.grid.{key} is empty")
+    bad = [v for v in values if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v)]
+    if bad:
+        raise UserError(f"sweep.grid.{key} must hold numbers; got {bad[0]!r}")
+    return [float(v) for v in values]
+
+
+def raise_limit(limit: int, size: float) -> str:
+    """The end of a refusal for a grid of ``size`` points: the limit, and the override that goes
+    ahead where that is a grid a machine could fly."""
+    if size > 1e12:
+        return f"sweep.max_runs is {limit}, and no machine flies that many"
+    return f"sweep.max_runs is {limit}: raise it (sweep.max_runs={int(size)}) to go ahead"
 
 
 def chosen_option(overrides: Sequence[str], group: str) -> str | None:
@@ -329,20 +368,31 @@ def chosen_option(overrides: Sequence[str], group: str) -> str | None:
     return picked[-1] if picked else None
 
 
-def to_yaml(cfg: DictConfig, section: str | None = None) -> str:
-    """The config as YAML, as Hydra's ``--cfg job`` prints it; or only its ``section`` (a
-    dotted key, e.g. gains, controller.switch)."""
+def to_yaml(cfg: schema.RmpConfig, section: str | None = None) -> str:
+    """The config as YAML, as Hydra's ``--cfg job`` prints it; or only its ``section`` (a dotted
+    key, e.g. gains, controller.switch)."""
     if section is None:
-        return OmegaConf.to_yaml(cfg)
-    node = OmegaConf.select(cfg, section, default=None)
-    if node is None:
-        raise UserError(_unknown_key(section))
-    return OmegaConf.to_yaml(node) if OmegaConf.is_config(node) else f"{node}\n"
+        return OmegaConf.to_yaml(OmegaConf.create(plain(cfg)))
+    node = select(cfg, section, default=KeyError)
+    if node is KeyError:
+        raise UserError(unknown_key(section))
+    return OmegaConf.to_yaml(OmegaConf.create(node)) if isinstance(node, dict) else f"{node}\n"
+
+
+def with_controller(
+    cfg: schema.RmpConfig, controller: str, gains: schema.GainsConfig | None = None
+) -> schema.RmpConfig:
+    """``cfg`` flying ``controller`` (itself if it already does and no ``gains`` are given), with
+    ``gains``, else that law's configured gains for the experiment; the rest as in ``cfg``."""
+    if cfg.controller.name == controller and gains is None:
+        return cfg
+    law = compose([f"experiment={cfg.experiment.name}", f"controller={controller}"])
+    return validate(dataclasses.replace(cfg, controller=law.controller, gains=gains or law.gains))
 
 
 def study_configs(
     overrides: Sequence[str], default_controller: str, raw: Sequence[str] = RAW_KEYS
-) -> list[DictConfig]:
+) -> list[schema.RmpConfig]:
     """One composed config per experiment (both unless ``experiment=`` is given), with
     ``controller=default_controller`` unless a controller is chosen."""
     chosen = chosen_option(overrides, "experiment")
@@ -356,14 +406,14 @@ def _saved_key_error(exc: OmegaConfBaseException, key: str | None) -> str:
     the key and what is wrong with its value."""
     if key is None or not re.search(r"not in '|Key '[^']+' is not in struct", str(exc)):
         return f"{key}: {_one_line(exc)}" if key else _one_line(exc)
-    return _unknown_key(key)
+    return unknown_key(key)
 
 
-def _unknown_key(key: str, config_name: str = "config") -> str:
+def unknown_key(key: str, config_name: str = "config") -> str:
     """'unknown key KEY' with the keys its section has in the default config, and the closest
     key of the whole config (did you mean controller.lam?)."""
     parent = key.rpartition(".")[0]
-    cfg = compose((), config_name)
+    cfg = _node((), config_name)
     node = OmegaConf.select(cfg, parent) if parent else cfg
     where = f"under '{parent}'" if parent else "at the top level"
     allowed = ", ".join(node.keys()) if isinstance(node, DictConfig) else "none (not a section)"
@@ -406,7 +456,13 @@ def _explain(message: str, config_name: str, full_key: str | None = None) -> str
     and what is allowed."""
     key = re.match(r"Could not override '([^']+)'", message)
     if key:
-        return _unknown_key(key.group(1), config_name)
+        return unknown_key(key.group(1), config_name)
+    enum = re.search(r"Invalid value '([^']*)', expected one of \[([^\]]*)\]", message)
+    if enum and full_key:
+        listed = re.fullmatch(r"(.+)\[\d+\]", full_key)  # an item of a typed list
+        if listed:
+            return f"{listed.group(1)} must list some of {enum.group(2)}; got {enum.group(1)!r}"
+        return f"{full_key} must be one of {enum.group(2)}; got {enum.group(1)!r}"
     many = re.search(r"Ambiguous value for argument '([^'=]+)=([^']*)'", message)
     if many:
         name, values = many.groups()
@@ -437,7 +493,7 @@ def simulate_configs(
     gains: Path | None = None,
     config: Path | None = None,
     default_controller: str | None = None,
-) -> tuple[list[DictConfig], list[str], list[str]]:
+) -> tuple[list[schema.RmpConfig], list[str], list[str]]:
     """(configs, overrides, notes) of ``rmp simulate``: the saved ``config`` files (a file, or
     every config*.yaml of a folder) with KEY=VALUE ``overrides``; else ``overrides`` after a
     ``gains`` file's, one config per law unless a controller is chosen (or

@@ -1,0 +1,368 @@
+"""Every check of a config's values, once, right after composition: bounds, shapes and the rules
+between keys (q_on < q_off, f_min < f_max, the keys each law takes, ...), each a one-line
+UserError naming the key and what is allowed. What needs the built world (a start inside the
+maze, a reference that reaches its end) is checked where it is built (rmp.flights)."""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Any, Iterable, Iterator, Mapping, Optional
+
+import numpy as np
+
+from rmp.config import schema
+from rmp.control.laws import REGISTRY
+from rmp.errors import UserError
+
+PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
+GAIN_SOURCES = ("euclidean", "preconditioned", "configured")  # compare.gain_sets: whose gains
+
+
+def number(
+    value: Any, name: str, *, low: Optional[float] = None, strict: bool = True, high: Optional[float] = None
+) -> float:
+    """``value`` as a finite float within the given bounds, else a UserError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise UserError(f"{name} must be a finite number; got {value!r}")
+    if low is not None and (value <= low if strict else value < low):
+        raise UserError(f"{name} must be {'>' if strict else '>='} {low:g}; got {value!r}")
+    if high is not None and value > high:
+        raise UserError(f"{name} must be <= {high:g}; got {value!r}")
+    return float(value)
+
+
+def whole(value: Any, name: str, low: float = 0, strict: bool = True) -> int:
+    """``value`` as a whole number > ``low`` (>= when not ``strict``)."""
+    x = number(value, name, low=low, strict=strict)
+    if x != int(x):
+        raise UserError(f"{name} must be a whole number; got {x:g}")
+    return int(x)
+
+
+def choice(value: Any, name: str, allowed: Iterable[str]) -> str:
+    allowed = tuple(allowed)
+    if value not in allowed:
+        raise UserError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
+def array(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (-1 for any length)."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        a = None
+    ok = a is not None and a.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, a.shape))
+    if not ok or not np.all(np.isfinite(a)):
+        want = "x".join("n" if s == -1 else str(s) for s in shape)
+        raise UserError(f"{name} must be a {want} array of finite numbers; got {value!r}")
+    return a
+
+
+def validate(cfg: schema.RmpConfig) -> schema.RmpConfig:
+    """``cfg`` if every value is allowed, else the first UserError."""
+    name = cfg.experiment.name
+    if not isinstance(name, str) or not PLAIN_NAME.fullmatch(name) or len(name) > 64:
+        raise UserError(
+            f"experiment.name becomes part of file names: it must be a plain name "
+            f"(letters, digits, _ and -, at most 64 of them); got {name!r:.80}"
+        )
+    for check in (_maze, _fields, _reference, _initial, _controller, _gains, _body, _saturation, _sim):
+        check(cfg)
+    for check in (_sweep, _study_lambda, _robustness, _sensitivity, _diagnose, _compare, _tune):
+        check(cfg)
+    return cfg
+
+
+def _maze(cfg) -> None:
+    m = cfg.maze
+    z_min = number(m.z_min, "maze.z_min")
+    number(m.z_max, "maze.z_max", low=z_min)
+    line = array(m.centre_line, "maze.centre_line", (-1, 2))
+    array(m.boxes, "maze.boxes", (len(line) - 1, 4))
+    array(m.walls, "maze.walls", (-1, 4))
+
+
+FIELD_NUMBERS = {  # key: (low, strict, high) of the maze field (conf/field/maze.yaml)
+    "v0": (0, True, None),
+    "alpha": (-1, False, 1),
+    "s_bar": (None, True, None),
+    "l": (0, True, None),
+    "gamma": (0, False, None),
+    "sigma": (0, True, None),
+    "gate_width": (0, True, None),
+    "wave_amplitude": (0, False, None),
+    "wave_omega": (None, True, None),
+    "wave_phase": (None, True, None),
+    "saturation": (0, True, None),
+    "eps": (0, True, None),
+}
+
+
+def _fields(cfg) -> None:
+    """Each field node: the maze field's keys, or a user's _target_ with numeric arguments."""
+    corridors = len(cfg.maze.centre_line) - 1
+    for path in ("field", "alt_field"):
+        node = getattr(cfg, path)
+        if not isinstance(node, dict):
+            raise UserError(f"{path} must be a field: the maze field's keys, or a _target_ and its arguments")
+        if "_target_" in node:
+            _user_field(node, path)
+            continue
+        choice(node.get("kind"), f"{path}.kind", ("maze",))
+        for key, (low, strict, high) in FIELD_NUMBERS.items():
+            number(node.get(key), f"{path}.{key}", low=low, strict=strict, high=high)
+        order = number(node.get("saturation_order"), f"{path}.saturation_order", low=0)
+        if order != int(order) or int(order) % 2:
+            raise UserError(f"{path}.saturation_order must be a positive even integer; got {order:g}")
+        array(node.get("gates"), f"{path}.gates", (corridors, 2))
+        array(node.get("offsets"), f"{path}.offsets", (corridors,))
+        choice(node.get("blend"), f"{path}.blend", [b.value for b in schema.Blend])
+
+
+def _user_field(node: dict, path: str) -> None:
+    target = node.get("_target_")
+    if not isinstance(target, str) or not target or target == "???":
+        raise UserError(f"{path}._target_ must name a function, e.g. mypackage.fields.swirl; got {target!r}")
+    for key, value in node.items():
+        if key in ("_target_",) or key == "_partial_" and value is True:
+            continue
+        if key.startswith("_"):
+            raise UserError(f"{path}.{key}: a field takes only _target_ and numeric keyword arguments")
+        if not _numeric(value):
+            raise UserError(f"{path}.{key} must be a number or a list of numbers; got {value!r}")
+
+
+def _numeric(value) -> bool:
+    if isinstance(value, list):
+        return all(_numeric(v) for v in value)
+    return isinstance(value, (int, float, bool))
+
+
+def _reference(cfg) -> None:
+    r = cfg.reference
+    array(r.p0, "reference.p0", (3,))
+    array(r.p_end, "reference.p_end", (3,))
+    number(r.t_max, "reference.t_max", low=0)
+    number(r.rtol, "reference.rtol", low=0, high=1e-10)
+    number(r.atol, "reference.atol", low=0)
+    number(r.end_radius, "reference.end_radius", low=0)
+    number(r.csv_dt, "reference.csv_dt", low=0)
+    number(r.quiver_step, "reference.quiver_step", low=0)
+    number(r.quiver_z, "reference.quiver_z")
+
+
+def _initial(cfg) -> None:
+    array(cfg.experiment.initial.offset, "experiment.initial.offset", (3,))
+
+
+def _controller(cfg) -> None:
+    c, path = cfg.controller, "controller"
+    spec = REGISTRY[c.name]
+    if c.omega_d == "autodiff" and cfg.sim.engine != "jax":
+        raise UserError(
+            "controller.omega_d = autodiff needs sim.engine=jax (jax.jvp); the numpy and scipy "
+            "engines use finite_difference"
+        )
+    unused = [k for k in ("law", "lam", "tensor") if not spec.preconditioned and getattr(c, k) is not None]
+    unused += ["switch"] if not spec.switched and c.switch is not None else []
+    if unused:
+        users = [
+            n for n, s in REGISTRY.items() if (s.switched if unused[0] == "switch" else s.preconditioned)
+        ]
+        raise UserError(
+            f"{path}.{unused[0]} is for the {' and '.join(users)} law{'s' * (len(users) > 1)}; the "
+            f"{c.name} law has none"
+        )
+    if not spec.preconditioned:
+        return
+    if c.omega_d == "analytic":
+        raise UserError(
+            f"controller.omega_d must be finite_difference or autodiff for the {c.name} law "
+            "(the analytic chain is derived for the Euclidean law only)"
+        )
+    choice(c.law, "controller.law", spec.forms)
+    number(c.lam, "controller.lam", low=0, strict=False)
+    choice(c.tensor, "controller.tensor", [t.value for t in schema.Tensor])
+    if spec.switched:
+        _switch(c.switch)
+
+
+def _switch(node) -> None:
+    path = "controller.switch"
+    if node is None:
+        raise UserError(f"{path} must map q_on, q_off, v_on, v_off, ramp to numbers")
+    values = {
+        k: number(getattr(node, k), f"{path}.{k}", low=0, strict=False)
+        for k in ("q_on", "q_off", "v_on", "v_off", "ramp")
+    }
+    for x in ("q", "v"):
+        if not values[f"{x}_on"] < values[f"{x}_off"]:
+            raise UserError(
+                f"{path}.{x}_on must be < {path}.{x}_off (the hysteresis band); "
+                f"got {values[f'{x}_on']:g} and {values[f'{x}_off']:g}"
+            )
+
+
+def _gains(cfg) -> None:
+    for k in ("kR", "kq", "kv", "kOmega"):
+        number(getattr(cfg.gains, k), f"gains.{k}", low=0, strict=False)
+
+
+def _body(cfg) -> None:
+    inertia = array(cfg.body.inertia, "body.inertia", (3,))
+    if (inertia <= 0).any():
+        raise UserError(f"body.inertia must be positive; got {inertia.tolist()}")
+
+
+def _saturation(cfg) -> None:
+    s = cfg.saturation
+    f_max = number(s.f_max, "saturation.f_max", low=0)
+    number(s.f_min, "saturation.f_min", high=f_max)
+    number(s.tau_max, "saturation.tau_max", low=0)
+
+
+def _sim(cfg) -> None:
+    s, path = cfg.sim, "sim"
+    number(s.control_rate, f"{path}.control_rate", low=0)
+    whole(s.substeps, f"{path}.substeps")
+    if s.duration is not None:
+        number(s.duration, f"{path}.duration", low=0)
+    number(s.bound, f"{path}.bound", low=0)
+    number(s.body_radius, f"{path}.body_radius", low=0, strict=False)
+    number(s.rtol, f"{path}.rtol", low=0)
+    number(s.atol, f"{path}.atol", low=0)
+    number(s.max_memory_gb, f"{path}.max_memory_gb", low=0)
+    number(s.max_plant_steps, f"{path}.max_plant_steps", low=0)
+
+
+def _sweep(cfg) -> None:
+    s, path = cfg.sweep, "sweep.success"
+    whole(s.chunk_size, "sweep.chunk_size")
+    whole(s.max_runs, "sweep.max_runs")
+    t = s.success
+    number(t.final_tol, f"{path}.final_tol", low=0)
+    number(t.settle_time, f"{path}.settle_time", low=0, strict=False)
+    number(t.settle_tol, f"{path}.settle_tol", low=0)
+    number(t.settle_att_tol, f"{path}.settle_att_tol", low=0)
+    number(t.body_radius, f"{path}.body_radius", low=0, strict=False)
+
+
+def _study_lambda(cfg) -> None:
+    whole(cfg.study.lam.chunk_size, "study.lam.chunk_size")
+
+
+def _robustness(cfg) -> None:
+    r, path = cfg.study.robustness, "study.robustness"
+    samples = whole(r.samples, f"{path}.samples")
+    whole(r.seed, f"{path}.seed", strict=False)
+    whole(r.chunk_size, f"{path}.chunk_size")
+    if samples > cfg.sweep.max_runs:
+        raise UserError(
+            f"{path}.samples = {samples} samples, each flown by every law on every experiment; "
+            f"sweep.max_runs is {cfg.sweep.max_runs}: raise it to go ahead"
+        )
+    if not r.controllers:
+        raise UserError(f"{path}.controllers must list some of {', '.join(REGISTRY)}; got []")
+    if not r.omega_d or any(o not in ("finite_difference", "autodiff") for o in r.omega_d):
+        raise UserError(
+            f"{path}.omega_d must list some of finite_difference, autodiff; got {list(r.omega_d)!r}"
+        )
+    number(r.offset_radius, f"{path}.offset_radius", low=0, strict=False)
+    number(r.mass, f"{path}.mass", low=0, strict=False, high=0.9)
+    number(r.inertia, f"{path}.inertia", low=0, strict=False, high=0.9)
+    number(r.force, f"{path}.force", low=0, strict=False)
+    for k in ("position", "velocity", "rates", "attitude"):
+        number(getattr(r.noise, k), f"{path}.noise.{k}", low=0, strict=False)
+
+
+def _sensitivity(cfg) -> None:
+    s, path = cfg.study.sensitivity, "study.sensitivity"
+    samples, seed = (
+        number(s.samples, f"{path}.samples", low=0),
+        number(s.seed, f"{path}.seed", low=0, strict=False),
+    )
+    if samples != int(samples) or seed != int(seed):
+        raise UserError(f"{path}.samples and {path}.seed must be whole numbers; got {samples:g}, {seed:g}")
+    if samples > cfg.sweep.max_runs:
+        raise UserError(
+            f"{path}.samples = {samples:.3g} samples, each an ablation of several flights; sweep.max_runs is "
+            f"{cfg.sweep.max_runs}: raise it to go ahead"
+        )
+    if s.method == "sobol" and int(samples) & (int(samples) - 1):
+        raise UserError(f"{path}.method=sobol needs a power of 2 samples; got {int(samples)}")
+    if not s.lams or min(s.lams) <= 0:
+        raise UserError(f"{path}.lams must list lambdas > 0; got {list(s.lams)}")
+    number(s.share, f"{path}.share", low=0.5, high=1.0)
+    choice(s.engine, f"{path}.engine", ("numpy", "jax"))
+    ranges = list(leaves(s.ranges))
+    if not ranges:
+        raise UserError(f"{path}.ranges is empty: nothing to sample")
+    for key, pair in ranges:
+        low_high = isinstance(pair, list) and len(pair) == 2
+        if not low_high or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair):
+            raise UserError(f"{path}.ranges.{key} must be [low, high]; got {pair!r}")
+        if not pair[0] < pair[1]:
+            raise UserError(f"{path}.ranges.{key} must have low < high; got {pair}")
+
+
+def leaves(node: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """(dotted key, value) of every leaf of nested mappings."""
+    if isinstance(node, Mapping):
+        for key, value in node.items():
+            yield from leaves(value, f"{prefix}{key}.")
+    else:
+        yield prefix[:-1], node
+
+
+def _diagnose(cfg) -> None:
+    d = cfg.diagnose
+    number(d.dt, "diagnose.dt", low=0)
+    number(d.tol, "diagnose.tol", low=0, strict=False)
+
+
+def _compare(cfg) -> None:
+    c, path = cfg.compare, "compare"
+    if not c.lams or any(not math.isfinite(v) or v <= 0 for v in c.lams):
+        raise UserError(
+            "compare.lams must be a non-empty list of numbers > 0 (lambda = 0 is always flown); "
+            f"got {list(c.lams)}"
+        )
+    for key, values, allowed in (
+        ("tensors", c.tensors, [t.value for t in schema.Tensor]),
+        ("gain_sets", c.gain_sets, GAIN_SOURCES),
+    ):
+        if not values or any(v not in allowed for v in values) or len(set(values)) != len(values):
+            raise UserError(
+                f"{path}.{key} must list distinct values of {', '.join(allowed)}; got {list(values)!r}"
+            )
+    if c.refine != int(c.refine) or c.refine < 2:
+        raise UserError(f"compare.refine must be a whole number >= 2; got {c.refine!r}")
+    for k in ("position", "velocity", "relative"):
+        number(getattr(c.tie, k), f"compare.tie.{k}", low=0, strict=False)
+    window = array(c.fit_window, "compare.fit_window", (2,))
+    if not 0 <= window[0] < window[1]:
+        raise UserError(
+            f"compare.fit_window must be [start, end] with 0 <= start < end; got {window.tolist()}"
+        )
+    number(c.transient_tol, "compare.transient_tol", low=0)
+
+
+def _tune(cfg) -> None:
+    t = cfg.tune
+    whole(t.iterations, "tune.iterations")
+    for key, positive in (("gains", True), ("lam", False)):  # gains are tuned in log space
+        pair = list(getattr(t.bounds, key))
+        numbers = len(pair) == 2 and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair
+        )
+        if not numbers or not ((pair[0] > 0) if positive else (pair[0] >= 0)) or not pair[0] < pair[1]:
+            raise UserError(
+                f"tune.bounds.{key} must be [low, high] with {'0 <' if positive else '0 <='} low < high; "
+                f"got {pair}"
+            )
+    for k in ("peak", "position", "attitude", "clearance"):
+        number(getattr(t.smooth, k), f"tune.smooth.{k}", low=0)
+    number(t.penalty, "tune.penalty", low=0, strict=False)
+    number(t.tracking_weight, "tune.tracking_weight", low=0, strict=False)

@@ -1,0 +1,76 @@
+"""jax's process-wide runtime, set up once for every layer that compiles (world's field
+derivatives, sim's flights, studies' gradients): float64, the persistent compilation cache,
+the compile-time telemetry, and content keys under which compiled functions are shared."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import io
+import os
+import pickle
+from pathlib import Path
+
+CACHE_ENV = "RMP_JAX_CACHE"  # the persistent compilation cache's folder ("" turns it off)
+_SET_UP: list = []
+_COMPILING = {"seconds": 0.0}
+_COMPILE_EVENTS = (
+    "/jax/core/compile/jaxpr_trace_duration",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration",
+    "/jax/core/compile/backend_compile_duration",
+)
+
+
+def cache_folder() -> Path | None:
+    """Where compiled flights are kept: $RMP_JAX_CACHE, else the user's cache folder."""
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        return Path(value).expanduser() if value else None
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "rmp" / "jax"
+
+
+def _compile_listener(event: str, duration: float, **_) -> None:
+    if event in _COMPILE_EVENTS:
+        _COMPILING["seconds"] += duration
+
+
+def compile_seconds() -> float:
+    """Seconds this process has spent tracing, lowering and compiling (or loading) jax programs."""
+    return _COMPILING["seconds"]
+
+
+def set_up_jax() -> None:
+    """Turn on float64 and the persistent compilation cache, and count compile time (once).
+    Both settings are jax's process-wide ones (the README's API section says so): rmp computes
+    in float64, and it sets the cache folder only where the process has not chosen one."""
+    if _SET_UP:
+        return
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    folder = cache_folder()
+    if folder is not None and not jax.config.jax_compilation_cache_dir:
+        jax.config.update("jax_compilation_cache_dir", str(folder))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    jax.monitoring.register_event_duration_secs_listener(_compile_listener)
+    _SET_UP.append(True)
+
+
+class _Pickler(pickle.Pickler):
+    def reducer_override(self, obj):
+        if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+            return type(obj), tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
+        if callable(obj) and "<" in getattr(obj, "__qualname__", ""):  # a lambda or a local: by identity
+            return id, (id(obj),)
+        return NotImplemented
+
+
+def content_key(obj) -> str:
+    """A digest of ``obj``'s content (dataclasses by their fields, module-level functions and
+    classes by name, lambdas and local ones by identity): equal for equal configurations, so
+    compiled functions can be shared between equal objects."""
+    buffer = io.BytesIO()
+    _Pickler(buffer, protocol=5).dump(obj)
+    return hashlib.sha256(buffer.getvalue()).hexdigest()
