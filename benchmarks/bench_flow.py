@@ -1,6 +1,7 @@
 """How many of rmp's modules one ``rmp simulate controller=preconditioned`` calls into, how
 often the upper floors (config, flights, studies, output, cli) return to a module and to a
-layer they had left, and how often the maze and the fields are built. Prints the figures; run from the checkout:
+layer they had left, and how often the maze and the fields are built. Prints the figures; run from
+the checkout:
 
     .venv/bin/python benchmarks/bench_flow.py
 """
@@ -52,12 +53,10 @@ def main() -> None:
         modules = sorted({m for m, _ in calls})
         upper = [m for m, _ in calls if layer(m) in UPPER]
         print(f"rmp simulate {' '.join(overrides)}:")
-        print(
-            f"  modules called: {len(modules)}, of the upper floors {len({*upper})}: {', '.join(sorted({*upper}))}"
-        )
-        print(
-            f"  upper floors return to a module they left {_returns(upper)} times, to a layer {_returns([layer(m) for m in upper])}"
-        )
+        names = ", ".join(sorted({*upper}))
+        print(f"  modules called: {len(modules)}, of the upper floors {len({*upper})}: {names}")
+        back = _returns([layer(m) for m in upper])
+        print(f"  upper floors return to a module they left {_returns(upper)} times, to a layer {back}")
         counts = Counter(name for _, name in calls)
         print(
             f"  the maze built {counts['from_centre_line']} time(s), a field {counts['build_field']} time(s)"

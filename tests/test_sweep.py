@@ -185,7 +185,10 @@ def test_bad_sweep_input_is_refused_and_nothing_written(tmp_path, args, fragment
     [
         # the period must not exceed t_f: known only with the reference, which plan() builds once
         (["~sweep.grid.kR", "~sweep.grid.kv", "sweep.grid.control_rate=0.01,500"], "control period <= t_f"),
-        (["sweep.grid.substeps=1,1.5,2"], "sim.substeps: Value '1.5' of type 'float' could not be converted to Integer"),
+        (
+            ["sweep.grid.substeps=1,1.5,2"],
+            "sim.substeps: Value '1.5' of type 'float' could not be converted to Integer",
+        ),
         (
             ["controller=hybrid", "sweep.grid.q_on=0.01,0.3", "sweep.grid.q_off=0.2,0.5"],
             "controller.switch.q_on must be < controller.switch.q_off",

@@ -198,7 +198,10 @@ BAD_INPUTS = [
     (["simulate", "reference.csv_dt=1e-8"], "reference.csv_dt = 1e-08 would need about"),
     (["simulate", "sim.control_rate=1e8"], "sim.max_plant_steps is 1e+08"),
     (["sweep", "sweep.grid.kq=range(0,1e7)"], "sweep.max_runs is 1000000"),
-    (["sweep", "sweep.grid.substeps=1,1.5,2"], "sim.substeps: Value '1.5' of type 'float' could not be converted to Integer"),
+    (
+        ["sweep", "sweep.grid.substeps=1,1.5,2"],
+        "sim.substeps: Value '1.5' of type 'float' could not be converted to Integer",
+    ),
     (["sweep", "sweep.grid.control_rate=500,1e8"], "sim.max_plant_steps is 1e+08"),
     (
         ["sweep", "controller=hybrid", "sweep.grid.q_on=0.01,0.3", "sweep.grid.q_off=0.2,0.5"],
