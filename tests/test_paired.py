@@ -154,7 +154,7 @@ def test_holm_and_benjamini_hochberg_on_a_fixed_table():
     """Against scipy.stats' false discovery control and Holm's definition written out."""
     from scipy.stats import false_discovery_control
 
-    from rmp.studies.sensitivity import benjamini_hochberg, holm
+    from rmp.studies.paired import benjamini_hochberg, holm
 
     p = np.array([0.004, 0.03, 0.0001, 0.2, 0.04, 0.011, 0.9, 0.004])
     np.testing.assert_allclose(benjamini_hochberg(p), false_discovery_control(p, method="bh"), rtol=1e-12)

@@ -175,6 +175,7 @@ ROBUST = [
     "sim.duration=1",
     "experiment=inexact",
     "study.robustness.noise.position=1e-4",
+    "study.robustness.protocol=own_gains",
 ]
 
 
@@ -206,7 +207,7 @@ def test_robustness_is_identical_for_the_same_seed_and_any_worker_count(tmp_path
     by_law = [part.sort_values("sample")[draws].to_numpy() for _, part in table.groupby("controller")]
     np.testing.assert_array_equal(*by_law)
     summary = pd.read_csv(tmp_path / "a" / "robustness_summary.csv")
-    assert list(summary["samples"]) == [4, 4]
+    assert list(summary["samples"]) == [4, 4] and set(summary["protocol"]) == {"own_gains"}
     assert (tmp_path / "a" / "figures" / "robustness.png").stat().st_size > 0
 
 
@@ -216,6 +217,7 @@ def test_robustness_flies_each_law_with_each_omega_d_method(tmp_path):
     run_rmp(
         ["study", "robustness", "--quiet", "--workers", "1", "--out", str(tmp_path)]
         + ROBUST[:3]
+        + ROBUST[-1:]
         + [
             "study.robustness.samples=2",
             "study.robustness.noise.position=1e-3",
@@ -274,6 +276,8 @@ def test_plant_errors_enter_the_equations_of_motion():
         ("study.robustness.offset_radius=0.5", "puts the start of sample"),
         ("study.robustness.controllers=[pid]", "study.robustness.controllers must list some of euclidean"),
         ("study.robustness.noise.rates=-1", "study.robustness.noise.rates must be >= 0"),
+        ("study.robustness.lams=[0]", "study.robustness.lams must be a non-empty list of numbers > 0"),
+        ("study.robustness.protocol=own", "study.robustness.protocol"),
     ],
 )
 def test_bad_robustness_input_is_refused(tmp_path, override, fragment):

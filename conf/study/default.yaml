@@ -3,10 +3,13 @@ lam:                  # rmp study lambda
   curve: range(0, 5.25, 0.25)    # lambda at each experiment's configured gains (0: the Euclidean law)
   joint: 0, 1, 2, 3, 4, 5        # lambda axis swept jointly with sweep.grid ('' skips the joint sweep)
   chunk_size: 11                 # lambdas per batched simulation along the curve at fixed gains
-robustness:           # rmp study robustness: a Monte-Carlo at each law's configured gains
-  samples: 100        # draws per experiment; each is flown by every law (common random numbers)
+robustness:           # rmp study robustness: a Monte-Carlo over perturbations (docs/studies.md)
+  samples: 100        # draws per experiment; each is flown on every side of the comparison (common random numbers)
   seed: 0             # sample j draws from numpy's default_rng([seed, j]) alone
-  controllers: [euclidean, preconditioned]   # any of euclidean, preconditioned, hybrid
+  protocol: paired    # paired: each draw at lambda = 0 and at each of lams, the same gains (compare.gain_sets), judged with compare.band
+                      # own_gains: each law of controllers at its own configured gains (mixes the gains and the preconditioner)
+  lams: [1, 5, 10]    # protocol=paired: the preconditioner's lambdas, each against lambda = 0
+  controllers: [euclidean, preconditioned]   # protocol=own_gains: any of euclidean, preconditioned, hybrid
   omega_d: [finite_difference]   # each law flown with each: finite_difference, autodiff (sim.engine=jax)
   offset_radius: 0.08 # start: q0 moved by a point uniform in a ball of this radius [m]
   mass: 0.2           # m / m_model uniform in [1 - mass, 1 + mass] (the thrust is f / ratio)

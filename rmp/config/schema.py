@@ -80,6 +80,11 @@ class Effort(StrEnum):
     torque = "torque"
 
 
+class Protocol(StrEnum):
+    paired = "paired"
+    own_gains = "own_gains"
+
+
 class BandMode(StrEnum):
     measured = "measured"
     fixed = "fixed"
@@ -258,6 +263,8 @@ class NoiseConfig:
 class RobustnessConfig:
     samples: int = MISSING
     seed: int = MISSING
+    protocol: Protocol = MISSING
+    lams: List[float] = MISSING
     controllers: List[LawName] = MISSING
     omega_d: List[OmegaD] = dc_field(default_factory=lambda: [OmegaD.finite_difference])
     offset_radius: float = MISSING

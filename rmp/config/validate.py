@@ -263,6 +263,11 @@ def _robustness(cfg) -> None:
             f"{path}.samples = {samples} samples, each flown by every law on every experiment; "
             f"sweep.max_runs is {cfg.sweep.max_runs}: raise it to go ahead"
         )
+    if not r.lams or any(not math.isfinite(v) or v <= 0 for v in r.lams):
+        raise UserError(
+            f"{path}.lams must be a non-empty list of numbers > 0 (lambda = 0 is always flown); "
+            f"got {list(r.lams)}"
+        )
     if not r.controllers:
         raise UserError(f"{path}.controllers must list some of {', '.join(REGISTRY)}; got []")
     if not r.omega_d or any(o not in ("finite_difference", "autodiff") for o in r.omega_d):

@@ -274,6 +274,14 @@ LAMBDA_MAP, LAMBDA_MAP_POINTS, LAMBDA_MAP_SUMMARY = (
     "lambda_map_summary.csv",
 )
 ROBUSTNESS, ROBUSTNESS_SUMMARY = "robustness.csv", "robustness_summary.csv"
+ROBUSTNESS_FILES = {  # the paired protocol's tables (the own-gains protocol writes the first and the summary)
+    "runs": ROBUSTNESS,
+    "paired": "robustness_paired.csv",
+    "verdicts": "robustness_verdicts.csv",
+    "summary": ROBUSTNESS_SUMMARY,
+    "measures": "robustness_measures.csv",
+    "drivers": "robustness_drivers.csv",
+}
 DIAGNOSE_SUMMARY = "diagnose_summary.csv"
 TUNE_PATH, TUNE_COMPARISON = "tune_path.csv", "tune_comparison.csv"
 SENSITIVITY, SENSITIVITY_SAMPLES, SENSITIVITY_SUMMARY, SENSITIVITY_DRIVERS = (

@@ -688,10 +688,10 @@ def _diagnose_from(folder: Path) -> list[tuple[str, Figure]]:
     return figures
 
 
-def robustness_figure(table: pd.DataFrame) -> Figure:
-    """Per experiment: the distribution (empirical CDF) of the RMS position error and of the
-    effort over the Monte-Carlo samples, one curve per law and Omega_d method (autodiff
-    dashed); failed runs end the curve early."""
+def own_gains_figure(table: pd.DataFrame) -> Figure:
+    """The own-gains protocol, per experiment: the distribution (empirical CDF) of the RMS
+    position error and of the effort over the Monte-Carlo samples, one curve per law and
+    Omega_d method (autodiff dashed); failed runs end the curve early."""
     experiments = list(dict.fromkeys(table["experiment"]))
     fig, axes = subplots(
         len(experiments), 2, figsize=(10, 3.6 * len(experiments)), layout="constrained", squeeze=False
@@ -716,8 +716,112 @@ def robustness_figure(table: pd.DataFrame) -> Figure:
             ax.set_ylabel("share of samples")
             ax.set_title(f"{e}", fontsize=10)
             ax.legend(fontsize=8)
-    fig.suptitle("Robustness: start offsets, mass and inertia errors, a constant force, measurement noise")
+    fig.suptitle(
+        "Robustness, each law at its own gains (mixes the gains and the preconditioner): start offsets, "
+        "mass and inertia errors, a constant force, measurement noise",
+        fontsize=10,
+    )
     return fig
+
+
+OUTCOME_COLOURS = {
+    "better": "tab:green",
+    "trade-off": "tab:olive",
+    "tie": "lightgray",
+    "worse": "tab:purple",
+    "failed": "black",
+    "unresolved": "tab:brown",
+}
+
+
+def robustness_figure(paired: pd.DataFrame, summary: pd.DataFrame) -> Figure:
+    """The paired protocol, per experiment: the share of samples with each outcome per gain set
+    and lambda; per sample the difference of the RMS position error and of the effort against
+    the same draw at lambda = 0, with its band and verdict; each side's failure rate with its
+    95 % interval."""
+    from rmp.output.verdict import gains_text
+
+    groups = list(dict.fromkeys(zip(summary["experiment"], summary["omega_d"])))
+    fig, axes = subplots(len(groups), 4, figsize=(17, 3.8 * len(groups)), layout="constrained", squeeze=False)
+    sets = list(dict.fromkeys(summary["gain_set"]))
+    for (e, o), row in zip(groups, axes):
+        part = summary[(summary["experiment"] == e) & (summary["omega_d"] == o)]
+        labels = [f"{gains_text(g)}, λ = {lam:g}" for g, lam in zip(part["gain_set"], part["lam"])]
+        left = np.zeros(len(part))
+        for outcome, colour in OUTCOME_COLOURS.items():
+            share = part[f"share_{outcome.replace('-', '_')}"].to_numpy()
+            first = (e, o) == groups[0]
+            row[0].barh(labels, share, left=left, color=colour, label=outcome if first else None)
+            left += share
+        row[0].set_xlabel("share of samples (outcome over every measure)")
+        row[0].invert_yaxis()
+        for ax, (measure, ylabel, scale) in zip(row[1:3], ROBUSTNESS_ROWS):
+            lines = paired[
+                (paired["experiment"] == e) & (paired["omega_d"] == o) & (paired["measure"] == measure)
+            ]
+            for k, g in enumerate(sets):
+                mine = lines[lines["gain_set"] == g]
+                jitter = (k - (len(sets) - 1) / 2) * 0.12 + 0.05 * np.sin(mine["sample"].to_numpy())
+                x = mine["lam"].to_numpy() + jitter
+                _ablation_points(ax, mine, SET_COLOURS[k % len(SET_COLOURS)], scale, x, 4)
+            ax.axhline(0, color="black", lw=0.6)
+            ax.set_xlabel("λ (each against the same draw at λ = 0)")
+            ax.set_ylabel(ylabel + " (below 0: λ better)")
+        for k, g in enumerate(sets):
+            mine = part[part["gain_set"] == g]
+            x = np.concatenate([[0.0], mine["lam"].to_numpy()]) + 0.1 * k
+            rate = np.concatenate([mine["lambda_0_failed"].to_numpy()[:1], mine["lambda_failed"].to_numpy()])
+            lo = np.concatenate(
+                [mine["lambda_0_failed_lo"].to_numpy()[:1], mine["lambda_failed_lo"].to_numpy()]
+            )
+            hi = np.concatenate(
+                [mine["lambda_0_failed_hi"].to_numpy()[:1], mine["lambda_failed_hi"].to_numpy()]
+            )
+            share = rate / mine["samples"].to_numpy()[0]
+            colour = SET_COLOURS[k % len(SET_COLOURS)]
+            row[3].errorbar(
+                x, share, yerr=np.maximum([share - lo, hi - share], 0), fmt="o-", color=colour, capsize=3
+            )
+        row[3].set_ylim(-0.02, 1.02)
+        row[3].set_xlabel("λ")
+        row[3].set_ylabel("failed (collided, left, diverged)\nshare of samples, 95 % interval")
+        for ax in row:
+            ax.set_title(f"{e}, Ω_d by {o.replace('_', ' ')}", fontsize=10)
+    _compare_legend(fig, sets, set(), "a side failed (collided, left the maze, diverged)", ncol=4)
+    axes[0][0].legend(fontsize=7, loc="lower right", title="outcome", title_fontsize=7)
+    fig.suptitle(
+        "Robustness, paired: each perturbation draw flown at λ = 0 and at λ with the same gains "
+        "(start offsets, mass and inertia errors, a constant force, measurement noise)",
+        fontsize=10,
+    )
+    return fig
+
+
+ROBUSTNESS_ROWS = (
+    ("pos_rms", "ΔRMS position error [mm]", "mm"),
+    ("u2_l2", r"Δ effort $\|u\|^2_{L^2}$ [% of λ = 0]", "percent"),
+)
+
+
+def _scaled(lines: pd.DataFrame, scale: str) -> tuple[np.ndarray, np.ndarray]:
+    """The differences and their bands in mm, or in % of the baseline."""
+    unit = 1000.0 if scale == "mm" else 100.0 / np.maximum(np.abs(lines["base"].to_numpy()), 1e-300)
+    return lines["diff"].to_numpy() * unit, lines["band"].to_numpy() * unit
+
+
+def _ablation_points(ax, lines: pd.DataFrame, colour, scale: str, x: np.ndarray, size: float) -> None:
+    """Differences at ``x``: the bands as error bars, the verdicts as markers, a failed
+    comparison as × at the top edge."""
+    y, band = _scaled(lines, scale)
+    verdicts = lines["verdict"].to_numpy()
+    flown = verdicts != "failed"
+    ax.errorbar(x[flown], y[flown], yerr=band[flown], fmt="none", ecolor=colour, capsize=size / 3, lw=0.7)
+    for verdict, (marker, filled) in VERDICT_MARKERS.items():
+        at = flown & (verdicts == verdict)
+        ax.plot(x[at], y[at], marker, ls="none", ms=size, mec=colour, mfc=colour if filled else "white")
+    if (~flown).any():
+        top = np.full((~flown).sum(), 0.97)
+        ax.plot(x[~flown], top, "x", ms=size + 2, mew=2, color=colour, transform=ax.get_xaxis_transform())
 
 
 COMPARE_ROWS = (  # measure, y label, scale of the difference (mm, or % of the baseline)
@@ -785,23 +889,21 @@ TENSOR_STYLES = {"exact": "-", "as_printed": "--"}
 
 
 def _ablation_line(ax, lines: pd.DataFrame, colour, tensor: str, scale: str, spread: float) -> None:
-    """One gain set's and tensor's differences against λ: the line, the bands as error bars,
-    the verdicts as markers, a failed flight as × at the top edge."""
+    """One gain set's and tensor's differences against λ: the line, then :func:`_ablation_points`."""
     x = lines["lam"].to_numpy() * spread
-    unit = 1000.0 if scale == "mm" else 100.0 / np.maximum(np.abs(lines["base"].to_numpy()), 1e-300)
-    y, band = lines["diff"].to_numpy() * unit, lines["band"].to_numpy() * unit
+    y, _ = _scaled(lines, scale)
     flown = lines["verdict"].to_numpy() != "failed"
     ax.plot(x[flown], y[flown], TENSOR_STYLES.get(tensor, ":"), color=colour, lw=1)
-    ax.errorbar(x[flown], y[flown], yerr=band[flown], fmt="none", ecolor=colour, capsize=2, lw=0.8)
-    for verdict, (marker, filled) in VERDICT_MARKERS.items():
-        at = flown & (lines["verdict"].to_numpy() == verdict)
-        ax.plot(x[at], y[at], marker, ls="none", ms=6, mec=colour, mfc=colour if filled else "white")
-    if (~flown).any():
-        top = np.full((~flown).sum(), 0.97)
-        ax.plot(x[~flown], top, "x", ms=8, mew=2, color=colour, transform=ax.get_xaxis_transform())
+    _ablation_points(ax, lines, colour, scale, x, 6)
 
 
-def _compare_legend(fig: Figure, sets: list[str], tensors: set[str]) -> None:
+def _compare_legend(
+    fig: Figure,
+    sets: list[str],
+    tensors: set[str],
+    failed: str = "a flight failed (collided, left the maze, diverged)",
+    ncol: int = 2,
+) -> None:
     """The gain sets' colours, the tensors' line styles, the verdicts' markers."""
     from rmp.output.verdict import gains_text
 
@@ -817,8 +919,8 @@ def _compare_legend(fig: Figure, sets: list[str], tensors: set[str]) -> None:
         )
         labels.append(VERDICT_LEGEND[verdict])
     handles.append(Line2D([], [], marker="x", ls="none", color="gray", mew=2))
-    labels.append("a flight failed (collided, left the maze, diverged)")
-    fig.legend(handles, labels, loc="outside lower center", ncol=2, fontsize=8)
+    labels.append(failed)
+    fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=8)
 
 
 def tune_figure(path: pd.DataFrame) -> Figure:
@@ -905,6 +1007,17 @@ def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> Figure:
     return fig
 
 
+def _robustness_from(folder: Path) -> Figure:
+    """The paired protocol's figure when the folder has its tables, else the own-gains one."""
+    paired = folder / files.ROBUSTNESS_FILES["paired"]
+    if paired.is_file():
+        return robustness_figure(
+            read_table(paired, ("lam", "diff", "band")),
+            read_table(folder / files.ROBUSTNESS_SUMMARY, ("lam", "lambda_failed", "lambda_0_failed")),
+        )
+    return own_gains_figure(read_table(folder / files.ROBUSTNESS, ("pos_rms", "u2_l2")))
+
+
 STUDY_FIGURES = {
     files.SENSITIVITY_SUMMARY: lambda folder: [
         (
@@ -921,9 +1034,7 @@ STUDY_FIGURES = {
             tune_figure(read_table(folder / files.TUNE_PATH, ("iteration", "smooth_objective", "effort_l2"))),
         )
     ],
-    files.ROBUSTNESS: lambda folder: [
-        ("robustness", robustness_figure(read_table(folder / files.ROBUSTNESS, ("pos_rms", "u2_l2"))))
-    ],
+    files.ROBUSTNESS: lambda folder: [("robustness", _robustness_from(folder))],
     files.LAMBDA_STUDY: lambda folder: [("lambda_study", _lambda_from(folder))],
     files.LAMBDA_MAP_POINTS: lambda folder: [
         ("lambda_map", lambda_map_figure(read_table(folder / files.LAMBDA_MAP_POINTS, ("lam", "kq", "kv"))))

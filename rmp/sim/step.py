@@ -56,18 +56,19 @@ class SimOptions:
 class Noise:
     """Measurement noise: the controller sees p, p', Omega and R perturbed by independent
     Gaussians of standard deviations ``std`` = (position [m], velocity [m/s], rates [rad/s],
-    attitude [rad], R Exp(delta)); one stream per run, from ``seeds`` (B,)."""
+    attitude [rad], R Exp(delta)); one stream per run, from ``seeds`` (B,); each draw held
+    for ``hold`` control periods (a flight at hold times the rate sees the same signal)."""
 
     std: tuple[float, float, float, float]
     seeds: np.ndarray
+    hold: int = 1
 
     def draws(self, samples: int) -> np.ndarray:
         """(B, samples, 12) scaled draws, run i's from default_rng(seeds[i]) alone."""
         scale = np.repeat(np.asarray(self.std, dtype=float), 3)
-        return (
-            np.stack([np.random.default_rng(int(s)).standard_normal((samples, 12)) for s in self.seeds])
-            * scale
-        )
+        fresh = -(-samples // self.hold)
+        d = np.stack([np.random.default_rng(int(s)).standard_normal((fresh, 12)) for s in self.seeds])
+        return np.repeat(d, self.hold, axis=1)[:, :samples] * scale
 
     @staticmethod
     def measured(x: State, d: np.ndarray) -> State:

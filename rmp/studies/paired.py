@@ -194,3 +194,27 @@ def judge_pair(
     for kind in KINDS:
         kinds[kind] = kind_verdict([r["verdict"] for r in rows if MEASURES[r["measure"]].kind == kind])
     return rows, kinds
+
+
+def holm(p: np.ndarray) -> np.ndarray:
+    """Holm's step-down adjusted p-values: max_{j <= i} min(1, (m - j + 1) p_(j)) in ascending order."""
+    p = np.asarray(p, dtype=float)
+    order = np.argsort(p, kind="stable")
+    m = len(p)
+    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
+    out = np.empty(m)
+    out[order] = adjusted
+    return out
+
+
+def benjamini_hochberg(p: np.ndarray) -> np.ndarray:
+    """Benjamini and Hochberg's adjusted p-values (false discovery rate): the least over j >= i of
+    min(1, m p_(j) / j), in ascending order."""
+    p = np.asarray(p, dtype=float)
+    order = np.argsort(p, kind="stable")
+    m = len(p)
+    scaled = m * p[order] / np.arange(1, m + 1)
+    adjusted = np.minimum(1.0, np.minimum.accumulate(scaled[::-1])[::-1])
+    out = np.empty(m)
+    out[order] = adjusted
+    return out

@@ -42,8 +42,9 @@ STUDIES = (
     ),
     StudySpec(
         "study robustness",
-        "Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise, "
-        "per law.",
+        "Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise: "
+        "each draw at lambda = 0 and at each study.robustness.lams with the same gains "
+        "(study.robustness.protocol=own_gains: each law at its own gains).",
         ("rmp study robustness study.robustness.samples=200 study.robustness.seed=3",),
         "euclidean",
         "rmp.studies.robustness",

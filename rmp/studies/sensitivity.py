@@ -26,6 +26,7 @@ from rmp.errors import RunError, UserError, one_line
 from rmp.flights.experiment import check
 from rmp.output import files
 from rmp.output.files import write_text
+from rmp.studies import paired as pr
 from rmp.studies.executors import Mapper
 from rmp.studies.lambda_study import Progress
 
@@ -197,30 +198,6 @@ def null_by_construction(parameter: str, reference_field: str) -> bool:
     return section in ("field", "alt_field") and section not in ("field", reference_field)
 
 
-def holm(p: np.ndarray) -> np.ndarray:
-    """Holm's step-down adjusted p-values: max_{j <= i} min(1, (m - j + 1) p_(j)) in ascending order."""
-    p = np.asarray(p, dtype=float)
-    order = np.argsort(p, kind="stable")
-    m = len(p)
-    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
-    out = np.empty(m)
-    out[order] = adjusted
-    return out
-
-
-def benjamini_hochberg(p: np.ndarray) -> np.ndarray:
-    """Benjamini and Hochberg's adjusted p-values (false discovery rate): the least over j >= i of
-    min(1, m p_(j) / j), in ascending order."""
-    p = np.asarray(p, dtype=float)
-    order = np.argsort(p, kind="stable")
-    m = len(p)
-    scaled = m * p[order] / np.arange(1, m + 1)
-    adjusted = np.minimum(1.0, np.minimum.accumulate(scaled[::-1])[::-1])
-    out = np.empty(m)
-    out[order] = adjusted
-    return out
-
-
 def drivers(
     samples: pd.DataFrame, claims: pd.DataFrame, names: Sequence[str], reference_field: dict[str, str]
 ) -> pd.DataFrame:
@@ -246,7 +223,7 @@ def drivers(
             )
     table = pd.DataFrame(rows, columns=[*CLAIM, "parameter", "samples", "spearman", "p_value"])
     p = table["p_value"].to_numpy()
-    return table.assign(p_holm=holm(p), p_bh=benjamini_hochberg(p))
+    return table.assign(p_holm=pr.holm(p), p_bh=pr.benjamini_hochberg(p))
 
 
 def terminal(cfgs, outputs: dict, folder: Path) -> str:
