@@ -16,7 +16,6 @@ from typing import Annotated, Callable, List, Optional
 
 import typer
 
-from rmp.config import compose as rconfig
 from rmp.errors import INTERRUPTED, RunError, UserError, check_interrupt, one_line
 
 app = typer.Typer(
@@ -26,6 +25,13 @@ app = typer.Typer(
 study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
 app.add_typer(study_app, name="study")
 OVERRIDES_HELP = "Hydra overrides, e.g. controller=preconditioned gains.kq=5"
+
+
+def rconfig():
+    """rmp.config.compose, imported when a command composes (not for --version or --help)."""
+    from rmp.config import compose
+
+    return compose
 
 
 def _opt(kind, default, flag: str, help: str, **kw) -> tuple:
@@ -88,7 +94,9 @@ def epilog(*examples: str, groups: bool = True) -> str:
     config groups with their options."""
     lines = ["Examples:", "", *(f"  {e}" for e in examples)]
     if groups:
-        found = rconfig.config_groups()
+        from rmp.config.tree import config_groups
+
+        found = config_groups()
         notes = {
             "field": " (field@alt_field=OPTION: the other experiment's field)",
             "gains": " (follows experiment and controller unless chosen)",
@@ -228,7 +236,7 @@ def _config(run: Run) -> None:
         raise UserError(
             f"--cfg {run.cfg}: rmp prints the job's config only (--cfg job); Hydra's own is not rmp's"
         )
-    typer.echo(rconfig.to_yaml(rconfig.compose(run.overrides), run.section), nl=False)
+    typer.echo(rconfig().to_yaml(rconfig().compose(run.overrides), run.section), nl=False)
 
 
 def _reference(run: Run) -> None:
@@ -236,14 +244,14 @@ def _reference(run: Run) -> None:
     from rmp.studies.runs import references
 
     folder = run.output_folder("reference")
-    run.stage(folder, references(rconfig.compose(run.overrides)), run.overrides)
+    run.stage(folder, references(rconfig().compose(run.overrides)), run.overrides)
 
 
 def _simulate(run: Run) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
     from rmp.studies.runs import simulate
 
-    cfgs, overrides, notes = rconfig.simulate_configs(run.overrides, run.gains, run.config_file)
+    cfgs, overrides, notes = rconfig().simulate_configs(run.overrides, run.gains, run.config_file)
     run.notes(notes)
     run.stage(run.output_folder("simulate"), simulate(cfgs), overrides)
 
@@ -254,7 +262,7 @@ def _sweep(run: Run) -> None:
     from rmp.studies import sweep
 
     mapper = run.mapper()
-    plan = sweep.plan(rconfig.compose_sweep(run.overrides))
+    plan = sweep.plan(rconfig().compose_sweep(run.overrides))
     folder = run.output_folder("sweep")
     with progress(run.quiet, f"sweep {plan.cfg.experiment.name} {plan.cfg.controller.name}") as tick:
         say = lambda line: typer.echo(f"rmp: {line}", err=True)  # noqa: E731
@@ -272,7 +280,7 @@ def _tune(run: Run) -> None:
     from rmp.output.terminal import progress
     from rmp.studies import tune
 
-    (cfg,), overrides, notes = rconfig.simulate_configs(run.overrides, run.gains, None, "preconditioned")
+    (cfg,), overrides, notes = rconfig().simulate_configs(run.overrides, run.gains, None, "preconditioned")
     run.notes(notes)
     folder = run.output_folder("tune")
     with progress(run.quiet, f"tune {cfg.experiment.name} {cfg.controller.name}") as tick:
@@ -290,7 +298,7 @@ def _study(spec, run: Run) -> None:
 
     module = importlib.import_module(spec.module)
     mapper = run.mapper()
-    cfgs = rconfig.study_configs(run.overrides, spec.controller)
+    cfgs = rconfig().study_configs(run.overrides, spec.controller)
     work = getattr(module, spec.prepare)(cfgs)
     folder = run.output_folder(spec.command)
     with progress(run.quiet, spec.command) as tick:
@@ -305,7 +313,7 @@ def _diagnose(run: Run) -> None:
     from rmp.studies.diagnose import diagnose_stage
 
     folder = run.output_folder("diagnose")
-    stage = diagnose_stage(rconfig.study_configs(run.overrides, "preconditioned"))
+    stage = diagnose_stage(rconfig().study_configs(run.overrides, "preconditioned"))
     run.stage(folder, stage, run.overrides, figures=True)
 
 

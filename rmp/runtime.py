@@ -9,6 +9,7 @@ import hashlib
 import io
 import os
 import pickle
+from functools import lru_cache
 from pathlib import Path
 
 CACHE_ENV = "RMP_JAX_CACHE"  # the persistent compilation cache's folder ("" turns it off)
@@ -59,18 +60,42 @@ def set_up_jax() -> None:
 
 
 class _Pickler(pickle.Pickler):
+    def __init__(self, file, modules: set) -> None:
+        super().__init__(file, protocol=5)
+        self.modules = modules
+
     def reducer_override(self, obj):
         if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
             return type(obj), tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
         if callable(obj) and "<" in getattr(obj, "__qualname__", ""):  # a lambda or a local: by identity
+            self.modules.add("<local>")
             return id, (id(obj),)
+        if callable(obj):
+            self.modules.add(getattr(obj, "__module__", None) or "<unknown>")
         return NotImplemented
 
 
-def content_key(obj) -> str:
+def content_key(obj, modules: set | None = None) -> str:
     """A digest of ``obj``'s content (dataclasses by their fields, module-level functions and
     classes by name, lambdas and local ones by identity): equal for equal configurations, so
-    compiled functions can be shared between equal objects."""
+    compiled functions can be shared between equal objects. ``modules`` collects the modules
+    of the functions and classes named (``<local>`` for one taken by identity)."""
     buffer = io.BytesIO()
-    _Pickler(buffer, protocol=5).dump(obj)
+    _Pickler(buffer, set() if modules is None else modules).dump(obj)
     return hashlib.sha256(buffer.getvalue()).hexdigest()
+
+
+def rmp_only(modules: set) -> bool:
+    """Whether the code ``modules`` name is all rmp's (or numpy's), so that a key made of its
+    content and :func:`source_hash` holds across processes and edits."""
+    return all(m.split(".")[0] in ("rmp", "numpy") for m in modules)
+
+
+@lru_cache(maxsize=None)
+def source_hash() -> str:
+    """A hash of rmp's own source files, every subpackage's: what was made by other code is not reused."""
+    digest = hashlib.sha256()
+    package = Path(__file__).resolve().parent
+    for path in sorted(package.rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()

@@ -17,32 +17,14 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from rmp.config import schema
+from rmp.config.tree import config_dir
 from rmp.config.validate import validate
 from rmp.config.values import plain, select
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS, LAW_NAMES, REGISTRY
 from rmp.errors import UserError, one_line
 
-_PACKAGE = Path(__file__).resolve().parent.parent
 EXPERIMENTS = ("exact", "inexact")  # Section V-A (an integral curve of X) and V-B (another curve)
 RAW_KEYS = ("study.lam.curve", "study.lam.joint")  # values in Hydra's sweep syntax, kept as strings
-
-
-def config_dir() -> Path:
-    """The packaged ``rmp/conf`` of an installed wheel, else the checkout's top-level ``conf/``."""
-    for candidate in (_PACKAGE / "conf", _PACKAGE.parent / "conf"):
-        if (candidate / "config.yaml").is_file():
-            return candidate
-    raise RuntimeError(f"rmp's config tree is missing: no conf/config.yaml beside {_PACKAGE}")
-
-
-def config_groups() -> dict[str, list[str]]:
-    """Each config group of the packaged tree and its options (conf/GROUP/OPTION.yaml)."""
-    root = config_dir()
-    return {
-        d.name: sorted(f.stem for f in d.glob("*.yaml"))
-        for d in sorted(root.iterdir())
-        if d.is_dir() and any(d.glob("*.yaml"))
-    }
 
 
 HYDRA_FLAGS = {

@@ -5,6 +5,7 @@ values were checked when the config was composed."""
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Optional
@@ -12,6 +13,7 @@ from typing import Optional
 import numpy as np
 
 from rmp.config.schema import RmpConfig
+from rmp.config.values import canonical_json
 from rmp.control.controller import Controller, Saturation
 from rmp.control.laws import GAIN_KEYS, REGISTRY, Gains, Law, Switch
 from rmp.errors import UserError
@@ -22,7 +24,7 @@ from rmp.sim.step import Smoothing
 from rmp.world.body import Body, State
 from rmp.world.fields import MazeField, SmoothField
 from rmp.world.maze import Maze
-from rmp.world.reference import IntegralCurve, integral_curve
+from rmp.world.reference import IntegralCurve, integral_curve, reference_autodiff
 
 FIELD_KEYS = ("v0", "alpha", "s_bar", "l", "gamma", "sigma", "gate_width", "wave_amplitude", "wave_omega")
 FIELD_KEYS += ("wave_phase", "saturation", "eps")
@@ -80,7 +82,7 @@ def build_reference(
         )
     except UserError as exc:
         raise UserError(f"{field_name}: {exc}") from None
-    curve = replace(curve, autodiff=cfg.sim.engine == "jax")
+    curve = replace(curve, autodiff=reference_autodiff(field, cfg.sim.engine))
     t = curve.grid(min(0.01, curve.t_f / 100))
     clearance = maze.clearance(curve.position(t))
     if clearance.min() <= 0:
@@ -193,6 +195,18 @@ class Experiment:
             curve = build_reference(cfg, name, maze, field if name == "field" else None)
         return cls(cfg, maze, field, curve, build_controller(cfg, field), build_gains(cfg))
 
+    @classmethod
+    def cached(cls, cfg: RmpConfig) -> "Experiment":
+        """:meth:`build`, once per process for each of the last few configs (by content): a
+        worker flies many chunks of one config, and the reference is the dearest part."""
+        key = canonical_json(cfg)
+        with _BUILDING:  # worker threads wait for the one building
+            if key not in _BUILT:
+                while len(_BUILT) >= 4:
+                    _BUILT.pop(next(iter(_BUILT)))
+                _BUILT[key] = cls.build(cfg)
+            return _BUILT[key]
+
     @cached_property
     def curves(self) -> dict[str, IntegralCurve]:
         """Both references, ``field``'s and ``alt_field``'s (this experiment's among them)."""
@@ -266,6 +280,10 @@ class Experiment:
         """The controller flown for a batch of gain sets (None: the configured ones): :meth:`setup`'s
         arguments."""
         return simulate(*self.setup(gains, **options))
+
+
+_BUILT: dict[bytes, Experiment] = {}
+_BUILDING = threading.Lock()
 
 
 def fly(cfg: RmpConfig, gains: Optional[np.ndarray] = None, **options) -> Result:

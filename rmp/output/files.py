@@ -13,9 +13,10 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
+import numpy as np
 import pandas as pd
 
-from rmp.errors import UserError
+from rmp.errors import UserError, one_line
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -304,3 +305,26 @@ COMPARE_FILES = {
     "why": "compare_why.csv",
 }
 COMPARE_MD = "COMPARE.md"
+
+
+def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
+    """The CSV at ``path`` with at least ``columns``, all finite, and ``flags``, all true or
+    false; else a UserError naming them."""
+    if not path.is_file():
+        raise UserError(f"missing {path}")
+    try:
+        frame = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as exc:
+        raise UserError(f"{path} is not a CSV table: {one_line(exc)}") from None
+    for column in flags:
+        if column not in frame.columns or frame[column].dtype != bool:
+            raise UserError(f"{path}: column '{column}' must hold True or False")
+    for column in columns:
+        if column not in frame.columns:
+            raise UserError(
+                f"{path} has no column '{column}' (columns: {', '.join(map(str, frame.columns))})"
+            )
+        values = pd.to_numeric(frame[column], errors="coerce")
+        if values.isna().any() or not np.isfinite(values).all() or len(values) == 0:
+            raise UserError(f"{path}: column '{column}' must hold finite numbers")
+    return frame

@@ -14,8 +14,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
-from rmp.errors import UserError, check_interrupt, one_line
+from rmp.errors import UserError, check_interrupt
 from rmp.output import files
+from rmp.output.files import read_table
 
 COLORS = {"euclidean": "red", "preconditioned": "blue", "hybrid": "green"}
 LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond.", "hybrid": "Hybrid"}
@@ -39,29 +40,6 @@ def subplots(nrows: int = 1, ncols: int = 1, *, squeeze: bool = True, width_rati
     touch pyplot's global state (a notebook's current figure, a worker's memory)."""
     fig = Figure(**figure)
     return fig, fig.subplots(nrows, ncols, squeeze=squeeze, width_ratios=width_ratios)
-
-
-def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
-    """The CSV at ``path`` with at least ``columns``, all finite, and ``flags``, all true or
-    false; else a UserError naming them."""
-    if not path.is_file():
-        raise UserError(f"missing {path}")
-    try:
-        frame = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as exc:
-        raise UserError(f"{path} is not a CSV table: {one_line(exc)}") from None
-    for column in flags:
-        if column not in frame.columns or frame[column].dtype != bool:
-            raise UserError(f"{path}: column '{column}' must hold True or False")
-    for column in columns:
-        if column not in frame.columns:
-            raise UserError(
-                f"{path} has no column '{column}' (columns: {', '.join(map(str, frame.columns))})"
-            )
-        values = pd.to_numeric(frame[column], errors="coerce")
-        if values.isna().any() or not np.isfinite(values).all() or len(values) == 0:
-            raise UserError(f"{path}: column '{column}' must hold finite numbers")
-    return frame
 
 
 @dataclass(frozen=True)

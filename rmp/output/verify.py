@@ -11,7 +11,7 @@ import pandas as pd
 
 from rmp.errors import UserError, one_line
 from rmp.output import files, verdict
-from rmp.output.plots import PANELS, read_table
+from rmp.output.files import read_table
 
 LAWS = ("euclidean", "preconditioned")
 SCHEMA = {
@@ -19,7 +19,7 @@ SCHEMA = {
     files.VECTOR_FIELD: files.VECTOR_FIELD_COLUMNS,
     **{files.run_csv(stem, c, files.TRAJECTORY): ("q_x", "q_y") for stem in files.PAPER_STEMS for c in LAWS},
     **{
-        files.run_csv(stem, c, files.ERRORS): ("t",) + tuple(k for k, _ in PANELS)
+        files.run_csv(stem, c, files.ERRORS): tuple(files.ERROR_COLUMNS)
         for stem in files.PAPER_STEMS
         for c in LAWS
     },

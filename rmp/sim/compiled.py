@@ -5,12 +5,18 @@ model, maze, options, batch shape) and compiled with XLA in float64. Gains, lamb
 start, reference samples and noise draws are arguments, so a new gain grid reuses the
 compiled flight. Batches are padded to a few shapes (1, 2, 4, ..., 64, then multiples of
 64), repeating the last run, so a sweep's chunks share one compilation. Compiled flights
-are kept in jax's persistent cache (rmp.runtime.cache_folder).
+are kept in jax's persistent cache (rmp.runtime.cache_folder), and a flight of rmp's own
+code is traced once, not once per process: its program is exported (jax.export) beside that
+cache, keyed by its content, shapes, rmp's source and jax's version, and later processes
+deserialise it instead of tracing (docs/engine.md).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import os
+import threading
 from functools import lru_cache
 
 import numpy as np
@@ -18,7 +24,7 @@ import numpy as np
 from rmp.control.controller import Memory
 from rmp.control.laws import GAIN_KEYS, Gains
 from rmp.geometry.arrays import jax_numpy
-from rmp.runtime import content_key
+from rmp.runtime import cache_folder, content_key, rmp_only, source_hash
 from rmp.sim.step import Flight, rk_advance, start, step
 from rmp.world.body import Body, State
 from rmp.world.reference import Reference
@@ -32,11 +38,14 @@ def padded(B: int) -> int:
 
 
 class _Static:
-    """The parts of a flight that shape its program (hashed by content, for jit's cache)."""
+    """The parts of a flight that shape its program (hashed by content, for jit's cache);
+    ``portable``: it runs rmp's code only, so its key holds in other processes too."""
 
     def __init__(self, flight: Flight) -> None:
+        modules: set = set()
         self.flight = flight
-        self.key = content_key(flight)
+        self.key = content_key(flight, modules)
+        self.portable = rmp_only(modules)
 
     def __hash__(self) -> int:
         return hash(self.key)
@@ -122,6 +131,61 @@ def _compiled():
     return jax.jit(_flight_function(), static_argnums=0)
 
 
+_PROGRAMS: dict = {}
+_EXPORTING = threading.Lock()
+EXPORTED = "exported"  # the folder, beside jax's cache, of the exported flights
+
+
+def program(static: _Static, args: tuple):
+    """The compiled flight of ``static`` for arguments shaped like ``args``: for a portable
+    flight the exported program, deserialised when a process before this one exported it
+    (else traced, exported and kept), called through jit (XLA's compile then hits the
+    persistent cache); for any other, jit of the traced flight."""
+    import jax
+
+    folder = cache_folder()
+    if not static.portable or folder is None:
+        return lambda *a: _compiled()(static, *a)
+    _flight_function()  # registers the pytrees of the arguments
+    leaves, tree = jax.tree_util.tree_flatten(args)
+    shapes = [(np.shape(a), np.asarray(a).dtype.str) for a in leaves]
+    key = hashlib.sha256(repr((static.key, str(tree), shapes, jax.__version__, source_hash())).encode())
+    key = key.hexdigest()
+    with _EXPORTING:  # worker threads wait for the one tracing
+        if key not in _PROGRAMS:
+            _PROGRAMS[key] = _exported(static, tree, leaves, folder / EXPORTED / f"{key}.jax")
+    return lambda *a: _PROGRAMS[key](*jax.tree_util.tree_leaves(a))
+
+
+def _exported(static: _Static, tree, leaves: list, path):
+    """jit of the exported flight at ``path``, exported there first when missing or unreadable."""
+    import jax
+    from jax import export
+
+    try:
+        return jax.jit(export.deserialize(bytearray(path.read_bytes())).call)
+    except Exception:  # noqa: BLE001 - missing, damaged or of another jax: traced again, not trusted
+        pass
+
+    def flat(*values):
+        carry, samples = _flight_function()(static, *jax.tree_util.tree_unflatten(tree, values))
+        out = {k: carry[k] for k in ("status", "stop", "metrics")}
+        return out, (None if samples is None else tuple(samples))
+
+    exported = export.export(jax.jit(flat))(
+        *(jax.ShapeDtypeStruct(np.shape(a), np.asarray(a).dtype) for a in leaves)
+    )
+    try:
+        data = exported.serialize()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        temporary.write_bytes(data)
+        os.replace(temporary, path)  # whole or not at all, for a process reading it at once
+    except (OSError, ImportError):
+        pass  # a read-only cache or no serialiser: this process keeps its own copy
+    return jax.jit(exported.call)
+
+
 def interruptible(fn, *args):
     """``fn(*args)`` computed to the end by XLA in a helper thread while this (the main) thread
     waits in short slices, so that Ctrl-C or SIGTERM end the command within a fraction of a
@@ -180,7 +244,8 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega))
     ref = _reference_arrays(refs)
     d = None if draws is None else np.moveaxis(_pad(draws, B, size), 1, 0)  # (N + 1, B, 12)
-    carry, samples = interruptible(_compiled(), _Static(static), arrays, x, ref, d)
+    key = _Static(static)
+    carry, samples = interruptible(program(key, (arrays, x, ref, d)), arrays, x, ref, d)
     carry = {
         "status": np.asarray(carry["status"])[:B],
         "stop": np.asarray(carry["stop"])[:B],

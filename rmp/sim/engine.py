@@ -24,7 +24,7 @@ from rmp.sim.result import Result, Series, Status
 from rmp.sim.step import CODES, Flight, Noise, SimOptions, metrics, rk_advance, start, step
 from rmp.world.body import Body, Input, State
 from rmp.world.maze import Maze
-from rmp.world.reference import IntegralCurve, Reference
+from rmp.world.reference import IntegralCurve, Reference, reference_autodiff
 
 ENGINES = ("jax", "numpy", "scipy")
 INITIAL_OPTIONS = {
@@ -108,11 +108,12 @@ def control_grid(t_f: float, opts: SimOptions) -> np.ndarray:
 
 def _reference_samples(ctrl: Controller, curve: IntegralCurve, t: np.ndarray, engine: str) -> Reference:
     """The reference on the grid t, with X and DX at p_d where the law needs them; derivatives
-    by automatic differentiation under the jax engine."""
-    refs = curve.sample(t, autodiff=engine == "jax")
-    return (
-        refs.with_field(ctrl.field, autodiff=engine == "jax") if ctrl.law.needs_field_at_reference else refs
-    )
+    by jets, or by automatic differentiation under the jax engine for a field that does not
+    take jets (rmp.world.reference.reference_autodiff)."""
+    refs = curve.sample(t, autodiff=reference_autodiff(curve.field, engine))
+    if not ctrl.law.needs_field_at_reference:
+        return refs
+    return refs.with_field(ctrl.field, autodiff=reference_autodiff(ctrl.field, engine))
 
 
 def _oracle_advance(flight: Flight, t: np.ndarray):

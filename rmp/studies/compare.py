@@ -87,7 +87,7 @@ def run_task(task: dict):
     """Worker entry point: fly one batch, recorded; (its Result, None for a refined batch; its
     Traces)."""
     cfg = task["config"]
-    experiment = Experiment.build(cfg)
+    experiment = Experiment.cached(cfg)
     result = experiment.fly(
         np.array(task["gains"]),
         record=True,

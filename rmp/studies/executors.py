@@ -2,8 +2,10 @@
 
 A task is a plain dict; a worker function maps it to a result. Every study hands its tasks
 to a Mapper from :func:`connect` (or :func:`pool_mapper` on a pool it keeps open), which
-yields (task position, result) as they finish. Local workers are spawned processes with one
-BLAS thread each, each pinned to one core (XLA's own thread flags do not keep it on one).
+yields (task position, result) as they finish. Local workers for the jax engine are threads
+of this process: a compiled flight computes outside the GIL, so imports, tracing and
+compiling are paid once (docs/engine.md). Otherwise they are spawned processes with one BLAS
+thread each, each pinned to one core (XLA's own thread flags do not keep it on one).
 """
 
 from __future__ import annotations
@@ -50,12 +52,23 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
     return lambda tasks, worker: _dask_map(tasks, client, worker)
 
 
+def on_jax(tasks: list[dict]) -> bool:
+    """Whether every task flies its config on the jax engine (then threads serve as workers)."""
+    return all(str(getattr(getattr(t.get("config"), "sim", None), "engine", "")) == "jax" for t in tasks)
+
+
 @contextmanager
-def process_pool(workers: int) -> Iterator[Optional[Executor]]:
-    """``workers`` spawned processes with one BLAS thread each, each on its own core where the
-    system allows (None for a single worker)."""
+def process_pool(workers: int, threads: bool = False) -> Iterator[Optional[Executor]]:
+    """``workers`` threads of this process (``threads``), or spawned processes with one BLAS
+    thread each, each on its own core where the system allows (None for a single worker)."""
     if workers == 1:
         yield None
+        return
+    if threads:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(workers, thread_name_prefix="rmp-worker") as pool:
+            yield pool
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
@@ -148,7 +161,7 @@ def _pool_map(
 
 
 def _local_map(tasks: list[dict], workers: int, worker: Callable) -> Iterator[tuple[int, list[dict]]]:
-    with process_pool(min(workers, len(tasks))) as pool:
+    with process_pool(min(workers, len(tasks)), on_jax(tasks)) as pool:
         yield from _pool_map(tasks, pool, worker)
 
 

@@ -85,7 +85,8 @@ def run(
     plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
     with _stage(timings, "erratum evidence", say):
         write_csv(out / files.DATA / files.ERRATUM, erratum_table())
-    with process_pool(workers) as pool:
+    jax = all(str(cfg.sim.engine) == "jax" for row in base.values() for cfg in row.values())
+    with process_pool(workers, threads=jax) as pool:
         mapper = pool_mapper(pool)
         tables = _sweeps(out, plans, mapper, timings, say, tick)
         with _stage(timings, "paired ablation and the paper's runs", say):
@@ -96,15 +97,8 @@ def run(
             work, tabs, flown, ctx = _ablation(out, base, finals, laws, mapper)
             hybrid_runs = _hybrid_runs(base, finals, pool) if hybrid else {}
             summaries, flights = _paper_runs(out, base, finals, laws, work, flown, hybrid_runs)
-    with _stage(timings, "figures and heatmaps", say):
-        from rmp.output.plots import plot_folder
-
-        plot_folder(out, subtitle="with the gains this reproduction's sweep selects")
-        plot_folder(out / files.PAPER_GAINS, subtitle="with the gains the paper reports (Section V)")
-    with _stage(timings, "animation", say):
-        from rmp.output.animate import animate
-
-        animate(out, "exact")
+    with _stage(timings, "figures, heatmaps and the animation", say):
+        _draw(out, workers)
     with _stage(timings, "REPORT.md and manifest.json", say):
         write_text(
             out / files.REPORT,
@@ -124,6 +118,35 @@ def run(
         write_text(out / files.PROVENANCE, json.dumps(record, indent=2) + "\n")
         write_text(out / files.MANIFEST, json.dumps(manifest(out, finals, record), indent=2) + "\n")
     return timings, verdict.terminal_lines(tabs, ctx, str(out / files.REPORT))
+
+
+def _draw(out: Path, workers: int) -> None:
+    """The figures of both gain sets' folders and the GIF, drawn side by side by ``workers``
+    processes (matplotlib keeps state per process); each writes its own files."""
+    jobs = [
+        {"draw": "figures", "folder": out, "subtitle": "with the gains this reproduction's sweep selects"},
+        {
+            "draw": "figures",
+            "folder": out / files.PAPER_GAINS,
+            "subtitle": "with the gains the paper reports (Section V)",
+        },
+        {"draw": "animation", "folder": out, "experiment": "exact"},
+    ]
+    with process_pool(min(workers, len(jobs))) as pool:
+        for _ in pool_mapper(pool)(jobs, _drawn):
+            check_interrupt()
+
+
+def _drawn(job: dict) -> None:
+    """Worker entry point: one folder's figures, or the animation of an experiment."""
+    if job["draw"] == "figures":
+        from rmp.output.plots import plot_folder
+
+        plot_folder(job["folder"], subtitle=job["subtitle"])
+    else:
+        from rmp.output.animate import animate
+
+        animate(job["folder"], job["experiment"])
 
 
 def _configs(laws: Sequence[str], overrides: Sequence[str]) -> dict[str, dict[str, RmpConfig]]:

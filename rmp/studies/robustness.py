@@ -156,7 +156,7 @@ def run_robustness_chunk(task: dict) -> list[dict]:
     gains = np.array([g for _, g, _ in flights])
     paired = r.protocol == "paired"
     lams = np.array([lam for _, _, lam in flights]) if paired else None
-    result = Experiment.build(cfg).fly(
+    result = Experiment.cached(cfg).fly(
         gains, settle_time=test.settle_time, perturbation=perturbation, lam=lams
     )
     head = {"experiment": cfg.experiment.name, "protocol": str(r.protocol)}

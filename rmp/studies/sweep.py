@@ -31,6 +31,7 @@ from rmp.flights.user import user_modules
 from rmp.output import files
 from rmp.output.files import write_csv, write_text
 from rmp.output.tables import Output, config_outputs
+from rmp.runtime import source_hash
 from rmp.studies.executors import Mapper, connect
 
 GAIN_AXES = tuple(f"gains.{k}" for k in GAIN_KEYS)
@@ -144,7 +145,7 @@ def run_chunk(task: dict) -> list[dict]:
         run_cfg = replaced(cfg, dict(zip(other, setting)), check=False) if other else cfg
         gains = np.array([[values.get(a, select(run_cfg, a)) for a in GAIN_AXES] for _, values in members])
         lam = np.array([values[LAMBDA_AXIS] for _, values in members]) if LAMBDA_AXIS in axes else None
-        result = Experiment.build(run_cfg).fly(gains, settle_time=test.settle_time, lam=lam)
+        result = Experiment.cached(run_cfg).fly(gains, settle_time=test.settle_time, lam=lam)
         for (index, values), scored in zip(members, score_batch(result, test, str(cfg.sweep.effort))):
             rows[index] = {"index": index, **values} | {k: scored[k] for k in SCORE_COLUMNS}
     return [rows[i] for i in sorted(rows)]
@@ -175,15 +176,6 @@ def score_batch(result, test: SuccessConfig, effort: str) -> list[dict]:
             | m
         )
     return rows
-
-
-def source_hash() -> str:
-    """A hash of rmp's own source files, every subpackage's: checkpoints of other code are not reused."""
-    digest = hashlib.sha256()
-    package = Path(__file__).resolve().parent.parent
-    for path in sorted(package.rglob("*.py")):
-        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes())
-    return digest.hexdigest()
 
 
 def fingerprint(cfg: RmpConfig) -> str:

@@ -125,10 +125,16 @@ def _flow_autodiff(field: SmoothField, p, order: int):
     """d^k/dt^k, k = 0..order, of the integral curves through jax points p, by nested jvp."""
     import jax
 
-    fns = [lambda q: q]
+    def derivatives(q):  # (x, x', ..., x^(k)) of the curve through q, one jvp per order
+        return (q,)
+
     for _ in range(order):
-        fns.append(lambda q, f=fns[-1]: jax.jvp(f, (q,), (field(q),))[1])
-    return namespace(p).stack([f(p) for f in fns])
+
+        def derivatives(q, lower=derivatives):
+            values, slopes = jax.jvp(lower, (q,), (field(q),))
+            return (*values, slopes[-1])
+
+    return namespace(p).stack(derivatives(p))
 
 
 def _coefficients(value, n: int) -> np.ndarray:

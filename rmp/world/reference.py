@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import numpy as np
-from scipy.integrate import OdeSolution, solve_ivp
 
 from rmp.errors import UserError
 from rmp.geometry.arrays import jax_numpy
 from rmp.runtime import content_key
 from rmp.world.fields import SmoothField
+
+if TYPE_CHECKING:
+    from scipy.integrate import OdeSolution
 
 
 @dataclass(frozen=True)
@@ -58,11 +60,30 @@ _KINDS = {
 }
 
 
+def takes_jets(field: SmoothField) -> bool:
+    """Whether ``field`` evaluates on complex steps and jets (arithmetic and the functions the
+    jets implement: every field of rmp's), tried at one point."""
+    try:
+        return bool(np.all(np.isfinite(field.flow_derivatives(np.array([0.1, 0.2, 0.3]), order=1))))
+    except (TypeError, ValueError, AttributeError, NotImplementedError, FloatingPointError):
+        return False
+
+
+def reference_autodiff(field: SmoothField, engine: str) -> bool:
+    """Whether the reference's derivatives, taken once before a flight, need jax: only under
+    the jax engine and for a field that does not take jets (jets are exact and need no
+    compiling; docs/engine.md)."""
+    return engine == "jax" and not takes_jets(field)
+
+
+CHUNK = 2048  # points per call of a compiled derivative: one program per field and kind, any count
+
+
 def field_derivatives(field: SmoothField, what: str, p: np.ndarray, autodiff: bool):
     """(X, DX) (``what="jacobian"``), (X, DX, D2X) (``"hessian"``) or the flow derivatives up to
     snap (``"flow"``) at points p, as numpy arrays: complex steps and jets, or compiled
-    automatic derivatives on jax arrays when ``autodiff`` (one compilation per field
-    content and kind in a process)."""
+    automatic derivatives on jax arrays when ``autodiff``, in chunks of CHUNK points (the last
+    padded) so that a process traces and compiles once per field content and kind."""
     fn = _KINDS[what](field)
     if not autodiff:
         return fn(p)
@@ -71,8 +92,21 @@ def field_derivatives(field: SmoothField, what: str, p: np.ndarray, autodiff: bo
     key = (content_key(field), what)
     if key not in _COMPILED:
         _COMPILED[key] = jax.jit(fn)
-    out = _COMPILED[key](jax_numpy().asarray(p))
-    return tuple(np.asarray(a) for a in out) if isinstance(out, tuple) else np.asarray(out)
+    p = np.asarray(p, dtype=float)
+    flat = p.reshape(-1, 3)
+    n = len(flat)
+    padded = np.concatenate([flat, np.repeat(flat[-1:], -n % CHUNK, axis=0)])
+    axis = 1 if what == "flow" else 0  # where the points are: flow stacks the orders first
+    parts = [_COMPILED[key](jax_numpy().asarray(padded[i : i + CHUNK])) for i in range(0, len(padded), CHUNK)]
+
+    def joined(arrays):
+        a = np.concatenate([np.asarray(x) for x in arrays], axis=axis)
+        a = np.take(a, np.arange(n), axis=axis)
+        return a.reshape(a.shape[:axis] + p.shape[:-1] + a.shape[axis + 1 :])
+
+    if isinstance(parts[0], tuple):
+        return tuple(joined(arrays) for arrays in zip(*parts))
+    return joined(parts)
 
 
 @dataclass(frozen=True)
@@ -140,6 +174,8 @@ def integral_curve(
 
     reached_end.terminal = True
     reached_end.direction = 1.0
+    from scipy.integrate import solve_ivp
+
     sol = solve_ivp(
         rhs,
         (0.0, t_max),
