@@ -25,8 +25,10 @@ POINTS = 24
 pytestmark = pytest.mark.slow  # processes started, signalled and killed: CI's make test-slow
 
 
-def _start(out):
+def _start(out, engine="numpy"):
+    """A 2-worker sweep: worker processes on the numpy engine, worker threads on jax's."""
     command = [sys.executable, "-m", "rmp", "sweep", "--workers", "2", "--quiet", "--out", str(out), *GRID]
+    command.append(f"sim.engine={engine}")
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -45,9 +47,10 @@ def _gone(processes, timeout=15.0):
     return not alive
 
 
-def _resumes(out):
+def _resumes(out, engine="numpy"):
     done = subprocess.run(
-        [sys.executable, "-m", "rmp", "sweep", "--workers", "2", "--quiet", "--out", str(out), *GRID],
+        [sys.executable, "-m", "rmp", "sweep", "--workers", "2", "--quiet", "--out", str(out), *GRID]
+        + [f"sim.engine={engine}"],
         capture_output=True,
         text=True,
         timeout=300,
@@ -57,10 +60,11 @@ def _resumes(out):
     assert len(table) == POINTS and list(table["index"]) == list(range(POINTS))
 
 
+@pytest.mark.parametrize("engine", ["numpy", "jax"])
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_sigterm_or_sigint_to_the_parent_stops_promptly_and_keeps_finished_chunks(tmp_path, sig):
+def test_sigterm_or_sigint_to_the_parent_stops_promptly_and_keeps_finished_chunks(tmp_path, sig, engine):
     out = tmp_path / "sw"
-    proc = _start(out)
+    proc = _start(out, engine)
     workers = _first_chunk(proc, out)
     kept = {p.name for p in (out / ".sweep").glob("chunk_*.csv")}
     sent = time.monotonic()
@@ -72,7 +76,7 @@ def test_sigterm_or_sigint_to_the_parent_stops_promptly_and_keeps_finished_chunk
     )
     assert _gone(workers), "workers left running"
     assert kept <= {p.name for p in (out / ".sweep").glob("chunk_*.csv")}
-    _resumes(out)
+    _resumes(out, engine)
 
 
 def test_sigkill_to_the_parent_leaves_no_worker_running(tmp_path):
