@@ -218,3 +218,25 @@ def benjamini_hochberg(p: np.ndarray) -> np.ndarray:
     out = np.empty(m)
     out[order] = adjusted
     return out
+
+
+def rank_correlation(x, y) -> Optional[dict]:
+    """Spearman's rank correlation of y with x and its p-value; None where there is no test
+    (fewer than 3 samples, or a constant)."""
+    from scipy.stats import spearmanr
+
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if len(y) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return None
+    rho, p = spearmanr(x, y)
+    return {"samples": len(y), "spearman": float(rho), "p_value": float(p)}
+
+
+def corrected(rows: list[dict], columns: list[str]):
+    """The table of rank tests ``rows`` with Holm's and Benjamini-Hochberg's corrections over
+    all of them (the family of tests)."""
+    import pandas as pd
+
+    table = pd.DataFrame(rows, columns=[*columns, "samples", "spearman", "p_value"])
+    p = table["p_value"].to_numpy()
+    return table.assign(p_holm=holm(p), p_bh=benjamini_hochberg(p))

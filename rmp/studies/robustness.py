@@ -218,19 +218,19 @@ def paired_tables(table: pd.DataFrame, rule: pr.BandRule) -> dict[str, pd.DataFr
     for _, row in coarse.iterrows():
         key = tuple(row[c] for c in KEY)
         f = fine.get((*key, row["lam"]))
-        extra = {}
+        mine, extra = _measures(row), {}
         if f is not None:
             extra["status_fine"] = f["status"]
             for name, value in _measures(f).items():
                 if name != "status":
                     extra[f"{name}_fine"] = value
-                    extra[f"{name}_error"] = float(rule.error(_measures(row)[name], value))
+                    extra[f"{name}_error"] = float(rule.error(mine[name], value))
         runs.append(dict(row) | extra)
         if row["lam"] == 0:
             continue
         b, fb = base[key], fine.get((*key, 0.0))
         pair = (None, None) if f is None else (_measures(f), _measures(fb))
-        rows, kinds = pr.judge_pair(rule, _measures(row), _measures(b), *pair)
+        rows, kinds = pr.judge_pair(rule, mine, _measures(b), *pair)
         head = dict(zip(KEY, key)) | {"lam": row["lam"], "status": row["status"], "base_status": b["status"]}
         paired += [head | r for r in rows]
         verdicts.append(
@@ -311,22 +311,10 @@ def drivers(flights: pd.DataFrame, paired: pd.DataFrame) -> pd.DataFrame:
     lambda) and with each measure's paired difference over the samples both sides flew; Holm's
     and Benjamini-Hochberg's corrections over the whole family. Measurement noise has the same
     standard deviations in every sample: it is no driver over the samples."""
-    from scipy.stats import spearmanr
 
-    def tests(key: dict, target: str, x: pd.DataFrame, y: np.ndarray):
-        for name, of in DRIVERS.items():
-            values = of(x)
-            if len(y) < 3 or np.ptp(values) == 0 or np.ptp(y) == 0:
-                continue  # no test: too few samples, or a constant
-            rho, p = spearmanr(values, y)
-            yield (
-                key
-                | {"target": target, "parameter": name, "samples": len(y)}
-                | {
-                    "spearman": float(rho),
-                    "p_value": float(p),
-                }
-            )
+    def tests(key: dict, target: str, x: pd.DataFrame, y) -> list[dict]:
+        found = ((name, pr.rank_correlation(of(x), y)) for name, of in DRIVERS.items())
+        return [key | {"target": target, "parameter": name} | test for name, test in found if test]
 
     rows = []
     for key, part in flights.groupby(GROUP, sort=False):
@@ -336,10 +324,7 @@ def drivers(flights: pd.DataFrame, paired: pd.DataFrame) -> pd.DataFrame:
         flown = part[~part["verdict"].isin(["failed", "unresolved"])]
         x = draws.loc[list(zip(*(flown[c] for c in KEY)))] if len(flown) else draws.iloc[:0]
         rows += tests(dict(zip(GROUP, key[:-1])), key[-1], x, flown["diff"].to_numpy())
-    columns = [*GROUP, "target", "parameter", "samples", "spearman", "p_value"]
-    table = pd.DataFrame(rows, columns=columns)
-    p = table["p_value"].to_numpy()
-    return table.assign(p_holm=pr.holm(p), p_bh=pr.benjamini_hochberg(p))
+    return pr.corrected(rows, [*GROUP, "target", "parameter"])
 
 
 def own_gains_summary(table: pd.DataFrame) -> pd.DataFrame:

@@ -204,8 +204,6 @@ def drivers(
     """Spearman's rank correlation of each parameter with each claim's difference over the
     samples whose comparison flew, for the pairs that are not null by construction, with
     Holm's and Benjamini-Hochberg's corrections over all of them (the family of tests)."""
-    from scipy.stats import spearmanr
-
     rows = []
     values = samples.set_index("sample")
     for key, part in claims.groupby(list(CLAIM), sort=False):
@@ -213,17 +211,10 @@ def drivers(
         for name in names:
             if null_by_construction(name, reference_field.get(key[0], "field")):
                 continue
-            x, y = values.loc[flown["sample"], name].to_numpy(), flown["diff"].to_numpy()
-            if len(y) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
-                continue  # no test: too few samples, or a constant
-            rho, p = spearmanr(x, y)
-            rows.append(
-                dict(zip(CLAIM, key))
-                | {"parameter": name, "samples": len(y), "spearman": float(rho), "p_value": float(p)}
-            )
-    table = pd.DataFrame(rows, columns=[*CLAIM, "parameter", "samples", "spearman", "p_value"])
-    p = table["p_value"].to_numpy()
-    return table.assign(p_holm=pr.holm(p), p_bh=pr.benjamini_hochberg(p))
+            test = pr.rank_correlation(values.loc[flown["sample"], name], flown["diff"])
+            if test is not None:
+                rows.append(dict(zip(CLAIM, key)) | {"parameter": name} | test)
+    return pr.corrected(rows, [*CLAIM, "parameter"])
 
 
 def terminal(cfgs, outputs: dict, folder: Path) -> str:
