@@ -127,3 +127,18 @@ def test_worker_threads_write_the_tables_one_process_writes(tmp_path):
         run_rmp(["sweep", "--quiet", "--workers", str(workers), "--out", str(out), *grid])
         tables.append(next(out.glob("sweep_*.csv")).read_bytes())
     assert tables[0] == tables[1]
+
+
+def test_worker_threads_start_with_jax_imported():
+    """Two worker threads importing jax at once can see it half-initialised: the pool's own
+    thread imports jax and the compiled engine before any worker thread starts."""
+    probe = (
+        "import sys\n"
+        "from rmp.studies.executors import process_pool\n"
+        "assert 'jax' not in sys.modules\n"
+        "with process_pool(2, threads=True):\n"
+        "    print(all(m in sys.modules for m in ('jax', 'jax.export', 'rmp.sim.compiled')))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "True"

@@ -67,6 +67,7 @@ def process_pool(workers: int, threads: bool = False) -> Iterator[Optional[Execu
     if threads:
         from concurrent.futures import ThreadPoolExecutor
 
+        _import_jax_engine()
         with ThreadPoolExecutor(workers, thread_name_prefix="rmp-worker") as pool:
             yield pool
         return
@@ -90,6 +91,17 @@ def process_pool(workers: int, threads: bool = False) -> Iterator[Optional[Execu
                 os.environ[v] = old
 
 
+def _import_jax_engine() -> None:
+    """Import jax and rmp's compiled engine in this thread, before worker threads start: two
+    threads importing jax at once can see it half-initialised ("no attribute 'Array'")."""
+    from jax import export  # noqa: F401 - imported for its side effect
+
+    from rmp.geometry.arrays import jax_numpy
+    from rmp.sim import compiled  # noqa: F401
+
+    jax_numpy()
+
+
 def _worker_started(counter) -> None:
     """In each worker: first die with the parent (Linux: the kernel sends SIGTERM when the parent
     exits, even by SIGKILL), so that no worker is orphaned, even one still starting; leave
@@ -107,9 +119,7 @@ def _worker_started(counter) -> None:
             index, counter.value = counter.value, counter.value + 1
         cores = sorted(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cores[index % len(cores)]})
-    from rmp.geometry.arrays import jax_numpy
-
-    jax_numpy()  # import jax now, while the parent plans, not when the first chunk arrives
+    _import_jax_engine()  # now, while the parent plans, not when the first chunk arrives
 
 
 def _stop(pool: Executor) -> None:
