@@ -39,3 +39,13 @@ sensitivity:          # rmp study sensitivity: the paired ablation under what th
       v0: [0.45, 0.75]
       alpha: [-0.6, -0.2]
       gamma: [2.0, 6.0]
+geodesics:            # rmp study geodesics: where g_lambda-geodesics of X go (the remark after eq. g-lambda; docs/studies.md)
+  lams: [0, 1, 3, 10, 30, 100, 300]   # lambda of g_lambda = g - lambda^2 X X^T / (1 + lambda^2 |X|^2)
+  starts: 4           # reference.p0 and starts - 1 seeded points inside the maze
+  seed: 0             # the starts and the planes of the initial velocities: numpy's default_rng(seed)
+  margin: 0.1         # seeded starts at least this far from every wall, floor and ceiling [m]
+  angles: [0, 10, 30, 60, 90]   # initial velocity: unit Euclidean speed at this angle to X(start) [deg]
+  length: 1.5         # Euclidean arc length flown by each geodesic (or until it leaves the maze) [m]
+  spacing: 0.01       # arc length between the points written to geodesic_paths.csv [m]
+  rtol: 1.0e-11       # solve_ivp (DOP853) tolerances of the geodesic equation
+  atol: 1.0e-12

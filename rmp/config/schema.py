@@ -287,10 +287,24 @@ class SensitivityConfig:
 
 
 @dataclass
+class GeodesicsConfig:
+    lams: List[float] = MISSING
+    starts: int = MISSING
+    seed: int = MISSING
+    margin: float = MISSING
+    angles: List[float] = MISSING
+    length: float = MISSING
+    spacing: float = MISSING
+    rtol: float = MISSING
+    atol: float = MISSING
+
+
+@dataclass
 class StudyConfig:
     lam: LambdaStudyConfig = dc_field(default_factory=LambdaStudyConfig)
     robustness: RobustnessConfig = dc_field(default_factory=RobustnessConfig)
     sensitivity: SensitivityConfig = dc_field(default_factory=SensitivityConfig)
+    geodesics: GeodesicsConfig = dc_field(default_factory=GeodesicsConfig)
 
 
 @dataclass

@@ -70,7 +70,7 @@ def validate(cfg: schema.RmpConfig) -> schema.RmpConfig:
         )
     for check in (_maze, _fields, _reference, _initial, _controller, _gains, _body, _saturation, _sim):
         check(cfg)
-    for check in (_sweep, _study_lambda, _robustness, _sensitivity, _diagnose, _compare, _tune):
+    for check in (_sweep, _study_lambda, _robustness, _sensitivity, _geodesics, _diagnose, _compare, _tune):
         check(cfg)
     return cfg
 
@@ -280,6 +280,29 @@ def _robustness(cfg) -> None:
     number(r.force, f"{path}.force", low=0, strict=False)
     for k in ("position", "velocity", "rates", "attitude"):
         number(getattr(r.noise, k), f"{path}.noise.{k}", low=0, strict=False)
+
+
+def _geodesics(cfg) -> None:
+    g, path = cfg.study.geodesics, "study.geodesics"
+    if not g.lams or any(not math.isfinite(v) or v < 0 for v in g.lams):
+        raise UserError(f"{path}.lams must be a non-empty list of numbers >= 0; got {list(g.lams)}")
+    if not g.angles or any(not math.isfinite(a) or not 0 <= a <= 180 for a in g.angles):
+        raise UserError(
+            f"{path}.angles must be a non-empty list of degrees in [0, 180]; got {list(g.angles)}"
+        )
+    starts = whole(g.starts, f"{path}.starts")
+    whole(g.seed, f"{path}.seed", strict=False)
+    number(g.margin, f"{path}.margin", low=0, strict=False)
+    length = number(g.length, f"{path}.length", low=0)
+    spacing = number(g.spacing, f"{path}.spacing", low=0, high=length)
+    number(g.rtol, f"{path}.rtol", low=0, high=1e-3)
+    number(g.atol, f"{path}.atol", low=0)
+    count = starts * len(g.angles) * len(g.lams)
+    if count > cfg.sweep.max_runs or count * length / spacing > 1e8:
+        raise UserError(
+            f"{path}: {count} geodesics of {length:g} m every {spacing:g} m is too much "
+            f"(sweep.max_runs is {cfg.sweep.max_runs}, at most 1e8 points): fewer starts, angles or lams"
+        )
 
 
 def _sensitivity(cfg) -> None:

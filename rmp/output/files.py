@@ -283,6 +283,12 @@ ROBUSTNESS_FILES = {  # the paired protocol's tables (the own-gains protocol wri
     "measures": "robustness_measures.csv",
     "drivers": "robustness_drivers.csv",
 }
+GEODESICS, GEODESIC_PATHS, GEODESIC_CURVES, GEODESICS_SUMMARY = (
+    "geodesics.csv",
+    "geodesic_paths.csv",
+    "geodesic_curves.csv",
+    "geodesics_summary.csv",
+)
 DIAGNOSE_SUMMARY = "diagnose_summary.csv"
 TUNE_PATH, TUNE_COMPARISON = "tune_path.csv", "tune_comparison.csv"
 SENSITIVITY, SENSITIVITY_SAMPLES, SENSITIVITY_SUMMARY, SENSITIVITY_DRIVERS = (

@@ -65,4 +65,14 @@ STUDIES = (
         "sensitivity_tasks",
         "sensitivity_study",
     ),
+    StudySpec(
+        "study geodesics",
+        "Where g_lambda-geodesics of X go as lambda grows: from seeded starts and angles to X, their "
+        "distance to the integral curve of X through the start and their alignment with X.",
+        ("rmp study geodesics study.geodesics.lams='[0,10,100]' study.geodesics.angles='[0,45]'",),
+        "preconditioned",
+        "rmp.studies.geodesics",
+        "geodesic_tasks",
+        "geodesics_study",
+    ),
 )
