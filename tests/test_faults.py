@@ -21,6 +21,10 @@ GRID = [
     "sweep.grid.kOmega=2.575,5.05,7.525,10",
 ]  # 24 points, 12 chunks: several rounds of work remain when the first chunk is in
 POINTS = 24
+ENGINES = {  # on jax a chunk takes milliseconds: 400 plant steps per period leave seconds after the first
+    "numpy": ["sim.engine=numpy"],
+    "jax": ["sim.engine=jax", "sim.substeps=400"],
+}
 
 pytestmark = pytest.mark.slow  # processes started, signalled and killed: CI's make test-slow
 
@@ -28,7 +32,7 @@ pytestmark = pytest.mark.slow  # processes started, signalled and killed: CI's m
 def _start(out, engine="numpy"):
     """A 2-worker sweep: worker processes on the numpy engine, worker threads on jax's."""
     command = [sys.executable, "-m", "rmp", "sweep", "--workers", "2", "--quiet", "--out", str(out), *GRID]
-    command.append(f"sim.engine={engine}")
+    command += ENGINES[engine]
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -50,7 +54,7 @@ def _gone(processes, timeout=15.0):
 def _resumes(out, engine="numpy"):
     done = subprocess.run(
         [sys.executable, "-m", "rmp", "sweep", "--workers", "2", "--quiet", "--out", str(out), *GRID]
-        + [f"sim.engine={engine}"],
+        + ENGINES[engine],
         capture_output=True,
         text=True,
         timeout=300,

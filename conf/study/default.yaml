@@ -49,3 +49,6 @@ geodesics:            # rmp study geodesics: where g_lambda-geodesics of X go (t
   spacing: 0.01       # arc length between the points written to geodesic_paths.csv [m]
   rtol: 1.0e-11       # solve_ivp (DOP853) tolerances of the geodesic equation
   atol: 1.0e-12
+stability:            # rmp study stability: finite-time Lyapunov exponents along the flight (docs/studies.md)
+  lams: [1, 5, 10]    # the preconditioner's lambdas, each against lambda = 0 (the Euclidean law), the same gains (compare.gain_sets)
+  window: 0.5         # the windows' length [s]: each window's exponent is the growth rate of the flight map's largest singular value over it

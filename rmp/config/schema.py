@@ -300,11 +300,18 @@ class GeodesicsConfig:
 
 
 @dataclass
+class StabilityConfig:
+    lams: List[float] = MISSING
+    window: float = MISSING
+
+
+@dataclass
 class StudyConfig:
     lam: LambdaStudyConfig = dc_field(default_factory=LambdaStudyConfig)
     robustness: RobustnessConfig = dc_field(default_factory=RobustnessConfig)
     sensitivity: SensitivityConfig = dc_field(default_factory=SensitivityConfig)
     geodesics: GeodesicsConfig = dc_field(default_factory=GeodesicsConfig)
+    stability: StabilityConfig = dc_field(default_factory=StabilityConfig)
 
 
 @dataclass

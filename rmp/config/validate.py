@@ -70,7 +70,18 @@ def validate(cfg: schema.RmpConfig) -> schema.RmpConfig:
         )
     for check in (_maze, _fields, _reference, _initial, _controller, _gains, _body, _saturation, _sim):
         check(cfg)
-    for check in (_sweep, _study_lambda, _robustness, _sensitivity, _geodesics, _diagnose, _compare, _tune):
+    checks = (
+        _sweep,
+        _study_lambda,
+        _robustness,
+        _sensitivity,
+        _geodesics,
+        _stability,
+        _diagnose,
+        _compare,
+        _tune,
+    )
+    for check in checks:
         check(cfg)
     return cfg
 
@@ -303,6 +314,16 @@ def _geodesics(cfg) -> None:
             f"{path}: {count} geodesics of {length:g} m every {spacing:g} m is too much "
             f"(sweep.max_runs is {cfg.sweep.max_runs}, at most 1e8 points): fewer starts, angles or lams"
         )
+
+
+def _stability(cfg) -> None:
+    s, path = cfg.study.stability, "study.stability"
+    if not s.lams or any(not math.isfinite(v) or v <= 0 for v in s.lams):
+        raise UserError(
+            f"{path}.lams must be a non-empty list of numbers > 0 (lambda = 0 is always flown); "
+            f"got {list(s.lams)}"
+        )
+    number(s.window, f"{path}.window", low=0, high=1e3)
 
 
 def _sensitivity(cfg) -> None:

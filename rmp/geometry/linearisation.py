@@ -61,6 +61,14 @@ def eigenvalues(A: np.ndarray) -> np.ndarray:
     return np.take_along_axis(w, order, -1)
 
 
+def frozen_spectrum(law: DiagnosedLaw, lam, X, DX, H, v_d, kq: float, kv: float, tensor: Form = "exact"):
+    """(eigenvalues, dK, dD) of the frozen-time error matrix with K = k_q I + dK, D = k_v I + dD
+    for mu = lam X along the reference (Remark rm:preconditioner-gains-linearization)."""
+    dK, dD = added_stiffness_damping(law, lam * X, lam * DX, lam * H, v_d, tensor)
+    eye = np.eye(dK.shape[-1])
+    return eigenvalues(error_matrix(kq * eye + dK, kv * eye + dD)), dK, dD
+
+
 def tangential(M: np.ndarray, v: np.ndarray) -> np.ndarray:
     """t^T M t with t = v/|v| (0 where v = 0): M's part along the direction of motion."""
     speed = np.linalg.norm(v, axis=-1, keepdims=True)

@@ -289,6 +289,7 @@ GEODESICS, GEODESIC_PATHS, GEODESIC_CURVES, GEODESICS_SUMMARY = (
     "geodesic_curves.csv",
     "geodesics_summary.csv",
 )
+STABILITY, STABILITY_SUMMARY = "stability.csv", "stability_summary.csv"
 DIAGNOSE_SUMMARY = "diagnose_summary.csv"
 TUNE_PATH, TUNE_COMPARISON = "tune_path.csv", "tune_comparison.csv"
 SENSITIVITY, SENSITIVITY_SAMPLES, SENSITIVITY_SUMMARY, SENSITIVITY_DRIVERS = (

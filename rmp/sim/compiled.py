@@ -23,7 +23,8 @@ import numpy as np
 
 from rmp.control.controller import Memory
 from rmp.control.laws import GAIN_KEYS, Gains
-from rmp.geometry.arrays import jax_numpy
+from rmp.geometry import so3
+from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
 from rmp.runtime import cache_folder, content_key, rmp_only, source_hash
 from rmp.sim.step import Flight, rk_advance, start, step
 from rmp.world.body import Body, State
@@ -234,6 +235,62 @@ def differentiable_flight(flight: Flight, x0: State, refs: Reference):
         return carry["metrics"] | {"status": carry["status"]}
 
     return metrics_of
+
+
+@lru_cache(maxsize=None)
+def _start_jacobian_function():
+    """jit of (static, arrays, x0, refs) -> (status, stop, the attitude samples R at delta = 0,
+    the derivatives of the samples p, p', R, Omega by the start's tangent delta (12,)): one
+    jax.jacfwd through the scan."""
+    import jax
+
+    jnp = jax_numpy()
+    fn = _flight_function()
+
+    def flown(static, arrays, x0, refs):
+        R0, p0, v0, w0 = x0
+        pdot0 = matvec(R0, v0)
+
+        def samples(delta):
+            R = R0 @ so3.exp(delta[6:9])
+            x = (R, p0 + delta[:3], tmatvec(R, pdot0 + delta[3:6]), w0 + delta[9:])
+            return fn(static, arrays, x, refs, None)[1][:4]
+
+        carry, nominal = fn(static, arrays, x0, refs, None)
+        zero = jnp.zeros(12)
+        return (carry["status"], carry["stop"], nominal[2], nominal[6], nominal[7]), jax.jacfwd(samples)(zero)
+
+    return jax.jit(flown, static_argnums=0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Variational:
+    """A flight's sensitivity to its start: J[k, b] (N + 1, B, 12, 12) = d(state at control
+    sample k) / d(start), in the error coordinates (dp, dp' in the world frame; dtheta with
+    R Exp(dtheta) and dOmega in the body frame); each run's status and stop sample (rmp.sim.result),
+    and its applied thrust f (N + 1, B) and torque tau (N + 1, B, 3)."""
+
+    J: np.ndarray
+    status: np.ndarray
+    stop: np.ndarray
+    f: np.ndarray
+    tau: np.ndarray
+
+
+def start_jacobian(flight: Flight, x0: State, refs: Reference) -> Variational:
+    """The flight's :class:`Variational` by jax.jacfwd through the compiled flight (the same
+    start tangent for every run: the runs are independent)."""
+    B = len(flight.gains)
+    record = dataclasses.replace(flight, opts=dataclasses.replace(flight.opts, record=True))
+    static, arrays = _split(record, B)
+    x = tuple(np.asarray(a) for a in (x0.R, x0.p, x0.v, x0.Omega))
+    (status, stop, R, f, tau), (dp, dpdot, dR, dw) = interruptible(
+        lambda *a: _start_jacobian_function()(_Static(static), *a), arrays, x, _reference_arrays(refs)
+    )
+    dR = np.einsum("kbji,kbjlm->kbmil", np.asarray(R), np.asarray(dR))  # R^T dR, tangent m before (i, l)
+    dtheta = np.swapaxes(so3.vee(dR), 2, 3)
+    J = np.concatenate([np.asarray(dp), np.asarray(dpdot), dtheta, np.asarray(dw)], axis=2)
+    return Variational(J, np.asarray(status), np.asarray(stop), np.asarray(f), np.asarray(tau))
 
 
 def jax_flight(flight: Flight, x0: State, refs: Reference, draws):

@@ -68,10 +68,8 @@ def frozen_time(experiment: Experiment, ref, gains: dict) -> dict[str, np.ndarra
     cols |= {"corridor": experiment.maze.corridor_index(ref.p) + 1, "speed": np.linalg.norm(ref.v, axis=-1)}
     abscissa = {}
     for name in dg.DIAGNOSED_LAWS:
-        dK, dD = dg.added_stiffness_damping(name, lam * X, lam * DX, lam * H, ref.v, law.tensor)
         g = gains[name]
-        K, D = g.kq[0] * np.eye(3) + dK, g.kv[0] * np.eye(3) + dD
-        w = dg.eigenvalues(dg.error_matrix(K, D))
+        w, dK, dD = dg.frozen_spectrum(name, lam, X, DX, H, ref.v, g.kq[0], g.kv[0], law.tensor)
         abscissa[name] = w.real[:, 0]
         cols |= {f"{name}_abscissa": abscissa[name]}
         if name != "euclidean":

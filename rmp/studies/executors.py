@@ -52,6 +52,19 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
     return lambda tasks, worker: _dask_map(tasks, client, worker)
 
 
+def in_order(
+    mapper: Mapper, tasks: list[dict], worker: Callable, progress: Optional[Callable] = None
+) -> list:
+    """Each task's result in the tasks' order, however ``mapper`` hands them back (so a table
+    does not depend on the workers); ``progress(done, total)`` after each task."""
+    found = {}
+    for i, result in mapper(tasks, worker):
+        found[i] = result
+        if progress:
+            progress(len(found), len(tasks))
+    return [found[i] for i in sorted(found)]
+
+
 def on_jax(tasks: list[dict]) -> bool:
     """Whether every task flies its config on the jax engine (then threads serve as workers)."""
     return all(str(getattr(getattr(t.get("config"), "sim", None), "engine", "")) == "jax" for t in tasks)

@@ -22,7 +22,7 @@ from rmp.errors import UserError
 from rmp.flights.experiment import build_field, build_maze
 from rmp.output import files
 from rmp.output.tables import walls_frame
-from rmp.studies.executors import Mapper
+from rmp.studies.executors import Mapper, in_order
 from rmp.studies.lambda_study import Progress
 from rmp.world.geodesics import distance_to_polyline, geodesic, initial_velocity, integral_curve_polyline
 from rmp.world.maze import Maze
@@ -112,13 +112,7 @@ def geodesics_study(
 ) -> dict[Path, object]:
     """The geodesics, their paths, the integral curves through the starts, the summary per angle
     and lambda, and the maze's walls."""
-    per_start, done = {}, 0
-    for i, rows in mapper(tasks, run_start):
-        per_start[i] = rows
-        done += 1
-        if progress:
-            progress(done, len(tasks))
-    found = [per_start[i][0] for i in sorted(per_start)]
+    found = [result[0] for result in in_order(mapper, tasks, run_start, progress)]
     rows = [row for f in found for row in f["geodesics"]]
     key = ["start", "angle_deg", "lam"]
     paths = pd.concat(

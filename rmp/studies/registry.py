@@ -75,4 +75,15 @@ STUDIES = (
         "geodesic_tasks",
         "geodesics_study",
     ),
+    StudySpec(
+        "study stability",
+        "Finite-time Lyapunov exponents along the flight, by jax.jacfwd through it: each gain set of "
+        "compare.gain_sets at lambda = 0 and at each study.stability.lams, beside the frozen-time "
+        "diagnostic's rates and the slow root of s^2 + kv s + kq.",
+        ("rmp study stability study.stability.lams='[1,5]' study.stability.window=1",),
+        "preconditioned",
+        "rmp.studies.stability",
+        "stability_tasks",
+        "stability_study",
+    ),
 )
