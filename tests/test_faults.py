@@ -29,11 +29,23 @@ ENGINES = {  # on jax a chunk takes milliseconds: 400 plant steps per period lea
 pytestmark = pytest.mark.slow  # processes started, signalled and killed: CI's make test-slow
 
 
+def _popen(command):
+    """The command as a child whose Ctrl-C is the default one: a child of a background job
+    (nohup, &) inherits SIGINT ignored, and rmp keeps it so, as Unix programs do."""
+    return subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+
+
 def _start(out, engine="numpy"):
     """A 2-worker sweep: worker processes on the numpy engine, worker threads on jax's."""
     command = [sys.executable, "-m", "rmp", "sweep", "--workers", "2", "--quiet", "--out", str(out), *GRID]
     command += ENGINES[engine]
-    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return _popen(command)
 
 
 def _first_chunk(proc, out, timeout=120.0):
@@ -116,9 +128,7 @@ def test_a_signal_ends_an_in_process_flight_at_once_and_writes_nothing(tmp_path,
     signal (it computes in a helper thread while the main thread waits in slices)."""
     out = tmp_path / "sim"
     command = [sys.executable, "-m", "rmp", "simulate", "controller=euclidean", "sim.substeps=20000"]
-    proc = subprocess.Popen(
-        command + ["--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+    proc = _popen(command + ["--out", str(out)])
     time.sleep(10)  # composing, building the references, tracing: the flight is under way
     assert proc.poll() is None
     sent = time.monotonic()
