@@ -107,3 +107,68 @@ def test_the_printed_form_differs_on_se3(rng):
     exact = se3.reward_difference_tensor(J, mu, dmu, x, y)
     printed = se3.reward_difference_tensor(J, mu, dmu, x, y, form="as_printed")
     assert np.abs(exact - printed).max() > 1e-3 * np.abs(exact).max()
+
+
+def _planar_field(p):
+    """X on R^3 and its Jacobian (exact)."""
+    X = np.array([np.tanh(p[1]) + 0.3, np.sin(p[0]) + 0.5, 0.1 * p[2]])
+    DX = np.array([[0, 1 - np.tanh(p[1]) ** 2, 0], [np.cos(p[0]), 0, 0], [0, 0, 0.1]])
+    return X, DX
+
+
+def test_the_heading_field_and_its_frame_derivatives():
+    """The field's values (b1 turned toward X's horizontal direction, the body flying X) and its
+    frame derivatives against central differences along R Exp(s e_b) and p + s R e_b."""
+    rotation = 1.7
+
+    def X6(R, p):
+        return se3.heading_field(*_planar_field(p), R, rotation)[0]
+
+    X, DX = _planar_field(P0)
+    value, frame = se3.heading_field(X, DX, R0, rotation)
+    d = np.array([X[0], X[1], 0.0]) / np.hypot(X[0], X[1])
+    assert np.allclose(R0 @ value[3:], X) and np.allclose(R0 @ value[:3], rotation * np.cross(R0[:, 0], d))
+    eye = np.eye(3)
+    numeric = [_central(lambda s, b=b: X6(R0 @ so3.exp(s * eye[b]), P0)) for b in range(3)]
+    numeric += [_central(lambda s, b=b: X6(R0, P0 + s * R0 @ eye[b])) for b in range(3)]
+    assert np.abs(np.stack(numeric, -1) - frame).max() < 1e-10
+
+
+def _fly(overrides, engine="numpy", duration=2.0):
+    from rmp.config.compose import compose
+    from rmp.flights.experiment import Experiment
+
+    base = ["controller=preconditioned", "gains=exact_euclidean", f"sim.engine={engine}"]
+    return Experiment.build(compose(base + [f"sim.duration={duration}"] + overrides)).fly()
+
+
+def test_the_se3_law_without_rotation_is_the_full_law_and_at_lambda_zero_lee():
+    """A purely translational mu on SE(3) deforms only R^3 (a product metric): the se3 law's
+    translational term is the full law's and its rotational term vanishes; at lambda = 0 there
+    is no term at all."""
+    full = _fly(["controller.law=full", "controller.lam=5"])
+    se3_law = _fly(["controller.law=se3", "controller.lam=5"])
+    assert np.abs(full.series.p - se3_law.series.p).max() < 1e-12
+    assert np.abs(full.series.tau - se3_law.series.tau).max() < 1e-9
+    lee = _fly(["controller=euclidean"])
+    zero = _fly(["controller.law=se3", "controller.lam=0", "controller.rotation=0.5"])
+    assert np.abs(lee.series.p - zero.series.p).max() < 1e-12
+
+
+@pytest.mark.parametrize("engine, atol", [("jax", 1e-9), ("scipy", 1e-6)])
+def test_the_se3_law_with_rotation_flies_alike_on_every_engine(engine, atol):
+    """Over the first second (the heading term makes the loop sensitive later: docs/se3.md)."""
+    over = ["controller.law=se3", "controller.lam=5", "controller.rotation=0.5"]
+    numpy_flight, other = _fly(over, duration=1.0), _fly(over, engine, duration=1.0)
+    assert np.abs(_fly(over[:2], duration=1.0).series.tau - numpy_flight.series.tau).max() > 1e-3  # it acts
+    assert np.abs(numpy_flight.series.p - other.series.p).max() < atol
+
+
+def test_rotation_is_for_the_se3_law(tmp_path):
+    from tests.conftest import assert_refused
+
+    out = tmp_path / "x"
+    pre = ["simulate", "--out", out, "controller=preconditioned"]
+    assert_refused(pre + ["controller.rotation=1"], "controller.rotation is for controller.law=se3", out)
+    assert_refused(pre + ["controller.law=se3", "controller.rotation=-1"], "controller.rotation must be", out)
+    assert_refused(["simulate", "--out", out, "controller.rotation=1"], "the euclidean law has none", out)

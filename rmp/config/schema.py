@@ -31,6 +31,7 @@ class LawName(StrEnum):  # the members' names are their values: the YAML rmp wri
 class Form(StrEnum):
     section5 = "section5"
     full = "full"
+    se3 = "se3"
 
 
 class Tensor(StrEnum):
@@ -189,6 +190,7 @@ class ControllerConfig:
     lam: Optional[float] = None
     tensor: Optional[Tensor] = None
     switch: Optional[SwitchConfig] = None
+    rotation: Optional[float] = None
 
 
 @dataclass

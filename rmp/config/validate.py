@@ -176,7 +176,11 @@ def _controller(cfg) -> None:
             "controller.omega_d = autodiff needs sim.engine=jax (jax.jvp); the numpy and scipy "
             "engines use finite_difference"
         )
-    unused = [k for k in ("law", "lam", "tensor") if not spec.preconditioned and getattr(c, k) is not None]
+    unused = [
+        k
+        for k in ("law", "lam", "tensor", "rotation")
+        if not spec.preconditioned and getattr(c, k) is not None
+    ]
     unused += ["switch"] if not spec.switched and c.switch is not None else []
     if unused:
         users = [
@@ -195,6 +199,12 @@ def _controller(cfg) -> None:
         )
     choice(c.law, "controller.law", spec.forms)
     number(c.lam, "controller.lam", low=0, strict=False)
+    if c.rotation is not None:
+        if c.law != "se3":
+            raise UserError(
+                f"controller.rotation is for controller.law=se3 (docs/se3.md); the law is {c.law}"
+            )
+        number(c.rotation, "controller.rotation", low=0, strict=False)
     choice(c.tensor, "controller.tensor", [t.value for t in schema.Tensor])
     if spec.switched:
         _switch(c.switch)

@@ -12,7 +12,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from rmp.control.laws import Gains, Law, tracking_errors, translational_command
+from rmp.control.laws import Gains, Law, se3_terms, tracking_errors, translational_command
 from rmp.geometry.arrays import dot, matmul, matvec, namespace, tmatvec, transpose
 from rmp.geometry.so3 import cross, log, vee
 from rmp.world.body import E3, Body, Input, State
@@ -170,7 +170,8 @@ def autodiff_rates(ctrl: "Controller", x: State, ref: Reference, gains: Gains, w
         """nu at time s on the flow with p''(0) = acc and p'''(0) = ``jerk`` (second order in s)."""
         pdot = x.pdot + s * acc + 0.5 * s * s * jerk
         xs = State(x.R, x.p + s * x.pdot + 0.5 * s * s * acc, tmatvec(x.R, pdot), x.Omega)
-        return translational_command(ctrl.law, ctrl.field, xs, ref.shifted(s, ctrl.field), gains, weight)[0]
+        shifted = ref.shifted(s, ctrl.field)
+        return translational_command(ctrl.law, ctrl.field, xs, shifted, gains, weight, ctrl.body.inertia)[0]
 
     zero, one = xp.zeros(()), xp.ones(())
     dnu = jax.jvp(lambda s: nu_along(s, xp.zeros_like(acc)), (zero,), (one,))[1]
@@ -229,7 +230,7 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
     on = weight = None
     if ctrl.law.spec.switched:
         on, weight = hybrid_mode(ctrl, x, ref, memory)
-    nu, e_q, e_v = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight)
+    nu, e_q, e_v = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight, ctrl.body.inertia)
     f, f_active = thrust(nu, x.R, ctrl.saturation)
     if ctrl.omega_d == "finite_difference":
         R_d = desired_attitude(nu, x.R)[0]
@@ -241,6 +242,9 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
         Omega_d = vee(matmul(R_dt, dR_d))
         dOmega_d = vee(matmul(transpose(dR_d), dR_d) + matmul(R_dt, ddR_d))
     M, e_R, e_Omega = attitude_moment(ctrl.body, x, R_d, Omega_d, dOmega_d, gains)
+    if ctrl.law.spec.preconditioned and ctrl.law.form == "se3":  # the rotational part: J times it
+        rotational = ctrl.body.inertia * se3_terms(ctrl.law, ctrl.field, x, ref, ctrl.body.inertia)[1]
+        M = M + (rotational if weight is None else weight[:, None] * rotational)
     tau, finite = torque_input(ctrl.body, M, ctrl.saturation)
     for a in (nu, Omega_d, dOmega_d, tau):
         finite = finite & xp.isfinite(a).all(axis=-1)
@@ -255,14 +259,15 @@ def initial_memory(ctrl: Controller, x: State, ref: Reference, gains: Gains) -> 
     reference along its Taylor polynomial. No start-up spike, and exact at zero error.
     The hybrid law's past uses the weight it takes at t = 0."""
     weight = hybrid_mode(ctrl, x, ref, Memory(x.R, x.R))[1] if ctrl.law.spec.switched else None
-    nu0 = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight)[0]
+    nu0 = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight, ctrl.body.inertia)[0]
     acc = thrust(nu0, x.R, ctrl.saturation)[0][:, None] * x.R[..., :, 2]
     past = []
     for j in (1, 2):
         s = j * ctrl.period
         pdot = x.pdot - s * acc
         xj = State(x.R, x.p - s * x.pdot + 0.5 * s * s * acc, tmatvec(x.R, pdot), x.Omega)
-        nu = translational_command(ctrl.law, ctrl.field, xj, ref.shifted(-s, ctrl.field), gains, weight)[0]
+        shifted = ref.shifted(-s, ctrl.field)
+        nu = translational_command(ctrl.law, ctrl.field, xj, shifted, gains, weight, ctrl.body.inertia)[0]
         past.append(desired_attitude(nu, x.R)[0])
     if not ctrl.law.spec.switched:
         return Memory(*past)

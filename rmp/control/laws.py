@@ -12,14 +12,15 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from rmp.geometry.arrays import dot, namespace
+from rmp.geometry import se3
+from rmp.geometry.arrays import dot, matvec, namespace, tmatvec
 from rmp.geometry.metric import difference_tensor
 from rmp.world.body import State
 from rmp.world.fields import SmoothField
 from rmp.world.reference import Reference
 
 GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
-LAWS = ("section5", "full")  # the forms of the preconditioned term (Law.form)
+LAWS = ("section5", "full", "se3")  # the forms of the preconditioned term (Law.form)
 
 
 @dataclass(frozen=True)
@@ -95,15 +96,17 @@ class Law:
     ``hybrid``: Euclidean until the errors are small, then preconditioned (``switch``).
 
     ``form``: ``section5`` is nu = u_f - T_{p'} e_v (Section V); ``full`` is eq.
-    preconditioned-control-rewrite, nu = u_f + T^{(p_d)}_{p_d'} p_d' - T^{(p)}_{p'} p'.
-    ``lam``: a number, or one per run (B,).
+    preconditioned-control-rewrite, nu = u_f + T^{(p_d)}_{p_d'} p_d' - T^{(p)}_{p'} p';
+    ``se3`` is the same equation on SE(3) (:func:`se3_terms`) for the roto-translational field
+    of ``rotation`` (rmp.geometry.se3.heading_field). ``lam``: a number, or one per run (B,).
     """
 
     name: Literal["euclidean", "preconditioned", "hybrid"] = "euclidean"
-    form: Literal["section5", "full"] = "section5"
+    form: Literal["section5", "full", "se3"] = "section5"
     lam: float | np.ndarray = 1.0
     tensor: Literal["exact", "as_printed"] = "exact"
     switch: Optional[Switch] = None
+    rotation: float = 0.0
 
     @property
     def spec(self) -> LawSpec:
@@ -111,8 +114,14 @@ class Law:
 
     @property
     def needs_field_at_reference(self) -> bool:
-        """X and DX at p_d: the full preconditioned form's feedforward T^{(p_d)}_{p_d'} p_d'."""
-        return self.spec.preconditioned and self.form == "full"
+        """X and DX at p_d: the full and se3 forms' feedforward T^{(p_d)}_{p_d'} p_d'."""
+        return self.spec.preconditioned and self.form in ("full", "se3")
+
+    @property
+    def linearised(self) -> str:
+        """The form rmp.geometry.linearisation linearises for this law: ``se3`` as ``full``
+        (the translational part; exact when ``rotation`` is 0)."""
+        return "full" if self.form == "se3" else self.form
 
 
 def tracking_errors(x: State, ref: Reference):
@@ -126,6 +135,21 @@ def feedforward_pd(x: State, ref: Reference, gains: Gains):
     return ref.a - gains.kq[:, None] * e_q - gains.kv[:, None] * e_v, e_q, e_v
 
 
+def se3_terms(law: Law, field: SmoothField, x: State, ref: Reference, inertia):
+    """(the translational term in the world frame, the rotational one in the body frame) of eq.
+    preconditioned-control-rewrite on SE(3) with the metric diag(J, I) (docs/se3.md): T along
+    xi_d = (Omega, R^T p_d') at q_d = (R, p_d) minus T along xi = (Omega, v) at q."""
+    xp = namespace(x.p)
+    X, DX = field.with_jacobian(x.p)
+    here = se3.covector(inertia, law.lam, *se3.heading_field(X, DX, x.R, law.rotation))
+    there = se3.covector(inertia, law.lam, *se3.heading_field(ref.X_d, ref.DX_d, x.R, law.rotation))
+    xi = xp.concatenate([x.Omega, x.v], -1)
+    xi_d = xp.concatenate([x.Omega, tmatvec(x.R, xp.broadcast_to(ref.v, x.p.shape))], -1)
+    du = se3.reward_difference_tensor(inertia, *there, xi_d, xi_d, law.tensor)
+    du = du - se3.reward_difference_tensor(inertia, *here, xi, xi, law.tensor)
+    return matvec(x.R, du[..., 3:]), du[..., :3]
+
+
 def translational_command(
     law: Law,
     field: Optional[SmoothField],
@@ -133,17 +157,22 @@ def translational_command(
     ref: Reference,
     gains: Gains,
     weight: Optional[np.ndarray] = None,
+    inertia=None,
 ):
     """(nu, e_q, e_v) for the law: Lee's PD, or the preconditioned law of Section V / eq.
-    preconditioned-control-rewrite, its term scaled by ``weight`` (B,) when given (hybrid)."""
+    preconditioned-control-rewrite (on SE(3): the body's ``inertia`` for the metric), its term
+    scaled by ``weight`` (B,) when given (hybrid)."""
     u_f, e_q, e_v = feedforward_pd(x, ref, gains)
     if not law.spec.preconditioned:
         return u_f, e_q, e_v
+    if law.form == "se3":
+        term = se3_terms(law, field, x, ref, inertia)[0]
+        return u_f + (term if weight is None else weight[:, None] * term), e_q, e_v
     lam = namespace(law.lam).asarray(law.lam, dtype=float)
     lam = lam[:, None] if lam.ndim else lam
+    pdot = x.pdot
     X, DX = field.with_jacobian(x.p)
     mu, dmu = lam * X, lam[..., None] * DX
-    pdot = x.pdot
     if law.form == "section5":
         term = -difference_tensor(mu, dmu, pdot, e_v, form=law.tensor)
     else:

@@ -104,7 +104,7 @@ def build_controller(cfg: RmpConfig, field: Optional[SmoothField]) -> Controller
             if spec.switched
             else None
         )
-        law = Law(str(c.name), str(c.law), float(c.lam), str(c.tensor), switch)
+        law = Law(str(c.name), str(c.law), float(c.lam), str(c.tensor), switch, float(c.rotation or 0.0))
     body = Body(np.asarray(cfg.body.inertia, dtype=float), str(cfg.body.torque_input))
     s = cfg.saturation
     sat = Saturation(float(s.f_min), float(s.f_max), float(s.tau_max))

@@ -110,13 +110,13 @@ def why(cfgs: Sequence[RmpConfig], runs: pd.DataFrame, s_of: dict[str, CompareSe
         experiment = Experiment.build(cfg)
         law, field, autodiff = experiment.controller.law, experiment.field, cfg.sim.engine == "jax"
         ref = experiment.curve.sample(experiment.curve.grid(0.01))
-        if law.form == "full":
+        if law.linearised == "full":
             X, DX, H = field_derivatives(field, "hessian", ref.p, autodiff)
         else:  # Section V's law adds no stiffness: no second derivatives needed
             X, DX = field_derivatives(field, "jacobian", ref.p, autodiff)
             H = np.zeros(DX.shape + (3,))
         lam = s.lam
-        dK, dD = dg.added_stiffness_damping(law.form, lam * X, lam * DX, lam * H, ref.v, s.tensors[0])
+        dK, dD = dg.added_stiffness_damping(law.linearised, lam * X, lam * DX, lam * H, ref.v, s.tensors[0])
         damping, stiffness = dg.tangential(dD, ref.v), dg.tangential(dK, ref.v)
         part = runs[runs["experiment"] == e]
         for label, group in part.groupby("gain_set", sort=False):

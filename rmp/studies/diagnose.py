@@ -47,7 +47,7 @@ def diagnose_stage(cfgs: Sequence[RmpConfig]) -> Stage:
                 cols[f"pos_err_{name}"] = np.interp(ref.t, frame["t"], frame["pos_err"])
         table = pd.DataFrame(cols)
         outputs[files.DATA / files.diagnose_csv(e)] = table
-        summaries.append(_diagnose_summary(e, experiment.controller.law.form, table, d.simulate))
+        summaries.append(_diagnose_summary(e, experiment.controller.law.linearised, table, d.simulate))
     summary = pd.concat(summaries, ignore_index=True)
     outputs[files.DATA / files.WALLS] = walls_frame(experiment.maze)
     outputs[Path(files.DIAGNOSE_SUMMARY)] = summary
@@ -81,8 +81,8 @@ def frozen_time(experiment: Experiment, ref, gains: dict) -> dict[str, np.ndarra
         cols |= {
             f"{name}_eig{k + 1}_{part}": getattr(w[:, k], part) for k in range(6) for part in ("real", "imag")
         }
-    damping, stiffness = cols[f"{law.form}_damping_t"], cols[f"{law.form}_stiffness_t"]
-    delta = abscissa[law.form] - abscissa["euclidean"]
+    damping, stiffness = cols[f"{law.linearised}_damping_t"], cols[f"{law.linearised}_stiffness_t"]
+    delta = abscissa[law.linearised] - abscissa["euclidean"]
     return cols | {
         "helps": ((damping > tol) & (stiffness > -tol)).astype(int),
         "hurts": ((damping < -tol) | (stiffness < -tol)).astype(int),

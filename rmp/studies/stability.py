@@ -114,7 +114,7 @@ def run_experiment(task: dict) -> list[dict]:
     rows = []
     for b, (label, lam) in enumerate(runs):
         kq, kv = gains[b, GAIN_KEYS.index("kq")], gains[b, GAIN_KEYS.index("kv")]
-        abscissa = frozen_spectrum(law.form, lam, X, DX, H, v, kq, kv, law.tensor)[0].real[:, 0]
+        abscissa = frozen_spectrum(law.linearised, lam, X, DX, H, v, kq, kv, law.tensor)[0].real[:, 0]
         kR, kOmega = gains[b, GAIN_KEYS.index("kR")], gains[b, GAIN_KEYS.index("kOmega")]
         attitude = attitude_root(kR, kOmega, cfg.body.inertia, str(cfg.body.torque_input))
         tracking = window_rates(var.J[:, b], t, size, TRACKING)
