@@ -107,7 +107,9 @@ def run_experiment(task: dict) -> list[dict]:
     X, DX, H = field_derivatives(experiment.field, "hessian", p, False)
     sat = cfg.saturation
     saturated = (
-        (var.f >= sat.f_max) | (var.f <= sat.f_min) | (np.linalg.norm(var.tau, axis=-1) >= sat.tau_max)
+        (var.f >= sat.f_max)
+        | (var.f <= sat.f_min)
+        | (np.linalg.norm(var.tau, axis=-1) >= sat.tau_max * (1 - 1e-9))  # scaled to the limit, to rounding
     )
     starts = np.arange(0, len(t) - size, size)
     corridor = experiment.maze.corridor_index(p[starts + size // 2]) + 1
