@@ -12,7 +12,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from rmp.control.laws import Gains, Law, se3_terms, tracking_errors, translational_command
+from rmp.control.laws import Gains, Law, tracking_errors, translational_command
 from rmp.geometry.arrays import dot, matmul, matvec, namespace, tmatvec, transpose
 from rmp.geometry.so3 import cross, log, vee
 from rmp.world.body import E3, Body, Input, State
@@ -230,7 +230,9 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
     on = weight = None
     if ctrl.law.spec.switched:
         on, weight = hybrid_mode(ctrl, x, ref, memory)
-    nu, e_q, e_v = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight, ctrl.body.inertia)
+    nu, e_q, e_v, alpha = translational_command(
+        ctrl.law, ctrl.field, x, ref, gains, weight, ctrl.body.inertia
+    )
     f, f_active = thrust(nu, x.R, ctrl.saturation)
     if ctrl.omega_d == "finite_difference":
         R_d = desired_attitude(nu, x.R)[0]
@@ -242,9 +244,8 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
         Omega_d = vee(matmul(R_dt, dR_d))
         dOmega_d = vee(matmul(transpose(dR_d), dR_d) + matmul(R_dt, ddR_d))
     M, e_R, e_Omega = attitude_moment(ctrl.body, x, R_d, Omega_d, dOmega_d, gains)
-    if ctrl.law.spec.preconditioned and ctrl.law.form == "se3":  # the rotational part: J times it
-        rotational = ctrl.body.inertia * se3_terms(ctrl.law, ctrl.field, x, ref, ctrl.body.inertia)[1]
-        M = M + (rotational if weight is None else weight[:, None] * rotational)
+    if alpha is not None:  # the se3 law's rotational part, as a moment
+        M = M + ctrl.body.inertia * alpha
     tau, finite = torque_input(ctrl.body, M, ctrl.saturation)
     for a in (nu, Omega_d, dOmega_d, tau):
         finite = finite & xp.isfinite(a).all(axis=-1)

@@ -159,15 +159,17 @@ def translational_command(
     weight: Optional[np.ndarray] = None,
     inertia=None,
 ):
-    """(nu, e_q, e_v) for the law: Lee's PD, or the preconditioned law of Section V / eq.
+    """(nu, e_q, e_v, alpha) for the law: Lee's PD, or the preconditioned law of Section V / eq.
     preconditioned-control-rewrite (on SE(3): the body's ``inertia`` for the metric), its term
-    scaled by ``weight`` (B,) when given (hybrid)."""
+    scaled by ``weight`` (B,) when given (hybrid); ``alpha``, the se3 law's rotational term
+    (body frame, the moment J alpha), None for the other laws."""
     u_f, e_q, e_v = feedforward_pd(x, ref, gains)
     if not law.spec.preconditioned:
-        return u_f, e_q, e_v
+        return u_f, e_q, e_v, None
     if law.form == "se3":
-        term = se3_terms(law, field, x, ref, inertia)[0]
-        return u_f + (term if weight is None else weight[:, None] * term), e_q, e_v
+        terms = se3_terms(law, field, x, ref, inertia)
+        term, alpha = terms if weight is None else (weight[:, None] * t for t in terms)
+        return u_f + term, e_q, e_v, alpha
     lam = namespace(law.lam).asarray(law.lam, dtype=float)
     lam = lam[:, None] if lam.ndim else lam
     pdot = x.pdot
@@ -178,4 +180,4 @@ def translational_command(
     else:
         T_d = difference_tensor(lam * ref.X_d, lam[..., None] * ref.DX_d, ref.v, ref.v, form=law.tensor)
         term = T_d - difference_tensor(mu, dmu, pdot, pdot, form=law.tensor)
-    return u_f + (term if weight is None else weight[:, None] * term), e_q, e_v
+    return u_f + (term if weight is None else weight[:, None] * term), e_q, e_v, None

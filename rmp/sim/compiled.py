@@ -239,9 +239,9 @@ def differentiable_flight(flight: Flight, x0: State, refs: Reference):
 
 @lru_cache(maxsize=None)
 def _start_jacobian_function():
-    """jit of (static, arrays, x0, refs) -> (status, stop, the attitude samples R at delta = 0,
-    the derivatives of the samples p, p', R, Omega by the start's tangent delta (12,)): one
-    jax.jacfwd through the scan."""
+    """jit of (static, arrays, x0, refs) -> ((status, stop, the samples R, f, tau of the flight
+    at delta = 0), the derivatives of the samples p, p', R, Omega by the start's tangent delta
+    (12,)): one jax.jacfwd through the scan, the flight itself its auxiliary output."""
     import jax
 
     jnp = jax_numpy()
@@ -254,11 +254,11 @@ def _start_jacobian_function():
         def samples(delta):
             R = R0 @ so3.exp(delta[6:9])
             x = (R, p0 + delta[:3], tmatvec(R, pdot0 + delta[3:6]), w0 + delta[9:])
-            return fn(static, arrays, x, refs, None)[1][:4]
+            carry, out = fn(static, arrays, x, refs, None)
+            return out[:4], (carry["status"], carry["stop"], out[2], out[6], out[7])  # the flight at delta
 
-        carry, nominal = fn(static, arrays, x0, refs, None)
-        zero = jnp.zeros(12)
-        return (carry["status"], carry["stop"], nominal[2], nominal[6], nominal[7]), jax.jacfwd(samples)(zero)
+        jacobian, nominal = jax.jacfwd(samples, has_aux=True)(jnp.zeros(12))
+        return nominal, jacobian
 
     return jax.jit(flown, static_argnums=0)
 

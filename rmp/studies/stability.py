@@ -29,21 +29,20 @@ from rmp.errors import UserError
 from rmp.flights.experiment import Experiment
 from rmp.geometry.linearisation import frozen_spectrum
 from rmp.output import files
-from rmp.sim.result import Status
+from rmp.sim.step import CODES
 from rmp.studies.compare import gain_sets
 from rmp.studies.executors import Mapper, in_order
 from rmp.studies.lambda_study import Progress
+from rmp.studies.traces import slow_rate
 from rmp.studies.verdicts import settings
 from rmp.world.reference import field_derivatives
 
-STATUS = {0: Status.OK, 1: Status.DIVERGED, 2: Status.COLLIDED, 3: Status.LEFT_MAZE}  # rmp.sim.step
 TRACKING = slice(0, 6)  # the rows e_q, e_v of the error state
 
 
 def slow_root(kq: float, kv: float) -> float:
     """The largest real part of the roots of s^2 + k_v s + k_q (Remark, the Euclidean law)."""
-    disc = kv * kv - 4.0 * kq
-    return float((-kv + np.sqrt(disc)) / 2.0) if disc >= 0 else -kv / 2.0
+    return -slow_rate(kq, kv)
 
 
 def attitude_root(kR: float, kOmega: float, inertia, torque_input: str) -> float:
@@ -134,7 +133,7 @@ def run_experiment(task: dict) -> list[dict]:
                     **dict(zip(GAIN_KEYS, map(float, gains[b]))),
                     "lam": float(lam),
                     "law": "euclidean" if lam == 0 else law.form,
-                    "status": str(STATUS[int(var.status[b])]),
+                    "status": str(CODES[int(var.status[b])]),
                     "window": w,
                     "t_start": float(t[a]),
                     "t_end": float(t[a + size]),
