@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import pandas as pd
 
 from rmp.config.compose import compose, simulate_configs
@@ -26,7 +27,7 @@ from rmp.output.plots import load_experiment, paper_figure
 from rmp.output.tables import Stage, run_stem, write_outputs
 from rmp.studies.runs import simulate
 
-__all__ = ["Flights", "config", "fly"]
+__all__ = ["Flights", "config", "fly", "rotorpy_controller", "rotorpy_maze"]
 
 
 def _overrides(overrides: tuple) -> list[str]:
@@ -121,3 +122,31 @@ def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = 
     for note in notes:  # an override that wins over the gains file's context
         warnings.warn(note, stacklevel=2)
     return Flights(tuple(cfgs), tuple(used), simulate(cfgs))
+
+
+def rotorpy_controller(quad_params: dict, *overrides: str):
+    """The law of ``overrides`` (its field X, gains and limits) as a rotorpy controller for the
+    vehicle ``quad_params`` (rotorpy's parameter dict): fly it with
+    ``Multirotor(quad_params, control_abstraction="cmd_ctbm")`` (docs/vehicle.md)."""
+    from rmp.flights.experiment import build_controller, build_field, build_gains, build_maze
+    from rmp.sim.multirotor import RmpController
+
+    cfg = compose(_overrides(overrides))
+    ctrl = build_controller(cfg, build_field(cfg, "field", build_maze(cfg)))
+    return RmpController(ctrl, build_gains(cfg), quad_params)
+
+
+def rotorpy_maze(*overrides: str):
+    """(trajectory, world, initial state) of the experiment of ``overrides`` for rotorpy: its
+    reference on the control grid, the maze as a World (walls as blocks of plant.wall), and its
+    start q0 with the rotors at ``vehicle``'s hover speed."""
+    from rmp.flights.experiment import Experiment
+    from rmp.sim.multirotor import ReferenceTrajectory, maze_world, rotorpy_start, vehicle_params
+
+    cfg = compose(_overrides(overrides) + ["sim.engine=numpy"])
+    experiment = Experiment.build(cfg)
+    period = 1.0 / cfg.sim.control_rate
+    refs = experiment.curve.sample(np.arange(int(experiment.curve.t_f / period + 1e-9) + 1) * period)
+    params = vehicle_params(str(cfg.vehicle.name), tuple(cfg.vehicle.params.items()))
+    start = rotorpy_start(experiment.start(experiment.gains), 0, params)
+    return ReferenceTrajectory(refs, period), maze_world(experiment.maze, cfg.plant.wall), start

@@ -398,6 +398,8 @@ def unknown_key(key: str, config_name: str = "config") -> str:
     cfg = _node((), config_name)
     node = OmegaConf.select(cfg, parent) if parent else cfg
     where = f"under '{parent}'" if parent else "at the top level"
+    if isinstance(node, DictConfig) and len(node) == 0:  # a map with no keys by default (vehicle.params)
+        return f"unknown key '{key}': '{parent}' has no keys by default; add one with +{key}=VALUE"
     allowed = ", ".join(node.keys()) if isinstance(node, DictConfig) else "none (not a section)"
     closest = _closest(key, cfg)
     return f"unknown key '{key}'; keys {where}: {allowed}" + (f"; did you mean {closest}?" if closest else "")

@@ -51,6 +51,21 @@ class Engine(StrEnum):
     scipy = "scipy"
 
 
+class PlantKind(StrEnum):
+    ideal = "ideal"
+    rotorpy = "rotorpy"
+
+
+class Peer(StrEnum):
+    own = "own"
+    matched = "matched"
+
+
+class VehicleName(StrEnum):
+    hummingbird = "hummingbird"
+    crazyflie = "crazyflie"
+
+
 class TorqueInput(StrEnum):
     moment = "moment"
     acceleration = "acceleration"
@@ -63,6 +78,7 @@ class ReferenceField(StrEnum):
 
 class Attitude(StrEnum):
     identity = "identity"
+    heading = "heading"
     desired = "desired"
 
 
@@ -212,6 +228,25 @@ class SaturationConfig:
 class BodyConfig:
     inertia: List[float] = MISSING
     torque_input: TorqueInput = MISSING
+
+
+@dataclass
+class PlantConfig:
+    kind: PlantKind = MISSING
+    aero: bool = True
+    wind: List[float] = dc_field(default_factory=lambda: [0.0, 0.0, 0.0])
+    mocap: Optional[List[float]] = None
+    seed: int = 0
+    wall: float = 0.005
+    rtol: float = 1.0e-3
+    atol: float = 1.0e-6
+    peer: Optional[Peer] = None
+
+
+@dataclass
+class VehicleConfig:
+    name: VehicleName = MISSING
+    params: Dict[str, float] = dc_field(default_factory=dict)
 
 
 @dataclass
@@ -381,6 +416,8 @@ class RmpConfig:
     gains: GainsConfig = dc_field(default_factory=GainsConfig)
     saturation: SaturationConfig = dc_field(default_factory=SaturationConfig)
     body: BodyConfig = dc_field(default_factory=BodyConfig)
+    plant: PlantConfig = dc_field(default_factory=PlantConfig)
+    vehicle: VehicleConfig = dc_field(default_factory=VehicleConfig)
     sim: SimConfig = dc_field(default_factory=SimConfig)
     sweep: SweepConfig = dc_field(default_factory=SweepConfig)
     study: StudyConfig = dc_field(default_factory=StudyConfig)

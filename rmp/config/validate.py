@@ -68,7 +68,18 @@ def validate(cfg: schema.RmpConfig) -> schema.RmpConfig:
             f"experiment.name becomes part of file names: it must be a plain name "
             f"(letters, digits, _ and -, at most 64 of them); got {name!r:.80}"
         )
-    for check in (_maze, _fields, _reference, _initial, _controller, _gains, _body, _saturation, _sim):
+    for check in (
+        _maze,
+        _fields,
+        _reference,
+        _initial,
+        _controller,
+        _gains,
+        _body,
+        _saturation,
+        _sim,
+        _plant,
+    ):
         check(cfg)
     checks = (
         _sweep,
@@ -256,6 +267,32 @@ def _sim(cfg) -> None:
     number(s.atol, f"{path}.atol", low=0)
     number(s.max_memory_gb, f"{path}.max_memory_gb", low=0)
     number(s.max_plant_steps, f"{path}.max_plant_steps", low=0)
+
+
+def _plant(cfg) -> None:
+    p = cfg.plant
+    array(p.wind, "plant.wind", (3,))
+    if p.mocap is not None and (array(p.mocap, "plant.mocap", (4,)) < 0).any():
+        raise UserError(f"plant.mocap must be null or 4 noise densities >= 0; got {list(p.mocap)}")
+    whole(p.seed, "plant.seed", strict=False)
+    for key in ("wall", "rtol", "atol"):
+        number(getattr(p, key), f"plant.{key}", low=0)
+    for key, value in cfg.vehicle.params.items():
+        number(value, f"vehicle.params.{key}")
+    if p.peer is not None and (p.kind != schema.PlantKind.rotorpy or cfg.controller.name != "euclidean"):
+        raise UserError(
+            "plant.peer (rotorpy's SE3Control, Lee et al.'s law) needs plant=rotorpy controller=euclidean"
+        )
+    if p.kind != schema.PlantKind.rotorpy:
+        return
+    if cfg.controller.omega_d == schema.OmegaD.autodiff:
+        raise UserError(
+            "controller.omega_d=autodiff needs jax arrays; plant=rotorpy flies numpy: "
+            "use finite_difference or analytic"
+        )
+    from rmp.sim.multirotor import vehicle_params
+
+    vehicle_params(str(cfg.vehicle.name), tuple(cfg.vehicle.params.items()))
 
 
 def _sweep(cfg) -> None:

@@ -48,6 +48,16 @@ class Controller:
     saturation: Saturation
     period: float
     omega_d: Literal["finite_difference", "analytic", "autodiff"] = "finite_difference"
+    gravity: float = 0.0  # g of a plant with gravity: the thrust vector is nu + g e3 (Section IV-B)
+
+    def thrust_vector(self, nu):
+        """nu + g e3: what the thrust supplies for p'' = nu under gravity (nu itself at g = 0)."""
+        return nu if self.gravity == 0.0 else nu + self.gravity * E3
+
+    def acceleration(self, x: State, f):
+        """p'' = f R e3 - g e3 of the model under thrust f (B,)."""
+        acc = f[:, None] * x.R[..., :, 2]
+        return acc if self.gravity == 0.0 else acc - self.gravity * E3
 
 
 @dataclass(frozen=True)
@@ -141,7 +151,7 @@ def thrust(nu, R, sat: Saturation):
 
 def _model_jerk(x: State, nu, dnu, f, f_active):
     """p''' of the model p'' = f R e3, R' = R hat(Omega), with f = nu . R e3 clipped to its limits
-    (f' = 0 while clipped)."""
+    (f' = 0 while clipped); ``nu``: the thrust vector."""
     xp = namespace(nu)
     b3 = x.R[..., :, 2]
     db3 = matvec(x.R, cross(x.Omega, xp.broadcast_to(E3, x.Omega.shape)))
@@ -150,8 +160,9 @@ def _model_jerk(x: State, nu, dnu, f, f_active):
 
 
 def analytic_rates(ctrl: "Controller", x: State, ref: Reference, gains: Gains, weight, nu, f, f_active):
-    """nu' and nu'' of the Euclidean law along the model p'' = f R e3 (Lee et al.'s chain)."""
-    acc = f[:, None] * x.R[..., :, 2]
+    """nu' and nu'' of the Euclidean law along the model p'' = f R e3 (Lee et al.'s chain); ``nu``: the
+    thrust vector."""
+    acc = ctrl.acceleration(x, f)
     dnu = ref.jerk - gains.kq[:, None] * (x.pdot - ref.v) - gains.kv[:, None] * (acc - ref.a)
     jerk = _model_jerk(x, nu, dnu, f, f_active)
     ddnu = ref.snap - gains.kq[:, None] * (acc - ref.a) - gains.kv[:, None] * (jerk - ref.jerk)
@@ -160,11 +171,12 @@ def analytic_rates(ctrl: "Controller", x: State, ref: Reference, gains: Gains, w
 
 def autodiff_rates(ctrl: "Controller", x: State, ref: Reference, gains: Gains, weight, nu, f, f_active):
     """nu' and nu'' of any law along the same model, the reference along its Taylor polynomial,
-    by jax.jvp: Lee et al.'s chain generalised to every law (jax arrays only)."""
+    by jax.jvp: Lee et al.'s chain generalised to every law (jax arrays only); ``nu``: the
+    thrust vector."""
     import jax
 
     xp = namespace(nu)
-    acc = f[:, None] * x.R[..., :, 2]
+    acc = ctrl.acceleration(x, f)
 
     def nu_along(s, jerk):
         """nu at time s on the flow with p''(0) = acc and p'''(0) = ``jerk`` (second order in s)."""
@@ -233,13 +245,14 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
     nu, e_q, e_v, alpha = translational_command(
         ctrl.law, ctrl.field, x, ref, gains, weight, ctrl.body.inertia
     )
-    f, f_active = thrust(nu, x.R, ctrl.saturation)
+    thrust_vector = ctrl.thrust_vector(nu)
+    f, f_active = thrust(thrust_vector, x.R, ctrl.saturation)
     if ctrl.omega_d == "finite_difference":
-        R_d = desired_attitude(nu, x.R)[0]
+        R_d = desired_attitude(thrust_vector, x.R)[0]
         Omega_d, dOmega_d = finite_difference_rates(R_d, memory, ctrl.period)
     else:
-        dnu, ddnu = RATES[ctrl.omega_d](ctrl, x, ref, gains, weight, nu, f, f_active)
-        R_d, dR_d, ddR_d = desired_attitude(nu, x.R, dnu, ddnu)
+        dnu, ddnu = RATES[ctrl.omega_d](ctrl, x, ref, gains, weight, thrust_vector, f, f_active)
+        R_d, dR_d, ddR_d = desired_attitude(thrust_vector, x.R, dnu, ddnu)
         R_dt = transpose(R_d)
         Omega_d = vee(matmul(R_dt, dR_d))
         dOmega_d = vee(matmul(transpose(dR_d), dR_d) + matmul(R_dt, ddR_d))
@@ -257,11 +270,12 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
 def initial_memory(ctrl: Controller, x: State, ref: Reference, gains: Gains) -> Memory:
     """R_d at t = -T, -2T as if the run had gone on before t = 0 under the input of t = 0:
     p(-s) = p - s p' + s^2/2 a and p'(-s) = p' - s a with a = f R e3 (the model), the
-    reference along its Taylor polynomial. No start-up spike, and exact at zero error.
+    reference along its Taylor polynomial (a = f R e3 - g e3 under gravity). No start-up spike,
+    and exact at zero error.
     The hybrid law's past uses the weight it takes at t = 0."""
     weight = hybrid_mode(ctrl, x, ref, Memory(x.R, x.R))[1] if ctrl.law.spec.switched else None
     nu0 = translational_command(ctrl.law, ctrl.field, x, ref, gains, weight, ctrl.body.inertia)[0]
-    acc = thrust(nu0, x.R, ctrl.saturation)[0][:, None] * x.R[..., :, 2]
+    acc = ctrl.acceleration(x, thrust(ctrl.thrust_vector(nu0), x.R, ctrl.saturation)[0])
     past = []
     for j in (1, 2):
         s = j * ctrl.period
@@ -269,7 +283,7 @@ def initial_memory(ctrl: Controller, x: State, ref: Reference, gains: Gains) -> 
         xj = State(x.R, x.p - s * x.pdot + 0.5 * s * s * acc, tmatvec(x.R, pdot), x.Omega)
         shifted = ref.shifted(-s, ctrl.field)
         nu = translational_command(ctrl.law, ctrl.field, xj, shifted, gains, weight, ctrl.body.inertia)[0]
-        past.append(desired_attitude(nu, x.R)[0])
+        past.append(desired_attitude(ctrl.thrust_vector(nu), x.R)[0])
     if not ctrl.law.spec.switched:
         return Memory(*past)
     xp = namespace(x.p)

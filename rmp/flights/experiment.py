@@ -20,7 +20,7 @@ from rmp.errors import UserError
 from rmp.flights.user import user_field
 from rmp.sim.engine import Perturbation, SimOptions, initial_state, simulate
 from rmp.sim.result import Result
-from rmp.sim.step import Smoothing
+from rmp.sim.step import RotorpyPlant, Smoothing
 from rmp.world.body import Body, State
 from rmp.world.fields import MazeField, SmoothField
 from rmp.world.maze import Maze
@@ -132,6 +132,23 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
             f"{steps * 4e-7 / 60:.3g} min at the jax engine's 0.4 µs per step (benchmarks/bench_engine.py); "
             f"sim.max_plant_steps is {limit:g}: raise it to go ahead"
         )
+    p = cfg.plant
+    plant = None
+    if p.kind == "rotorpy":
+        params = tuple(sorted((k, float(v)) for k, v in cfg.vehicle.params.items()))
+        mocap = None if p.mocap is None else tuple(map(float, p.mocap))
+        plant = RotorpyPlant(
+            str(cfg.vehicle.name),
+            params,
+            bool(p.aero),
+            tuple(map(float, p.wind)),
+            mocap,
+            int(p.seed),
+            p.wall,
+            p.rtol,
+            p.atol,
+            None if p.peer is None else str(p.peer),
+        )
     return SimOptions(
         period=1.0 / rate,
         substeps=substeps,
@@ -141,6 +158,7 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
         body_radius=s.body_radius,
         rtol=s.rtol,
         atol=s.atol,
+        plant=plant,
     )
 
 
@@ -225,11 +243,14 @@ class Experiment:
         """q0 = p0 + experiment.initial.offset (+ ``extra``, (B, 3), per run) with the attitude,
         velocity and rates options."""
         initial = self.cfg.experiment.initial
+        ctrl = ctrl or self.controller
+        if self.cfg.plant.kind == "rotorpy":  # R_d of a start under gravity (attitude=desired)
+            from rmp.sim.multirotor import GRAVITY
+
+            ctrl = replace(ctrl, gravity=GRAVITY)
         offset = np.asarray(initial.offset, dtype=float) + (0.0 if extra is None else extra)
         options = {k: str(getattr(initial, k)) for k in ("attitude", "velocity", "rates")}
-        x0 = initial_state(
-            ctrl or self.controller, self.curve, gains, offset, **options, engine=str(self.cfg.sim.engine)
-        )
+        x0 = initial_state(ctrl, self.curve, gains, offset, **options, engine=str(self.cfg.sim.engine))
         outside = ~self.maze.inside(x0.p) | (self.maze.clearance(x0.p) <= 0)
         if outside.any():
             raise UserError(

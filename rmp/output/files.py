@@ -290,6 +290,7 @@ GEODESICS, GEODESIC_PATHS, GEODESIC_CURVES, GEODESICS_SUMMARY = (
     "geodesics_summary.csv",
 )
 STABILITY, STABILITY_SUMMARY = "stability.csv", "stability_summary.csv"
+PEER, PEER_TRACES = "peer.csv", "peer_traces.csv"
 DIAGNOSE_SUMMARY = "diagnose_summary.csv"
 TUNE_PATH, TUNE_COMPARISON = "tune_path.csv", "tune_comparison.csv"
 SENSITIVITY, SENSITIVITY_SAMPLES, SENSITIVITY_SUMMARY, SENSITIVITY_DRIVERS = (

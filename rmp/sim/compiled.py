@@ -23,6 +23,7 @@ import numpy as np
 
 from rmp.control.controller import Memory
 from rmp.control.laws import GAIN_KEYS, Gains
+from rmp.errors import UserError
 from rmp.geometry import so3
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
 from rmp.runtime import cache_folder, content_key, rmp_only, source_hash
@@ -57,6 +58,8 @@ class _Static:
 
 def _split(flight: Flight, size: int):
     """(the flight with its per-run arrays removed, those arrays padded to ``size`` runs)."""
+    if flight.opts.plant is not None:
+        raise UserError("jax differentiates rmp's own flight (rmp tune, study stability): use plant=ideal")
     ctrl, plant, B = flight.ctrl, flight.plant, len(flight.gains)
     arrays = {
         "gains": Gains(*(_pad(getattr(flight.gains, k), B, size) for k in GAIN_KEYS)),

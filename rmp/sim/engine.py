@@ -16,19 +16,20 @@ from typing import Optional
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from rmp.control.controller import Controller, control, initial_memory
+from rmp.control.controller import Controller, control, desired_attitude, initial_memory
 from rmp.control.laws import Gains
+from rmp.errors import UserError
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
 from rmp.sim.dynamics import flatten, unflatten, vector_field
 from rmp.sim.result import Result, Series, Status
 from rmp.sim.step import CODES, Flight, Noise, SimOptions, metrics, rk_advance, start, step
-from rmp.world.body import Body, Input, State
+from rmp.world.body import E3, Body, Input, State
 from rmp.world.maze import Maze
 from rmp.world.reference import IntegralCurve, Reference, reference_autodiff
 
 ENGINES = ("jax", "numpy", "scipy")
 INITIAL_OPTIONS = {
-    "attitude": ("identity", "desired"),
+    "attitude": ("identity", "heading", "desired"),
     "velocity": ("zero", "reference"),
     "rates": ("zero", "desired"),
 }
@@ -62,7 +63,8 @@ def initial_state(
     """The start q0 = p_d(0) + offset, one copy per gain set (numpy arrays; computed with jax
     arrays, so with automatic derivatives, when ``engine`` is jax).
 
-    attitude: ``identity`` or ``desired`` (R_d of the law at t = 0); velocity: ``zero`` or
+    attitude: ``identity``, ``heading`` (level, at the heading of R_d at hover: eq.
+    desired-orientation at nu = e3) or ``desired`` (R_d of the law at t = 0); velocity: ``zero`` or
     ``reference`` (p'(0) = p_d'(0)); rates: ``zero`` or ``desired`` (Omega_d at t = 0).
     With zero offset and all three ``desired``/``reference`` the run starts on the reference.
     """
@@ -72,8 +74,9 @@ def initial_state(
     pdot = np.broadcast_to(
         np.asarray(curve.field(start))[0] if velocity == "reference" else np.zeros(3), (B, 3)
     )
-    x = State(np.broadcast_to(np.eye(3), (B, 3, 3)).copy(), p0, pdot.copy(), np.zeros((B, 3)))
-    if attitude == "identity" and rates == "zero":
+    R0 = np.eye(3) if attitude == "identity" else desired_attitude(E3[None], np.eye(3)[None])[0][0]
+    x = State(np.broadcast_to(R0, (B, 3, 3)).copy(), p0, tmatvec(R0[None], pdot), np.zeros((B, 3)))
+    if attitude != "desired" and rates == "zero":
         return x
     ref0 = _reference_samples(ctrl, curve, np.zeros(1), engine)
     xp = jax_numpy() if engine == "jax" else np
@@ -200,8 +203,16 @@ def simulate(
     A run that diverges, leaves the maze or hits a wall stops there and is marked; the
     others go on. Runs never interact, so a batch equals its runs done one by one.
     """
+    if opts.plant is not None and (plant is not None or noise is not None):
+        raise UserError(
+            "plant=rotorpy has its own wind and mocap noise (plant.wind, plant.mocap), not rmp perturbations"
+        )
     flight, refs, draws, t = prepare(ctrl, curve, maze, gains, x0, opts, plant, noise)
-    if opts.engine == "jax":
+    if opts.plant is not None:
+        from rmp.sim.multirotor import flight as rotorpy_flight
+
+        carry, series = rotorpy_flight(flight, x0, refs, opts.plant)
+    elif opts.engine == "jax":
         from rmp.sim.compiled import jax_flight
 
         carry, series = jax_flight(flight, x0, refs, draws)

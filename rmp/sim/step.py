@@ -36,6 +36,27 @@ SMOOTH = ("u2_soft", "tau2_soft", "pos_settled_soft", "att_settled_soft", "clear
 
 
 @dataclass(frozen=True)
+class RotorpyPlant:
+    """rotorpy's multirotor as the plant (docs/vehicle.md): ``vehicle``, rotorpy's parameter set
+    (VEHICLES) with ``params`` ((key, value) pairs) over it; its aerodynamics on or off; a constant
+    ``wind`` [m/s]; motion-capture noise densities (position, velocity, attitude, rates), or None
+    for none, drawn from ``seed``; the maze's walls as blocks of this ``wall`` half-thickness [m];
+    rotorpy's RK45 tolerances; ``peer``: rotorpy's SE3Control flies instead of the law, with its own
+    gains or with the law's matched (the peer baseline)."""
+
+    vehicle: str = "hummingbird"
+    params: tuple = ()
+    aero: bool = True
+    wind: tuple = (0.0, 0.0, 0.0)
+    mocap: Optional[tuple] = None
+    seed: int = 0
+    wall: float = 0.005
+    rtol: float = 1e-3
+    atol: float = 1e-6
+    peer: Optional[Literal["own", "matched"]] = None  # fly rotorpy's SE3Control instead of the law
+
+
+@dataclass(frozen=True)
 class SimOptions:
     """Control period T, plant steps per period, engine, horizon, and the stop tests."""
 
@@ -50,6 +71,7 @@ class SimOptions:
     record: bool = True  # keep the time series (else metrics only)
     settle_time: float = 0.0  # pos_max_settled: the largest error from here on
     smooth: Optional[Smoothing] = None  # also accumulate the SMOOTH extremes (rmp tune)
+    plant: Optional[RotorpyPlant] = None  # None: rmp's body; else rotorpy flies (rmp.sim.multirotor)
 
 
 @dataclass(frozen=True)

@@ -66,8 +66,14 @@ def in_order(
 
 
 def on_jax(tasks: list[dict]) -> bool:
-    """Whether every task flies its config on the jax engine (then threads serve as workers)."""
-    return all(str(getattr(getattr(t.get("config"), "sim", None), "engine", "")) == "jax" for t in tasks)
+    """Whether every task flies its config on the jax engine, not through rotorpy (then threads
+    serve as workers: XLA releases the GIL, rotorpy's Python does not)."""
+
+    def compiled(cfg) -> bool:
+        sim, plant = getattr(cfg, "sim", None), getattr(cfg, "plant", None)
+        return str(getattr(sim, "engine", "")) == "jax" and str(getattr(plant, "kind", "ideal")) != "rotorpy"
+
+    return all(compiled(t.get("config")) for t in tasks)
 
 
 @contextmanager

@@ -86,4 +86,14 @@ STUDIES = (
         "stability_tasks",
         "stability_study",
     ),
+    StudySpec(
+        "study peer",
+        "rmp's Euclidean law beside rotorpy's own Lee et al. controller (SE3Control, its gains and "
+        "rmp's matched) on rotorpy's vehicle, the same reference and start (docs/vehicle.md).",
+        ("rmp study peer vehicle=crazyflie", "rmp study peer experiment=exact plant.wind='[1,0,0]'"),
+        "euclidean",
+        "rmp.studies.peer",
+        "peer_tasks",
+        "peer_study",
+    ),
 )

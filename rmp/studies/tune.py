@@ -46,10 +46,10 @@ def check_tunable(cfg: RmpConfig) -> None:
     if cfg.sim.engine != "jax":
         raise UserError("rmp tune differentiates the jax engine's flight: it needs sim.engine=jax")
     initial = cfg.experiment.initial
-    if initial.attitude != "identity" or initial.rates != "zero":
+    if initial.attitude == "desired" or initial.rates != "zero":
         raise UserError(
             "rmp tune holds the start fixed, so it must not depend on the gains: "
-            "experiment.initial.attitude=identity and experiment.initial.rates=zero"
+            "experiment.initial.attitude=identity or heading, and experiment.initial.rates=zero"
         )
     if cfg.tune.lam and not REGISTRY[cfg.controller.name].preconditioned:
         raise UserError(f"tune.lam=true needs a preconditioned law; controller is {cfg.controller.name}")

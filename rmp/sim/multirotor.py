@@ -1,0 +1,406 @@
+"""rmp's laws on rotorpy's multirotor (docs/vehicle.md): the controller, the reference and the
+maze as rotorpy objects, and a flight through ``rotorpy.simulate`` as rmp's (carry, series).
+
+The law is the paper's, for its model body (unit mass, inertia J, gravity removed by feedback,
+Section IV-B). On a vehicle of mass m and inertia J_v the commands are mapped so that the
+vehicle's accelerations are the model's: the thrust m f, with f = (nu + g e3) . R e3, and the
+moment J_v alpha + Omega x J_v Omega, alpha the model's angular acceleration under its input.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import replace
+from typing import Optional
+
+import numpy as np
+
+from rmp.control.controller import Command, Controller, Saturation, attitude_error, control, initial_memory
+from rmp.control.laws import Gains, tracking_errors
+from rmp.errors import UserError
+from rmp.sim.step import Flight, RotorpyPlant, accumulate, metrics_start
+from rmp.world.body import E3, Input, State
+from rmp.world.maze import Maze
+from rmp.world.reference import Reference
+
+GRAVITY = 9.81  # rotorpy's g [m/s^2]
+VEHICLES = ("hummingbird", "crazyflie")
+HEADING = -np.pi / 2  # the yaw of rmp's R_d at hover: b1 = e1 x e3 / |e1 x e3| = -e2
+
+
+def rotorpy():
+    """The rotorpy package, or the one-line error that says how to install it."""
+    try:
+        import rotorpy as package
+        import rotorpy.simulate  # noqa: F401
+    except ImportError:
+        raise UserError("plant=rotorpy needs rotorpy: pip install 'rmp[rotorpy]'") from None
+    return package
+
+
+def vehicle_params(name: str, params: tuple = ()) -> dict:
+    """rotorpy's parameter set ``name`` (one of VEHICLES) with the (key, value) pairs ``params``
+    over its numbers; the inertia must be diagonal (rmp's body model)."""
+    rotorpy()
+    from rotorpy.vehicles import crazyflie_params, hummingbird_params
+
+    base = {"hummingbird": hummingbird_params, "crazyflie": crazyflie_params}[name].quad_params
+    out = dict(base)
+    numbers = sorted(k for k, v in base.items() if isinstance(v, (int, float)) and k != "num_rotors")
+    for key, value in params:
+        if key not in numbers:
+            raise UserError(
+                f"vehicle.params.{key} is not a parameter of {name}; allowed: {', '.join(numbers)}"
+            )
+        out[key] = float(value)
+    if any(out[k] != 0 for k in ("Ixy", "Ixz", "Iyz")):
+        raise UserError(
+            "vehicle.params: Ixy, Ixz and Iyz must be 0 (rmp's body model has a diagonal inertia)"
+        )
+    for key in ("mass", "Ixx", "Iyy", "Izz", "k_eta", "tau_m", "rotor_speed_max"):
+        if not out[key] > 0:
+            raise UserError(f"vehicle.params.{key} must be > 0; got {out[key]:g}")
+    return out
+
+
+def inertia(params: dict) -> np.ndarray:
+    """diag(J_v) (3,) of a vehicle."""
+    return np.array([params["Ixx"], params["Iyy"], params["Izz"]], dtype=float)
+
+
+def thrust_limits(params: dict, model: Saturation) -> Saturation:
+    """The vehicle's thrust per unit mass between its rotors' speed limits, n k_eta w^2 / m; the
+    model's torque limit."""
+    n, k, m = params["num_rotors"], params["k_eta"], params["mass"]
+    f = [n * k * params[key] ** 2 / m for key in ("rotor_speed_min", "rotor_speed_max")]
+    return Saturation(f[0], f[1], model.tau_max)
+
+
+def allocation(params: dict) -> np.ndarray:
+    """(thrust, moment) = A (rotor thrusts): rotors along body e3 at ``rotor_pos``, each with the
+    drag moment k_m / k_eta times its thrust about e3 in its ``rotor_directions`` sense."""
+    r = np.array([params["rotor_pos"][k] for k in params["rotor_pos"]], dtype=float)
+    arm = np.cross(r, [0.0, 0.0, 1.0])  # the moment of a unit thrust along e3 at r
+    yaw = params["k_m"] / params["k_eta"] * np.asarray(params["rotor_directions"], dtype=float)
+    return np.vstack([np.ones(len(r)), arm[:, 0], arm[:, 1], yaw])
+
+
+def hover_speed(params: dict) -> float:
+    """The rotor speed that holds the vehicle against gravity."""
+    return float(np.sqrt(params["mass"] * GRAVITY / (params["num_rotors"] * params["k_eta"])))
+
+
+def quaternion(R: np.ndarray) -> np.ndarray:
+    """rotorpy's [i, j, k, w] of rotation matrices R (..., 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(R).as_quat()
+
+
+def rotation(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices of rotorpy's quaternions [i, j, k, w]."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(q).as_matrix()
+
+
+def state_of(state: dict) -> State:
+    """rotorpy's state dict (x, v world, q, w body) as rmp's State, a batch of one."""
+    R = rotation(np.asarray(state["q"], dtype=float))[None]
+    v = np.asarray(state["v"], dtype=float)[None]
+    return State(
+        R,
+        np.asarray(state["x"], dtype=float)[None],
+        np.einsum("bji,bj->bi", R, v),
+        np.asarray(state["w"], dtype=float)[None],
+    )
+
+
+def reference_of(flat: dict) -> Reference:
+    """rotorpy's flat outputs (x ... x_ddddot) as one reference sample."""
+    keys = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
+    return Reference(np.zeros(()), *(np.asarray(flat[k], dtype=float) for k in keys))
+
+
+class RmpController:
+    """An rmp law as a rotorpy controller: ``update(t, state, flat_output)`` returns the command
+    dict of ``Multirotor(..., control_abstraction='cmd_ctbm')`` (cmd_thrust [N], cmd_moment
+    [N m]; the rotor thrusts and speeds they allocate, cmd_q, cmd_w and cmd_acc for rotorpy's
+    plots). ``ctrl`` and ``gains`` are rmp's, for its model body; ``params`` the vehicle's
+    (rotorpy's quad_params). ``commands``: every sample's rmp Command, its input the vehicle's."""
+
+    def __init__(self, ctrl: Controller, gains: Gains, params: dict):
+        self.ctrl = replace(ctrl, gravity=GRAVITY, saturation=thrust_limits(params, ctrl.saturation))
+        self.gains, self.mass, self.inertia = gains.take([0]), float(params["mass"]), inertia(params)
+        self.memory, self.commands = None, []
+        self.to_rotors = np.linalg.inv(allocation(params))
+        self.k_eta = float(params["k_eta"])
+
+    def moment(self, Omega: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """J_v alpha + Omega x J_v Omega, alpha the model's angular acceleration under input tau."""
+        alpha = self.ctrl.body.angular_acceleration(Omega, tau)
+        return self.inertia * alpha + np.cross(Omega, self.inertia * Omega)
+
+    def update(self, t, state: dict, flat_output: dict) -> dict:
+        x, ref = state_of(state), reference_of(flat_output)
+        if self.ctrl.law.needs_field_at_reference:
+            X, DX = self.ctrl.field.with_jacobian(ref.p[None])
+            ref = replace(ref, X_d=X[0], DX_d=DX[0])
+        with np.errstate(all="ignore"):
+            if self.memory is None:
+                self.memory = initial_memory(self.ctrl, x, ref, self.gains)
+            cmd, self.memory = control(self.ctrl, x, ref, self.gains, self.memory)
+            ok = bool(cmd.finite[0])
+            f = self.mass * cmd.input.f if ok else np.zeros(1)
+            M = self.moment(x.Omega, cmd.input.tau) if ok else np.zeros((1, 3))
+        self.commands.append(replace(cmd, input=Input(f, M)))
+        thrusts = self.to_rotors @ np.concatenate([f, M[0]])
+        return {
+            "cmd_thrust": float(f[0]),
+            "cmd_moment": M[0],
+            "cmd_motor_thrusts": thrusts,
+            "cmd_motor_speeds": np.sign(thrusts) * np.sqrt(np.abs(thrusts) / self.k_eta),
+            "cmd_q": quaternion(cmd.R_d[0]) if ok else np.array([0.0, 0.0, 0.0, 1.0]),
+            "cmd_w": cmd.Omega_d[0] if ok else np.zeros(3),
+            "cmd_acc": cmd.nu[0] + GRAVITY * np.array([0.0, 0.0, 1.0]) if ok else np.zeros(3),
+        }
+
+
+class PeerController:
+    """rotorpy's SE3Control (Lee et al.) recorded as rmp Commands, for the peer baseline: its own
+    gains, or with ``gains`` matched to rmp's for a model of ``inertia`` J: kp_pos = k_q,
+    kd_pos = k_v, kp_att = k_R / J, kd_att = k_Omega / J (docs/vehicle.md)."""
+
+    def __init__(self, params: dict, gains: Optional[Gains] = None, inertia: Optional[np.ndarray] = None):
+        rotorpy()
+        from rotorpy.controllers.quadrotor_control import SE3Control
+
+        self.se3, self.commands = SE3Control(params), []
+        if gains is not None:
+            J = np.asarray(inertia, dtype=float)
+            self.se3.kp_pos, self.se3.kd_pos = np.full(3, gains.kq[0]), np.full(3, gains.kv[0])
+            self.se3.kp_att, self.se3.kd_att = gains.kR[0] / J, gains.kOmega[0] / J
+
+    def update(self, t, state: dict, flat_output: dict) -> dict:
+        with np.errstate(all="ignore"):
+            out = self.se3.update(t, state, flat_output)
+        x, ref = state_of(state), reference_of(flat_output)
+        e_q, e_v = tracking_errors(x, ref)
+        f, M = np.array([out["cmd_thrust"]], dtype=float), np.asarray(out["cmd_moment"], dtype=float)[None]
+        finite = np.isfinite(f).all() and np.isfinite(M).all() and np.isfinite(out["cmd_q"]).all()
+        R_d = rotation(out["cmd_q"])[None] if finite else x.R
+        nu = np.asarray(out["cmd_acc"], dtype=float)[None] - GRAVITY * E3
+        zero = np.zeros((1, 3))
+        e_R = attitude_error(x.R, R_d)
+        cmd = Command(
+            Input(f, M),
+            nu,
+            e_q,
+            e_v,
+            R_d,
+            np.asarray(out["cmd_w"])[None],
+            zero,
+            e_R,
+            zero,
+            None,
+            np.array([finite]),
+        )
+        self.commands.append(cmd)
+        return out
+
+
+class ReferenceTrajectory:
+    """An rmp reference as a rotorpy trajectory: ``update(t)`` gives the flat outputs of the
+    samples ``refs`` at t = k ``period``, held (derivatives 0) after the last; the yaw is
+    HEADING, the one of rmp's desired attitude at hover (rotorpy's SE3Control reads it, rmp's
+    laws do not)."""
+
+    def __init__(self, refs: Reference, period: float):
+        self.refs, self.period = refs, float(period)
+
+    def update(self, t: float) -> dict:
+        n = len(self.refs.t)
+        k = int(round(min(t, (n - 1) * self.period) / self.period))
+        if t < (n - 1) * self.period and abs(k * self.period - t) > 1e-9 * max(1.0, t):
+            raise ValueError(f"the reference is sampled every {self.period:g} s; t = {t!r} is not on it")
+        held = t > (n - 1) * self.period
+        values = [self.refs.p[k]] + [
+            np.zeros(3) if held else a[k] for a in (self.refs.v, self.refs.a, self.refs.jerk, self.refs.snap)
+        ]
+        keys = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
+        return dict(zip(keys, values)) | {"yaw": HEADING, "yaw_dot": 0.0}
+
+
+def maze_world(maze: Maze, wall: float = 0.005):
+    """The maze as a rotorpy World: every wall an axis-aligned block of half-thickness ``wall``
+    from floor to ceiling, the bounds the box around the corridors (floor and ceiling)."""
+    rotorpy()
+    from rotorpy.world import World
+
+    boxes = np.array([c.box for c in maze.corridors])
+    bounds = [
+        boxes[:, 0].min(),
+        boxes[:, 1].max(),
+        boxes[:, 2].min(),
+        boxes[:, 3].max(),
+        maze.z_min,
+        maze.z_max,
+    ]
+    blocks = []
+    for i, (x0, y0, x1, y1) in enumerate(maze.walls):
+        if x0 != x1 and y0 != y1:
+            raise UserError(f"maze.walls[{i}] is not axis-aligned: rotorpy's blocks are axis-aligned boxes")
+        extents = [min(x0, x1) - wall, max(x0, x1) + wall, min(y0, y1) - wall, max(y0, y1) + wall]
+        blocks.append(
+            {"extents": [float(e) for e in extents] + [maze.z_min, maze.z_max], "color": [0.5, 0.5, 0.5]}
+        )
+    return World({"bounds": {"extents": [float(b) for b in bounds]}, "blocks": blocks})
+
+
+class Exit(enum.Enum):
+    """Why rmp stopped a rotorpy flight (rotorpy's own statuses are its ExitStatus)."""
+
+    DIVERGED = "a non-finite command, or |p|, |v| or |Omega| beyond sim.bound"
+    COLLIDED = "crossed or touched a wall of rmp's maze"
+    LEFT_MAZE = "left rmp's maze"
+
+
+def _maze_exit(flight: Flight, controller: RmpController):
+    """rotorpy's ``terminate``: rmp's own stop tests (rmp.sim.step) on each new state."""
+    last = {}
+
+    def terminate(_t, state: dict):
+        p = np.asarray(state["x"], dtype=float)[None]
+        before = last.get("p", p)
+        last["p"] = p
+        big = max(np.abs(p).max(), np.abs(state["v"]).max(), np.abs(state["w"]).max())
+        if not controller.commands[-1].finite[0] or not np.isfinite(big) or big >= flight.opts.bound:
+            return Exit.DIVERGED
+        step = np.linalg.norm(p - before)
+        if (flight.maze.wall_distance(p)[0] <= flight.opts.body_radius) or (
+            step > 0 and flight.maze.crosses_wall(before, p)[0]
+        ):
+            return Exit.COLLIDED
+        return None if flight.maze.inside(p)[0] else Exit.LEFT_MAZE
+
+    return terminate
+
+
+def _code(status) -> int:
+    """rmp's status code (rmp.sim.step.CODES) of a rotorpy or rmp exit."""
+    name = getattr(status, "name", "")
+    return {"TIMEOUT": 0, "COLLISION": 2, "COLLIDED": 2, "LEFT_MAZE": 3}.get(name, 1)
+
+
+def rotorpy_start(x0: State, i: int, params: dict) -> dict:
+    """Run i's start x0 as rotorpy's state dict, the rotors at hover speed."""
+    R = x0.R[i]
+    return {
+        "x": np.array(x0.p[i]),
+        "v": R @ x0.v[i],
+        "q": quaternion(R),
+        "w": np.array(x0.Omega[i]),
+        "wind": np.zeros(3),
+        "rotor_speeds": np.full(params["num_rotors"], hover_speed(params)),
+    }
+
+
+def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant):
+    """Run i through rotorpy.simulate: (status code, stop index, metrics accumulator, samples)."""
+    rotorpy()
+    from rotorpy.estimators.nullestimator import NullEstimator
+    from rotorpy.sensors.external_mocap import MotionCapture
+    from rotorpy.sensors.imu import Imu
+    from rotorpy.simulate import simulate
+    from rotorpy.vehicles.multirotor import Multirotor
+    from rotorpy.wind.default_winds import ConstantWind
+
+    params = vehicle_params(plant.vehicle, plant.params)
+    law = flight.ctrl.law
+    if np.ndim(law.lam):
+        law = replace(law, lam=np.asarray(law.lam)[i : i + 1])
+    if plant.peer is None:
+        controller = RmpController(replace(flight.ctrl, law=law), flight.gains.take([i]), params)
+    else:
+        matched = flight.gains.take([i]) if plant.peer == "matched" else None
+        controller = PeerController(params, matched, flight.ctrl.body.inertia)
+    start = rotorpy_start(x0, i, params)
+    vehicle = Multirotor(
+        params,
+        start,
+        control_abstraction="cmd_ctbm",
+        aero=plant.aero,
+        integrator_kwargs={"method": "RK45", "rtol": plant.rtol, "atol": plant.atol},
+    )
+    rate = 1.0 / flight.ctrl.period
+    densities = (0.0,) * 4 if plant.mocap is None else plant.mocap
+    keys = ("pos_noise_density", "vel_noise_density", "att_noise_density", "rate_noise_density")
+    mocap_params = {k: d * np.ones(3) for k, d in zip(keys, densities)}
+    mocap_params |= {
+        "vel_artifact_max": 0.0,
+        "vel_artifact_prob": 0.0,
+        "rate_artifact_max": 0.0,
+        "rate_artifact_prob": 0.0,
+    }
+    np.random.seed(plant.seed)  # rotorpy draws from numpy's global stream: every run sees the same noise
+    out = simulate(
+        maze_world(flight.maze, plant.wall),
+        start,
+        vehicle,
+        controller,
+        ReferenceTrajectory(refs, flight.ctrl.period),
+        ConstantWind(*plant.wind),
+        Imu(sampling_rate=rate),
+        MotionCapture(rate, mocap_params),
+        NullEstimator(),
+        (flight.N - 0.5) * flight.ctrl.period,
+        flight.ctrl.period,
+        max(flight.opts.body_radius, 1e-12),  # rotorpy collides at distance < margin: 0 would see no block
+        plant.mocap is not None,
+        terminate=_maze_exit(flight, controller),
+    )
+    state, exit_status = out[1], out[8]
+    K = len(out[0]) - 1  # the last state: the one that stopped the run, or N
+    code = _code(exit_status)
+    last = K if code == 0 else max(K - 1, 0)
+    R, p, v = rotation(state["q"]), state["x"], state["v"]
+    acc = metrics_start(np, 1, law.spec.switched, flight.opts.smooth is not None)
+    acc["clearance"] = flight.maze.wall_distance(p[:1])
+    samples = []
+    for k in range(last + 1):
+        x = State(R[k : k + 1], p[k : k + 1], np.einsum("ji,j->i", R[k], v[k])[None], state["w"][k : k + 1])
+        cmd = _true_errors(controller.commands[k], x, refs.at(k))
+        clearance = flight.maze.wall_distance(p[k : k + 1])
+        acc = accumulate(flight, acc, k, np.ones(1, dtype=bool), cmd, clearance)
+        samples.append((x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, cmd.input.f, cmd.input.tau, cmd.on))
+    return code, last, acc, samples
+
+
+def _true_errors(cmd: Command, x: State, ref: Reference) -> Command:
+    """The command with the errors of the true state (the controller may see mocap's)."""
+    e_q, e_v = tracking_errors(x, ref)
+    return replace(cmd, e_q=e_q, e_v=e_v, e_R=attitude_error(x.R, cmd.R_d))
+
+
+def flight(flight: Flight, x0: State, refs: Reference, plant: RotorpyPlant):
+    """(carry, series) of rmp.sim.engine's numpy flight, each run flown by rotorpy in turn."""
+    runs = [_one(flight, refs, x0, i, plant) for i in range(len(flight.gains))]
+    carry = {
+        "status": np.array([r[0] for r in runs]),
+        "stop": np.array([r[1] for r in runs]),
+        "metrics": {k: np.concatenate([np.atleast_1d(r[2][k]) for r in runs]) for k in runs[0][2]},
+    }
+    if not flight.opts.record:
+        return carry, None
+    series = []
+    for j in range(9):
+        if runs[0][3][0][j] is None:
+            series.append(None)
+            continue
+        per_run = []
+        for r in runs:
+            a = np.concatenate([s[j] for s in r[3]], 0)
+            pad = np.zeros((flight.N + 1 - len(a),) + a.shape[1:], a.dtype)
+            per_run.append(np.concatenate([a, pad], 0))
+        series.append(np.stack(per_run))
+    return carry, series
