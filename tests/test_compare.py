@@ -142,7 +142,9 @@ def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):
         if r.measure == "pos_rms":
             assert f"by {1000 * abs(r.diff):.2g} mm ({100 * abs(r.rel_diff):.2g} %)" in text, r
         if r.measure == "u2_l2":
-            assert f"by {100 * abs(r.rel_diff):.0f} % ({r.base:.3g} → {r.value:.3g})" in text, r
+            rel = 100 * abs(r.rel_diff)  # whole per cents from 10 %, else two significant digits
+            said = f"{rel:.0f}" if rel >= 10 else f"{rel:.2g}" if rel >= 1e-3 else f"{rel:.1e}"
+            assert f"by {said} % ({r.base:.3g} → {r.value:.3g})" in text, r
     runs = pd.read_csv(out / cp.FILES["runs"])
     assert (runs["pos_rms_error"] > 0).all() and (runs["status_fine"] == "ok").all()
     values = ["base", "value", "diff", "band"]

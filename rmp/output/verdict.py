@@ -104,7 +104,7 @@ def change(name: str, row) -> str:
         return f"{verb} {label} from {b:.{digits}g} to {a:.{digits}g} m"
     if how == "percent":
         verb = "cuts" if d < 0 else "raises"
-        return f"{verb} {label} by {100 * abs(d) / abs(b):.0f} % ({_size(b)} → {_size(a)})"
+        return f"{verb} {label} by {_unsigned(100 * abs(d) / abs(b))} % ({_size(b)} → {_size(a)})"
     rel = f" ({100 * abs(d) / abs(b):.2g} %)" if b else ""
     return f"{verb} {label} by {1000 * abs(d):.2g} {how}{rel}"
 
@@ -275,6 +275,11 @@ def _signed(x: float) -> str:
     return f"{x:+.0f}" if abs(x) >= 10 else f"{x:+.2g}" if abs(x) >= 1e-3 else f"{x:+.1e}"
 
 
+def _unsigned(x: float) -> str:
+    """135, 0.71, 0.0031: :func:`_signed` without the sign (a change beyond its band never reads 0)."""
+    return _signed(x)[1:]
+
+
 def _mm(x: float) -> str:
     return f"{1000 * x:+.2f} mm"
 
@@ -315,7 +320,7 @@ def _lambda_table(whole: pd.DataFrame) -> list[str]:
                 cells.append("")
                 continue
             pos, u2 = at.loc["pos_rms"], at.loc["u2_l2"]
-            effort = f"{100 * u2['rel_diff']:+.0f} % ({WORDS[u2['verdict']]})"
+            effort = f"{_signed(100 * u2['rel_diff'])} % ({WORDS[u2['verdict']]})"
             cells.append(f"{_mm(pos['diff'])} ({WORDS[pos['verdict']]}), {effort}")
         lines.append(f"| {label} {_gains(group.iloc[0])} | {tensor} | " + " | ".join(cells) + " |")
     return lines + [""]
