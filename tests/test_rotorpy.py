@@ -235,7 +235,8 @@ def test_a_wall_hit_in_rotorpy_is_a_collision_with_its_time(maze):
     result = Experiment.build(cfg).fly(record=True)
     k = int(result.stop[0])
     assert result.status == (Status.COLLIDED,)
-    assert result.message[0] == f"collided between t = {result.t[k]:.3f} s and {result.t[k] + PERIOD:.3f} s"
+    said = f"collided between t = {result.t[k]:.3f} s and {result.t[k] + PERIOD:.3f} s (Failure: "
+    assert result.message[0].startswith(said)  # rotorpy's World saw it first: inside a block before the wall
     p, pdot = result.series.p[0, k], result.series.pdot[0, k]
     step = np.linalg.norm(pdot) * PERIOD * 1.5  # one control period's move, with room for the acceleration
     assert maze.wall_distance(p[None])[0] <= cfg.plant.wall + step

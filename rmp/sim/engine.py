@@ -226,9 +226,10 @@ def simulate(
         if cut
         else "reached the end of the reference"
     )
+    why = carry.get("why", ("",) * len(status))  # rotorpy's flights say which check stopped them
     message = tuple(
-        done if s == Status.OK else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s"
-        for s, i in zip(status, stop)
+        done if s == Status.OK else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s{w}"
+        for s, i, w in zip(status, stop, why)
     )
     if series is not None:
         series = Series(*(None if a is None else np.asarray(a) for a in series))

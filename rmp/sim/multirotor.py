@@ -260,9 +260,9 @@ def maze_world(maze: Maze, wall: float = 0.005):
 class Exit(enum.Enum):
     """Why rmp stopped a rotorpy flight (rotorpy's own statuses are its ExitStatus)."""
 
-    DIVERGED = "a non-finite command, or |p|, |v| or |Omega| beyond sim.bound"
-    COLLIDED = "crossed or touched a wall of rmp's maze"
-    LEFT_MAZE = "left rmp's maze"
+    DIVERGED = "rmp: a non-finite command, or |p|, |v| or |Omega| beyond sim.bound"
+    COLLIDED = "rmp: crossed or touched a wall of the maze"
+    LEFT_MAZE = "rmp: left the maze"
 
 
 def _maze_exit(flight: Flight, controller: RmpController):
@@ -306,7 +306,8 @@ def rotorpy_start(x0: State, i: int, params: dict) -> dict:
 
 
 def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant):
-    """Run i through rotorpy.simulate: (status code, stop index, metrics accumulator, samples)."""
+    """Run i through rotorpy.simulate: (status code, stop index, metrics accumulator, samples, and
+    which check stopped it)."""
     rotorpy()
     from rotorpy.estimators.nullestimator import NullEstimator
     from rotorpy.sensors.external_mocap import MotionCapture
@@ -373,7 +374,8 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         clearance = flight.maze.wall_distance(p[k : k + 1])
         acc = accumulate(flight, acc, k, np.ones(1, dtype=bool), cmd, clearance)
         samples.append((x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, cmd.input.f, cmd.input.tau, cmd.on))
-    return code, last, acc, samples
+    why = "" if code == 0 else f" ({exit_status.value})"  # rotorpy's ExitStatus or rmp's Exit
+    return code, last, acc, samples, why
 
 
 def _true_errors(cmd: Command, x: State, ref: Reference) -> Command:
@@ -387,6 +389,7 @@ def flight(flight: Flight, x0: State, refs: Reference, plant: RotorpyPlant):
     runs = [_one(flight, refs, x0, i, plant) for i in range(len(flight.gains))]
     carry = {
         "status": np.array([r[0] for r in runs]),
+        "why": tuple(r[4] for r in runs),
         "stop": np.array([r[1] for r in runs]),
         "metrics": {k: np.concatenate([np.atleast_1d(r[2][k]) for r in runs]) for k in runs[0][2]},
     }
