@@ -50,55 +50,39 @@ def _flat(rng):
 
 @pytest.mark.parametrize("law", ["euclidean", "preconditioned"])
 def test_vehicle_accelerations_are_the_models(law):
-    """With the rotors at the speeds rotorpy allocates for the command (aerodynamics off), rotorpy's
-    own equations of motion give p'' = f R e3 - g e3 and Omega' = J^-1 (J Omega x Omega + tau):
-    the accelerations of rmp's model body under the law's (f, tau), written out here."""
+    """With the rotors at the speeds rotorpy allocates for the adapter's command (aerodynamics
+    off), rotorpy's own equations of motion give the model's accelerations under the law's input
+    (rmp.control.controller.control, gravity fed back): p'' = f R e3 - g e3 with
+    f = clip((nu + g e3) . R e3), and Omega' = J^-1 (J Omega x Omega + tau), written out here."""
+    from rmp.control.controller import control, initial_memory
+    from rmp.sim.multirotor import reference_of, state_of
+
     rng = np.random.default_rng(3)
     for _ in range(5):
         controller = api.rotorpy_controller(quad_params, f"controller={law}")  # no memory of another state
         state, flat = _state(rng), _flat(rng)
+        x, ref = state_of(state), reference_of(flat)
+        if controller.ctrl.law.needs_field_at_reference:
+            X, DX = controller.ctrl.field.with_jacobian(ref.p[None])
+            ref = type(ref)(ref.t, ref.p, ref.v, ref.a, ref.jerk, ref.snap, X[0], DX[0])
+        ctrl, gains = controller.ctrl, controller.gains
+        law_cmd = control(ctrl, x, ref, gains, initial_memory(ctrl, x, ref, gains))[0]
         command = controller.update(0.0, state, flat)
-        model = controller.commands[-1]
         vehicle = Multirotor(quad_params, state, control_abstraction="cmd_ctbm", aero=False)
         speeds = vehicle.get_cmd_motor_speeds(state, command)
         np.testing.assert_allclose(command["cmd_motor_speeds"], speeds, rtol=1e-12)  # rmp's allocation
         assert np.all((speeds > quad_params["rotor_speed_min"]) & (speeds < quad_params["rotor_speed_max"]))
-        s = Multirotor._pack_state(state | {"rotor_speeds": speeds})
-        s_dot = vehicle._s_dot_fn(0.0, s, speeds)
-        R = Rotation.from_quat(state["q"]).as_matrix()
-        f = model.input.f[0] / quad_params["mass"]  # the model's thrust per unit mass
+        s_dot = vehicle._s_dot_fn(0.0, Multirotor._pack_state(state | {"rotor_speeds": speeds}), speeds)
+        R, w = Rotation.from_quat(state["q"]).as_matrix(), state["w"]
+        limits = (
+            ctrl.saturation.f_min,
+            ctrl.saturation.f_max,
+        )  # the rotors' (rmp.sim.multirotor.thrust_limits)
+        f = np.clip((law_cmd.nu[0] + GRAVITY * np.array([0, 0, 1])) @ R[:, 2], *limits)
+        np.testing.assert_allclose(law_cmd.input.f[0], f, rtol=1e-12)
         np.testing.assert_allclose(s_dot[3:6], f * R[:, 2] - GRAVITY * np.array([0, 0, 1]), atol=1e-9)
-        # the model's input tau, from the law's moment before the mapping: rmp's own torque stage
-        w = state["w"]
-        tau = _model_tau(controller, model, w)
-        expected = (np.cross(J_MODEL * w, w) + tau) / J_MODEL
+        expected = (np.cross(J_MODEL * w, w) + law_cmd.input.tau[0]) / J_MODEL
         np.testing.assert_allclose(s_dot[10:13], expected, atol=1e-8)
-
-
-def _model_tau(controller, model, w):
-    """The model's torque input from the vehicle moment M_v = J_v alpha + w x J_v w, inverted by
-    hand: alpha = J_v^-1 (M_v - w x J_v w), tau = J alpha - J w x w."""
-    Jv = np.array([quad_params[k] for k in ("Ixx", "Iyy", "Izz")])
-    alpha = (model.input.tau[0] - np.cross(w, Jv * w)) / Jv
-    return J_MODEL * alpha - np.cross(J_MODEL * w, w)
-
-
-def test_the_mapping_keeps_the_laws_torque():
-    """The vehicle's moment inverts to the law's own saturated torque tau (rmp.control.controller.control)."""
-    from rmp.control.controller import control, initial_memory
-    from rmp.sim.multirotor import reference_of, state_of
-
-    rng = np.random.default_rng(4)
-    controller = api.rotorpy_controller(quad_params, "controller=euclidean")
-    state, flat = _state(rng), _flat(rng)
-    controller.update(0.0, state, flat)
-    x, ref = state_of(state), reference_of(flat)
-    cmd = control(
-        controller.ctrl, x, ref, controller.gains, initial_memory(controller.ctrl, x, ref, controller.gains)
-    )[0]
-    np.testing.assert_allclose(
-        _model_tau(controller, controller.commands[-1], state["w"]), cmd.input.tau[0], atol=1e-12
-    )
 
 
 def test_maze_world_sees_rmps_walls(maze):
@@ -116,9 +100,10 @@ def test_maze_world_sees_rmps_walls(maze):
     a, b = maze.walls[:, :2], maze.walls[:, 2:]
     u = np.clip(((p[:, None, :2] - a) * (b - a)).sum(-1) / ((b - a) ** 2).sum(-1), 0, 1)
     d = np.abs(p[:, None, :2] - (a + u[..., None] * (b - a))).max(-1).min(-1)  # the blocks' metric: max norm
-    out = (p[:, 2] < maze.z_min) | (p[:, 2] > maze.z_max) | (p[:, 0] < -1) | (p[:, 0] > 1)
-    out |= (p[:, 1] < -2) | (p[:, 1] > 1.5)
+    out = (p[:, 2] < maze.z_min) | (p[:, 2] > maze.z_max)  # floor and ceiling; x, y bounds lie farther
     np.testing.assert_array_equal(rotorpy_hit, out | (d <= wall))
+    beyond_exit = np.array([[-0.75, 1.6, 1.0], [0.5, -2.1, 1.0]])  # through the open exit and entrance
+    assert not world.collisions(beyond_exit, 1e-12).any() and not maze.inside(beyond_exit).any()
     inside = maze.inside(p) & (maze.wall_distance(p) > wall)
     assert not rotorpy_hit[inside].any()
 
@@ -217,6 +202,28 @@ def test_vehicle_params_are_checked():
     with pytest.raises(UserError, match="diagonal"):
         vehicle_params("crazyflie", (("Ixy", 1e-6),))
     assert vehicle_params("crazyflie", (("mass", 0.04),))["mass"] == 0.04
+    with pytest.raises(UserError, match="k_m must be > 0"):
+        vehicle_params("hummingbird", (("k_m", 0.0),))
+    with pytest.raises(UserError, match="rotor_speed_min must lie in"):
+        vehicle_params("hummingbird", (("rotor_speed_min", 2000.0),))
+    with pytest.raises(UserError, match="plant.seed must be < 2"):
+        _rotorpy_cfg("plant.seed=4294967296")
+
+
+def test_the_reference_holds_only_after_its_last_sample():
+    """rotorpy's time is a running sum of t_step: at the last sample it may land an ulp past N T,
+    where the reference is still sample N; a period later it is held, its derivatives 0."""
+    from rmp.sim.multirotor import ReferenceTrajectory
+    from rmp.world.reference import Reference
+
+    t = np.arange(4) * PERIOD
+    a = np.arange(12.0).reshape(4, 3) + 1
+    traj = ReferenceTrajectory(Reference(t, a, 2 * a, 3 * a, 4 * a, 5 * a), PERIOD)
+    last = sum([PERIOD] * 3)  # as rotorpy sums it
+    np.testing.assert_array_equal(traj.update(np.nextafter(last, 1.0))["x_dot"], 2 * a[3])
+    held = traj.update(4 * PERIOD)
+    np.testing.assert_array_equal(held["x"], a[3])
+    assert not held["x_dot"].any() and not held["x_ddddot"].any()
 
 
 def _rotorpy_cfg(*overrides):

@@ -274,7 +274,8 @@ def _plant(cfg) -> None:
     array(p.wind, "plant.wind", (3,))
     if p.mocap is not None and (array(p.mocap, "plant.mocap", (4,)) < 0).any():
         raise UserError(f"plant.mocap must be null or 4 noise densities >= 0; got {list(p.mocap)}")
-    whole(p.seed, "plant.seed", strict=False)
+    if whole(p.seed, "plant.seed", strict=False) >= 2**32:
+        raise UserError(f"plant.seed must be < 2^32 (numpy's seed); got {p.seed}")
     for key in ("wall", "rtol", "atol"):
         number(getattr(p, key), f"plant.{key}", low=0)
     for key, value in cfg.vehicle.params.items():

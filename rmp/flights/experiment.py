@@ -245,9 +245,10 @@ class Experiment:
         initial = self.cfg.experiment.initial
         ctrl = ctrl or self.controller
         if self.cfg.plant.kind == "rotorpy":  # R_d of a start under gravity (attitude=desired)
-            from rmp.sim.multirotor import GRAVITY
+            from rmp.sim.multirotor import on_vehicle, vehicle_params
 
-            ctrl = replace(ctrl, gravity=GRAVITY)
+            v = self.cfg.vehicle
+            ctrl = on_vehicle(ctrl, vehicle_params(str(v.name), tuple(v.params.items())))
         offset = np.asarray(initial.offset, dtype=float) + (0.0 if extra is None else extra)
         options = {k: str(getattr(initial, k)) for k in ("attitude", "velocity", "rates")}
         x0 = initial_state(ctrl, self.curve, gains, offset, **options, engine=str(self.cfg.sim.engine))

@@ -25,6 +25,7 @@ from rmp.world.reference import Reference
 
 GRAVITY = 9.81  # rotorpy's g [m/s^2]
 VEHICLES = ("hummingbird", "crazyflie")
+OPEN = 1.0  # [m] of the World's bounds beyond the corridors in x and y (maze_world)
 HEADING = -np.pi / 2  # the yaw of rmp's R_d at hover: b1 = e1 x e3 / |e1 x e3| = -e2
 
 
@@ -57,9 +58,14 @@ def vehicle_params(name: str, params: tuple = ()) -> dict:
         raise UserError(
             "vehicle.params: Ixy, Ixz and Iyz must be 0 (rmp's body model has a diagonal inertia)"
         )
-    for key in ("mass", "Ixx", "Iyy", "Izz", "k_eta", "tau_m", "rotor_speed_max"):
+    for key in ("mass", "Ixx", "Iyy", "Izz", "k_eta", "k_m", "tau_m", "rotor_speed_max"):
         if not out[key] > 0:
             raise UserError(f"vehicle.params.{key} must be > 0; got {out[key]:g}")
+    if not 0 <= out["rotor_speed_min"] < out["rotor_speed_max"]:
+        raise UserError(
+            f"vehicle.params.rotor_speed_min must lie in [0, rotor_speed_max = {out['rotor_speed_max']:g}); "
+            f"got {out['rotor_speed_min']:g}"
+        )
     return out
 
 
@@ -74,6 +80,11 @@ def thrust_limits(params: dict, model: Saturation) -> Saturation:
     n, k, m = params["num_rotors"], params["k_eta"], params["mass"]
     f = [n * k * params[key] ** 2 / m for key in ("rotor_speed_min", "rotor_speed_max")]
     return Saturation(f[0], f[1], model.tau_max)
+
+
+def on_vehicle(ctrl: Controller, params: dict) -> Controller:
+    """The controller as it runs on the vehicle: gravity fed back, the rotors' thrust limits."""
+    return replace(ctrl, gravity=GRAVITY, saturation=thrust_limits(params, ctrl.saturation))
 
 
 def allocation(params: dict) -> np.ndarray:
@@ -130,7 +141,7 @@ class RmpController:
     (rotorpy's quad_params). ``commands``: every sample's rmp Command, its input the vehicle's."""
 
     def __init__(self, ctrl: Controller, gains: Gains, params: dict):
-        self.ctrl = replace(ctrl, gravity=GRAVITY, saturation=thrust_limits(params, ctrl.saturation))
+        self.ctrl = on_vehicle(ctrl, params)
         self.gains, self.mass, self.inertia = gains.take([0]), float(params["mass"]), inertia(params)
         self.memory, self.commands = None, []
         self.to_rotors = np.linalg.inv(allocation(params))
@@ -223,7 +234,7 @@ class ReferenceTrajectory:
         k = int(round(min(t, (n - 1) * self.period) / self.period))
         if t < (n - 1) * self.period and abs(k * self.period - t) > 1e-9 * max(1.0, t):
             raise ValueError(f"the reference is sampled every {self.period:g} s; t = {t!r} is not on it")
-        held = t > (n - 1) * self.period
+        held = t > (n - 0.5) * self.period  # rotorpy's time is a running sum: t_N may land an ulp past N T
         values = [self.refs.p[k]] + [
             np.zeros(3) if held else a[k] for a in (self.refs.v, self.refs.a, self.refs.jerk, self.refs.snap)
         ]
@@ -233,16 +244,18 @@ class ReferenceTrajectory:
 
 def maze_world(maze: Maze, wall: float = 0.005):
     """The maze as a rotorpy World: every wall an axis-aligned block of half-thickness ``wall``
-    from floor to ceiling, the bounds the box around the corridors (floor and ceiling)."""
+    from floor to ceiling; the bounds are the floor and the ceiling, and OPEN metres beyond the
+    corridors in x and y (rotorpy counts a point outside its bounds as a collision, and the
+    maze's entrance and exit are open: rmp's own test calls leaving through them left_maze)."""
     rotorpy()
     from rotorpy.world import World
 
     boxes = np.array([c.box for c in maze.corridors])
     bounds = [
-        boxes[:, 0].min(),
-        boxes[:, 1].max(),
-        boxes[:, 2].min(),
-        boxes[:, 3].max(),
+        boxes[:, 0].min() - OPEN,
+        boxes[:, 1].max() + OPEN,
+        boxes[:, 2].min() - OPEN,
+        boxes[:, 3].max() + OPEN,
         maze.z_min,
         maze.z_max,
     ]
@@ -364,6 +377,7 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
     K = len(out[0]) - 1  # the last state: the one that stopped the run, or N
     code = _code(exit_status)
     last = K if code == 0 else max(K - 1, 0)
+    counted = code == 0 or K > 0  # stopped at the start itself: sample 0 recorded, not counted
     R, p, v = rotation(state["q"]), state["x"], state["v"]
     acc = metrics_start(np, 1, law.spec.switched, flight.opts.smooth is not None)
     acc["clearance"] = flight.maze.wall_distance(p[:1])
@@ -372,7 +386,7 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         x = State(R[k : k + 1], p[k : k + 1], np.einsum("ji,j->i", R[k], v[k])[None], state["w"][k : k + 1])
         cmd = _true_errors(controller.commands[k], x, refs.at(k))
         clearance = flight.maze.wall_distance(p[k : k + 1])
-        acc = accumulate(flight, acc, k, np.ones(1, dtype=bool), cmd, clearance)
+        acc = accumulate(flight, acc, k, np.full(1, counted), cmd, clearance)
         samples.append((x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, cmd.input.f, cmd.input.tau, cmd.on))
     why = "" if code == 0 else f" ({exit_status.value})"  # rotorpy's ExitStatus or rmp's Exit
     return code, last, acc, samples, why
