@@ -322,6 +322,7 @@ def test_peer_study_table_does_not_depend_on_workers(tmp_path):
     assert list(one["controller"]) == ["rmp euclidean", "SE3Control, matched gains", "SE3Control, its gains"]
     assert (one["status"] == "ok").all()
     pd.testing.assert_frame_equal(one, two)
+    assert (tmp_path / "1" / "figures" / "peer.png").is_file()
 
 
 def test_the_heading_start_is_level_at_rmps_hover_heading():
@@ -342,3 +343,26 @@ def test_rotorpy_flights_get_processes_not_threads():
 
     assert on_jax([{"config": api.config("sim.engine=jax")}])
     assert not on_jax([{"config": _rotorpy_cfg("sim.engine=jax")}])
+
+
+def test_the_peer_figure_draws_the_traces_it_is_given():
+    """figures/peer.png: one panel per experiment, one line per controller, its points the
+    table's (floored at 1e-6 m for the log scale)."""
+    import pandas as pd
+
+    from rmp.output.plots import peer_figure
+
+    t = np.linspace(0, 1, 5)
+    rows = [
+        pd.DataFrame({"experiment": e, "controller": c, "t": t, "pos_err": (k + 1) * 0.01 * (1 + t)})
+        for e in ("exact", "inexact")
+        for k, c in enumerate(("rmp euclidean", "SE3Control, matched gains", "SE3Control, its gains"))
+    ]
+    traces = pd.concat(rows, ignore_index=True)
+    fig = peer_figure(traces)
+    axes = fig.axes
+    assert [ax.get_title() for ax in axes] == ["exact", "inexact"]
+    for ax, e in zip(axes, ("exact", "inexact")):
+        drawn = {line.get_label(): line.get_ydata() for line in ax.get_lines()}
+        for c, run in traces[traces["experiment"] == e].groupby("controller"):
+            np.testing.assert_array_equal(drawn[c], run["pos_err"])
