@@ -366,3 +366,20 @@ def test_the_peer_figure_draws_the_traces_it_is_given():
         drawn = {line.get_label(): line.get_ydata() for line in ax.get_lines()}
         for c, run in traces[traces["experiment"] == e].groupby("controller"):
             np.testing.assert_array_equal(drawn[c], run["pos_err"])
+
+
+def test_mocap_noise_is_seeded_and_the_errors_are_the_true_ones():
+    """plant.mocap: the controller sees rotorpy's MotionCapture; the same seed flies the same
+    flight, another seed another one, and the recorded errors are the true state's."""
+    from rmp.flights.experiment import Experiment
+
+    def fly(*extra):
+        cfg = _rotorpy_cfg("sim.duration=0.3", "experiment.initial.attitude=heading", *extra)
+        return Experiment.build(cfg).fly(record=True)
+
+    noisy = ("plant.mocap=[0.001,0.01,0.001,0.01]",)
+    clean, a, b, c = fly(), fly(*noisy), fly(*noisy), fly(*noisy, "plant.seed=1")
+    np.testing.assert_array_equal(a.series.p, b.series.p)
+    assert not np.array_equal(a.series.p, c.series.p) and not np.array_equal(a.series.p, clean.series.p)
+    ref = Experiment.build(_rotorpy_cfg("sim.duration=0.3")).curve.sample(a.t)
+    np.testing.assert_allclose(a.series.e_q[0], a.series.p[0] - ref.p, atol=1e-12)

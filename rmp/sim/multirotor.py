@@ -318,13 +318,22 @@ def rotorpy_start(x0: State, i: int, params: dict) -> dict:
     }
 
 
+class Unread:
+    """A rotorpy sensor whose readings nothing uses (the IMU; the motion capture when the
+    controller sees the true state): it reads nothing, a fifth of a flight's time."""
+
+    with_artifacts = False
+
+    def measurement(self, *_args, **_kwargs) -> dict:
+        return {}
+
+
 def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant):
     """Run i through rotorpy.simulate: (status code, stop index, metrics accumulator, samples, and
     which check stopped it)."""
     rotorpy()
     from rotorpy.estimators.nullestimator import NullEstimator
     from rotorpy.sensors.external_mocap import MotionCapture
-    from rotorpy.sensors.imu import Imu
     from rotorpy.simulate import simulate
     from rotorpy.vehicles.multirotor import Multirotor
     from rotorpy.wind.default_winds import ConstantWind
@@ -347,7 +356,7 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         integrator_kwargs={"method": "RK45", "rtol": plant.rtol, "atol": plant.atol},
     )
     rate = 1.0 / flight.ctrl.period
-    densities = (0.0,) * 4 if plant.mocap is None else plant.mocap
+    densities = plant.mocap or (0.0,) * 4
     keys = ("pos_noise_density", "vel_noise_density", "att_noise_density", "rate_noise_density")
     mocap_params = {k: d * np.ones(3) for k, d in zip(keys, densities)}
     mocap_params |= {
@@ -364,8 +373,8 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         controller,
         ReferenceTrajectory(refs, flight.ctrl.period),
         ConstantWind(*plant.wind),
-        Imu(sampling_rate=rate),
-        MotionCapture(rate, mocap_params),
+        Unread(),  # rmp reads no IMU
+        MotionCapture(rate, mocap_params) if plant.mocap is not None else Unread(),
         NullEstimator(),
         (flight.N - 0.5) * flight.ctrl.period,
         flight.ctrl.period,
