@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 import pandas as pd
 
 from rmp.config.compose import compose, simulate_configs
@@ -140,13 +139,13 @@ def rotorpy_maze(*overrides: str):
     """(trajectory, world, initial state) of the experiment of ``overrides`` for rotorpy: its
     reference on the control grid, the maze as a World (walls as blocks of plant.wall), and its
     start q0 with the rotors at ``vehicle``'s hover speed."""
-    from rmp.flights.experiment import Experiment
+    from rmp.flights.experiment import Experiment, vehicle_of
+    from rmp.sim.engine import SimOptions, control_grid
     from rmp.sim.multirotor import ReferenceTrajectory, maze_world, rotorpy_start, vehicle_params
 
     cfg = compose(_overrides(overrides) + ["sim.engine=numpy"])
     experiment = Experiment.build(cfg)
-    period = 1.0 / cfg.sim.control_rate
-    refs = experiment.curve.sample(np.arange(int(experiment.curve.t_f / period + 1e-9) + 1) * period)
-    params = vehicle_params(str(cfg.vehicle.name), tuple(cfg.vehicle.params.items()))
-    start = rotorpy_start(experiment.start(experiment.gains), 0, params)
-    return ReferenceTrajectory(refs, period), maze_world(experiment.maze, cfg.plant.wall), start
+    opts = SimOptions(period=1.0 / cfg.sim.control_rate)  # the whole reference, whatever sim.duration
+    refs = experiment.curve.sample(control_grid(experiment.curve.t_f, opts))
+    start = rotorpy_start(experiment.start(experiment.gains), 0, vehicle_params(*vehicle_of(cfg)))
+    return ReferenceTrajectory(refs, opts.period), maze_world(experiment.maze, cfg.plant.wall), start

@@ -135,11 +135,9 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
     p = cfg.plant
     plant = None
     if p.kind == "rotorpy":
-        params = tuple(sorted((k, float(v)) for k, v in cfg.vehicle.params.items()))
         mocap = None if p.mocap is None else tuple(map(float, p.mocap))
         plant = RotorpyPlant(
-            str(cfg.vehicle.name),
-            params,
+            *vehicle_of(cfg),
             bool(p.aero),
             tuple(map(float, p.wind)),
             mocap,
@@ -160,6 +158,12 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
         atol=s.atol,
         plant=plant,
     )
+
+
+def vehicle_of(cfg: RmpConfig) -> tuple[str, tuple]:
+    """(``vehicle.name``, its ``vehicle.params`` as sorted (key, value) pairs): what
+    rmp.sim.multirotor.vehicle_params takes."""
+    return str(cfg.vehicle.name), tuple(sorted((k, float(v)) for k, v in cfg.vehicle.params.items()))
 
 
 def check_memory(cfg: RmpConfig, key: str, value: float, floats: float) -> None:
@@ -247,8 +251,7 @@ class Experiment:
         if self.cfg.plant.kind == "rotorpy":  # R_d of a start under gravity (attitude=desired)
             from rmp.sim.multirotor import on_vehicle, vehicle_params
 
-            v = self.cfg.vehicle
-            ctrl = on_vehicle(ctrl, vehicle_params(str(v.name), tuple(v.params.items())))
+            ctrl = on_vehicle(ctrl, vehicle_params(*vehicle_of(self.cfg)))
         offset = np.asarray(initial.offset, dtype=float) + (0.0 if extra is None else extra)
         options = {k: str(getattr(initial, k)) for k in ("attitude", "velocity", "rates")}
         x0 = initial_state(ctrl, self.curve, gains, offset, **options, engine=str(self.cfg.sim.engine))

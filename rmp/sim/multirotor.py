@@ -320,7 +320,7 @@ def rotorpy_start(x0: State, i: int, params: dict) -> dict:
 
 class Unread:
     """A rotorpy sensor whose readings nothing uses (the IMU; the motion capture when the
-    controller sees the true state): it reads nothing, a fifth of a flight's time."""
+    controller sees the true state): it reads nothing, which saves a quarter of a flight's time."""
 
     with_artifacts = False
 
@@ -387,15 +387,16 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
     code = _code(exit_status)
     last = K if code == 0 else max(K - 1, 0)
     counted = code == 0 or K > 0  # stopped at the start itself: sample 0 recorded, not counted
-    R, p, v = rotation(state["q"]), state["x"], state["v"]
+    R, p = rotation(state["q"]), state["x"]
+    v = np.einsum("kji,kj->ki", R, state["v"])  # body-frame velocities, as rmp's State holds them
+    clearance = flight.maze.wall_distance(p)
     acc = metrics_start(np, 1, law.spec.switched, flight.opts.smooth is not None)
-    acc["clearance"] = flight.maze.wall_distance(p[:1])
+    acc["clearance"] = clearance[:1]
     samples = []
     for k in range(last + 1):
-        x = State(R[k : k + 1], p[k : k + 1], np.einsum("ji,j->i", R[k], v[k])[None], state["w"][k : k + 1])
+        x = State(*(a[k : k + 1] for a in (R, p, v, state["w"])))
         cmd = _true_errors(controller.commands[k], x, refs.at(k))
-        clearance = flight.maze.wall_distance(p[k : k + 1])
-        acc = accumulate(flight, acc, k, np.full(1, counted), cmd, clearance)
+        acc = accumulate(flight, acc, k, np.full(1, counted), cmd, clearance[k : k + 1])
         samples.append((x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, cmd.input.f, cmd.input.tau, cmd.on))
     why = "" if code == 0 else f" ({exit_status.value})"  # rotorpy's ExitStatus or rmp's Exit
     return code, last, acc, samples, why

@@ -14,7 +14,7 @@ import pandas as pd
 from rmp.config.schema import RmpConfig
 from rmp.config.values import replaced
 from rmp.errors import UserError
-from rmp.flights.experiment import check
+from rmp.flights.experiment import Experiment, check
 from rmp.output import files
 from rmp.studies.executors import Mapper, in_order
 from rmp.studies.lambda_study import Progress
@@ -47,8 +47,6 @@ TRACE_STEP = 0.01  # [s] between the samples of peer_traces.csv
 
 def run_task(task: dict) -> tuple[dict, pd.DataFrame]:
     """One flight: its row (status and measures) and its position error every TRACE_STEP."""
-    from rmp.flights.experiment import Experiment
-
     cfg = task["config"]
     result = Experiment.cached(cfg).fly(record=True, settle_time=cfg.sweep.success.settle_time)
     row = {
