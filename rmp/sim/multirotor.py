@@ -320,7 +320,8 @@ def rotorpy_start(x0: State, i: int, params: dict) -> dict:
 
 class Unread:
     """A rotorpy sensor whose readings nothing uses (the IMU; the motion capture when the
-    controller sees the true state): it reads nothing, which saves a quarter of a flight's time."""
+    controller sees the true state): it reads nothing (an eighth of a flight's time,
+    benchmarks/bench_rotorpy.py)."""
 
     with_artifacts = False
 
