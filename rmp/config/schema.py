@@ -54,6 +54,7 @@ class Engine(StrEnum):
 class PlantKind(StrEnum):
     ideal = "ideal"
     rotorpy = "rotorpy"
+    multirotor = "multirotor"
 
 
 class Peer(StrEnum):

@@ -284,9 +284,16 @@ def _plant(cfg) -> None:
         raise UserError(
             "plant.peer (rotorpy's SE3Control, Lee et al.'s law) needs plant=rotorpy controller=euclidean"
         )
-    if p.kind != schema.PlantKind.rotorpy:
+    if p.kind == schema.PlantKind.ideal:
         return
-    if cfg.controller.omega_d == schema.OmegaD.autodiff:
+    if p.kind == schema.PlantKind.multirotor:
+        if p.mocap is not None:
+            raise UserError(
+                "plant.mocap (rotorpy's MotionCapture) needs plant=rotorpy; plant=multirotor has none"
+            )
+        if cfg.sim.engine == schema.Engine.scipy:
+            raise UserError("plant=multirotor flies on sim.engine=jax or numpy; its oracle is plant=rotorpy")
+    elif cfg.controller.omega_d == schema.OmegaD.autodiff:
         raise UserError(
             "controller.omega_d=autodiff needs jax arrays; plant=rotorpy flies numpy: "
             "use finite_difference or analytic"

@@ -20,7 +20,7 @@ from rmp.errors import UserError
 from rmp.flights.user import user_field
 from rmp.sim.engine import Perturbation, SimOptions, initial_state, simulate
 from rmp.sim.result import Result
-from rmp.sim.step import RotorpyPlant, Smoothing
+from rmp.sim.step import MultirotorPlant, RotorpyPlant, Smoothing
 from rmp.world.body import Body, State
 from rmp.world.fields import MazeField, SmoothField
 from rmp.world.maze import Maze
@@ -147,6 +147,8 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
             p.atol,
             None if p.peer is None else str(p.peer),
         )
+    elif p.kind == "multirotor":
+        plant = MultirotorPlant(*vehicle_of(cfg), bool(p.aero), tuple(map(float, p.wind)))
     return SimOptions(
         period=1.0 / rate,
         substeps=substeps,
@@ -248,7 +250,7 @@ class Experiment:
         velocity and rates options."""
         initial = self.cfg.experiment.initial
         ctrl = ctrl or self.controller
-        if self.cfg.plant.kind == "rotorpy":  # R_d of a start under gravity (attitude=desired)
+        if self.cfg.plant.kind != "ideal":  # R_d of a start under gravity (attitude=desired)
             from rmp.sim.multirotor import on_vehicle, vehicle_params
 
             ctrl = on_vehicle(ctrl, vehicle_params(*vehicle_of(self.cfg)))

@@ -27,8 +27,8 @@ from rmp.errors import UserError
 from rmp.geometry import so3
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
 from rmp.runtime import cache_folder, content_key, rmp_only, source_hash
-from rmp.sim.step import Flight, rk_advance, start, step
-from rmp.world.body import Body, State
+from rmp.sim.step import Flight, RotorpyPlant, rk_advance, start, step
+from rmp.world.body import Body, State, Vehicle
 from rmp.world.reference import Reference
 
 PAD = 64
@@ -56,16 +56,21 @@ class _Static:
         return isinstance(other, _Static) and other.key == self.key
 
 
-def _split(flight: Flight, size: int):
-    """(the flight with its per-run arrays removed, those arrays padded to ``size`` runs)."""
-    if flight.opts.plant is not None:
+def _split(flight: Flight, size: int, differentiated: bool = False):
+    """(the flight with its per-run arrays removed, those arrays padded to ``size`` runs); a
+    multirotor's parameters stay in the flight. ``differentiated``: for jax's derivatives, of the
+    ideal body only."""
+    if isinstance(flight.opts.plant, RotorpyPlant) or (differentiated and flight.opts.plant is not None):
         raise UserError("jax differentiates rmp's own flight (rmp tune, study stability): use plant=ideal")
     ctrl, plant, B = flight.ctrl, flight.plant, len(flight.gains)
+    vehicle = isinstance(plant, Vehicle)
     arrays = {
         "gains": Gains(*(_pad(getattr(flight.gains, k), B, size) for k in GAIN_KEYS)),
         "lam": _pad(np.asarray(ctrl.law.lam, dtype=float), B, size),
         "inertia": _pad(np.asarray(ctrl.body.inertia, dtype=float), B, size, 2),
-        "plant": (
+        "plant": None
+        if vehicle
+        else (
             _pad(np.asarray(plant.inertia, dtype=float), B, size, 2),
             _pad(plant.mass_ratio, B, size),
             _pad(plant.force, B, size, 2),
@@ -79,7 +84,7 @@ def _split(flight: Flight, size: int):
             law=dataclasses.replace(ctrl.law, lam=None),
             body=dataclasses.replace(ctrl.body, inertia=None),
         ),
-        plant=Body(None, plant.torque_input),
+        plant=plant if vehicle else Body(None, plant.torque_input),
     )
     return static, arrays
 
@@ -110,8 +115,10 @@ def _flight_function():
             law=dataclasses.replace(f.ctrl.law, lam=arrays["lam"]),
             body=dataclasses.replace(f.ctrl.body, inertia=arrays["inertia"]),
         )
-        inertia, mass_ratio, force = arrays["plant"]
-        plant = Body(inertia, f.plant.torque_input, mass_ratio, force)
+        plant = f.plant  # a multirotor
+        if arrays["plant"] is not None:
+            inertia, mass_ratio, force = arrays["plant"]
+            plant = Body(inertia, f.plant.torque_input, mass_ratio, force)
         f = dataclasses.replace(f, ctrl=ctrl, plant=plant, gains=arrays["gains"])
         x0 = State(*x0)
         ref0 = Reference(*(None if a is None else a[0] for a in refs))
@@ -228,7 +235,7 @@ def differentiable_flight(flight: Flight, x0: State, refs: Reference):
     """(gains (4,), lam ()) -> the running metrics and status of this one-run flight, as jax
     arrays, for jax.grad (rmp tune). The start x0 is held fixed: it must not depend on the gains."""
     jnp = jax_numpy()
-    static, arrays = _split(flight, 1)
+    static, arrays = _split(flight, 1, differentiated=True)
     x = tuple(jnp.asarray(a) for a in (x0.R, x0.p, x0.v, x0.Omega))
     ref, key, fn = _reference_arrays(refs), _Static(static), _flight_function()
 
@@ -285,7 +292,7 @@ def start_jacobian(flight: Flight, x0: State, refs: Reference) -> Variational:
     start tangent for every run: the runs are independent)."""
     B = len(flight.gains)
     record = dataclasses.replace(flight, opts=dataclasses.replace(flight.opts, record=True))
-    static, arrays = _split(record, B)
+    static, arrays = _split(record, B, differentiated=True)
     x = tuple(np.asarray(a) for a in (x0.R, x0.p, x0.v, x0.Omega))
     (status, stop, R, f, tau), (dp, dpdot, dR, dw) = interruptible(
         lambda *a: _start_jacobian_function()(_Static(static), *a), arrays, x, _reference_arrays(refs)
@@ -301,7 +308,7 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     B = len(flight.gains)
     size = padded(B)
     static, arrays = _split(flight, size)
-    x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega))
+    x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega, x0.rotors))
     ref = _reference_arrays(refs)
     d = None if draws is None else np.moveaxis(_pad(draws, B, size), 1, 0)  # (N + 1, B, 12)
     key = _Static(static)

@@ -22,7 +22,18 @@ from rmp.errors import UserError
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
 from rmp.sim.dynamics import flatten, unflatten, vector_field
 from rmp.sim.result import Result, Series, Status
-from rmp.sim.step import CODES, Flight, Noise, SimOptions, metrics, rk_advance, start, step
+from rmp.sim.step import (
+    CODES,
+    Flight,
+    MultirotorPlant,
+    Noise,
+    RotorpyPlant,
+    SimOptions,
+    metrics,
+    rk_advance,
+    start,
+    step,
+)
 from rmp.world.body import E3, Body, Input, State
 from rmp.world.maze import Maze
 from rmp.world.reference import IntegralCurve, Reference, reference_autodiff
@@ -176,10 +187,19 @@ def prepare(
     noise: Optional[Noise] = None,
 ) -> tuple[Flight, Reference, Optional[np.ndarray], np.ndarray]:
     """(the flight, the reference samples, the noise draws, the control grid) of
-    :func:`simulate`'s arguments, which every engine (and rmp tune) flies."""
+    :func:`simulate`'s arguments, which every engine (and rmp tune) flies; for
+    ``opts.plant`` a MultirotorPlant, the vehicle flies the controller as rmp.sim.multirotor.on_vehicle
+    runs it."""
     t = control_grid(curve.t_f, opts)
     N = len(t) - 1
     refs = _reference_samples(ctrl, curve, t, opts.engine)
+    if isinstance(opts.plant, MultirotorPlant):
+        from rmp.sim.multirotor import on_vehicle, vehicle_model, vehicle_params
+
+        if opts.engine == "scipy":
+            raise UserError("plant=multirotor flies on sim.engine=jax or numpy; its oracle is plant=rotorpy")
+        params = vehicle_params(opts.plant.vehicle, opts.plant.params)
+        ctrl, plant = on_vehicle(ctrl, params), vehicle_model(params, opts.plant.aero, opts.plant.wind)
     settle = int(np.ceil(opts.settle_time / ctrl.period - 1e-9))
     flight = Flight(ctrl, plant or ctrl.body, maze, opts, gains, N, settle, noise is not None)
     draws = None if noise is None else noise.draws(N + 1)
@@ -206,9 +226,11 @@ def simulate(
     if opts.plant is not None and (plant is not None or noise is not None):
         raise UserError(
             "plant=rotorpy has its own wind and mocap noise (plant.wind, plant.mocap), not rmp perturbations"
+            if isinstance(opts.plant, RotorpyPlant)
+            else "plant=multirotor has its own wind (plant.wind), not rmp perturbations"
         )
     flight, refs, draws, t = prepare(ctrl, curve, maze, gains, x0, opts, plant, noise)
-    if opts.plant is not None:
+    if isinstance(opts.plant, RotorpyPlant):
         from rmp.sim.multirotor import flight as rotorpy_flight
 
         carry, series = rotorpy_flight(flight, x0, refs, opts.plant)

@@ -19,7 +19,7 @@ from rmp.control.controller import Command, Controller, Saturation, attitude_err
 from rmp.control.laws import Gains, tracking_errors
 from rmp.errors import UserError
 from rmp.sim.step import Flight, RotorpyPlant, accumulate, metrics_start
-from rmp.world.body import E3, Input, State
+from rmp.world.body import E3, Input, State, Vehicle
 from rmp.world.maze import Maze
 from rmp.world.reference import Reference
 
@@ -87,18 +87,23 @@ def on_vehicle(ctrl: Controller, params: dict) -> Controller:
     return replace(ctrl, gravity=GRAVITY, saturation=thrust_limits(params, ctrl.saturation))
 
 
-def allocation(params: dict) -> np.ndarray:
-    """(thrust, moment) = A (rotor thrusts): rotors along body e3 at ``rotor_pos``, each with the
-    drag moment k_m / k_eta times its thrust about e3 in its ``rotor_directions`` sense."""
-    r = np.array([params["rotor_pos"][k] for k in params["rotor_pos"]], dtype=float)
-    arm = np.cross(r, [0.0, 0.0, 1.0])  # the moment of a unit thrust along e3 at r
-    yaw = params["k_m"] / params["k_eta"] * np.asarray(params["rotor_directions"], dtype=float)
-    return np.vstack([np.ones(len(r)), arm[:, 0], arm[:, 1], yaw])
-
-
-def hover_speed(params: dict) -> float:
-    """The rotor speed that holds the vehicle against gravity."""
-    return float(np.sqrt(params["mass"] * GRAVITY / (params["num_rotors"] * params["k_eta"])))
+def vehicle_model(params: dict, aero: bool = True, wind=(0.0, 0.0, 0.0)) -> Vehicle:
+    """rotorpy's parameter dict ``params`` as rmp's Vehicle, its aerodynamics on or off, in a
+    constant ``wind`` [m/s] (world frame)."""
+    if params["num_rotors"] != 4:
+        raise UserError(f"vehicle: rmp allocates thrust and moment to 4 rotors; got {params['num_rotors']}")
+    return Vehicle(
+        float(params["mass"]),
+        inertia(params),
+        np.array([params["rotor_pos"][k] for k in params["rotor_pos"]], dtype=float),
+        np.asarray(params["rotor_directions"], dtype=float),
+        *(float(params[k]) for k in ("k_eta", "k_m", "tau_m", "rotor_speed_min", "rotor_speed_max")),
+        bool(aero),
+        np.array([params.get(k, 0.0) for k in ("c_Dx", "c_Dy", "c_Dz")], dtype=float),
+        *(float(params.get(k, 0.0)) for k in ("k_d", "k_z", "k_h", "k_flap")),
+        np.asarray(wind, dtype=float),
+        GRAVITY,
+    )
 
 
 def quaternion(R: np.ndarray) -> np.ndarray:
@@ -141,16 +146,8 @@ class RmpController:
     (rotorpy's quad_params). ``commands``: every sample's rmp Command, its input the vehicle's."""
 
     def __init__(self, ctrl: Controller, gains: Gains, params: dict):
-        self.ctrl = on_vehicle(ctrl, params)
-        self.gains, self.mass, self.inertia = gains.take([0]), float(params["mass"]), inertia(params)
-        self.memory, self.commands = None, []
-        self.to_rotors = np.linalg.inv(allocation(params))
-        self.k_eta = float(params["k_eta"])
-
-    def moment(self, Omega: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """J_v alpha + Omega x J_v Omega, alpha the model's angular acceleration under input tau."""
-        alpha = self.ctrl.body.angular_acceleration(Omega, tau)
-        return self.inertia * alpha + np.cross(Omega, self.inertia * Omega)
+        self.ctrl, self.vehicle = on_vehicle(ctrl, params), vehicle_model(params)
+        self.gains, self.memory, self.commands = gains.take([0]), None, []
 
     def update(self, t, state: dict, flat_output: dict) -> dict:
         x, ref = state_of(state), reference_of(flat_output)
@@ -162,15 +159,15 @@ class RmpController:
                 self.memory = initial_memory(self.ctrl, x, ref, self.gains)
             cmd, self.memory = control(self.ctrl, x, ref, self.gains, self.memory)
             ok = bool(cmd.finite[0])
-            f = self.mass * cmd.input.f if ok else np.zeros(1)
-            M = self.moment(x.Omega, cmd.input.tau) if ok else np.zeros((1, 3))
-        self.commands.append(replace(cmd, input=Input(f, M)))
-        thrusts = self.to_rotors @ np.concatenate([f, M[0]])
+            u = self.vehicle.command(self.ctrl.body, x.Omega, cmd.input)
+            u = u if ok else Input(np.zeros(1), np.zeros((1, 3)))
+        self.commands.append(replace(cmd, input=u))
+        thrusts = self.vehicle.to_rotors @ np.concatenate([u.f, u.tau[0]])
         return {
-            "cmd_thrust": float(f[0]),
-            "cmd_moment": M[0],
+            "cmd_thrust": float(u.f[0]),
+            "cmd_moment": u.tau[0],
             "cmd_motor_thrusts": thrusts,
-            "cmd_motor_speeds": np.sign(thrusts) * np.sqrt(np.abs(thrusts) / self.k_eta),
+            "cmd_motor_speeds": np.sign(thrusts) * np.sqrt(np.abs(thrusts) / self.vehicle.k_eta),
             "cmd_q": quaternion(cmd.R_d[0]) if ok else np.array([0.0, 0.0, 0.0, 1.0]),
             "cmd_w": cmd.Omega_d[0] if ok else np.zeros(3),
             "cmd_acc": cmd.nu[0] + GRAVITY * np.array([0.0, 0.0, 1.0]) if ok else np.zeros(3),
@@ -314,7 +311,7 @@ def rotorpy_start(x0: State, i: int, params: dict) -> dict:
         "q": quaternion(R),
         "w": np.array(x0.Omega[i]),
         "wind": np.zeros(3),
-        "rotor_speeds": np.full(params["num_rotors"], hover_speed(params)),
+        "rotor_speeds": np.full(params["num_rotors"], vehicle_model(params).hover_speed),
     }
 
 

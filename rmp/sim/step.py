@@ -15,7 +15,7 @@ from rmp.geometry.arrays import dot, is_jax, matmul, namespace, tmatvec
 from rmp.geometry.so3 import exp
 from rmp.sim.dynamics import rkmk4_step
 from rmp.sim.result import Status
-from rmp.world.body import Body, Input, State
+from rmp.world.body import Body, Input, State, Vehicle
 from rmp.world.maze import Maze
 from rmp.world.reference import Reference
 
@@ -57,6 +57,17 @@ class RotorpyPlant:
 
 
 @dataclass(frozen=True)
+class MultirotorPlant:
+    """rotorpy's multirotor model flown by rmp's own engines (docs/vehicle.md): ``vehicle`` and
+    ``params`` as for RotorpyPlant, its aerodynamics on or off, a constant ``wind`` [m/s]."""
+
+    vehicle: str = "hummingbird"
+    params: tuple = ()
+    aero: bool = True
+    wind: tuple = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class SimOptions:
     """Control period T, plant steps per period, engine, horizon, and the stop tests."""
 
@@ -71,7 +82,7 @@ class SimOptions:
     record: bool = True  # keep the time series (else metrics only)
     settle_time: float = 0.0  # pos_max_settled: the largest error from here on
     smooth: Optional[Smoothing] = None  # also accumulate the SMOOTH extremes (rmp tune)
-    plant: Optional[RotorpyPlant] = None  # None: rmp's body; else rotorpy flies (rmp.sim.multirotor)
+    plant: Optional[RotorpyPlant | MultirotorPlant] = None  # None: rmp's body (rmp.sim.multirotor)
 
 
 @dataclass(frozen=True)
@@ -105,11 +116,12 @@ _DIVERGED, _COLLIDED, _LEFT = 1, 2, 3
 
 @dataclass(frozen=True)
 class Flight:
-    """What every control sample of one flight shares: the controller, the plant, the maze, the
-    options and the gains; ``N`` control periods, the settling sample, whether noise is drawn."""
+    """What every control sample of one flight shares: the controller, the plant (the body, or a
+    multirotor flown with the controller's commands mapped to it), the maze, the options and the
+    gains; ``N`` control periods, the settling sample, whether noise is drawn."""
 
     ctrl: Controller
-    plant: Body
+    plant: Body | Vehicle
     maze: Maze
     opts: SimOptions
     gains: Gains
@@ -246,6 +258,8 @@ def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
     stop = xp.where(broken, xp.maximum(k - 1, 0), stop)
     active = active & ~broken
     u = Input(xp.where(cmd.finite, cmd.input.f, 0.0), xp.where(cmd.finite[:, None], cmd.input.tau, 0.0))
+    if isinstance(flight.plant, Vehicle):  # the vehicle's thrust and moment, recorded as its input
+        u = flight.plant.command(flight.ctrl.body, seen.Omega, u)
     cmd = replace(cmd, input=u)
     if flight.noisy:
         e_q, e_v = tracking_errors(x, ref)
@@ -264,9 +278,11 @@ def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
 
 
 def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
-    """The carry before sample 0."""
+    """The carry before sample 0; a multirotor's rotors start at hover speed unless x0 has them."""
     xp = namespace(x0.p)
     B = len(x0.p)
+    if isinstance(flight.plant, Vehicle) and x0.rotors is None:
+        x0 = replace(x0, rotors=xp.full((B, len(flight.plant.rotor_pos)), flight.plant.hover_speed))
     seen = x0 if draw0 is None else Noise.measured(x0, draw0)
     clearance = _check(x0, x0.p, xp.full(B, xp.inf), flight.maze, flight.opts)[1]
     metrics = metrics_start(xp, B, flight.ctrl.law.spec.switched, flight.opts.smooth is not None)

@@ -50,12 +50,14 @@ class Body:
 
 @dataclass(frozen=True)
 class State:
-    """R (B, 3, 3); p, v (body-frame velocity), Omega (B, 3)."""
+    """R (B, 3, 3); p, v (body-frame velocity), Omega (B, 3); a multirotor's rotor speeds
+    (B, n) [rad/s], None for the ideal body."""
 
     R: np.ndarray
     p: np.ndarray
     v: np.ndarray
     Omega: np.ndarray
+    rotors: Optional[np.ndarray] = None
 
     @cached_property
     def pdot(self) -> np.ndarray:
@@ -71,6 +73,7 @@ class State:
             xp.where(k1, self.p, other.p),
             xp.where(k1, self.v, other.v),
             xp.where(k1, self.Omega, other.Omega),
+            None if self.rotors is None else xp.where(k1, self.rotors, other.rotors),
         )
 
 
@@ -80,3 +83,56 @@ class Input:
 
     f: np.ndarray
     tau: np.ndarray
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A multirotor as rotorpy's Multirotor models it (docs/vehicle.md): mass [kg], diagonal
+    inertia (3,) [kg m^2], n rotors along body e3 at ``rotor_pos`` (n, 3) [m] turning in the
+    senses ``directions`` (n,), thrust k_eta w^2 and drag moment k_m w^2 per rotor, first-order
+    motor lag ``tau_m`` [s] towards the commanded speeds clipped to [speed_min, speed_max];
+    with ``aero``, parasitic drag ``drag`` (3,) (c_D), rotor drag k_d, induced inflow k_z,
+    translational lift k_h and flapping k_flap, in a constant ``wind`` (3,) [m/s]."""
+
+    mass: float
+    inertia: np.ndarray
+    rotor_pos: np.ndarray
+    directions: np.ndarray
+    k_eta: float
+    k_m: float
+    tau_m: float
+    speed_min: float
+    speed_max: float
+    aero: bool
+    drag: np.ndarray
+    k_d: float
+    k_z: float
+    k_h: float
+    k_flap: float
+    wind: np.ndarray
+    gravity: float = 9.81
+
+    @cached_property
+    def allocation(self) -> np.ndarray:
+        """(thrust, moment) = A (rotor thrusts) (4, n): the moment r x e3 of each rotor's unit
+        thrust, and k_m / k_eta times it about e3 in the rotor's sense."""
+        arm = np.cross(self.rotor_pos, E3)
+        yaw = self.k_m / self.k_eta * np.asarray(self.directions, dtype=float)
+        return np.vstack([np.ones(len(arm)), arm[:, 0], arm[:, 1], yaw])
+
+    @cached_property
+    def to_rotors(self) -> np.ndarray:
+        """A^{-1} (n, 4), for n = 4 rotors."""
+        return np.linalg.inv(self.allocation)
+
+    @property
+    def hover_speed(self) -> float:
+        """The rotor speed that holds the vehicle against gravity."""
+        return float(np.sqrt(self.mass * self.gravity / (len(self.rotor_pos) * self.k_eta)))
+
+    def command(self, model: Body, Omega, u: Input) -> Input:
+        """The vehicle's (thrust [N], moment [N m]) that give it the accelerations of the model
+        body under u: m f, and J_v alpha + Omega x J_v Omega, alpha = the model's Omega'."""
+        alpha = model.angular_acceleration(Omega, u.tau)
+        J = self.inertia
+        return Input(self.mass * u.f, J * alpha + cross(Omega, J * Omega))
