@@ -10,8 +10,8 @@ defaults:
   - gains: ${experiment}_${controller}   # the paper's gains for this experiment and law
   - saturation: paper
   - body: pounds
-  - plant: ideal                # ideal: the paper's body, flown by rmp | rotorpy: a multirotor, flown by rotorpy (docs/vehicle.md)
-  - vehicle: hummingbird        # plant=rotorpy's vehicle: hummingbird | crazyflie (rotorpy's parameter sets)
+  - plant: ideal                # ideal: the paper's body, flown by rmp | rotorpy: a multirotor, flown by rotorpy | multirotor: the same, flown by rmp (docs/vehicle.md)
+  - vehicle: hummingbird        # the multirotor of plant=rotorpy|multirotor: hummingbird | crazyflie (rotorpy's parameter sets)
   - sim: default
   - sweep: paper
   - study: default

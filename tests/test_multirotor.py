@@ -115,6 +115,7 @@ def _gap(states, peer):
     return np.max(gaps, axis=0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["hummingbird", "crazyflie"])
 def test_a_flight_under_given_commands_is_rotorpys_multirotor(name):
     """The same start (tilted, moving, rotors off hover), the same 0.4 s of commands (some beyond
@@ -138,22 +139,37 @@ def test_a_flight_under_given_commands_is_rotorpys_multirotor(name):
         state = peer.step(dict(state, wind=WIND), {"cmd_thrust": f[k], "cmd_moment": M[k]}, PERIOD)
         states.append(state)
     coarse, fine = _gap(_rmp_flight(params, f, M, 2), states), _gap(_rmp_flight(params, f, M, 4), states)
-    assert (fine <= coarse / 10).all(), (coarse, fine)  # 2^4 = 16 for RK4; a model term amiss stays
+    assert (fine[:3] <= coarse[:3] / 10).all(), (coarse, fine)  # 2^4 = 16 for RK4; a term amiss stays
+    assert fine[3] < 1e-11 * params["rotor_speed_max"]  # the lag solved exactly: rotorpy's tolerance left
 
 
-def test_rotors_lag_to_their_clipped_command():
+def test_rotors_lag_to_their_clipped_command_at_any_step():
     """With no aerodynamics the rotor speeds obey w' = (w_c - w) / tau_m alone: from w0 towards
-    the top speed (the command beyond it), w(t) = w_max + (w0 - w_max) exp(-t / tau_m)."""
+    the top speed (the command beyond it), w(t) = w_max + (w0 - w_max) exp(-t / tau_m), also
+    over one step of 4 tau_m, where explicit RK4 on the lag would be unstable (|R(-4)| = 5.7)."""
     params = vehicle_params("hummingbird")
     vehicle = vehicle_model(params, aero=False)
     x = State(np.eye(3)[None], np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)), np.full((1, 4), 300.0))
     u = Input(np.array([500.0]), np.zeros((1, 3)))  # 10x what the top speed gives
-    h, n = 1e-4, 200
-    for _ in range(n):
-        x = rkmk4_step(vehicle, x, u, h)
     top, tau = params["rotor_speed_max"], params["tau_m"]
-    exact = top + (300.0 - top) * np.exp(-n * h / tau)
-    np.testing.assert_allclose(x.rotors[0], exact, rtol=1e-9)
+    for h, n in ((1e-4, 200), (4 * tau, 1)):
+        y = x
+        for _ in range(n):
+            y = rkmk4_step(vehicle, y, u, h)
+        np.testing.assert_allclose(y.rotors[0], top + (300.0 - top) * np.exp(-n * h / tau), rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_rotor_speeds_outside_the_limits_are_clipped_as_rotorpy_clips_them():
+    """A vehicle whose hover speed (469 rad/s) lies below rotor_speed_min = 550 starts outside
+    the limits; rotorpy clips the speeds after every step, and so does rmp: the two plants fly
+    the same first 0.1 s (later this flight, its thrust pinned at the minimum, amplifies any
+    difference tenfold every 20 ms); without the clip they part by 7 mm in that time."""
+    common = ("+vehicle.params.rotor_speed_min=550", "sim.duration=0.1")
+    peer = _fly("plant=rotorpy", "plant.rtol=1e-10", "plant.atol=1e-12", *common)
+    own = _fly("plant=multirotor", "sim.engine=numpy", *common)
+    assert own.status == peer.status
+    assert np.abs(own.series.p - peer.series.p).max() < 1e-6
 
 
 def test_hover_stays_hover():
@@ -186,6 +202,7 @@ def _fly(*overrides):
     return fly(_cfg(*overrides))
 
 
+@pytest.mark.slow
 def test_the_closed_loop_is_plant_rotorpys():
     """One second of the maze flight, rmp's Euclidean law: plant=multirotor (rmp's numpy engine)
     and plant=rotorpy (rotorpy.simulate at RK45 1e-10) fly the same path, and halving rmp's step
@@ -199,6 +216,7 @@ def test_the_closed_loop_is_plant_rotorpys():
     assert gaps[1] <= gaps[0] / 10 and gaps[1] < 1e-9, gaps
 
 
+@pytest.mark.slow
 def test_jax_flies_the_multirotor_as_numpy():
     """The same lines on both engines: a multirotor flight's path and metrics agree to rounding."""
     a, b = _fly("plant=multirotor", "sim.engine=numpy"), _fly("plant=multirotor", "sim.engine=jax")
@@ -216,6 +234,8 @@ def test_multirotor_refusals():
         _cfg("plant=multirotor", "plant.mocap=[0,0,0,0]")
     with pytest.raises(UserError, match="sim.engine=jax or numpy"):
         _cfg("plant=multirotor", "sim.engine=scipy")
+    with pytest.raises(UserError, match="vehicle.params.motor_noise_std must be 0"):
+        _cfg("plant=multirotor", "+vehicle.params.motor_noise_std=100")
     from rmp.sim.compiled import differentiable_flight
     from rmp.sim.engine import prepare
 

@@ -291,16 +291,16 @@ def _plant(cfg) -> None:
             raise UserError(
                 "plant.mocap (rotorpy's MotionCapture) needs plant=rotorpy; plant=multirotor has none"
             )
-        if cfg.sim.engine == schema.Engine.scipy:
-            raise UserError("plant=multirotor flies on sim.engine=jax or numpy; its oracle is plant=rotorpy")
     elif cfg.controller.omega_d == schema.OmegaD.autodiff:
         raise UserError(
             "controller.omega_d=autodiff needs jax arrays; plant=rotorpy flies numpy: "
             "use finite_difference or analytic"
         )
-    from rmp.sim.multirotor import vehicle_params
+    from rmp.sim.multirotor import check_multirotor, vehicle_params
 
-    vehicle_params(str(cfg.vehicle.name), tuple(cfg.vehicle.params.items()))
+    params = vehicle_params(str(cfg.vehicle.name), tuple(cfg.vehicle.params.items()))
+    if p.kind == schema.PlantKind.multirotor:
+        check_multirotor(str(cfg.sim.engine), params)
 
 
 def _sweep(cfg) -> None:

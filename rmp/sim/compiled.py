@@ -61,7 +61,9 @@ def _split(flight: Flight, size: int, differentiated: bool = False):
     multirotor's parameters stay in the flight. ``differentiated``: for jax's derivatives, of the
     ideal body only."""
     if isinstance(flight.opts.plant, RotorpyPlant) or (differentiated and flight.opts.plant is not None):
-        raise UserError("jax differentiates rmp's own flight (rmp tune, study stability): use plant=ideal")
+        raise UserError(
+            "jax differentiates the ideal body's flight (rmp tune, study stability): use plant=ideal"
+        )
     ctrl, plant, B = flight.ctrl, flight.plant, len(flight.gains)
     vehicle = isinstance(plant, Vehicle)
     arrays = {

@@ -6,8 +6,9 @@ model, the default) or Omega' = J^{-1}(J Omega x Omega) + tau (``"acceleration"`
 paper's equation read literally).
 
 A multirotor (rmp.world.body.Vehicle) adds its rotor speeds w to the state: w' = (w_c - w) / tau_m
-towards the speeds w_c that allocate its thrust and moment, and rotorpy's wrench of w, the
-body rates and the airspeed, with gravity (docs/vehicle.md).
+towards the speeds w_c that allocate its thrust and moment, solved exactly over a step (the
+command is held), and rotorpy's wrench of w, the body rates and the airspeed, with gravity
+(docs/vehicle.md).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ def _rates(body: Body, R, v, Omega, u: Input):
     vdot = -cross(Omega, v) + f[:, None] * E3
     if body.force is not None:
         vdot = vdot + tmatvec(R, body.force)
-    return pdot, vdot, body.angular_acceleration(Omega, u.tau), None
+    return pdot, vdot, body.angular_acceleration(Omega, u.tau)
 
 
 def rotor_command(vehicle: Vehicle, u: Input):
@@ -58,37 +59,45 @@ def wrench(vehicle: Vehicle, Omega, rotors, air):
     return forces.sum(1) + D, cross(r, forces).sum(1) + flap.sum(1) + yaw[:, None] * E3
 
 
-def _vehicle_rates(vehicle: Vehicle, R, v, Omega, rotors, command):
-    """(p', v', Omega', w') of the vehicle under gravity, its rotors lagging to ``command``."""
+def rotor_lag(vehicle: Vehicle, rotors, command, t):
+    """The rotor speeds a time t after ``rotors`` under a held ``command``: the motor lag
+    w' = (w_c - w) / tau_m solved, w_c + (w - w_c) exp(-t / tau_m) (stable for any step)."""
+    return command + (rotors - command) * np.exp(-t / vehicle.tau_m)
+
+
+def _vehicle_rates(vehicle: Vehicle, R, v, Omega, rotors):
+    """(p', v', Omega') of the vehicle under gravity at rotor speeds ``rotors``."""
     air = v - tmatvec(R, vehicle.wind)
     force, moment = wrench(vehicle, Omega, rotors, air)
     J = vehicle.inertia
     vdot = -cross(Omega, v) + force / vehicle.mass - vehicle.gravity * R[:, 2, :]  # R^T e3
     Wdot = (moment - cross(Omega, J * Omega)) / J
-    return matvec(R, v), vdot, Wdot, (command - rotors) / vehicle.tau_m
+    return matvec(R, v), vdot, Wdot
 
 
 def rkmk4_step(plant: Body | Vehicle, x: State, u: Input, h: float) -> State:
     """One 4th-order Runge-Kutta-Munthe-Kaas step: R_{n+1} = R_n Exp(theta) stays on SO(3).
-    For a Vehicle, u is its (thrust, moment), allocated to rotor speeds held over the step."""
+    For a Vehicle, u is its (thrust, moment), allocated to rotor speeds held over the step; the
+    rotors at each stage are the lag's exact solution."""
     vehicle = isinstance(plant, Vehicle)
     drive = rotor_command(plant, u) if vehicle else u
-    theta_sum = p_sum = v_sum = W_sum = w_sum = 0.0
-    theta = k_theta = k_v = k_W = k_w = None
-    v, W, w, R = x.v, x.Omega, x.rotors, x.R  # the rates do not depend on p
+    theta_sum = p_sum = v_sum = W_sum = 0.0
+    theta = k_theta = k_v = k_W = None
+    v, W, R = x.v, x.Omega, x.R  # the rates do not depend on p
     for c, weight in ((0.0, 1 / 6), (0.5, 1 / 3), (0.5, 1 / 3), (1.0, 1 / 6)):
         if k_theta is not None:
             theta = c * k_theta
             v, W = x.v + c * k_v, x.Omega + c * k_W
-            w = None if k_w is None else x.rotors + c * k_w
             R = matmul(x.R, exp(theta))
         k_theta = h * (W if theta is None else dexpinv(theta, W))
-        rates = _vehicle_rates(plant, R, v, W, w, drive) if vehicle else _rates(plant, R, v, W, drive)
-        k_p, k_v, k_W, k_w = (None if r is None else h * r for r in rates)
+        if vehicle:
+            rates = _vehicle_rates(plant, R, v, W, rotor_lag(plant, x.rotors, drive, c * h))
+        else:
+            rates = _rates(plant, R, v, W, drive)
+        k_p, k_v, k_W = (h * r for r in rates)
         theta_sum = theta_sum + weight * k_theta
         p_sum, v_sum, W_sum = p_sum + weight * k_p, v_sum + weight * k_v, W_sum + weight * k_W
-        w_sum = None if k_w is None else w_sum + weight * k_w
-    rotors = None if w_sum is None else x.rotors + w_sum
+    rotors = rotor_lag(plant, x.rotors, drive, h) if vehicle else None
     return State(matmul(x.R, exp(theta_sum)), x.p + p_sum, x.v + v_sum, x.Omega + W_sum, rotors)
 
 
@@ -96,7 +105,7 @@ def vector_field(body: Body, y: np.ndarray, u: Input) -> np.ndarray:
     """The flat right-hand side for y = (R.ravel(), p, v, Omega) of one body: scipy's oracle."""
     R = y[:9].reshape(1, 3, 3)
     v, Omega = y[12:15][None], y[15:18][None]
-    pdot, vdot, Wdot, _ = _rates(body, R, v, Omega, u)
+    pdot, vdot, Wdot = _rates(body, R, v, Omega, u)
     return np.concatenate([(R @ hat(Omega)).ravel(), pdot[0], vdot[0], Wdot[0]])
 
 

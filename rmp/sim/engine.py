@@ -194,11 +194,10 @@ def prepare(
     N = len(t) - 1
     refs = _reference_samples(ctrl, curve, t, opts.engine)
     if isinstance(opts.plant, MultirotorPlant):
-        from rmp.sim.multirotor import on_vehicle, vehicle_model, vehicle_params
+        from rmp.sim.multirotor import check_multirotor, on_vehicle, vehicle_model, vehicle_params
 
-        if opts.engine == "scipy":
-            raise UserError("plant=multirotor flies on sim.engine=jax or numpy; its oracle is plant=rotorpy")
         params = vehicle_params(opts.plant.vehicle, opts.plant.params)
+        check_multirotor(opts.engine, params)
         ctrl, plant = on_vehicle(ctrl, params), vehicle_model(params, opts.plant.aero, opts.plant.wind)
     settle = int(np.ceil(opts.settle_time / ctrl.period - 1e-9))
     flight = Flight(ctrl, plant or ctrl.body, maze, opts, gains, N, settle, noise is not None)

@@ -18,6 +18,7 @@ import numpy as np
 from rmp.control.controller import Command, Controller, Saturation, attitude_error, control, initial_memory
 from rmp.control.laws import Gains, tracking_errors
 from rmp.errors import UserError
+from rmp.sim.dynamics import rotor_command
 from rmp.sim.step import Flight, RotorpyPlant, accumulate, metrics_start
 from rmp.world.body import E3, Input, State, Vehicle
 from rmp.world.maze import Maze
@@ -87,6 +88,17 @@ def on_vehicle(ctrl: Controller, params: dict) -> Controller:
     return replace(ctrl, gravity=GRAVITY, saturation=thrust_limits(params, ctrl.saturation))
 
 
+def check_multirotor(engine: str, params: dict) -> None:
+    """What plant=multirotor cannot fly, in one line: the scipy engine, rotorpy's motor noise."""
+    if engine == "scipy":
+        raise UserError("plant=multirotor flies on sim.engine=jax or numpy; its oracle is plant=rotorpy")
+    if params.get("motor_noise_std", 0.0) != 0:
+        raise UserError(
+            "vehicle.params.motor_noise_std must be 0 with plant=multirotor (rmp's vehicle has no "
+            f"motor noise; plant=rotorpy has); got {params['motor_noise_std']:g}"
+        )
+
+
 def vehicle_model(params: dict, aero: bool = True, wind=(0.0, 0.0, 0.0)) -> Vehicle:
     """rotorpy's parameter dict ``params`` as rmp's Vehicle, its aerodynamics on or off, in a
     constant ``wind`` [m/s] (world frame)."""
@@ -141,9 +153,10 @@ def reference_of(flat: dict) -> Reference:
 class RmpController:
     """An rmp law as a rotorpy controller: ``update(t, state, flat_output)`` returns the command
     dict of ``Multirotor(..., control_abstraction='cmd_ctbm')`` (cmd_thrust [N], cmd_moment
-    [N m]; the rotor thrusts and speeds they allocate, cmd_q, cmd_w and cmd_acc for rotorpy's
-    plots). ``ctrl`` and ``gains`` are rmp's, for its model body; ``params`` the vehicle's
-    (rotorpy's quad_params). ``commands``: every sample's rmp Command, its input the vehicle's."""
+    [N m]; the rotor thrusts they allocate and the speeds within the rotors' limits, cmd_q,
+    cmd_w and cmd_acc for rotorpy's plots). ``ctrl`` and ``gains`` are rmp's, for its model
+    body; ``params`` the vehicle's (rotorpy's quad_params). ``commands``: every sample's rmp
+    Command, its input the vehicle's."""
 
     def __init__(self, ctrl: Controller, gains: Gains, params: dict):
         self.ctrl, self.vehicle = on_vehicle(ctrl, params), vehicle_model(params)
@@ -162,12 +175,11 @@ class RmpController:
             u = self.vehicle.command(self.ctrl.body, x.Omega, cmd.input)
             u = u if ok else Input(np.zeros(1), np.zeros((1, 3)))
         self.commands.append(replace(cmd, input=u))
-        thrusts = self.vehicle.to_rotors @ np.concatenate([u.f, u.tau[0]])
         return {
             "cmd_thrust": float(u.f[0]),
             "cmd_moment": u.tau[0],
-            "cmd_motor_thrusts": thrusts,
-            "cmd_motor_speeds": np.sign(thrusts) * np.sqrt(np.abs(thrusts) / self.vehicle.k_eta),
+            "cmd_motor_thrusts": self.vehicle.to_rotors @ np.concatenate([u.f, u.tau[0]]),
+            "cmd_motor_speeds": rotor_command(self.vehicle, u)[0],
             "cmd_q": quaternion(cmd.R_d[0]) if ok else np.array([0.0, 0.0, 0.0, 1.0]),
             "cmd_w": cmd.Omega_d[0] if ok else np.zeros(3),
             "cmd_acc": cmd.nu[0] + GRAVITY * np.array([0.0, 0.0, 1.0]) if ok else np.zeros(3),
@@ -317,7 +329,7 @@ def rotorpy_start(x0: State, i: int, params: dict) -> dict:
 
 class Unread:
     """A rotorpy sensor whose readings nothing uses (the IMU; the motion capture when the
-    controller sees the true state): it reads nothing (an eighth of a flight's time,
+    controller sees the true state): it reads nothing (reading them takes 1.11-1.45x as long,
     benchmarks/bench_rotorpy.py)."""
 
     with_artifacts = False

@@ -82,7 +82,7 @@ class SimOptions:
     record: bool = True  # keep the time series (else metrics only)
     settle_time: float = 0.0  # pos_max_settled: the largest error from here on
     smooth: Optional[Smoothing] = None  # also accumulate the SMOOTH extremes (rmp tune)
-    plant: Optional[RotorpyPlant | MultirotorPlant] = None  # None: rmp's body (rmp.sim.multirotor)
+    plant: Optional[RotorpyPlant | MultirotorPlant] = None  # None: rmp's body; else a multirotor
 
 
 @dataclass(frozen=True)
@@ -299,8 +299,10 @@ def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
 
 def rk_advance(flight: Flight):
     """The plant over one control period by ``opts.substeps`` RKMK4 steps: a Python loop on
-    numpy arrays, one ``jax.lax.fori_loop`` on jax ones (one plant step to compile)."""
+    numpy arrays, one ``jax.lax.fori_loop`` on jax ones (one plant step to compile); a
+    multirotor's rotor speeds then clipped to its limits."""
     h, n = flight.ctrl.period / flight.opts.substeps, flight.opts.substeps
+    vehicle = flight.plant if isinstance(flight.plant, Vehicle) else None
 
     def advance(x: State, u: Input, _k, _active) -> State:
         def one(_, y: State) -> State:
@@ -309,9 +311,13 @@ def rk_advance(flight: Flight):
         if is_jax(x.p):
             import jax
 
-            return jax.lax.fori_loop(0, n, one, x)
-        for i in range(n):
-            x = one(i, x)
-        return x
+            x = jax.lax.fori_loop(0, n, one, x)
+        else:
+            for i in range(n):
+                x = one(i, x)
+        if vehicle is None:
+            return x
+        clipped = namespace(x.rotors).clip(x.rotors, vehicle.speed_min, vehicle.speed_max)
+        return replace(x, rotors=clipped)  # as rotorpy's Multirotor.step clips them
 
     return advance
