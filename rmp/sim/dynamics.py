@@ -81,6 +81,7 @@ def rkmk4_step(plant: Body | Vehicle, x: State, u: Input, h: float) -> State:
     rotors at each stage are the lag's exact solution."""
     vehicle = isinstance(plant, Vehicle)
     drive = rotor_command(plant, u) if vehicle else u
+    rotors = {c: rotor_lag(plant, x.rotors, drive, c * h) for c in (0.0, 0.5, 1.0)} if vehicle else None
     theta_sum = p_sum = v_sum = W_sum = 0.0
     theta = k_theta = k_v = k_W = None
     v, W, R = x.v, x.Omega, x.R  # the rates do not depend on p
@@ -91,14 +92,19 @@ def rkmk4_step(plant: Body | Vehicle, x: State, u: Input, h: float) -> State:
             R = matmul(x.R, exp(theta))
         k_theta = h * (W if theta is None else dexpinv(theta, W))
         if vehicle:
-            rates = _vehicle_rates(plant, R, v, W, rotor_lag(plant, x.rotors, drive, c * h))
+            rates = _vehicle_rates(plant, R, v, W, rotors[c])
         else:
             rates = _rates(plant, R, v, W, drive)
         k_p, k_v, k_W = (h * r for r in rates)
         theta_sum = theta_sum + weight * k_theta
         p_sum, v_sum, W_sum = p_sum + weight * k_p, v_sum + weight * k_v, W_sum + weight * k_W
-    rotors = rotor_lag(plant, x.rotors, drive, h) if vehicle else None
-    return State(matmul(x.R, exp(theta_sum)), x.p + p_sum, x.v + v_sum, x.Omega + W_sum, rotors)
+    return State(
+        matmul(x.R, exp(theta_sum)),
+        x.p + p_sum,
+        x.v + v_sum,
+        x.Omega + W_sum,
+        rotors[1.0] if vehicle else None,
+    )
 
 
 def vector_field(body: Body, y: np.ndarray, u: Input) -> np.ndarray:
