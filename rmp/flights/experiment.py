@@ -251,9 +251,9 @@ class Experiment:
         initial = self.cfg.experiment.initial
         ctrl = ctrl or self.controller
         if self.cfg.plant.kind != "ideal":  # R_d of a start under gravity (attitude=desired)
-            from rmp.sim.multirotor import on_vehicle, vehicle_params
+            from rmp.sim.multirotor import on_vehicle, vehicle_model, vehicle_params
 
-            ctrl = on_vehicle(ctrl, vehicle_params(*vehicle_of(self.cfg)))
+            ctrl = on_vehicle(ctrl, vehicle_model(vehicle_params(*vehicle_of(self.cfg))))
         offset = np.asarray(initial.offset, dtype=float) + (0.0 if extra is None else extra)
         options = {k: str(getattr(initial, k)) for k in ("attitude", "velocity", "rates")}
         x0 = initial_state(ctrl, self.curve, gains, offset, **options, engine=str(self.cfg.sim.engine))

@@ -198,7 +198,8 @@ def prepare(
 
         params = vehicle_params(opts.plant.vehicle, opts.plant.params)
         check_multirotor(opts.engine, params)
-        ctrl, plant = on_vehicle(ctrl, params), vehicle_model(params, opts.plant.aero, opts.plant.wind)
+        plant = vehicle_model(params, opts.plant.aero, opts.plant.wind)
+        ctrl = on_vehicle(ctrl, plant)
     settle = int(np.ceil(opts.settle_time / ctrl.period - 1e-9))
     flight = Flight(ctrl, plant or ctrl.body, maze, opts, gains, N, settle, noise is not None)
     draws = None if noise is None else noise.draws(N + 1)

@@ -75,17 +75,16 @@ def inertia(params: dict) -> np.ndarray:
     return np.array([params["Ixx"], params["Iyy"], params["Izz"]], dtype=float)
 
 
-def thrust_limits(params: dict, model: Saturation) -> Saturation:
+def thrust_limits(vehicle: Vehicle, model: Saturation) -> Saturation:
     """The vehicle's thrust per unit mass between its rotors' speed limits, n k_eta w^2 / m; the
     model's torque limit."""
-    n, k, m = params["num_rotors"], params["k_eta"], params["mass"]
-    f = [n * k * params[key] ** 2 / m for key in ("rotor_speed_min", "rotor_speed_max")]
-    return Saturation(f[0], f[1], model.tau_max)
+    n, k, m = len(vehicle.rotor_pos), vehicle.k_eta, vehicle.mass
+    return Saturation(n * k * vehicle.speed_min**2 / m, n * k * vehicle.speed_max**2 / m, model.tau_max)
 
 
-def on_vehicle(ctrl: Controller, params: dict) -> Controller:
-    """The controller as it runs on the vehicle: gravity fed back, the rotors' thrust limits."""
-    return replace(ctrl, gravity=GRAVITY, saturation=thrust_limits(params, ctrl.saturation))
+def on_vehicle(ctrl: Controller, vehicle: Vehicle) -> Controller:
+    """The controller as it runs on the vehicle: its gravity fed back, its rotors' thrust limits."""
+    return replace(ctrl, gravity=vehicle.gravity, saturation=thrust_limits(vehicle, ctrl.saturation))
 
 
 def check_multirotor(engine: str, params: dict) -> None:
@@ -159,7 +158,8 @@ class RmpController:
     Command, its input the vehicle's."""
 
     def __init__(self, ctrl: Controller, gains: Gains, params: dict):
-        self.ctrl, self.vehicle = on_vehicle(ctrl, params), vehicle_model(params)
+        self.vehicle = vehicle_model(params)
+        self.ctrl = on_vehicle(ctrl, self.vehicle)
         self.gains, self.memory, self.commands = gains.take([0]), None, []
 
     def update(self, t, state: dict, flat_output: dict) -> dict:
