@@ -248,3 +248,44 @@ def test_the_3d_view_draws_every_law_at_its_height(tmp_path):
     pd.read_csv(traj).drop(columns="q_z").to_csv(traj, index=False)
     with pytest.raises(UserError, match=r"--3d needs heights \(q_z, q_ref_z\); the CSVs of hybrid have none"):
         plot_folder(tmp_path, view3d=True)
+
+
+def _paired(effort_change: float) -> pd.DataFrame:
+    """A paired table of one experiment and gain set: position changes of a millimetre and an
+    effort change of ``effort_change`` (a fraction of the baseline) at each lambda."""
+    rows = []
+    for lam in (1.0, 5.0):
+        for measure, base, diff in (
+            ("pos_rms", 0.1, -1e-3),
+            ("pos_settled", 0.05, -1e-3),
+            ("u2_l2", 226.0, None),
+        ):
+            change = effort_change * base if diff is None else diff
+            rows.append(
+                {
+                    "segment": "all",
+                    "experiment": "exact",
+                    "measure": measure,
+                    "gain_set": "paper_euclidean",
+                    "tensor": "exact",
+                    "lam": lam,
+                    "verdict": "worse",
+                    "diff": change,
+                    "band": abs(change) / 10,
+                    "base": base,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("change, scale", [(3e-5, "linear"), (5.0, "symlog")])
+def test_the_ablation_figure_draws_small_effort_changes_on_a_linear_axis(change, scale):
+    """Effort changes of a few thousandths of a per cent (a vehicle's, whose effort is its weight)
+    get a linear axis that holds them; changes of hundreds of per cent a symlog one."""
+    from rmp.output.plots import compare_figure
+
+    fig = compare_figure(_paired(change))
+    effort = fig.axes[2]
+    assert effort.get_yscale() == scale
+    low, high = effort.get_ylim()
+    assert low < 100 * change < high and high - low < 100 * change * 10  # the data fill the axis

@@ -803,6 +803,7 @@ def _ablation_points(ax, lines: pd.DataFrame, colour, scale: str, x: np.ndarray,
         ax.plot(x[~flown], top, "x", ms=size + 2, mew=2, color=colour, transform=ax.get_xaxis_transform())
 
 
+EFFORT_LINEAR = 10.0  # [%]: effort changes and bands within it are drawn on a linear axis, beyond it symlog
 COMPARE_ROWS = (  # measure, y label, scale of the difference (mm, or % of the baseline)
     ("pos_rms", "ΔRMS position error [mm]", "mm"),
     ("pos_settled", "Δ settled position error [mm]", "mm"),
@@ -851,8 +852,8 @@ def compare_figure(paired: pd.DataFrame) -> Figure:
                         ax, lines.sort_values("lam"), SET_COLOURS[k % len(SET_COLOURS)], tensor, scale, spread
                     )
             ax.set_xscale("log")
-            if scale == "percent":  # effort changes span 1 % to thousands of %
-                ax.set_yscale("symlog", linthresh=10)
+            if scale == "percent" and np.abs(ax.dataLim.intervaly).max() > EFFORT_LINEAR:
+                ax.set_yscale("symlog", linthresh=EFFORT_LINEAR)  # changes from 1 % to thousands of %
             lams = sorted(part["lam"].unique())
             ax.set_xticks(lams, [f"{v:g}" for v in lams])
             ax.minorticks_off()
