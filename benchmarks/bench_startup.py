@@ -1,9 +1,11 @@
 """What a command costs around its flights, side by side in one run: start-up (--version,
 --help, config), one flight with an empty cache, with compiled programs but tracing again,
-and with the exported programs; a 625-run sweep on 1 and 2 workers; a 3750-run sweep (625
-gains x 6 lambdas) on 1 and 2 workers. Each in its own process, as a user runs it, with a
-cache folder of its own (RMP_JAX_CACHE). Prints seconds and the ratios.
-Usage: python benchmarks/bench_startup.py [--repeat 2]
+and with everything kept; a 625-run sweep on 1 and 2 workers; a 3750-run sweep (625 gains x
+6 lambdas) on 1 and 2 workers. Each in its own process, as a user runs it, with a cache
+folder of its own (RMP_JAX_CACHE). With ``--baseline DIR`` (another checkout of rmp, set up
+by its own ``make setup``), each measurement alternates between this tree and DIR, so that
+both columns see the same machine. Prints seconds and the ratios.
+Usage: python benchmarks/bench_startup.py [--repeat 2] [--baseline DIR]
 """
 
 from __future__ import annotations
@@ -17,70 +19,82 @@ import tempfile
 import time
 from pathlib import Path
 
-RMP = [sys.executable, "-m", "rmp"]
+HERE = Path(__file__).resolve().parent.parent
 
 
-def timed(args: list[str], env: dict, repeat: int, fresh=None) -> float:
-    """The best wall time of ``repeat`` runs of ``rmp ARGS`` (``fresh()`` before each)."""
-    best = float("inf")
-    for _ in range(repeat):
-        if fresh:
-            fresh()
+class Tree:
+    """One checkout of rmp, run with its own environment and a cache folder of its own."""
+
+    def __init__(self, root: Path, work: Path, python: str) -> None:
+        self.root, self.cache, self.out = root, work / "cache", work / "out"
+        self.command = [python, "-m", "rmp"]
+        self.env = os.environ | {"RMP_JAX_CACHE": str(self.cache)}
+
+    def run(self, args: list[str], fresh: str = "out") -> float:
+        """Wall seconds of ``rmp ARGS`` after clearing ``fresh`` (out, kept or all)."""
+        shutil.rmtree(self.out, ignore_errors=True)
+        if fresh == "all":
+            shutil.rmtree(self.cache, ignore_errors=True)
+        if fresh == "traced":  # jax's compiled programs stay; what rmp keeps beside them goes
+            for kept in ("exported", "curves", "configs"):
+                shutil.rmtree(self.cache / kept, ignore_errors=True)
         start = time.perf_counter()
-        done = subprocess.run(RMP + args, env=env, capture_output=True, text=True)
+        done = subprocess.run(
+            self.command + [a.replace("OUT", str(self.out)) for a in args],
+            env=self.env,
+            cwd=self.root,
+            capture_output=True,
+            text=True,
+        )
         elapsed = time.perf_counter() - start
         if done.returncode != 0:
-            raise SystemExit(f"rmp {' '.join(args)} failed: {done.stderr[-500:]}")
-        best = min(best, elapsed)
-    return best
+            raise SystemExit(f"{self.root}: rmp {' '.join(args)} failed: {done.stderr[-500:]}")
+        return elapsed
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeat", type=int, default=2)
-    repeat = parser.parse_args().repeat
+    parser.add_argument("--baseline", type=Path, help="another checkout of rmp with its own .venv")
+    options = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="rmp-bench-startup-"))
-    cache = work / "cache"
-    env = os.environ | {"RMP_JAX_CACHE": str(cache)}
-    out = work / "out"
+    trees = [Tree(HERE, work / "this", sys.executable)]
+    if options.baseline:
+        root = options.baseline.resolve()
+        trees.append(Tree(root, work / "baseline", str(root / ".venv" / "bin" / "python")))
 
-    def clean_out():
-        shutil.rmtree(out, ignore_errors=True)
-
-    def empty_cache():
-        clean_out()
-        shutil.rmtree(cache, ignore_errors=True)
-
-    def no_exports():
-        clean_out()
-        shutil.rmtree(cache / "exported", ignore_errors=True)
+    def best(args: list[str], fresh: str = "out", repeat: int = options.repeat) -> list[float]:
+        times = [[] for _ in trees]
+        for _ in range(repeat):
+            for tree, seen in zip(trees, times):
+                seen.append(tree.run(args, fresh))
+        return [min(seen) for seen in times]
 
     rows = []
     for args in (["--version"], ["--help"], ["config"]):
-        rows.append((f"rmp {' '.join(args)}", timed(args, env, repeat)))
-    flight = ["simulate", "controller=euclidean", "--quiet", "--out", str(out)]
-    cold = timed(flight, env, 1, empty_cache)
-    traced = timed(flight, env, repeat, no_exports)
-    exported = timed(flight, env, repeat, clean_out)
-    rows += [
-        ("rmp simulate, one flight: empty cache", cold),
-        ("  compiled programs cached, traced again", traced),
-        ("  exported programs (the default once warm)", exported),
-    ]
-    sweeps = {}
+        rows.append((f"rmp {' '.join(args)}", best(args)))
+    flight = ["simulate", "controller=euclidean", "--quiet", "--out", "OUT"]
+    rows.append(("rmp simulate, one flight: empty cache", best(flight, "all", 1)))
+    rows.append(("  compiled programs cached, traced again", best(flight, "traced")))
+    rows.append(("  everything kept (the default once warm)", best(flight)))
     for name, grid in (("625", []), ("3750", ["sweep.grid.lam=0,1,2,3,4,5", "controller=preconditioned"])):
         for workers in (1, 2):
-            args = ["sweep", "--quiet", "--workers", str(workers), "--out", str(out), *grid]
-            timed(args, env, 1, clean_out)  # warm the caches for this grid
-            sweeps[name, workers] = timed(args, env, repeat, clean_out)
-            rows.append((f"rmp sweep, {name} runs, {workers} worker(s)", sweeps[name, workers]))
+            args = ["sweep", "--quiet", "--workers", str(workers), "--out", "OUT", *grid]
+            best(args, repeat=1)  # warm the caches for this grid
+            rows.append((f"rmp sweep, {name} runs, {workers} worker(s)", best(args)))
     width = max(len(name) for name, _ in rows)
+    header = "this tree" + ("   baseline   ratio" if len(trees) > 1 else "")
+    print(f"{'':<{width}}  {header}")
     for name, seconds in rows:
-        print(f"{name:<{width}}  {seconds:7.2f} s")
-    print(f"one flight: traced / exported = {traced / exported:.2f}", end=", ")
-    print(f"empty cache / exported = {cold / exported:.2f}")
+        line = f"{name:<{width}}  {seconds[0]:7.2f} s"
+        if len(seconds) > 1:
+            line += f"  {seconds[1]:7.2f} s  {seconds[1] / seconds[0]:5.2f}x"
+        print(line)
+    found = dict(rows)
     for name in ("625", "3750"):
-        print(f"sweep {name}: 1 worker / 2 workers = {sweeps[name, 1] / sweeps[name, 2]:.2f}")
+        one, two = (found[f"rmp sweep, {name} runs, {w} worker(s)"] for w in (1, 2))
+        ratios = " / ".join(f"{a / b:.2f}" for a, b in zip(one, two))
+        print(f"sweep {name}: 1 worker / 2 workers = {ratios} (this tree / baseline)")
     shutil.rmtree(work, ignore_errors=True)
 
 

@@ -9,6 +9,7 @@ import hashlib
 import io
 import os
 import pickle
+import threading
 from functools import lru_cache
 from pathlib import Path
 
@@ -29,6 +30,25 @@ def cache_folder() -> Path | None:
         return Path(value).expanduser() if value else None
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "rmp" / "jax"
+
+
+def kept(kind: str, key: str) -> Path | None:
+    """Where a file of ``kind`` (a folder beside jax's cache) keyed ``key`` is kept; None when
+    the cache is off."""
+    folder = cache_folder()
+    return None if folder is None else folder / kind / key
+
+
+def keep(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` whole or not at all (a process or thread reading it at once
+    sees the old file or the new); a read-only cache keeps nothing."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+        temporary.write_bytes(data)
+        os.replace(temporary, path)
+    except OSError:
+        pass
 
 
 def _compile_listener(event: str, duration: float, **_) -> None:

@@ -209,3 +209,30 @@ def test_the_papers_sweep_runs_on_a_gpu(tmp_path):
 
     (table,) = [pd.read_csv(f) for f in tmp_path.glob("sweep_*.csv")]
     assert len(table) == 625 and table["success"].any()
+
+
+@pytest.mark.slow
+def test_a_padded_scan_flies_as_the_exact_one():
+    """sim.horizon_block pads the jax scan past N with every run frozen: the same statuses,
+    messages, stops, metrics and time series, to the bit, for runs that fly, collide and
+    diverge, with measurement noise; the numpy engine, which loops to N, ignores it."""
+    perturbation = Perturbation(
+        np.zeros((len(GAIN_ROWS), 3)),
+        np.ones((len(GAIN_ROWS), 3)),
+        np.ones(len(GAIN_ROWS)),
+        np.zeros((len(GAIN_ROWS), 3)),
+        Noise((1e-4, 1e-3, 0.001, 0.0002), np.arange(len(GAIN_ROWS))),
+    )
+    base = ["controller=preconditioned", "saturation.tau_max=1e9", "sim.duration=4", "sim.engine=jax"]
+    exact, padded = (
+        fly(compose(base + [f"sim.horizon_block={b}"]), GAIN_ROWS, record=True, perturbation=perturbation)
+        for b in (0, 1000)
+    )
+    assert {"ok", "collided", "diverged"} <= set(exact.status)
+    assert exact.status == padded.status and exact.message == padded.message
+    np.testing.assert_array_equal(exact.stop, padded.stop)
+    for name, value in exact.metrics.items():
+        np.testing.assert_array_equal(padded.metrics[name], value, err_msg=name)
+    assert padded.series.p.shape == exact.series.p.shape == (len(GAIN_ROWS), 2001, 3)
+    np.testing.assert_array_equal(padded.series.p, exact.series.p)
+    np.testing.assert_array_equal(padded.series.tau, exact.series.tau)

@@ -36,7 +36,7 @@ def test_an_exported_flight_equals_the_traced_one(tmp_path, monkeypatch):
     static, arrays = compiled._split(flight, 2)
     key = compiled._Static(static)
     assert key.portable  # rmp's own field and law
-    args = (arrays, x0, compiled._reference_arrays(refs), None)
+    args = (arrays, x0, compiled._reference_arrays(refs, flight), None)
     traced = compiled._compiled()(key, *args)
     monkeypatch.setattr(compiled, "_PROGRAMS", {})
     exported = compiled.program(key, args)(*args)  # traced, exported, written
@@ -142,3 +142,149 @@ def test_worker_threads_start_with_jax_imported():
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "True"
+
+
+def _maze_curve_inputs():
+    from rmp.flights.experiment import build_field, build_maze
+
+    cfg = compose([])
+    maze = build_maze(cfg)
+    r = cfg.reference
+    end = maze.corridors[-1].tangent.tolist() + [0.0]
+    return build_field(cfg, "field", maze), (r.p0, r.p_end, end, r.end_radius, r.t_max, r.rtol, r.atol)
+
+
+def test_the_dense_output_is_scipys_to_the_bit():
+    """The reference's DOP853 continuous extension, evaluated by rmp's own arrays, equals
+    scipy's OdeSolution of the same integration at random times, at every step boundary
+    (where the earlier step is scipy's choice too) and at both ends."""
+    from scipy.integrate import solve_ivp
+
+    from rmp.world.reference import DenseOutput
+
+    field, (p0, p_end, _, _, _, rtol, atol) = _maze_curve_inputs()
+    sol = solve_ivp(
+        lambda _t, q: field(q[None])[0],
+        (0.0, 3.0),
+        np.asarray(p0, float),
+        "DOP853",
+        rtol=rtol,
+        atol=atol,
+        dense_output=True,
+    )
+    dense = DenseOutput.of(sol.sol)
+    t = np.concatenate([np.random.default_rng(0).uniform(0.0, 3.0, 2000), sol.sol.ts, [0.0, 3.0]])
+    assert np.array_equal(dense(t), sol.sol(t))
+    broken = DenseOutput(dense.ts, dense.t_old, dense.h, dense.y_old, dense.F[:, ::-1])
+    assert not np.allclose(broken(t), sol.sol(t))
+
+
+def test_a_kept_reference_is_read_back_whole_and_a_damaged_one_integrated_again(tmp_path, monkeypatch):
+    from rmp.world import reference
+
+    monkeypatch.setenv("RMP_JAX_CACHE", str(tmp_path))
+    field, inputs = _maze_curve_inputs()
+    made = reference.integral_curve(field, *inputs)
+    (kept,) = (tmp_path / "curves").glob("*.npz")
+    integrated = reference._integrate
+
+    def refuse(*_):
+        raise AssertionError("integrated again")
+
+    monkeypatch.setattr(reference, "_integrate", refuse)
+    read = reference.integral_curve(field, *inputs)
+    t = made.grid(0.01)
+    assert (read.t_f, read.path_length) == (made.t_f, made.path_length)
+    assert np.array_equal(read.position(t), made.position(t))
+    with pytest.raises(AssertionError, match="integrated again"):  # another start is another curve
+        reference.integral_curve(field, np.add(inputs[0], [0.0, 0.01, 0.0]), *inputs[1:])
+    kept.write_bytes(b"damaged")
+    monkeypatch.setattr(reference, "_integrate", integrated)
+    again = reference.integral_curve(field, *inputs)
+    assert np.array_equal(again.position(t), made.position(t))
+
+
+def test_a_users_field_is_never_kept(tmp_path, monkeypatch):
+    """A field of a module outside rmp is named, not read, by the key: its curve is integrated
+    in each process, so that an edited module flies as edited."""
+    from rmp.world.reference import integral_curve
+
+    monkeypatch.setenv("RMP_JAX_CACHE", str(tmp_path))
+    cfg = compose(["field=python", "field._target_=tests.fields_for_tests.corridors_atan"])
+    integral_curve(Experiment.build(cfg).field, *_maze_curve_inputs()[1])
+    assert not (tmp_path / "curves").exists()
+
+
+def test_a_kept_composition_is_hydras_and_an_edited_tree_composes_again(tmp_path, monkeypatch):
+    """The composed nodes read back equal Hydra's own composition; editing a file of the tree
+    (a copy of it here) or an override makes another composition."""
+    import shutil
+
+    from omegaconf import OmegaConf
+
+    from rmp.config import compose as composing
+    from rmp.config.tree import config_dir
+
+    monkeypatch.setenv("RMP_JAX_CACHE", str(tmp_path / "cache"))
+    tree = tmp_path / "conf"
+    shutil.copytree(config_dir(), tree)
+    monkeypatch.setattr(composing, "config_dir", lambda: tree)
+    overrides = ["controller=preconditioned", "controller.lam=3"]
+    hydra = composing._hydra_node(overrides, "config")
+    first = composing._node(overrides)
+    (kept,) = (tmp_path / "cache" / "configs").glob("*.json")
+    second = composing._node(overrides)
+    assert OmegaConf.to_container(first) == OmegaConf.to_container(second) == OmegaConf.to_container(hydra)
+    assert OmegaConf.is_struct(second) and composing.typed(second) == composing.typed(hydra)
+    assert composing._node(["controller=preconditioned", "controller.lam=4"]).controller.lam == 4
+    sim = tree / "sim" / "default.yaml"
+    sim.write_text(sim.read_text().replace("control_rate: 500", "control_rate: 400"))
+    assert composing._node(overrides).sim.control_rate == 400
+    kept.write_text("{damaged")
+    monkeypatch.setattr(composing, "_compose_key", lambda *_: kept.name)
+    assert OmegaConf.to_container(composing._node(overrides))["sim"]["control_rate"] == 400
+
+
+def test_an_override_with_an_interpolation_is_composed_each_time(tmp_path, monkeypatch):
+    from rmp.config import compose as composing
+
+    monkeypatch.setenv("RMP_JAX_CACHE", str(tmp_path))
+    monkeypatch.setenv("RMP_TEST_LAM", "2.5")
+    assert (
+        composing.compose(
+            ["controller=preconditioned", "controller.lam=${oc.env:RMP_TEST_LAM}"]
+        ).controller.lam
+        == 2.5
+    )
+    assert not (tmp_path / "configs").exists()
+
+
+def test_fields_of_one_family_and_references_of_other_lengths_share_one_program():
+    """The maze field's real parameters are arguments and a padded horizon hides N: two fields
+    of other v0, gamma and sigma (references of other lengths) make the same program; a
+    static choice (the saturation's order) makes another."""
+    from rmp.sim import compiled
+
+    def key(*overrides):
+        cfg = compose(["controller=preconditioned", "sim.horizon_block=8192", *overrides])
+        flight, _, refs = _flight(cfg, [[5.75, 5.75, 5.05, 5.05]])
+        static, arrays = compiled._split(flight, 1)
+        return compiled._Static(static).key, flight.N, arrays["field"]
+
+    a, b = key(), key("field.v0=0.45", "field.gamma=2.5", "field.sigma=0.3")
+    assert a[1] != b[1] and a[0] == b[0]
+    assert float(a[2]["v0"]) != float(b[2]["v0"]) == 0.45
+    assert key("field.saturation_order=6")[0] != a[0]
+    assert key("sim.horizon_block=0")[0] != key("sim.horizon_block=0", "field.v0=0.45")[0]  # N differs
+
+
+def test_worker_threads_compose_at_once(monkeypatch):
+    """Hydra's GlobalHydra is one per process: threads composing at once (a study's samples on
+    the jax engine) take turns instead of failing with 'GlobalHydra is already initialized'."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setenv("RMP_JAX_CACHE", "")  # every call composes with Hydra
+    overrides = [[f"controller.lam={lam}", "controller=preconditioned"] for lam in range(1, 13)]
+    with ThreadPoolExecutor(4) as pool:
+        lams = list(pool.map(lambda o: compose(o).controller.lam, overrides))
+    assert lams == list(range(1, 13))

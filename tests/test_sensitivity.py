@@ -90,3 +90,38 @@ def test_bad_sensitivity_input_is_refused_before_anything_flies(tmp_path, overri
     assert_refused(
         ["study", "sensitivity", "--out", out, "study.sensitivity.samples=6", override], fragment, out
     )
+
+
+@pytest.mark.slow
+def test_the_study_on_jax_writes_numpys_table(tmp_path):
+    """Samples of other fields and reference lengths, flown by a few padded jax programs in
+    worker threads, give the numpy engine's claims: positions to 1e-9 m, the rest to 1e-8
+    relative, the same verdicts."""
+    from rmp.studies.executors import on_jax
+    from rmp.studies.sensitivity import sensitivity_tasks
+
+    cfgs = study_configs(["study.sensitivity.samples=2"], "preconditioned")
+    assert on_jax(sensitivity_tasks(cfgs))  # threads, one compile per program
+    args = ["study.sensitivity.samples=2", "sim.control_rate=250"]
+    tables = {}
+    for engine in ("numpy", "jax"):
+        out = tmp_path / engine
+        run_rmp(
+            [
+                "study",
+                "sensitivity",
+                "--quiet",
+                "--out",
+                str(out),
+                *args,
+                f"study.sensitivity.engine={engine}",
+            ]
+        )
+        tables[engine] = pd.read_csv(out / "sensitivity.csv")
+    numpy, jax = tables["numpy"], tables["jax"]
+    assert len(numpy) == 2 * 2 * 2 * 2 * 6 and (numpy["verdict"] == jax["verdict"]).all()
+    metres = numpy["measure"].str.startswith(("pos", "vel"))
+    for column in ("base", "value", "diff"):
+        gap = (numpy[column] - jax[column]).abs()
+        assert gap[metres].max() <= 1e-9, column
+        assert (gap[~metres] <= 1e-8 * numpy[column][~metres].abs().clip(lower=1.0)).all(), column

@@ -9,3 +9,4 @@ rtol: 1.0e-12           # the scipy engine's DOP853 tolerances
 atol: 1.0e-12
 max_memory_gb: 4.0      # refuse a run, batch or table that would hold more float64 arrays than this
 max_plant_steps: 1.0e8  # refuse a flight of more plant steps (duration x control_rate x substeps) than this
+horizon_block: 0        # jax: scan to a multiple of this many samples, runs frozen past their own (0: exactly; docs/engine.md)

@@ -26,7 +26,8 @@ sensitivity:          # rmp study sensitivity: the paired ablation under what th
   seed: 0
   method: lhs         # lhs (Latin hypercube) | sobol (scrambled)
   lams: [1, 5]        # the ablation's lambdas at each sample (and lambda = 0)
-  engine: numpy       # every sample is a new field, so a new jax program: numpy flies without compiling
+  engine: jax         # jax: the field's parameters are arguments and ...
+  horizon_block: 1024 # ... the horizon is padded to a multiple of this, so the samples share a few programs (docs/engine.md)
   share: 0.9          # a claim holds over the design when at least this share of the samples says so (docs/studies.md)
   ranges:             # KEY: [low, high], sampled uniformly; any numeric config key (docs/studies.md)
     field:            # X, the metric's field and the exact reference's (Section V-A gives its shape, not these)

@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import re
+import threading
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 import yaml
-from hydra import compose as hydra_compose
-from hydra import initialize_config_dir
-from hydra.errors import HydraException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
@@ -22,6 +22,7 @@ from rmp.config.validate import validate
 from rmp.config.values import plain, select
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS, LAW_NAMES, REGISTRY
 from rmp.errors import UserError, one_line
+from rmp.runtime import keep, kept, source_hash
 
 EXPERIMENTS = ("exact", "inexact")  # Section V-A (an integral curve of X) and V-B (another curve)
 RAW_KEYS = ("study.lam.curve", "study.lam.joint")  # values in Hydra's sweep syntax, kept as strings
@@ -77,11 +78,52 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> schem
 
 
 def _node(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
-    """Hydra's composition of ``overrides``, resolved (the config as OmegaConf nodes)."""
+    """Hydra's composition of ``overrides``, resolved (the config as OmegaConf nodes); kept
+    beside jax's cache under a key of the overrides, the config tree's files, Hydra's and
+    OmegaConf's versions and rmp's source, and read back as the same nodes (not for overrides
+    with interpolations, which may read the environment)."""
     _refuse_flags(overrides)
+    interpolated = any("${" in o for o in overrides)
+    path = None if interpolated else kept("configs", _compose_key(overrides, config_name))
+    if path is not None and path.exists():
+        try:
+            node = OmegaConf.create(json.loads(path.read_text()))
+            OmegaConf.set_struct(node, True)
+            return node
+        except Exception:  # noqa: BLE001 - damaged: composed again, not trusted
+            pass
+    node = _hydra_node(overrides, config_name)
+    text = json.dumps(OmegaConf.to_container(node))
+    if path is not None and "${" not in text:  # a literal ${ would read back as an interpolation
+        keep(path, text.encode())
+    return node
+
+
+def _compose_key(overrides: Sequence[str], config_name: str) -> str:
+    """The file name of a composition: a digest of everything it is made of."""
+    from importlib.metadata import version
+
+    made_of = (list(overrides), config_name, version("hydra-core"), version("omegaconf"))
+    digest = hashlib.sha256(repr(made_of).encode())
+    digest.update(source_hash().encode())
+    root = config_dir()
+    for path in sorted(root.rglob("*.yaml")):
+        digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    return f"{digest.hexdigest()}.json"
+
+
+_HYDRA = threading.Lock()  # Hydra's GlobalHydra is one per process: worker threads compose in turn
+
+
+def _hydra_node(overrides: Sequence[str], config_name: str) -> DictConfig:
+    """Hydra's Compose API on the packaged tree, with its errors in one line."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.errors import HydraException, OverrideParseException
+
     schema.register()
     try:
-        with initialize_config_dir(version_base="1.3", config_dir=str(config_dir()), job_name="rmp"):
+        with _HYDRA, initialize_config_dir(version_base="1.3", config_dir=str(config_dir()), job_name="rmp"):
             cfg = hydra_compose(config_name=config_name, overrides=list(overrides))
         OmegaConf.resolve(cfg)
     except OverrideParseException as exc:
@@ -191,6 +233,7 @@ def load(path: Path, overrides: Sequence[str] = (), filled: list | None = None) 
     file already made them). Keys the file lacks (one written by an older rmp) take the
     packaged defaults and are appended to ``filled``."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import OverrideParseException
 
     _refuse_flags(overrides)
     data = read_yaml(path, "--config")
@@ -312,6 +355,7 @@ def parse_axis(key: str, spec: Any, limit: int | None = None) -> list[float]:
     range longer than ``limit`` is refused before its values are made."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.core.override_parser.types import RangeSweep
+    from hydra.errors import HydraException
 
     if isinstance(spec, (list, tuple)):
         values = list(spec)

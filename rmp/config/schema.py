@@ -16,7 +16,6 @@ from dataclasses import field as dc_field
 from enum import StrEnum
 from typing import Any, Dict, List, Optional
 
-from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 SCHEMA_NAME = "rmp_schema"
@@ -262,6 +261,7 @@ class SimConfig:
     atol: float = MISSING
     max_memory_gb: float = 4.0
     max_plant_steps: float = 1.0e8
+    horizon_block: int = 0
 
 
 @dataclass
@@ -320,6 +320,7 @@ class SensitivityConfig:
     method: Design = MISSING
     lams: List[float] = MISSING
     engine: Engine = MISSING
+    horizon_block: int = MISSING
     share: float = MISSING
     ranges: Dict[str, Any] = dc_field(default_factory=dict)  # KEY: [low, high], nested by section
 
@@ -429,4 +430,6 @@ class RmpConfig:
 
 def register() -> None:
     """Put the schema in Hydra's ConfigStore, where conf/config.yaml's defaults list finds it."""
+    from hydra.core.config_store import ConfigStore
+
     ConfigStore.instance().store(name=SCHEMA_NAME, node=RmpConfig)

@@ -267,6 +267,7 @@ def _sim(cfg) -> None:
     number(s.atol, f"{path}.atol", low=0)
     number(s.max_memory_gb, f"{path}.max_memory_gb", low=0)
     number(s.max_plant_steps, f"{path}.max_plant_steps", low=0)
+    whole(s.horizon_block, f"{path}.horizon_block", strict=False)
 
 
 def _plant(cfg) -> None:
@@ -400,6 +401,7 @@ def _sensitivity(cfg) -> None:
         raise UserError(f"{path}.lams must list lambdas > 0; got {list(s.lams)}")
     number(s.share, f"{path}.share", low=0.5, high=1.0)
     choice(s.engine, f"{path}.engine", ("numpy", "jax"))
+    whole(s.horizon_block, f"{path}.horizon_block", strict=False)
     ranges = list(leaves(s.ranges))
     if not ranges:
         raise UserError(f"{path}.ranges is empty: nothing to sample")

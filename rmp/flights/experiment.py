@@ -159,6 +159,7 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
         rtol=s.rtol,
         atol=s.atol,
         plant=plant,
+        horizon_block=int(s.horizon_block),
     )
 
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import os
 import threading
 from functools import lru_cache
 
@@ -26,7 +25,7 @@ from rmp.control.laws import GAIN_KEYS, Gains
 from rmp.errors import UserError
 from rmp.geometry import so3
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
-from rmp.runtime import cache_folder, content_key, rmp_only, source_hash
+from rmp.runtime import cache_folder, content_key, keep, kept, rmp_only, source_hash
 from rmp.sim.step import Flight, RotorpyPlant, rk_advance, start, step
 from rmp.world.body import Body, State, Vehicle
 from rmp.world.reference import Reference
@@ -57,9 +56,10 @@ class _Static:
 
 
 def _split(flight: Flight, size: int, differentiated: bool = False):
-    """(the flight with its per-run arrays removed, those arrays padded to ``size`` runs); a
-    multirotor's parameters stay in the flight. ``differentiated``: for jax's derivatives, of the
-    ideal body only."""
+    """(the flight with its per-run arrays, its horizon N and its field's real parameters
+    removed, those as arrays, the per-run ones padded to ``size`` runs); the scan's length and
+    a multirotor's parameters stay in the flight. ``differentiated``: for jax's derivatives, of
+    the ideal body only."""
     if isinstance(flight.opts.plant, RotorpyPlant) or (differentiated and flight.opts.plant is not None):
         raise UserError(
             "jax differentiates the ideal body's flight (rmp tune, study stability): use plant=ideal"
@@ -77,18 +77,43 @@ def _split(flight: Flight, size: int, differentiated: bool = False):
             _pad(plant.mass_ratio, B, size),
             _pad(plant.force, B, size, 2),
         ),
+        "N": np.asarray(flight.N),
+        "field": _parameters(ctrl.field),
     }
+    field = ctrl.field
+    if arrays["field"]:
+        field = dataclasses.replace(field, **dict.fromkeys(arrays["field"]))
     static = dataclasses.replace(
         flight,
         gains=None,
+        N=None,
+        horizon=flight.last,
         ctrl=dataclasses.replace(
             ctrl,
+            field=field,
             law=dataclasses.replace(ctrl.law, lam=None),
             body=dataclasses.replace(ctrl.body, inertia=None),
         ),
         plant=plant if vehicle else Body(None, plant.torque_input),
     )
     return static, arrays
+
+
+def _parameters(field) -> dict:
+    """The real parameters of a field (a dataclass's float fields, e.g. the maze field's v0,
+    alpha, gamma, sigma, gate width): arguments, so that one program serves a field family."""
+    if not dataclasses.is_dataclass(field):
+        return {}
+    values = {f.name: getattr(field, f.name) for f in dataclasses.fields(field)}
+    return {name: np.asarray(v) for name, v in values.items() if type(v) is float}
+
+
+def _along(a, length: int, axis: int = 0):
+    """``a`` extended along ``axis`` to ``length`` by repeating its last entry (a padded scan's
+    samples past the horizon, where every run is frozen)."""
+    if a is None or np.shape(a)[axis] == length:
+        return a
+    return np.take(np.asarray(a), np.minimum(np.arange(length), np.shape(a)[axis] - 1), axis=axis)
 
 
 def _pad(a, B: int, size: int, ndim: int = 1):
@@ -112,8 +137,10 @@ def _flight_function():
 
     def flight(static: _Static, arrays: dict, x0: tuple, refs: tuple, draws):
         f = static.flight
+        field = dataclasses.replace(f.ctrl.field, **arrays["field"]) if arrays["field"] else f.ctrl.field
         ctrl = dataclasses.replace(
             f.ctrl,
+            field=field,
             law=dataclasses.replace(f.ctrl.law, lam=arrays["lam"]),
             body=dataclasses.replace(f.ctrl.body, inertia=arrays["inertia"]),
         )
@@ -121,7 +148,7 @@ def _flight_function():
         if arrays["plant"] is not None:
             inertia, mass_ratio, force = arrays["plant"]
             plant = Body(inertia, f.plant.torque_input, mass_ratio, force)
-        f = dataclasses.replace(f, ctrl=ctrl, plant=plant, gains=arrays["gains"])
+        f = dataclasses.replace(f, ctrl=ctrl, plant=plant, gains=arrays["gains"], N=arrays["N"])
         x0 = State(*x0)
         ref0 = Reference(*(None if a is None else a[0] for a in refs))
         carry = start(f, x0, ref0, None if draws is None else draws[0])
@@ -131,7 +158,7 @@ def _flight_function():
             k, ref, draw = xs
             return step(f, carry, k, Reference(*ref), draw, advance)
 
-        carry, samples = jax.lax.scan(body, carry, (jnp.arange(f.N + 1), refs, draws))
+        carry, samples = jax.lax.scan(body, carry, (jnp.arange(f.horizon + 1), refs, draws))
         return carry, (samples if f.opts.record else None)
 
     return flight
@@ -156,8 +183,7 @@ def program(static: _Static, args: tuple):
     persistent cache); for any other, jit of the traced flight."""
     import jax
 
-    folder = cache_folder()
-    if not static.portable or folder is None:
+    if not static.portable or cache_folder() is None:
         return lambda *a: _compiled()(static, *a)
     _flight_function()  # registers the pytrees of the arguments
     leaves, tree = jax.tree_util.tree_flatten(args)
@@ -166,7 +192,7 @@ def program(static: _Static, args: tuple):
     key = key.hexdigest()
     with _EXPORTING:  # worker threads wait for the one tracing
         if key not in _PROGRAMS:
-            _PROGRAMS[key] = _exported(static, tree, leaves, folder / EXPORTED / f"{key}.jax")
+            _PROGRAMS[key] = _exported(static, tree, leaves, kept(EXPORTED, f"{key}.jax"))
     return lambda *a: _PROGRAMS[key](*jax.tree_util.tree_leaves(a))
 
 
@@ -189,13 +215,9 @@ def _exported(static: _Static, tree, leaves: list, path):
         *(jax.ShapeDtypeStruct(np.shape(a), np.asarray(a).dtype) for a in leaves)
     )
     try:
-        data = exported.serialize()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        temporary.write_bytes(data)
-        os.replace(temporary, path)  # whole or not at all, for a process reading it at once
-    except (OSError, ImportError):
-        pass  # a read-only cache or no serialiser: this process keeps its own copy
+        keep(path, exported.serialize())
+    except ImportError:
+        pass  # no serialiser: this process keeps its own copy
     return jax.jit(exported.call)
 
 
@@ -226,11 +248,9 @@ def interruptible(fn, *args):
     return box["value"]
 
 
-def _reference_arrays(refs: Reference) -> tuple:
-    return tuple(
-        None if a is None else np.asarray(a)
-        for a in (getattr(refs, f.name) for f in dataclasses.fields(refs))
-    )
+def _reference_arrays(refs: Reference, flight: Flight) -> tuple:
+    """The reference samples as arrays over the flight's scan (the last repeated past N)."""
+    return tuple(_along(getattr(refs, f.name), flight.last + 1) for f in dataclasses.fields(refs))
 
 
 def differentiable_flight(flight: Flight, x0: State, refs: Reference):
@@ -239,7 +259,7 @@ def differentiable_flight(flight: Flight, x0: State, refs: Reference):
     jnp = jax_numpy()
     static, arrays = _split(flight, 1, differentiated=True)
     x = tuple(jnp.asarray(a) for a in (x0.R, x0.p, x0.v, x0.Omega))
-    ref, key, fn = _reference_arrays(refs), _Static(static), _flight_function()
+    ref, key, fn = _reference_arrays(refs, flight), _Static(static), _flight_function()
 
     def metrics_of(gains, lam):
         theta = arrays | {"gains": Gains(*(gains[i][None] for i in range(len(GAIN_KEYS)))), "lam": lam[None]}
@@ -297,8 +317,10 @@ def start_jacobian(flight: Flight, x0: State, refs: Reference) -> Variational:
     static, arrays = _split(record, B, differentiated=True)
     x = tuple(np.asarray(a) for a in (x0.R, x0.p, x0.v, x0.Omega))
     (status, stop, R, f, tau), (dp, dpdot, dR, dw) = interruptible(
-        lambda *a: _start_jacobian_function()(_Static(static), *a), arrays, x, _reference_arrays(refs)
+        lambda *a: _start_jacobian_function()(_Static(static), *a), arrays, x, _reference_arrays(refs, flight)
     )
+    n = flight.N + 1  # a padded scan's samples past the horizon dropped
+    dp, dpdot, dR, dw, R, f, tau = (np.asarray(a)[:n] for a in (dp, dpdot, dR, dw, R, f, tau))
     dR = np.einsum("kbji,kbjlm->kbmil", np.asarray(R), np.asarray(dR))  # R^T dR, tangent m before (i, l)
     dtheta = np.swapaxes(so3.vee(dR), 2, 3)
     J = np.concatenate([np.asarray(dp), np.asarray(dpdot), dtheta, np.asarray(dw)], axis=2)
@@ -311,8 +333,8 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     size = padded(B)
     static, arrays = _split(flight, size)
     x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega, x0.rotors))
-    ref = _reference_arrays(refs)
-    d = None if draws is None else np.moveaxis(_pad(draws, B, size), 1, 0)  # (N + 1, B, 12)
+    ref = _reference_arrays(refs, flight)
+    d = None if draws is None else _along(np.moveaxis(_pad(draws, B, size), 1, 0), flight.last + 1)
     key = _Static(static)
     carry, samples = interruptible(program(key, (arrays, x, ref, d)), arrays, x, ref, d)
     carry = {
@@ -323,6 +345,6 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     series = (
         None
         if samples is None
-        else [None if a is None else np.moveaxis(np.asarray(a), 0, 1)[:B] for a in samples]
+        else [None if a is None else np.moveaxis(np.asarray(a), 0, 1)[:B, : flight.N + 1] for a in samples]
     )
     return carry, series

@@ -10,16 +10,17 @@ samples, the oracle. All hold the controller's input constant over a control per
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from rmp.control.controller import Controller, control, desired_attitude, initial_memory
 from rmp.control.laws import Gains
 from rmp.errors import UserError
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
+from rmp.runtime import content_key
 from rmp.sim.dynamics import flatten, unflatten, vector_field
 from rmp.sim.result import Result, Series, Status
 from rmp.sim.step import (
@@ -120,18 +121,31 @@ def control_grid(t_f: float, opts: SimOptions) -> np.ndarray:
     return np.arange(int(np.floor(horizon / opts.period + 1e-9)) + 1) * opts.period
 
 
+_SAMPLED: dict = {}  # the last few grids' samples, by content: a sweep's chunks share theirs
+_SAMPLING = threading.Lock()  # worker threads wait for the one sampling
+
+
 def _reference_samples(ctrl: Controller, curve: IntegralCurve, t: np.ndarray, engine: str) -> Reference:
     """The reference on the grid t, with X and DX at p_d where the law needs them; derivatives
     by jets, or by automatic differentiation under the jax engine for a field that does not
-    take jets (rmp.world.reference.reference_autodiff)."""
-    refs = curve.sample(t, autodiff=reference_autodiff(curve.field, engine))
-    if not ctrl.law.needs_field_at_reference:
-        return refs
-    return refs.with_field(ctrl.field, autodiff=reference_autodiff(ctrl.field, engine))
+    take jets (rmp.world.reference.reference_autodiff). Kept for the next call on the same
+    curve, grid and field."""
+    field = ctrl.field if ctrl.law.needs_field_at_reference else None
+    key = content_key((curve, t, field, engine))
+    with _SAMPLING:
+        if key not in _SAMPLED:
+            refs = curve.sample(t, autodiff=reference_autodiff(curve.field, engine))
+            if field is not None:
+                refs = refs.with_field(field, autodiff=reference_autodiff(field, engine))
+            while len(_SAMPLED) >= 4:
+                _SAMPLED.pop(next(iter(_SAMPLED)))
+            _SAMPLED[key] = refs
+        return _SAMPLED[key]
 
 
 def _oracle_advance(flight: Flight, t: np.ndarray):
     """The plant over one control period, each flying run by solve_ivp (DOP853): the oracle."""
+    from scipy.integrate import solve_ivp
 
     def advance(x: State, u: Input, k, active) -> State:
         y = flatten(x)
@@ -201,7 +215,9 @@ def prepare(
         plant = vehicle_model(params, opts.plant.aero, opts.plant.wind)
         ctrl = on_vehicle(ctrl, plant)
     settle = int(np.ceil(opts.settle_time / ctrl.period - 1e-9))
-    flight = Flight(ctrl, plant or ctrl.body, maze, opts, gains, N, settle, noise is not None)
+    block = opts.horizon_block if opts.engine == "jax" else 0
+    horizon = -(-(N + 1) // block) * block - 1 if block else None
+    flight = Flight(ctrl, plant or ctrl.body, maze, opts, gains, N, settle, noise is not None, horizon)
     draws = None if noise is None else noise.draws(N + 1)
     return flight, refs, draws, t
 

@@ -83,6 +83,7 @@ class SimOptions:
     settle_time: float = 0.0  # pos_max_settled: the largest error from here on
     smooth: Optional[Smoothing] = None  # also accumulate the SMOOTH extremes (rmp tune)
     plant: Optional[RotorpyPlant | MultirotorPlant] = None  # None: rmp's body; else a multirotor
+    horizon_block: int = 0  # jax: the scan's samples a multiple of this (references of any length share it)
 
 
 @dataclass(frozen=True)
@@ -118,7 +119,8 @@ _DIVERGED, _COLLIDED, _LEFT = 1, 2, 3
 class Flight:
     """What every control sample of one flight shares: the controller, the plant (the body, or a
     multirotor flown with the controller's commands mapped to it), the maze, the options and the
-    gains; ``N`` control periods, the settling sample, whether noise is drawn."""
+    gains; ``N`` control periods, the settling sample, whether noise is drawn; ``horizon``: the
+    last sample a (padded) scan computes, past N, where every run is frozen (None: N)."""
 
     ctrl: Controller
     plant: Body | Vehicle
@@ -128,6 +130,12 @@ class Flight:
     N: int
     settle_index: int
     noisy: bool
+    horizon: Optional[int] = None
+
+    @property
+    def last(self) -> int:
+        """The last sample computed: the scan's horizon, else N."""
+        return self.N if self.horizon is None else self.horizon
 
 
 def metrics_start(xp, B: int, hybrid: bool, smooth: bool = False) -> dict:
@@ -249,8 +257,9 @@ def _check(x: State, before, clearance, maze: Maze, opts: SimOptions):
 def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
     """One control sample k: command, record, advance the plant over a period, check the move.
     A run that stops keeps its state; the same lines run under numpy (a loop) and jax (scan)."""
-    x, active, status, stop = carry["x"], carry["active"], carry["status"], carry["stop"]
-    xp = namespace(x.p, active)
+    x, flying, status, stop = carry["x"], carry["active"], carry["status"], carry["stop"]
+    xp = namespace(x.p, flying)
+    active = flying & (k <= flight.N)  # past its horizon (a padded scan) a run is frozen
     seen = x if draw is None else Noise.measured(x, draw)
     cmd, memory = control(flight.ctrl, seen, ref, flight.gains, carry["memory"])
     broken = active & ~cmd.finite  # a non-finite command: diverged, before it acts
@@ -273,7 +282,7 @@ def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
     stop = xp.where(newly, k, stop)
     active = active & ~newly
     x = x_next.where(active, x)
-    carry = {"x": x, "memory": memory, "active": active, "status": status, "stop": stop}
+    carry = {"x": x, "memory": memory, "active": flying & ~broken & ~newly, "status": status, "stop": stop}
     return carry | {"clearance": clearance, "metrics": acc}, sample
 
 

@@ -66,14 +66,17 @@ def in_order(
 
 
 def on_jax(tasks: list[dict]) -> bool:
-    """Whether every task flies its config on the jax engine, not through rotorpy (then threads
-    serve as workers: XLA releases the GIL, rotorpy's Python does not)."""
+    """Whether every task flies its config (or each of its ``configs``) on the jax engine, not
+    through rotorpy (then threads serve as workers: XLA releases the GIL, rotorpy's Python
+    does not)."""
 
-    def compiled(cfg) -> bool:
-        sim, plant = getattr(cfg, "sim", None), getattr(cfg, "plant", None)
-        return str(getattr(sim, "engine", "")) == "jax" and str(getattr(plant, "kind", "ideal")) != "rotorpy"
+    from rmp.config.values import select
 
-    return all(compiled(t.get("config")) for t in tasks)
+    def compiled(cfg) -> bool:  # a config, or one as plain data
+        engine, plant = select(cfg, "sim.engine"), select(cfg, "plant.kind", "ideal")
+        return str(engine) == "jax" and str(plant) != "rotorpy"
+
+    return all(compiled(c) for t in tasks for c in t.get("configs", [t.get("config")]))
 
 
 @contextmanager

@@ -69,6 +69,7 @@ def sensitivity_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
         )
     s = cfgs[0].study.sensitivity
     study = {"compare.lams": list(s.lams), "compare.tensors": ["exact"], "sim.engine": str(s.engine)}
+    study["sim.horizon_block"] = int(s.horizon_block) if s.engine == "jax" else 0
     tasks = []
     for j, point in enumerate(design(cfgs[0])):
         values = dict(zip(ranges(cfgs[0]), map(float, point)))

@@ -3,17 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
-from typing import TYPE_CHECKING, Optional
+from importlib.metadata import version
+from io import BytesIO
+from typing import Optional
 
 import numpy as np
 
 from rmp.errors import UserError
 from rmp.geometry.arrays import jax_numpy
-from rmp.runtime import content_key
+from rmp.runtime import content_key, keep, kept, rmp_only, source_hash
 from rmp.world.fields import SmoothField
-
-if TYPE_CHECKING:
-    from scipy.integrate import OdeSolution
 
 
 @dataclass(frozen=True)
@@ -110,6 +109,36 @@ def field_derivatives(field: SmoothField, what: str, p: np.ndarray, autodiff: bo
 
 
 @dataclass(frozen=True)
+class DenseOutput:
+    """DOP853's continuous extension (Hairer, Norsett & Wanner, II.6), one polynomial of degree 7
+    per step: y(t) on [ts[k], ts[k+1]] from the step's start t_old, length h, y_old and
+    coefficients F (7, d); a time on a boundary belongs to the earlier step, as in scipy."""
+
+    ts: np.ndarray
+    t_old: np.ndarray
+    h: np.ndarray
+    y_old: np.ndarray
+    F: np.ndarray
+
+    @classmethod
+    def of(cls, solution) -> "DenseOutput":
+        """The arrays of scipy's OdeSolution of a DOP853 integration."""
+        steps = solution.interpolants
+        arrays = ([getattr(s, name) for s in steps] for name in ("t_old", "h", "y_old", "F"))
+        return cls(np.asarray(solution.ts, dtype=float), *(np.asarray(a, dtype=float) for a in arrays))
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        """y at the times t (n,): shape (d, n)."""
+        k = np.clip(np.searchsorted(self.ts, t, side="left") - 1, 0, len(self.h) - 1)
+        x = ((t - self.t_old[k]) / self.h[k])[:, None]
+        y = np.zeros((len(t), self.y_old.shape[1]))
+        for i, f in enumerate(np.moveaxis(self.F[k, ::-1], 1, 0)):
+            y += f
+            y *= x if i % 2 == 0 else 1 - x
+        return (y + self.y_old[k]).T
+
+
+@dataclass(frozen=True)
 class IntegralCurve:
     """The integral curve p_d of ``field`` from p0 until the end event at ``t_f``; its samples'
     derivatives by automatic differentiation when ``autodiff`` (the jax engine)."""
@@ -117,7 +146,7 @@ class IntegralCurve:
     field: SmoothField
     t_f: float
     path_length: float
-    solution: OdeSolution
+    solution: DenseOutput
     autodiff: bool = False
 
     def position(self, t: np.ndarray) -> np.ndarray:
@@ -156,9 +185,35 @@ def integral_curve(
 
     The end event is the plane through ``p_end`` normal to ``end_tangent``, crossed
     forwards; it must be crossed within ``end_radius`` of ``p_end`` and before ``t_max``.
-    The arc length rides along as a fourth state.
+    The arc length rides along as a fourth state. A curve of rmp's own fields is kept beside
+    jax's cache, keyed by its inputs, rmp's source and scipy's version, and read back whole.
     """
-    p_end = np.asarray(p_end, dtype=float)
+    points = (np.asarray(a, dtype=float) for a in (p0, p_end, end_tangent))
+    inputs = (field, *points, float(end_radius), float(t_max), float(rtol), float(atol))
+    modules: set = set()
+    key = content_key((inputs, source_hash(), version("scipy")), modules)
+    path = kept("curves", f"{key}.npz") if rmp_only(modules) else None
+    if path is not None and path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as stored:
+                (t_f, length), dense = stored["end"], DenseOutput(*(stored[k] for k in _DENSE))
+                return IntegralCurve(field, float(t_f), float(length), dense)
+        except Exception:  # noqa: BLE001 - damaged or of another layout: integrated again, not trusted
+            pass
+    curve = _integrate(*inputs)
+    if path is not None:
+        data = BytesIO()
+        dense = curve.solution
+        np.savez(data, end=np.array([curve.t_f, curve.path_length]), **{k: getattr(dense, k) for k in _DENSE})
+        keep(path, data.getvalue())
+    return curve
+
+
+_DENSE = tuple(f.name for f in fields(DenseOutput))
+
+
+def _integrate(field, p0, p_end, end_tangent, end_radius, t_max, rtol, atol) -> IntegralCurve:
+    """:func:`integral_curve` by solve_ivp."""
     normal = np.asarray(end_tangent, dtype=float)
 
     def rhs(t, q):
@@ -200,4 +255,4 @@ def integral_curve(
         raise UserError(
             f"the reference crosses the end plane {miss:.3g} from p_end, outside end_radius = {end_radius:g}"
         )
-    return IntegralCurve(field, t_f, float(q_f[3]), sol.sol)
+    return IntegralCurve(field, t_f, float(q_f[3]), DenseOutput.of(sol.sol))
