@@ -288,3 +288,49 @@ def test_worker_threads_compose_at_once(monkeypatch):
     with ThreadPoolExecutor(4) as pool:
         lams = list(pool.map(lambda o: compose(o).controller.lam, overrides))
     assert lams == list(range(1, 13))
+
+
+@pytest.mark.parametrize("overrides", [[], ["controller=hybrid", "experiment=inexact"], ["plant=multirotor"]])
+def test_the_configs_yaml_is_omegaconfs(overrides):
+    """rmp writes a config's YAML with OmegaConf's dumper from plain data: the text OmegaConf's
+    to_yaml writes of the same nodes, whole and by section."""
+    from omegaconf import OmegaConf
+
+    from rmp.config.compose import to_yaml
+    from rmp.config.values import plain, select
+
+    cfg = compose(overrides)
+    assert to_yaml(cfg) == OmegaConf.to_yaml(OmegaConf.create(plain(cfg)))
+    for section in ("gains", "controller", "field", "sim"):
+        assert to_yaml(cfg, section) == OmegaConf.to_yaml(OmegaConf.create(select(cfg, section))), section
+
+
+def test_chunks_of_one_config_share_their_reference_samples():
+    """The reference's samples on the control grid are taken once for every chunk that flies
+    them (and again for another grid or field)."""
+    cfg = compose(["controller=preconditioned", "controller.law=full", *SHORT])
+    one = _flight(cfg, [[5.75, 5.75, 5.05, 5.05]])[2]
+    two = _flight(cfg, [[3.0, 8.0, 6.0, 4.0], [1.0, 2.0, 3.0, 4.0]])[2]
+    assert one is two and one.DX_d is not None
+    other = _flight(compose(["controller=preconditioned", "sim.duration=0.4"]), [[5.75, 5.75, 5.05, 5.05]])[2]
+    assert other.DX_d is None  # the default form needs no X, DX at p_d
+    assert other is not one and len(other.t) < len(one.t)
+    np.testing.assert_array_equal(other.p, one.p[: len(other.t)])
+
+
+def test_reproduces_experiments_share_their_programs():
+    """rmp reproduce pads both experiments' horizons to the longer one's control samples: the
+    integral curve's and the other curve's flights of a law are one program."""
+    from rmp.control.laws import CONTROLLERS
+    from rmp.sim import compiled
+    from rmp.studies import reproduce
+
+    base = reproduce._configs(CONTROLLERS, ["sim.substeps=2"])
+    block = reproduce._shared_horizon(base)
+    keys, lengths = [], []
+    for e in ("exact", "inexact"):
+        flight = _flight(reproduce._padded(base[e]["preconditioned"], block), [[5.75, 5.75, 5.05, 5.05]])[0]
+        keys.append(compiled._Static(compiled._split(flight, 1)[0]).key)
+        lengths.append(flight.N + 1)
+    assert lengths[0] != lengths[1] and block == max(lengths) and keys[0] == keys[1]
+    assert reproduce._shared_horizon(reproduce._configs(CONTROLLERS, ["sim.engine=numpy"])) == 0

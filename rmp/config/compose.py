@@ -397,12 +397,16 @@ def chosen_option(overrides: Sequence[str], group: str) -> str | None:
 def to_yaml(cfg: schema.RmpConfig, section: str | None = None) -> str:
     """The config as YAML, as Hydra's ``--cfg job`` prints it; or only its ``section`` (a dotted
     key, e.g. gains, controller.switch)."""
-    if section is None:
-        return OmegaConf.to_yaml(OmegaConf.create(plain(cfg)))
-    node = select(cfg, section, default=KeyError)
+    node = plain(cfg) if section is None else select(cfg, section, default=KeyError)
     if node is KeyError:
         raise UserError(unknown_key(section))
-    return OmegaConf.to_yaml(OmegaConf.create(node)) if isinstance(node, dict) else f"{node}\n"
+    if not isinstance(node, dict):
+        return f"{node}\n"
+    from omegaconf._utils import get_omega_conf_dumper  # OmegaConf.to_yaml's dumper, without the nodes
+
+    return yaml.dump(
+        node, Dumper=get_omega_conf_dumper(), default_flow_style=False, allow_unicode=True, sort_keys=False
+    )
 
 
 def with_controller(

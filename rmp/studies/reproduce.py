@@ -13,7 +13,7 @@ import hashlib
 import json
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
@@ -22,12 +22,13 @@ from rmp.config.schema import RmpConfig
 from rmp.config.values import plain
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
 from rmp.errors import UserError, check_interrupt
-from rmp.flights.experiment import build_maze, fly_recorded
+from rmp.flights.experiment import Experiment, build_maze, build_sim, fly_recorded
 from rmp.output import files, provenance, verdict
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
 from rmp.output.tables import write_outputs
 from rmp.runtime import compile_seconds
+from rmp.sim.engine import control_grid
 from rmp.studies import compare, runs
 from rmp.studies.erratum import erratum_table
 from rmp.studies.executors import pool_mapper, process_pool
@@ -82,6 +83,8 @@ def run(
     out, timings = Path(out), Timings()
     laws = CONTROLLERS + (("hybrid",) if hybrid else ())
     base = _configs(laws, overrides)
+    block = _shared_horizon(base)
+    base = {e: {c: _padded(cfg, block) for c, cfg in row.items()} for e, row in base.items()}
     plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
     with _stage(timings, "erratum evidence", say):
         write_csv(out / files.DATA / files.ERRATUM, erratum_table())
@@ -91,7 +94,7 @@ def run(
         tables = _sweeps(out, plans, mapper, timings, say, tick)
         with _stage(timings, "paired ablation and the paper's runs", say):
             finals = {
-                e: [_with_best(base[e][c], _best_file(out, e, c), overrides) for c in laws]
+                e: [_padded(_with_best(base[e][c], _best_file(out, e, c), overrides), block) for c in laws]
                 for e in EXPERIMENTS
             }
             work, tabs, flown, ctx = _ablation(out, base, finals, laws, mapper)
@@ -158,6 +161,25 @@ def _configs(laws: Sequence[str], overrides: Sequence[str]) -> dict[str, dict[st
     return {
         e: {c: compose([f"experiment={e}", f"controller={c}", *overrides]) for c in laws} for e in EXPERIMENTS
     }
+
+
+def _shared_horizon(base: dict[str, dict[str, RmpConfig]]) -> int:
+    """On the jax engine with sim.horizon_block unset: the longest experiment's control
+    samples, so that both experiments' flights (whose references differ in length) share each
+    compiled program, the shorter padded by a few percent (docs/engine.md); else 0."""
+    cfgs = [cfg for row in base.values() for cfg in row.values()]
+    if any(str(c.sim.engine) != "jax" or c.sim.horizon_block or c.sim.duration is not None for c in cfgs):
+        return 0
+    samples = []
+    for row in base.values():
+        cfg = next(iter(row.values()))
+        t_f = Experiment.cached(cfg).curve.t_f
+        samples.append(len(control_grid(t_f, build_sim(cfg, t_f))))
+    return max(samples)
+
+
+def _padded(cfg: RmpConfig, block: int) -> RmpConfig:
+    return replace(cfg, sim=replace(cfg.sim, horizon_block=block)) if block else cfg
 
 
 def _best_file(out: Path, experiment: str, law: str) -> Path:
