@@ -42,13 +42,13 @@ def kept(kind: str, key: str) -> Path | None:
 def keep(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` whole or not at all (a process or thread reading it at once
     sees the old file or the new); a read-only cache keeps nothing."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
         temporary.write_bytes(data)
         os.replace(temporary, path)
     except OSError:
-        pass
+        temporary.unlink(missing_ok=True)
 
 
 def _compile_listener(event: str, duration: float, **_) -> None:

@@ -334,3 +334,20 @@ def test_reproduces_experiments_share_their_programs():
         lengths.append(flight.N + 1)
     assert lengths[0] != lengths[1] and block == max(lengths) and keys[0] == keys[1]
     assert reproduce._shared_horizon(reproduce._configs(CONTROLLERS, ["sim.engine=numpy"])) == 0
+
+
+def test_a_composition_with_a_key_the_schema_lacks_is_never_kept(tmp_path, monkeypatch):
+    """Read back, nodes are plain mappings that cannot be held to the schema's keys: such a
+    composition is refused with the same message every time and never kept."""
+    from rmp.errors import UserError
+
+    monkeypatch.setenv("RMP_JAX_CACHE", str(tmp_path))
+    messages = []
+    for _ in range(2):
+        with pytest.raises(UserError) as refused:
+            compose(["+sim.foo=1"])
+        messages.append(str(refused.value))
+    assert messages[0] == messages[1] and messages[0].startswith("unknown key 'sim.foo'; keys under 'sim'")
+    assert not list((tmp_path / "configs").glob("*.json"))
+    compose(["sim.substeps=3"])
+    assert len(list((tmp_path / "configs").glob("*.json"))) == 1

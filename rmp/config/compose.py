@@ -94,9 +94,19 @@ def _node(overrides: Sequence[str] = (), config_name: str = "config") -> DictCon
             pass
     node = _hydra_node(overrides, config_name)
     text = json.dumps(OmegaConf.to_container(node))
-    if path is not None and "${" not in text:  # a literal ${ would read back as an interpolation
-        keep(path, text.encode())
+    if path is not None and "${" not in text and _known_keys(node, config_name):
+        keep(path, text.encode())  # (a literal ${ would read back as an interpolation)
     return node
+
+
+def _known_keys(node: DictConfig, config_name: str) -> bool:
+    """Whether the schema has every key of Hydra's ``node`` (read back, the nodes are plain
+    mappings, which :func:`_check_keys` cannot hold to the schema: such a node is not kept)."""
+    try:
+        _check_keys(node, config_name)
+    except UserError:
+        return False
+    return True
 
 
 def _compose_key(overrides: Sequence[str], config_name: str) -> str:

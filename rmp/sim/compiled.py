@@ -28,6 +28,7 @@ from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
 from rmp.runtime import cache_folder, content_key, keep, kept, rmp_only, source_hash
 from rmp.sim.step import Flight, RotorpyPlant, rk_advance, start, step
 from rmp.world.body import Body, State, Vehicle
+from rmp.world.fields import MazeField
 from rmp.world.reference import Reference
 
 PAD = 64
@@ -100,9 +101,10 @@ def _split(flight: Flight, size: int, differentiated: bool = False):
 
 
 def _parameters(field) -> dict:
-    """The real parameters of a field (a dataclass's float fields, e.g. the maze field's v0,
-    alpha, gamma, sigma, gate width): arguments, so that one program serves a field family."""
-    if not dataclasses.is_dataclass(field):
+    """The real parameters of the maze field (its float fields: v0, alpha, gamma, sigma, gate
+    width, ...): arguments, so that one program serves a field family. A user's field keeps
+    its numbers, which its code may branch on."""
+    if not isinstance(field, MazeField):
         return {}
     values = {f.name: getattr(field, f.name) for f in dataclasses.fields(field)}
     return {name: np.asarray(v) for name, v in values.items() if type(v) is float}

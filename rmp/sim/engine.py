@@ -139,8 +139,8 @@ def _reference_samples(ctrl: Controller, curve: IntegralCurve, t: np.ndarray, en
                 refs = refs.with_field(field, autodiff=reference_autodiff(field, engine))
             while len(_SAMPLED) >= 4:
                 _SAMPLED.pop(next(iter(_SAMPLED)))
-            _SAMPLED[key] = refs
-        return _SAMPLED[key]
+            _SAMPLED[key] = (curve, field, refs)  # alive while kept: a local function's key is its id
+        return _SAMPLED[key][2]
 
 
 def _oracle_advance(flight: Flight, t: np.ndarray):

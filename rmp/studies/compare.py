@@ -102,13 +102,14 @@ def why(cfgs: Sequence[RmpConfig], runs: pd.DataFrame, s_of: dict[str, CompareSe
     and at the law's lambda, and the damping the preconditioner adds along the reference there
     (``rmp diagnose``'s frozen-time linearisation, tangential part)."""
     from rmp.geometry import linearisation as dg
-    from rmp.world.reference import field_derivatives
+    from rmp.world.reference import field_derivatives, reference_autodiff
 
     rows = []
     for cfg in cfgs:
         e, s = cfg.experiment.name, s_of[cfg.experiment.name]
         experiment = Experiment.build(cfg)
-        law, field, autodiff = experiment.controller.law, experiment.field, cfg.sim.engine == "jax"
+        law, field = experiment.controller.law, experiment.field
+        autodiff = reference_autodiff(field, str(cfg.sim.engine))  # jets: nothing to compile per field
         ref = experiment.curve.sample(experiment.curve.grid(0.01))
         if law.linearised == "full":
             X, DX, H = field_derivatives(field, "hessian", ref.p, autodiff)

@@ -119,9 +119,10 @@ def _import_jax_engine() -> None:
     from jax import export  # noqa: F401 - imported for its side effect
 
     from rmp.geometry.arrays import jax_numpy
-    from rmp.sim import compiled  # noqa: F401
+    from rmp.sim import compiled
 
     jax_numpy()
+    compiled._flight_function()  # registers the pytrees once (a second registration raises)
 
 
 def _worker_started(counter) -> None:

@@ -186,12 +186,13 @@ def integral_curve(
     The end event is the plane through ``p_end`` normal to ``end_tangent``, crossed
     forwards; it must be crossed within ``end_radius`` of ``p_end`` and before ``t_max``.
     The arc length rides along as a fourth state. A curve of rmp's own fields is kept beside
-    jax's cache, keyed by its inputs, rmp's source and scipy's version, and read back whole.
+    jax's cache, keyed by its inputs, rmp's source and scipy's and numpy's versions, and read
+    back whole.
     """
     points = (np.asarray(a, dtype=float) for a in (p0, p_end, end_tangent))
     inputs = (field, *points, float(end_radius), float(t_max), float(rtol), float(atol))
     modules: set = set()
-    key = content_key((inputs, source_hash(), version("scipy")), modules)
+    key = content_key((inputs, source_hash(), version("scipy"), np.__version__), modules)
     path = kept("curves", f"{key}.npz") if rmp_only(modules) else None
     if path is not None and path.exists():
         try:
