@@ -65,18 +65,18 @@ def _split(flight: Flight, size: int, differentiated: bool = False):
         raise UserError(
             "jax differentiates the ideal body's flight (rmp tune, study stability): use plant=ideal"
         )
-    ctrl, plant, B = flight.ctrl, flight.plant, len(flight.gains)
+    ctrl, plant = flight.ctrl, flight.plant
     vehicle = isinstance(plant, Vehicle)
     arrays = {
-        "gains": Gains(*(_pad(getattr(flight.gains, k), B, size) for k in GAIN_KEYS)),
-        "lam": _pad(np.asarray(ctrl.law.lam, dtype=float), B, size),
-        "inertia": _pad(np.asarray(ctrl.body.inertia, dtype=float), B, size, 2),
+        "gains": Gains(*(_pad(getattr(flight.gains, k), size) for k in GAIN_KEYS)),
+        "lam": _pad(np.asarray(ctrl.law.lam, dtype=float), size),
+        "inertia": _pad(np.asarray(ctrl.body.inertia, dtype=float), size, 2),
         "plant": None
         if vehicle
         else (
-            _pad(np.asarray(plant.inertia, dtype=float), B, size, 2),
-            _pad(plant.mass_ratio, B, size),
-            _pad(plant.force, B, size, 2),
+            _pad(np.asarray(plant.inertia, dtype=float), size, 2),
+            _pad(plant.mass_ratio, size),
+            _pad(plant.force, size, 2),
         ),
         "N": np.asarray(flight.N),
         "field": _parameters(ctrl.field),
@@ -118,12 +118,10 @@ def _along(a, length: int, axis: int = 0):
     return np.take(np.asarray(a), np.minimum(np.arange(length), np.shape(a)[axis] - 1), axis=axis)
 
 
-def _pad(a, B: int, size: int, ndim: int = 1):
-    """a, per run when it has ``ndim`` axes or more (batch first), extended from B runs to
-    ``size`` by repeating the last run; shared arrays as they are."""
-    if a is None or np.ndim(a) < ndim or size == B:
-        return a
-    return np.take(np.asarray(a), np.minimum(np.arange(size), B - 1), axis=0)
+def _pad(a, size: int, ndim: int = 1):
+    """a, per run when it has ``ndim`` axes or more (batch first), extended to ``size`` runs by
+    repeating the last run; shared arrays as they are."""
+    return a if a is None or np.ndim(a) < ndim else _along(a, size)
 
 
 @lru_cache(maxsize=None)
@@ -323,9 +321,9 @@ def start_jacobian(flight: Flight, x0: State, refs: Reference) -> Variational:
     )
     n = flight.N + 1  # a padded scan's samples past the horizon dropped
     dp, dpdot, dR, dw, R, f, tau = (np.asarray(a)[:n] for a in (dp, dpdot, dR, dw, R, f, tau))
-    dR = np.einsum("kbji,kbjlm->kbmil", np.asarray(R), np.asarray(dR))  # R^T dR, tangent m before (i, l)
+    dR = np.einsum("kbji,kbjlm->kbmil", R, dR)  # R^T dR, tangent m before (i, l)
     dtheta = np.swapaxes(so3.vee(dR), 2, 3)
-    J = np.concatenate([np.asarray(dp), np.asarray(dpdot), dtheta, np.asarray(dw)], axis=2)
+    J = np.concatenate([dp, dpdot, dtheta, dw], axis=2)
     return Variational(J, np.asarray(status), np.asarray(stop), np.asarray(f), np.asarray(tau))
 
 
@@ -334,9 +332,9 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     B = len(flight.gains)
     size = padded(B)
     static, arrays = _split(flight, size)
-    x = tuple(_pad(a, B, size) for a in (x0.R, x0.p, x0.v, x0.Omega, x0.rotors))
+    x = tuple(_pad(a, size) for a in (x0.R, x0.p, x0.v, x0.Omega, x0.rotors))
     ref = _reference_arrays(refs, flight)
-    d = None if draws is None else _along(np.moveaxis(_pad(draws, B, size), 1, 0), flight.last + 1)
+    d = None if draws is None else _along(np.moveaxis(_pad(draws, size), 1, 0), flight.last + 1)
     key = _Static(static)
     carry, samples = interruptible(program(key, (arrays, x, ref, d)), arrays, x, ref, d)
     carry = {
