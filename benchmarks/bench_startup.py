@@ -4,8 +4,10 @@ and with everything kept; a 625-run sweep on 1 and 2 workers; a 3750-run sweep (
 6 lambdas) on 1 and 2 workers. Each in its own process, as a user runs it, with a cache
 folder of its own (RMP_JAX_CACHE). With ``--baseline DIR`` (another checkout of rmp, set up
 by its own ``make setup``), each measurement alternates between this tree and DIR, so that
-both columns see the same machine. Prints seconds and the ratios.
-Usage: python benchmarks/bench_startup.py [--repeat 2] [--baseline DIR]
+both columns see the same machine. With ``--sensitivity N``, also ``rmp study sensitivity``
+of N samples on the jax engine (warm) and on numpy, each tree, and numpy / jax. Prints seconds
+and the ratios.
+Usage: python benchmarks/bench_startup.py [--repeat 2] [--baseline DIR] [--sensitivity 4]
 """
 
 from __future__ import annotations
@@ -56,6 +58,9 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--baseline", type=Path, help="another checkout of rmp with its own .venv")
+    parser.add_argument(
+        "--sensitivity", type=int, default=0, help="samples of rmp study sensitivity (0: none)"
+    )
     options = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="rmp-bench-startup-"))
     trees = [Tree(HERE, work / "this", sys.executable)]
@@ -82,6 +87,20 @@ def main() -> None:
             args = ["sweep", "--quiet", "--workers", str(workers), "--out", "OUT", *grid]
             best(args, repeat=1)  # warm the caches for this grid
             rows.append((f"rmp sweep, {name} runs, {workers} worker(s)", best(args)))
+    if options.sensitivity:
+        study = [
+            "study",
+            "sensitivity",
+            "--quiet",
+            "--out",
+            "OUT",
+            f"study.sensitivity.samples={options.sensitivity}",
+        ]
+        jax = study + ["study.sensitivity.engine=jax"]
+        best(jax, repeat=1)  # warm the caches
+        rows.append((f"rmp study sensitivity, {options.sensitivity} samples, jax", best(jax, repeat=1)))
+        numpy = study + ["study.sensitivity.engine=numpy"]
+        rows.append((f"rmp study sensitivity, {options.sensitivity} samples, numpy", best(numpy, repeat=1)))
     width = max(len(name) for name, _ in rows)
     header = "this tree" + ("   baseline   ratio" if len(trees) > 1 else "")
     print(f"{'':<{width}}  {header}")
@@ -91,10 +110,17 @@ def main() -> None:
             line += f"  {seconds[1]:7.2f} s  {seconds[1] / seconds[0]:5.2f}x"
         print(line)
     found = dict(rows)
+    which = " (this tree / baseline)" if len(trees) > 1 else ""
     for name in ("625", "3750"):
         one, two = (found[f"rmp sweep, {name} runs, {w} worker(s)"] for w in (1, 2))
         ratios = " / ".join(f"{a / b:.2f}" for a, b in zip(one, two))
-        print(f"sweep {name}: 1 worker / 2 workers = {ratios} (this tree / baseline)")
+        print(f"sweep {name}: 1 worker / 2 workers = {ratios}{which}")
+    if options.sensitivity:
+        jax, numpy = (
+            found[f"rmp study sensitivity, {options.sensitivity} samples, {e}"] for e in ("jax", "numpy")
+        )
+        ratios = " / ".join(f"{n / j:.2f}" for n, j in zip(numpy, jax))
+        print(f"study sensitivity: numpy / jax = {ratios}{which}")
     shutil.rmtree(work, ignore_errors=True)
 
 
