@@ -5,9 +5,10 @@ and with everything kept; a 625-run sweep on 1 and 2 workers; a 3750-run sweep (
 folder of its own (RMP_JAX_CACHE). With ``--baseline DIR`` (another checkout of rmp, set up
 by its own ``make setup``), each measurement alternates between this tree and DIR, so that
 both columns see the same machine. With ``--sensitivity N``, also ``rmp study sensitivity``
-of N samples on the jax engine (warm) and on numpy, each tree, and numpy / jax. Prints seconds
-and the ratios.
-Usage: python benchmarks/bench_startup.py [--repeat 2] [--baseline DIR] [--sensitivity 4]
+of N samples on the jax engine (warm) and on numpy, each tree, and numpy / jax. With
+``--reproduce``, also ``rmp reproduce`` with everything kept (best of --repeat, after one run
+that fills the caches) and with an empty cache (one run). Prints seconds and the ratios.
+Usage: python benchmarks/bench_startup.py [--repeat 2] [--baseline DIR] [--sensitivity 4] [--reproduce]
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ def main() -> None:
     parser.add_argument(
         "--sensitivity", type=int, default=0, help="samples of rmp study sensitivity (0: none)"
     )
+    parser.add_argument("--reproduce", action="store_true", help="also rmp reproduce, warm and cold")
     options = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="rmp-bench-startup-"))
     trees = [Tree(HERE, work / "this", sys.executable)]
@@ -101,6 +103,11 @@ def main() -> None:
         rows.append((f"rmp study sensitivity, {options.sensitivity} samples, jax", best(jax, repeat=1)))
         numpy = study + ["study.sensitivity.engine=numpy"]
         rows.append((f"rmp study sensitivity, {options.sensitivity} samples, numpy", best(numpy, repeat=1)))
+    if options.reproduce:
+        reproduce = ["reproduce", "--quiet", "--out", "OUT"]
+        best(reproduce, repeat=1)  # fill the caches
+        rows.append(("rmp reproduce, everything kept", best(reproduce)))
+        rows.append(("rmp reproduce, empty cache", best(reproduce, "all", 1)))
     width = max(len(name) for name, _ in rows)
     header = "this tree" + ("   baseline   ratio" if len(trees) > 1 else "")
     print(f"{'':<{width}}  {header}")

@@ -475,8 +475,14 @@ _register()
 
 def main() -> None:
     """Console-script entry point. SIGTERM (what timeout, kill and batch schedulers send) is
-    handled like Ctrl-C: workers are ended, finished work kept."""
+    handled like Ctrl-C: workers are ended, finished work kept. The cycle collector runs less
+    often, and not at all over what a finished command leaves to the exit (docs/engine.md)."""
+    import gc
     import signal
+
+    from rmp.runtime import collect_less
+
+    collect_less()
 
     def interrupted(_signum, _frame):
         INTERRUPTED.set()
@@ -485,4 +491,7 @@ def main() -> None:
     signal.signal(signal.SIGTERM, interrupted)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, interrupted)
-    sys.exit(app())
+    try:
+        sys.exit(app())
+    finally:
+        gc.freeze()  # the exit frees these objects without searching them for cycles (0.25 s)

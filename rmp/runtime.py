@@ -5,6 +5,7 @@ the compile-time telemetry, and content keys under which compiled functions are 
 from __future__ import annotations
 
 import dataclasses
+import gc
 import hashlib
 import io
 import os
@@ -21,6 +22,13 @@ _COMPILE_EVENTS = (
     "/jax/core/compile/jaxpr_to_mlir_module_duration",
     "/jax/core/compile/backend_compile_duration",
 )
+
+
+def collect_less() -> None:
+    """Python's cycle collector at a first generation of 10 000 new objects (700 by default): a
+    command's start-up makes about a million objects that live to its end, and collecting
+    them over and over took 0.2 s of a 2 s flight (docs/engine.md)."""
+    gc.set_threshold(10_000, 10, 10)
 
 
 def cache_folder() -> Path | None:

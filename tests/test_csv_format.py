@@ -39,6 +39,23 @@ def test_figure_csvs_round_to_ten_digits_and_write_zero_as_zero(tmp_path):
     np.testing.assert_array_equal(pd.read_csv(other).to_numpy(), frame.to_numpy())  # exact round trip
 
 
+def test_figure_csvs_are_the_text_of_pandas_float_format(tmp_path):
+    """rmp formats the floats itself (twice as fast): the bytes are pandas' own float_format's."""
+    rng = np.random.default_rng(3)
+    special = [np.nan, -0.0, 1e-13, -1e-13, np.inf, -np.inf, 1e300, 5e-324, 123456789012.5, 0.1, -2.5]
+    frame = pd.DataFrame(
+        {
+            "t": np.r_[special, rng.standard_normal(200) * 10.0 ** rng.integers(-15, 15, 200)],
+            "law": ["euclidean"] * 211,
+            "k": np.arange(211),
+        }
+    )
+    path = tmp_path / files.run_csv("exact_f10_u100", "euclidean", files.ERRORS)
+    tidy = frame.assign(t=frame.t.mask(frame.t.abs() < files.FIGURE_ZERO, 0.0))
+    expected = tidy.to_csv(index=False, lineterminator="\n", float_format=f"%.{files.FIGURE_DIGITS}g")
+    assert files.csv_bytes(path, frame) == expected.encode()
+
+
 def test_every_field_of_a_runs_figure_csvs_is_a_pgfplots_number(tmp_path):
     run_rmp(["simulate", "--quiet", "--out", str(tmp_path), "experiment=inexact", "sim.duration=1"])
     figure_csvs = [p for p in (tmp_path / "data").glob("*.csv") if files.is_figure_data(p)]

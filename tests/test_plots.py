@@ -101,6 +101,26 @@ def test_rmp_plot_and_animate_write_files(tmp_path):
     assert gif.n_frames == 11  # 0, 0.2, ..., 2 s
 
 
+def test_each_gif_frame_is_the_whole_scene_drawn_at_its_time(tmp_path):
+    """Blitting draws only what moves over a still background: each frame must still show what
+    drawing the whole figure at that time shows (up to the palette and the order of lines over
+    the frame of the axes)."""
+    from rmp.output.animate import _flights, _scene, animate, pose
+
+    synthetic(tmp_path)
+    gif = Image.open(animate(tmp_path, "exact", fps=5))
+    d, runs, times = _flights(tmp_path / "data", "exact", 5)
+    for k in (0, 4, 10):
+        fig, artists, title = _scene(d, runs)
+        pose(d.stem, runs, artists, title, times[k], 0.15)
+        fig.canvas.draw()
+        whole = np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(int)
+        gif.seek(k)
+        drawn = np.asarray(gif.convert("RGB")).astype(int)
+        far = np.abs(drawn - whole).max(axis=-1) > 40
+        assert far.sum() < 90 and np.abs(drawn - whole).mean() < 0.05, (k, far.sum())  # bodies: 135
+
+
 def test_sweep_heatmap_marks_failures_and_the_choice():
     values = [1.0, 5.75]
     rows = []

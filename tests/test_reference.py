@@ -64,6 +64,15 @@ def test_references_differ_as_section_5b_says(curves, maze):
     assert (per["max_snap_b"] > per["max_snap_a"]).all() and (per["max_jerk_b"] > per["max_jerk_a"]).all()
 
 
+def test_nearest_distance_is_the_smallest_of_all_distances():
+    from rmp.output.tables import nearest_distance
+
+    rng = np.random.default_rng(5)
+    points, path = rng.standard_normal((600, 2)), rng.standard_normal((700, 2))
+    brute = np.linalg.norm(points[:, None] - path[None], axis=-1).min(axis=1)
+    np.testing.assert_array_equal(nearest_distance(points, path, rows=64), brute)  # sqrt is monotone
+
+
 def test_rmp_reference_writes_the_papers_csvs(tmp_path):
     from typer.testing import CliRunner
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import typing
 from enum import Enum
+from functools import lru_cache
 from typing import Any, Mapping
 
 from omegaconf import OmegaConf
@@ -47,7 +49,53 @@ def canonical_json(cfg: schema.RmpConfig) -> bytes:
 def replaced(cfg: schema.RmpConfig, values: Mapping[str, Any], check: bool = True) -> schema.RmpConfig:
     """``cfg`` with dotted keys set to ``values`` (a sweep's axes, a study's sample), converted to
     the keys' types and checked as a composed config is (a worker, given values its planner
-    checked, passes ``check=False``)."""
+    checked, passes ``check=False``). A value that is already of its key's scalar type (an
+    int for a float, an enum's name for an enum) is set directly; any other goes through
+    OmegaConf, which converts it or says why not (50 ms a call)."""
+    made = cfg
+    for key, value in values.items():
+        made = _set(made, key.split("."), value)
+        if made is None:
+            return _converted(cfg, values, check)
+    return validate(made) if check else made
+
+
+def _set(node: Any, parts: list[str], value: Any) -> Any:
+    """``node`` with the field at ``parts`` set to ``value`` (dataclasses copied along the path),
+    or None where :func:`_scalar` cannot type the value."""
+    name = parts[0]
+    if not dataclasses.is_dataclass(node) or name not in _hints(type(node)):
+        return None
+    if len(parts) > 1:
+        inner = _set(getattr(node, name), parts[1:], value)
+    else:
+        inner = _scalar(_hints(type(node))[name], value)
+    return None if inner is None else dataclasses.replace(node, **{name: inner})
+
+
+@lru_cache(maxsize=None)
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _scalar(hint: Any, value: Any) -> Any:
+    """``value`` as a field of type ``hint`` holds it (float, int, bool, str, an enum, or
+    Optional of one), or None where OmegaConf's conversion is needed."""
+    if typing.get_origin(hint) is typing.Union:
+        options = [h for h in typing.get_args(hint) if h is not type(None)]
+        return _scalar(options[0], value) if len(options) == 1 and value is not None else None
+    kind = type(value)
+    if hint is float and kind in (float, int):
+        return float(value)
+    if hint in (int, bool, str) and kind is hint:
+        return value
+    if isinstance(hint, type) and issubclass(hint, Enum) and isinstance(value, str):
+        return hint[value] if value in hint.__members__ else None
+    return None
+
+
+def _converted(cfg: schema.RmpConfig, values: Mapping[str, Any], check: bool) -> schema.RmpConfig:
+    """:func:`replaced` through OmegaConf's typed nodes."""
     node = OmegaConf.structured(cfg)
     for key, value in values.items():
         try:

@@ -22,32 +22,74 @@ MIN_FPS, MAX_FPS, MAX_FRAMES = 0.01, 1000.0, 5000  # a GIF of at most 5000 frame
 
 
 def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_length: float = 0.15) -> Path:
-    """Write ``folder``/figures/{stem}.gif: positions, body axes (xy projection), trails."""
+    """Write ``folder``/figures/{stem}.gif: positions, body axes (xy projection), trails. The
+    still scene is drawn once and each frame draws only what moves over it (blitting), in the
+    palette of the first and last frames (:class:`Palette`; docs/outputs.md)."""
     d, runs, times = _flights(Path(folder) / "data", experiment, fps)
     fig, artists, title = _scene(d, runs)
+    moving = [title, *(a for trail, body, axes in artists.values() for a in (trail, body, *axes))]
+    for artist in moving:
+        artist.set_animated(True)
+    fig.canvas.draw()
+    still = fig.canvas.copy_from_bbox(fig.bbox)
 
-    def frame(k: int) -> None:
-        t = times[k]
-        for c, (ts, qx, qy, Rs) in runs.items():
-            i = int(np.searchsorted(ts, t, side="right") - 1)
-            trail, body, axes = artists[c]
-            trail.set_data(qx[: i + 1], qy[: i + 1])
-            x, y, R = qx[i], qy[i], Rs[i]
-            body.set_data([x], [y])
-            for j, line in enumerate(axes):
-                line.set_data([x, x + axis_length * R[0, j]], [y, y + axis_length * R[1, j]])
-        title.set_text(f"{d.stem}   t = {t:4.1f} s")
+    def frame(k: int) -> np.ndarray:
+        pose(d.stem, runs, artists, title, times[k], axis_length)
+        fig.canvas.restore_region(still)
+        for artist in moving:
+            fig.draw_artist(artist)
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3]
 
-    images = []
-    for k in range(len(times)):
-        frame(k)
-        fig.canvas.draw()
-        images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3]).quantize(64))
+    palette = Palette(np.concatenate([frame(0), frame(len(times) - 1)]))
+    images = [palette.image(frame(k)) for k in range(len(times))]
     target = Path(folder) / "figures" / f"{d.stem}.gif"
     with atomic_path(target) as tmp:
         duration = int(round(1000 / fps))
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0)
     return target
+
+
+def pose(stem: str, runs: dict, artists: dict, title, t: float, axis_length: float) -> None:
+    """Set each law's trail, body and body axes, and the title, to time ``t`` of the flights."""
+    for c, (ts, qx, qy, Rs) in runs.items():
+        i = int(np.searchsorted(ts, t, side="right") - 1)
+        trail, body, axes = artists[c]
+        trail.set_data(qx[: i + 1], qy[: i + 1])
+        x, y, R = qx[i], qy[i], Rs[i]
+        body.set_data([x], [y])
+        for j, line in enumerate(axes):
+            line.set_data([x, x + axis_length * R[0, j]], [y, y + axis_length * R[1, j]])
+    title.set_text(f"{stem}   t = {t:4.1f} s")
+
+
+class Palette:
+    """A GIF's 256 colours: the commonest of ``sample`` (h, w, 3 uint8), each one exact; any
+    other colour is drawn as its nearest of them, found once and kept in a table by colour."""
+
+    def __init__(self, sample: np.ndarray) -> None:
+        colours, counts = np.unique(self._codes(sample), return_counts=True)
+        self.colours = colours[np.argsort(-counts, kind="stable")[:256]]
+        self.rgb = np.stack([self.colours >> 16, (self.colours >> 8) & 255, self.colours & 255], axis=-1)
+        self.index = np.full(1 << 24, -1, dtype=np.int16)
+        self.index[self.colours] = np.arange(len(self.colours))
+
+    @staticmethod
+    def _codes(rgb: np.ndarray) -> np.ndarray:
+        rgb = rgb.astype(np.int32)
+        return (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
+
+    def image(self, rgb: np.ndarray) -> Image.Image:
+        """``rgb`` as an image of palette indices."""
+        codes = self._codes(rgb)
+        found = self.index[codes]
+        if (found < 0).any():
+            new = np.unique(codes[found < 0])
+            parts = np.stack([new >> 16, (new >> 8) & 255, new & 255], axis=-1)
+            self.index[new] = ((parts[:, None, :] - self.rgb[None]) ** 2).sum(axis=-1).argmin(axis=1)
+            found = self.index[codes]
+        image = Image.fromarray(found.astype(np.uint8), mode="P")
+        image.putpalette(self.rgb.astype(np.uint8).ravel().tolist())
+        return image
 
 
 def _flights(data: Path, experiment: str, fps: float):

@@ -187,8 +187,16 @@ def csv_bytes(path: Path, frame: pd.DataFrame) -> bytes:
     if not is_figure_data(path):
         return frame.to_csv(index=False, lineterminator="\n").encode("utf-8")
     floats = frame.select_dtypes("float").columns
-    tidy = frame.assign(**{c: frame[c].mask(frame[c].abs() < FIGURE_ZERO, 0.0) for c in floats})
-    return tidy.to_csv(index=False, lineterminator="\n", float_format=f"%.{FIGURE_DIGITS}g").encode("utf-8")
+    tidy = frame.assign(**{c: _figure_text(frame[c].to_numpy()) for c in floats})
+    return tidy.to_csv(index=False, lineterminator="\n").encode("utf-8")
+
+
+def _figure_text(values: np.ndarray) -> list[str]:
+    """Floats as the figures' CSVs write them: %.{FIGURE_DIGITS}g, 0 below FIGURE_ZERO, NaN as
+    an empty field: the text pandas' float_format writes, in half its time."""
+    form = f"%.{FIGURE_DIGITS}g"
+    tidy = np.where(np.abs(values) < FIGURE_ZERO, 0.0, values)
+    return [form % x if x == x else "" for x in tidy.tolist()]
 
 
 # ---- names and columns (README: Outputs) ----

@@ -6,7 +6,7 @@ import io
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 import pandas as pd
@@ -507,7 +507,8 @@ def lambda_map_figure(points: pd.DataFrame) -> Figure:
 
 
 def save(fig: Figure, stem: Path) -> list[Path]:
-    """Write ``stem``.png (150 dpi) and ``stem``.pdf, atomically."""
+    """Write ``stem``.png (150 dpi) and ``stem``.pdf, atomically; the layout the PNG computes
+    serves the PDF too."""
     from rmp.output.files import write_bytes
 
     check_interrupt()
@@ -516,19 +517,33 @@ def save(fig: Figure, stem: Path) -> list[Path]:
     for ext, kwargs in ((".png", {"dpi": 150}), (".pdf", {"metadata": {"CreationDate": None}})):
         buffer = io.BytesIO()
         fig.savefig(buffer, format=ext[1:], **kwargs)
+        fig.set_layout_engine("none")  # the axes stay where the layout put them
         paths.append(write_bytes(stem.with_suffix(ext), buffer.getvalue()))
     return paths
 
 
-def plot_folder(
+@dataclass(frozen=True)
+class FigureJob:
+    """One drawing of a folder's figures: ``make(*args)`` is the Figure saved as ``stem``, or
+    (``stem`` None) a list of (name, Figure) saved in ``figures``. Picklable: workers draw
+    jobs side by side."""
+
+    make: Callable
+    args: tuple
+    figures: Path
+    stem: str | None = None
+
+
+def figure_jobs(
     folder: Path, log_errors: bool = False, view3d: bool = False, subtitle: str | None = None
-) -> list[Path]:
+) -> list[FigureJob]:
     """Every figure the CSVs under ``folder``/data and ``folder`` allow, into ``folder``/figures:
     the paper's figure per experiment (``subtitle`` says which gains; with ``log_errors`` also
     its error panels on a log scale, as {stem}_log; with ``view3d`` also in 3-D), the
-    references of a reference folder, sweep heatmaps, the studies' figures."""
+    references of a reference folder, sweep heatmaps, the studies' figures. The runs' and
+    sweeps' CSVs are read and checked here, before anything is drawn."""
     folder = Path(folder)
-    data = folder / "data"
+    data, figures = folder / "data", folder / files.FIGURES
     stems = experiment_stems(data)
     pattern = files.sweep_csv("*")
     sweeps = sorted(list(folder.glob(pattern)) + list((folder / files.SWEEPS).glob(f"*/{pattern}")))
@@ -541,30 +556,45 @@ def plot_folder(
             f"{data} has no run CSVs (*_euclidean_trajectory.csv) or references, and {folder} no "
             f"sweep_*.csv or {', '.join(STUDY_FIGURES)}"
         )
-    if (folder / files.FIGURES).exists() and not (folder / files.FIGURES).is_dir():
-        raise UserError(f"{folder / files.FIGURES} exists and is not a folder: nowhere to draw")
-    loaded = [load_experiment(data, stem) for stem in stems]
-    tables = [(p.stem, read_table(p, ("index",), flags=("success",))) for p in sweeps]
-    written = []
-    for d in loaded:
-        written += save(paper_figure(d, subtitle=subtitle), folder / "figures" / d.stem)
+    if figures.exists() and not figures.is_dir():
+        raise UserError(f"{figures} exists and is not a folder: nowhere to draw")
+    jobs = []
+    for d in [load_experiment(data, stem) for stem in stems]:
+        jobs.append(FigureJob(paper_figure, (d, False, subtitle), figures, d.stem))
         if log_errors:
-            written += save(paper_figure(d, True, subtitle), folder / "figures" / f"{d.stem}_log")
+            jobs.append(FigureJob(paper_figure, (d, True, subtitle), figures, f"{d.stem}_log"))
         if view3d:
-            written += save(view3d_figure(d), folder / "figures" / f"{d.stem}_3d")
+            jobs.append(FigureJob(view3d_figure, (d,), figures, f"{d.stem}_3d"))
     if not stems and references:
         shown = {name: read_table(data / name, files.REFERENCE_COLUMNS) for name in references}
         quiver = read_table(data / files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS)
         walls = read_table(data / files.WALLS, files.WALL_COLUMNS)
-        written += save(reference_figure(shown, quiver, walls), folder / "figures" / "references")
-    for name, table in tables:
+        jobs.append(FigureJob(reference_figure, (shown, quiver, walls), figures, "references"))
+    for path in sweeps:
+        table = read_table(path, ("index",), flags=("success",))
         if "success" not in table.columns:
-            raise UserError(f"{folder / name}.csv has no column 'success'")
-        written += save(sweep_figure(table, name, _paper_point(name)), folder / "figures" / name)
-    for name in studies:
-        for stem, fig in STUDY_FIGURES[name](folder):
-            written += save(fig, folder / "figures" / stem)
-    return written
+            raise UserError(f"{path} has no column 'success'")
+        jobs.append(FigureJob(sweep_figure, (table, path.stem, _paper_point(path.stem)), figures, path.stem))
+    return jobs + [FigureJob(_study_figures, (name, folder), figures) for name in studies]
+
+
+def draw(job: FigureJob) -> list[Path]:
+    """Draw and save one job's figures; the files written."""
+    made = job.make(*job.args)
+    if job.stem is not None:
+        return save(made, job.figures / job.stem)
+    return [path for name, fig in made for path in save(fig, job.figures / name)]
+
+
+def plot_folder(
+    folder: Path, log_errors: bool = False, view3d: bool = False, subtitle: str | None = None
+) -> list[Path]:
+    """Draw every figure of :func:`figure_jobs`, one after the other; the files written."""
+    return [path for job in figure_jobs(folder, log_errors, view3d, subtitle) for path in draw(job)]
+
+
+def _study_figures(name: str, folder: Path) -> list[tuple[str, Figure]]:
+    return STUDY_FIGURES[name](folder)
 
 
 def _paper_point(name: str) -> dict[str, float] | None:

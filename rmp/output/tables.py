@@ -69,6 +69,17 @@ def reference_summary(name: str, curve: IntegralCurve, ref: Reference, maze: Maz
     }
 
 
+def nearest_distance(points: np.ndarray, path: np.ndarray, rows: int = 256) -> np.ndarray:
+    """Each of ``points`` (n, 2) its distance to the nearest of ``path`` (m, 2), in blocks of
+    ``rows`` points (the distances of one block at a time in memory)."""
+    gap = np.empty(len(points))
+    for s in range(0, len(points), rows):
+        dx = points[s : s + rows, 0, None] - path[None, :, 0]
+        dy = points[s : s + rows, 1, None] - path[None, :, 1]
+        gap[s : s + rows] = np.sqrt((dx * dx + dy * dy).min(axis=1))
+    return gap
+
+
 def compare_references(a: IntegralCurve, b: IntegralCurve, maze: Maze, dt: float) -> pd.DataFrame:
     """How far apart two references are, per corridor of ``a`` and overall.
 
@@ -78,8 +89,7 @@ def compare_references(a: IntegralCurve, b: IntegralCurve, maze: Maze, dt: float
     """
     t = np.arange(0.0, min(a.t_f, b.t_f), dt)
     ra, rb = a.sample(t), b.sample(t)
-    path_a = a.position(np.linspace(0.0, a.t_f, 4000))[:, :2]
-    gap = np.linalg.norm(rb.p[:, None, :2] - path_a[None], axis=-1).min(axis=1)
+    gap = nearest_distance(rb.p[:, :2], a.position(np.linspace(0.0, a.t_f, 4000))[:, :2])
     d = np.abs(ra.p - rb.p)
     index_a, index_b = maze.corridor_index(ra.p), maze.corridor_index(rb.p)
     rows = []

@@ -18,6 +18,7 @@ from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Optional
 
 from rmp.errors import RunError, UserError, one_line
+from rmp.runtime import collect_less
 
 EXECUTORS = ("local", "dask")
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -80,9 +81,10 @@ def on_jax(tasks: list[dict]) -> bool:
 
 
 @contextmanager
-def process_pool(workers: int, threads: bool = False) -> Iterator[Optional[Executor]]:
+def process_pool(workers: int, threads: bool = False, engine: bool = True) -> Iterator[Optional[Executor]]:
     """``workers`` threads of this process (``threads``), or spawned processes with one BLAS
-    thread each, each on its own core where the system allows (None for a single worker)."""
+    thread each, each on its own core where the system allows, importing the jax engine as
+    they start unless not ``engine`` (None for a single worker)."""
     if workers == 1:
         yield None
         return
@@ -102,9 +104,13 @@ def process_pool(workers: int, threads: bool = False) -> Iterator[Optional[Execu
         context = multiprocessing.get_context("spawn")
         counter = context.Value("i", 0)
         with ProcessPoolExecutor(
-            workers, mp_context=context, initializer=_worker_started, initargs=(counter,)
+            workers, mp_context=context, initializer=_worker_started, initargs=(counter, engine)
         ) as pool:
-            yield pool
+            try:
+                yield pool
+            except BaseException:  # an interrupt or an error: what the workers still run is not waited for
+                _stop(pool)
+                raise
     finally:
         for v, old in saved.items():
             if old is None:
@@ -125,11 +131,12 @@ def _import_jax_engine() -> None:
     compiled._flight_function()  # registers the pytrees once (a second registration raises)
 
 
-def _worker_started(counter) -> None:
+def _worker_started(counter, engine: bool = True) -> None:
     """In each worker: first die with the parent (Linux: the kernel sends SIGTERM when the parent
     exits, even by SIGKILL), so that no worker is orphaned, even one still starting; leave
     Ctrl-C to the parent. Then take the next of the parent's cores (worker i: core i mod n)
-    for this process alone, and import jax."""
+    for this process alone, collect cycles less often (rmp.runtime.collect_less) and import
+    the jax engine (when ``engine``)."""
     if sys.platform.startswith("linux"):  # first: a parent killed during start-up takes us along
         import ctypes
 
@@ -142,7 +149,9 @@ def _worker_started(counter) -> None:
             index, counter.value = counter.value, counter.value + 1
         cores = sorted(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cores[index % len(cores)]})
-    _import_jax_engine()  # now, while the parent plans, not when the first chunk arrives
+    collect_less()
+    if engine:
+        _import_jax_engine()  # now, while the parent plans, not when the first chunk arrives
 
 
 def _stop(pool: Executor) -> None:

@@ -89,19 +89,24 @@ def run(
     with _stage(timings, "erratum evidence", say):
         write_csv(out / files.DATA / files.ERRATUM, erratum_table())
     jax = all(str(cfg.sim.engine) == "jax" for row in base.values() for cfg in row.values())
-    with process_pool(workers, threads=jax) as pool:
-        mapper = pool_mapper(pool)
-        tables = _sweeps(out, plans, mapper, timings, say, tick)
-        with _stage(timings, "paired ablation and the paper's runs", say):
-            finals = {
-                e: [_padded(_with_best(base[e][c], _best_file(out, e, c), overrides), block) for c in laws]
-                for e in EXPERIMENTS
-            }
-            work, tabs, flown, ctx = _ablation(out, base, finals, laws, mapper)
-            hybrid_runs = _hybrid_runs(base, finals, pool) if hybrid else {}
-            summaries, flights = _paper_runs(out, base, finals, laws, work, flown, hybrid_runs)
-    with _stage(timings, "figures, heatmaps and the animation", say):
-        _draw(out, workers)
+    with process_pool(workers, engine=False) as drawers:
+        with process_pool(workers, threads=jax) as pool:
+            mapper = pool_mapper(pool)
+            tables = _sweeps(out, plans, mapper, timings, say, tick)
+            with _stage(timings, "paired ablation and the paper's runs", say):
+                for _ in range(workers if drawers else 0):  # the drawers start while this stage flies
+                    drawers.submit(_drawn, None)
+                finals = {
+                    e: [
+                        _padded(_with_best(base[e][c], _best_file(out, e, c), overrides), block) for c in laws
+                    ]
+                    for e in EXPERIMENTS
+                }
+                work, tabs, flown, ctx = _ablation(out, base, finals, laws, mapper)
+                hybrid_runs = _hybrid_runs(base, finals, pool) if hybrid else {}
+                summaries, flights = _paper_runs(out, base, finals, laws, work, flown, hybrid_runs)
+        with _stage(timings, "figures, heatmaps and the animation", say):
+            _draw(out, pool_mapper(drawers))
     with _stage(timings, "REPORT.md and manifest.json", say):
         write_text(
             out / files.REPORT,
@@ -123,33 +128,36 @@ def run(
     return timings, verdict.terminal_lines(tabs, ctx, str(out / files.REPORT))
 
 
-def _draw(out: Path, workers: int) -> None:
-    """The figures of both gain sets' folders and the GIF, drawn side by side by ``workers``
-    processes (matplotlib keeps state per process); each writes its own files."""
-    jobs = [
-        {"draw": "figures", "folder": out, "subtitle": "with the gains this reproduction's sweep selects"},
-        {
-            "draw": "figures",
-            "folder": out / files.PAPER_GAINS,
-            "subtitle": "with the gains the paper reports (Section V)",
-        },
-        {"draw": "animation", "folder": out, "experiment": "exact"},
+def _draw(out: Path, mapper) -> None:
+    """The figures of both gain sets' folders and the GIF, one job each, listed and drawn by the
+    ``mapper``'s processes (matplotlib keeps state per process), the longest first."""
+    folders = [
+        (out, "with the gains this reproduction's sweep selects"),
+        (out / files.PAPER_GAINS, "with the gains the paper reports (Section V)"),
     ]
-    with process_pool(min(workers, len(jobs))) as pool:
-        for _ in pool_mapper(pool)(jobs, _drawn):
-            check_interrupt()
+    listed = [jobs for _, jobs in sorted(mapper(folders, _listed), key=lambda done: done[0])]
+    jobs = sorted((job for part in listed for job in part), key=lambda job: job.stem is not None)
+    for _ in mapper([(out, "exact"), *jobs], _drawn):  # the animation, the studies' figures, ...
+        check_interrupt()
 
 
-def _drawn(job: dict) -> None:
-    """Worker entry point: one folder's figures, or the animation of an experiment."""
-    if job["draw"] == "figures":
-        from rmp.output.plots import plot_folder
+def _listed(folder: tuple[Path, str]) -> list:
+    """Worker entry point: a folder's FigureJobs, subtitled."""
+    from rmp.output.plots import figure_jobs
 
-        plot_folder(job["folder"], subtitle=job["subtitle"])
-    else:
-        from rmp.output.animate import animate
+    return figure_jobs(folder[0], subtitle=folder[1])
 
-        animate(job["folder"], job["experiment"])
+
+def _drawn(job) -> None:
+    """Worker entry point: a FigureJob, the animation (folder, experiment), or (None) only the
+    imports, so that a worker is ready when the figures are."""
+    from rmp.output.animate import animate
+    from rmp.output.plots import FigureJob, draw
+
+    if isinstance(job, FigureJob):
+        draw(job)
+    elif job is not None:
+        animate(*job)
 
 
 def _configs(laws: Sequence[str], overrides: Sequence[str]) -> dict[str, dict[str, RmpConfig]]:
