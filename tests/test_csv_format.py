@@ -48,6 +48,7 @@ def test_figure_csvs_are_the_text_of_pandas_float_format(tmp_path):
             "t": np.r_[special, rng.standard_normal(200) * 10.0 ** rng.integers(-15, 15, 200)],
             "law": ["euclidean"] * 211,
             "k": np.arange(211),
+            "half": rng.standard_normal(211).astype(np.float16),
         }
     )
     path = tmp_path / files.run_csv("exact_f10_u100", "euclidean", files.ERRORS)

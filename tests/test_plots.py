@@ -121,6 +121,17 @@ def test_each_gif_frame_is_the_whole_scene_drawn_at_its_time(tmp_path):
         assert far.sum() < 90 and np.abs(drawn - whole).mean() < 0.05, (k, far.sum())  # bodies: 135
 
 
+def test_the_gif_palette_keeps_the_commonest_colours_and_maps_others_to_the_nearest():
+    from rmp.output.animate import Palette
+
+    colours = np.random.default_rng(2).integers(0, 256, (300, 3)).astype(np.uint8)
+    palette = Palette(np.repeat(colours, np.arange(300, 0, -1), axis=0)[None])  # colour i: 300 - i pixels
+    kept, rest = colours[:256], colours[256:]
+    np.testing.assert_array_equal(np.asarray(palette.image(kept[None]).convert("RGB"))[0], kept)
+    nearest = kept[((rest[:, None].astype(int) - kept[None]) ** 2).sum(-1).argmin(axis=1)]
+    np.testing.assert_array_equal(np.asarray(palette.image(rest[None]).convert("RGB"))[0], nearest)
+
+
 def test_sweep_heatmap_marks_failures_and_the_choice():
     values = [1.0, 5.75]
     rows = []

@@ -5,26 +5,32 @@ from __future__ import annotations
 
 import pytest
 
+from rmp.config import values as values_module
 from rmp.config.compose import compose
 from rmp.config.values import _converted, plain, replaced
 from rmp.errors import UserError
 
-CHANGES = [
+TYPED = [  # set on the dataclasses
     {"sim.control_rate": 2000.0, "controller.tensor": "as_printed"},
     {"controller.lam": 2, "gains.kR": 5, "gains.kOmega": 0.5},  # ints for float keys
     {"sim.horizon_block": 1024, "sweep.success.settle_time": 3},
     {"sim.engine": "numpy", "controller.law": "full"},
-    {"controller.lam": "1.5"},  # a string for a float: OmegaConf converts it
+    {"sim.duration": 1},
+]
+CONVERTED = [  # through OmegaConf
+    {"controller.lam": "1.5"},  # a string for a float
     {"sim.horizon_block": 2.0},  # a grid's whole float for an integer key
     {"controller.rotation": None},
-    {"sim.duration": 1},
 ]
 
 
-@pytest.mark.parametrize("values", CHANGES)
-def test_replaced_gives_what_omegaconfs_nodes_give(values):
+@pytest.mark.parametrize("values", TYPED + CONVERTED)
+def test_replaced_gives_what_omegaconfs_nodes_give(values, monkeypatch):
     cfg = compose(["controller=preconditioned"])
-    fast, typed = replaced(cfg, values), _converted(cfg, values, True)
+    typed = _converted(cfg, values, True)
+    if values in TYPED:  # and does not go through OmegaConf
+        monkeypatch.setattr(values_module, "_converted", lambda *a: pytest.fail("converted by OmegaConf"))
+    fast = replaced(cfg, values)
     assert plain(fast) == plain(typed)
     for key in values:
         section, _, name = key.rpartition(".")

@@ -38,7 +38,7 @@ def animate(folder: Path, experiment: str = "exact", fps: float = 10.0, axis_len
         fig.canvas.restore_region(still)
         for artist in moving:
             fig.draw_artist(artist)
-        return np.asarray(fig.canvas.buffer_rgba())[..., :3]
+        return np.array(fig.canvas.buffer_rgba())[..., :3]  # a copy: the next frame redraws the buffer
 
     palette = Palette(np.concatenate([frame(0), frame(len(times) - 1)]))
     images = [palette.image(frame(k)) for k in range(len(times))]

@@ -62,8 +62,11 @@ def write_all(items: list[tuple[Path, bytes]]) -> list[Path]:
             path = _confined(path)
             missing = [d for d in (path.parent, *path.parent.parents) if not d.exists()]
             for d in reversed(missing):
-                d.mkdir()
-                made.append(d)
+                try:
+                    d.mkdir()
+                    made.append(d)
+                except FileExistsError:  # made at once by another process (drawers): not ours to remove
+                    pass
             fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
             temps.append((Path(tmp), path))
             os.chmod(tmp, 0o666 & ~_UMASK)
@@ -186,14 +189,14 @@ def csv_bytes(path: Path, frame: pd.DataFrame) -> bytes:
     back for decisions (resumed sweeps, tie-breaks)."""
     if not is_figure_data(path):
         return frame.to_csv(index=False, lineterminator="\n").encode("utf-8")
-    floats = frame.select_dtypes("float").columns
-    tidy = frame.assign(**{c: _figure_text(frame[c].to_numpy()) for c in floats})
+    floats = [c for c in frame.columns if frame[c].dtype.kind == "f"]
+    tidy = frame.assign(**{c: _figure_text(frame[c].to_numpy(dtype=float, na_value=np.nan)) for c in floats})
     return tidy.to_csv(index=False, lineterminator="\n").encode("utf-8")
 
 
 def _figure_text(values: np.ndarray) -> list[str]:
-    """Floats as the figures' CSVs write them: %.{FIGURE_DIGITS}g, 0 below FIGURE_ZERO, NaN as
-    an empty field: the text pandas' float_format writes, in half its time."""
+    """Floats as the figures' CSVs write them: %.{FIGURE_DIGITS}g, 0 below FIGURE_ZERO, NaN (and
+    a missing value) as an empty field: the text pandas' float_format writes, in half its time."""
     form = f"%.{FIGURE_DIGITS}g"
     tidy = np.where(np.abs(values) < FIGURE_ZERO, 0.0, values)
     return [form % x if x == x else "" for x in tidy.tolist()]

@@ -35,6 +35,8 @@ from rmp.studies.executors import pool_mapper, process_pool
 from rmp.studies.sweep import plan, sweep_outputs
 from rmp.studies.sweep import run as run_sweep
 
+DRAWERS = 4  # at most this many processes draw the figures (about ten jobs, each 0.6-1.9 s)
+
 
 @dataclass
 class Timings:
@@ -89,12 +91,13 @@ def run(
     with _stage(timings, "erratum evidence", say):
         write_csv(out / files.DATA / files.ERRATUM, erratum_table())
     jax = all(str(cfg.sim.engine) == "jax" for row in base.values() for cfg in row.values())
-    with process_pool(workers, engine=False) as drawers:
+    drawing = min(workers, DRAWERS)
+    with process_pool(drawing, engine=False) as drawers:
         with process_pool(workers, threads=jax) as pool:
             mapper = pool_mapper(pool)
             tables = _sweeps(out, plans, mapper, timings, say, tick)
             with _stage(timings, "paired ablation and the paper's runs", say):
-                for _ in range(workers if drawers else 0):  # the drawers start while this stage flies
+                for _ in range(drawing if drawers else 0):  # the drawers start while this stage flies
                     drawers.submit(_drawn, None)
                 finals = {
                     e: [
