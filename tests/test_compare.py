@@ -110,6 +110,28 @@ def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
     assert np.abs(pre.series.p - twin.series.p).max() > 0  # lambda = 1 does fly another law
 
 
+@pytest.mark.slow
+def test_a_batch_flown_wider_keeps_its_runs():
+    """On jax every batch flies as wide as the widest (its last run repeated, the repeats
+    dropped), so that the ablation's batches share programs: the same runs come back, equal to
+    rounding (another width is another program)."""
+    cfg = compose(["experiment=exact", "controller=preconditioned", *SHORT[:2]])
+    work = cp.tasks([cfg])
+    assert {t["width"] for t in work} == {max(len(t["lams"]) for t in work)}
+    task = [t for t in work if t["refine"] == 1][1]  # the as_printed tensor's, without lambda = 0
+    assert len(task["lams"]) < task["width"]
+    narrow, _ = cp.run_task(task | {"width": 0})
+    wide, _ = cp.run_task(task | {"width": 40})  # flown in a batch of 64, not of 4
+    assert len(wide.status) == len(task["lams"])
+    np.testing.assert_array_equal(wide.status, narrow.status)
+    np.testing.assert_array_equal(wide.gains.kR, narrow.gains.kR)
+    np.testing.assert_allclose(wide.series.p, narrow.series.p, rtol=0, atol=1e-9)
+    for name, values in narrow.metrics.items():
+        np.testing.assert_allclose(wide.metrics[name], values, rtol=1e-9, err_msg=name)
+    numpy = cp.tasks([compose(["experiment=exact", "controller=preconditioned", "sim.engine=numpy", *SHORT])])
+    assert all(t["width"] == 0 for t in numpy)  # numpy flies no repeats
+
+
 def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):
     from typer.testing import CliRunner
 

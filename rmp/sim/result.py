@@ -53,9 +53,9 @@ class Result:
     metrics: dict[str, np.ndarray]
     series: Optional[Series] = dataclass_field(default=None, repr=False)
 
-    def take(self, i: int) -> "Result":
-        """Run i alone, as a batch of one."""
-        k = slice(i, i + 1)
+    def take(self, i: int | slice) -> "Result":
+        """Run i alone, as a batch of one; or the runs of the slice i."""
+        k = slice(i, i + 1) if isinstance(i, int) else i
         series = (
             None
             if self.series is None
@@ -68,7 +68,7 @@ class Result:
         )
         return Result(
             self.t,
-            self.gains.take([i]),
+            self.gains.take(list(range(len(self.status)))[k]),
             self.status[k],
             self.message[k],
             self.stop[k],

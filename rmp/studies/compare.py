@@ -80,20 +80,25 @@ def tasks(cfgs: Sequence[RmpConfig], extra: Optional[dict[str, dict[str, tuple]]
                         "lams": [r[1] for r in rows],
                     }
                 )
-    return out
+    width = max(len(task["lams"]) for task in out)  # on jax, every batch flies as wide as the widest
+    return [task | {"width": width if str(task["config"].sim.engine) == "jax" else 0} for task in out]
 
 
 def run_task(task: dict):
     """Worker entry point: fly one batch, recorded; (its Result, None for a refined batch; its
-    Traces)."""
+    Traces). A batch narrower than ``task["width"]`` flies with its last run repeated up to it,
+    and those repeats are dropped: batches of one width share a compiled program (the jax
+    engine pads a batch to 2, 4, ..., 64 runs), whatever the number of gain sets or lambdas."""
     cfg = task["config"]
     experiment = Experiment.cached(cfg)
+    runs = len(task["lams"])
+    extra = max(task.get("width", 0) - runs, 0)
     result = experiment.fly(
-        np.array(task["gains"]),
+        np.array(task["gains"] + task["gains"][-1:] * extra),
         record=True,
-        lam=np.array(task["lams"]),
+        lam=np.array(task["lams"] + task["lams"][-1:] * extra),
         settle_time=cfg.sweep.success.settle_time,
-    )
+    ).take(slice(0, runs))
     return (result if task["refine"] == 1 else None), traces(task, result, experiment.maze)
 
 
