@@ -110,7 +110,6 @@ def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
     assert np.abs(pre.series.p - twin.series.p).max() > 0  # lambda = 1 does fly another law
 
 
-@pytest.mark.slow
 def test_a_batch_flown_wider_keeps_its_runs():
     """On jax every batch flies as wide as the widest (its last run repeated, the repeats
     dropped), so that the ablation's batches share programs: the same runs come back, equal to
