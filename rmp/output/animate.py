@@ -67,16 +67,21 @@ class Palette:
     other colour is drawn as its nearest of them, found once and kept in a table by colour."""
 
     def __init__(self, sample: np.ndarray) -> None:
-        colours, counts = np.unique(self._codes(sample), return_counts=True)
-        self.colours = colours[np.argsort(-counts, kind="stable")[:256]]
-        self.rgb = np.stack([self.colours >> 16, (self.colours >> 8) & 255, self.colours & 255], axis=-1)
+        codes, counts = np.unique(self._codes(sample), return_counts=True)
+        codes = codes[np.argsort(-counts, kind="stable")[:256]]
+        self.rgb = self._rgb(codes)
+        self.colours = self.rgb.astype(np.uint8).ravel().tolist()  # as putpalette takes them
         self.index = np.full(1 << 24, -1, dtype=np.int16)
-        self.index[self.colours] = np.arange(len(self.colours))
+        self.index[codes] = np.arange(len(codes))
 
     @staticmethod
     def _codes(rgb: np.ndarray) -> np.ndarray:
         rgb = rgb.astype(np.int32)
         return (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]
+
+    @staticmethod
+    def _rgb(codes: np.ndarray) -> np.ndarray:
+        return np.stack([codes >> 16, (codes >> 8) & 255, codes & 255], axis=-1)
 
     def image(self, rgb: np.ndarray) -> Image.Image:
         """``rgb`` as an image of palette indices."""
@@ -84,11 +89,10 @@ class Palette:
         found = self.index[codes]
         if (found < 0).any():
             new = np.unique(codes[found < 0])
-            parts = np.stack([new >> 16, (new >> 8) & 255, new & 255], axis=-1)
-            self.index[new] = ((parts[:, None, :] - self.rgb[None]) ** 2).sum(axis=-1).argmin(axis=1)
+            self.index[new] = ((self._rgb(new)[:, None, :] - self.rgb[None]) ** 2).sum(axis=-1).argmin(axis=1)
             found = self.index[codes]
         image = Image.fromarray(found.astype(np.uint8), mode="P")
-        image.putpalette(self.rgb.astype(np.uint8).ravel().tolist())
+        image.putpalette(self.colours)
         return image
 
 

@@ -13,13 +13,13 @@ import hashlib
 import json
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
 from rmp.config.compose import EXPERIMENTS, chosen_option, compose, gains_overrides
 from rmp.config.schema import RmpConfig
-from rmp.config.values import plain
+from rmp.config.values import plain, replaced
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
 from rmp.errors import UserError, check_interrupt
 from rmp.flights.experiment import Experiment, build_maze, build_sim, fly_recorded
@@ -190,7 +190,7 @@ def _shared_horizon(base: dict[str, dict[str, RmpConfig]]) -> int:
 
 
 def _padded(cfg: RmpConfig, block: int) -> RmpConfig:
-    return replace(cfg, sim=replace(cfg.sim, horizon_block=block)) if block else cfg
+    return replaced(cfg, {"sim.horizon_block": block}) if block else cfg
 
 
 def _best_file(out: Path, experiment: str, law: str) -> Path:
