@@ -16,6 +16,8 @@ from pathlib import Path
 
 CACHE_ENV = "RMP_JAX_CACHE"  # the persistent compilation cache's folder ("" turns it off)
 _SET_UP: list = []
+# XLA's earlier CPU emitters: a flight compiles in 25 % less time and flies 7 % faster (docs/engine.md)
+XLA_CPU_FLAG = "--xla_cpu_use_fusion_emitters=false"
 _COMPILING = {"seconds": 0.0}
 _COMPILE_EVENTS = (
     "/jax/core/compile/jaxpr_trace_duration",
@@ -70,11 +72,15 @@ def compile_seconds() -> float:
 
 
 def set_up_jax() -> None:
-    """Turn on float64 and the persistent compilation cache, and count compile time (once).
-    Both settings are jax's process-wide ones (the README's API section says so): rmp computes
-    in float64, and it sets the cache folder only where the process has not chosen one."""
+    """Turn on float64, XLA's earlier CPU emitters and the persistent compilation cache, and
+    count compile time (once). These settings are process-wide (the README's API section says
+    so): rmp computes in float64, and it sets the emitters only where XLA_FLAGS does not name
+    them and the cache folder only where the process has not chosen one."""
     if _SET_UP:
         return
+    flags = os.environ.get("XLA_FLAGS", "")
+    if XLA_CPU_FLAG.split("=")[0] not in flags:  # read when jax first makes its CPU client
+        os.environ["XLA_FLAGS"] = f"{flags} {XLA_CPU_FLAG}".strip()
     import jax
 
     jax.config.update("jax_enable_x64", True)

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from rmp.config.compose import compose
+from rmp.config.values import replaced
 from rmp.control.laws import GAIN_KEYS
-from rmp.flights.experiment import fly
+from rmp.errors import UserError
+from rmp.flights.experiment import Experiment, fly
 from rmp.studies import compare as cp
 from rmp.studies import traces as tr
 from rmp.studies import verdicts as vd
@@ -117,8 +119,8 @@ def test_a_batch_flown_wider_keeps_its_runs():
     cfg = compose(["experiment=exact", "controller=preconditioned", *SHORT[:2]])
     work = cp.tasks([cfg])
     assert {t["width"] for t in work} == {max(len(t["lams"]) for t in work)}
-    task = [t for t in work if t["refine"] == 1][1]  # the as_printed tensor's, without lambda = 0
-    assert len(task["lams"]) < task["width"]
+    task = [t for t in work if t["refine"] == 1][0]
+    task = task | {k: task[k][-4:] for k in ("gains", "lams", "tensors")}  # as_printed among them
     narrow, _ = cp.run_task(task | {"width": 0})
     wide, _ = cp.run_task(task | {"width": 40})  # flown in a batch of 64, not of 4
     assert len(wide.status) == len(task["lams"])
@@ -129,6 +131,28 @@ def test_a_batch_flown_wider_keeps_its_runs():
         np.testing.assert_allclose(wide.metrics[name], values, rtol=1e-9, err_msg=name)
     numpy = cp.tasks([compose(["experiment=exact", "controller=preconditioned", "sim.engine=numpy", *SHORT])])
     assert all(t["width"] == 0 for t in numpy)  # numpy flies no repeats
+
+
+@pytest.mark.parametrize("engine", ["jax", "numpy"])
+def test_both_tensor_forms_fly_in_one_batch_as_each_alone(engine):
+    """The ablation flies both forms of T in one batch (per run, an argument of one program):
+    each run is the flight of a batch of its form alone, to rounding (another batch is another
+    program), with the same status; the printed form does fly another law."""
+    cfg = compose(["experiment=exact", "controller=preconditioned", f"sim.engine={engine}", *SHORT])
+    gains = np.array([[5.75, 5.75, 5.05, 5.05], [3.0, 8.0, 6.0, 4.0]] * 2)
+    lam = np.array([2.0, 5.0, 2.0, 5.0])
+    experiment = Experiment.build(cfg)
+    mixed = experiment.fly(gains, record=True, lam=lam, tensor=["exact", "exact", "as_printed", "as_printed"])
+    for form, runs in (("exact", slice(0, 2)), ("as_printed", slice(2, 4))):
+        alone = Experiment.build(replaced(cfg, {"controller.tensor": form})).fly(
+            gains[runs], record=True, lam=lam[runs]
+        )
+        np.testing.assert_array_equal(mixed.status[runs], alone.status)
+        np.testing.assert_allclose(mixed.series.p[runs], alone.series.p, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(mixed.metrics["u2_l2"][runs], alone.metrics["u2_l2"], rtol=1e-9)
+    assert np.abs(mixed.series.p[2:] - mixed.series.p[:2]).max() > 1e-6
+    with pytest.raises(UserError, match="tensor: one of exact, as_printed per run"):
+        experiment.fly(gains, lam=lam, tensor=["exact", "printed", "exact", "exact"])
 
 
 def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):

@@ -245,6 +245,30 @@ def test_a_kept_composition_is_hydras_and_an_edited_tree_composes_again(tmp_path
     assert OmegaConf.to_container(composing._node(overrides))["sim"]["control_rate"] == 400
 
 
+def test_a_process_composes_the_same_overrides_once_and_returns_copies(tmp_path, monkeypatch):
+    """The same overrides of the same tree are composed and checked once per process; each
+    caller gets its own copy, and an edited tree composes again."""
+    import shutil
+
+    from rmp.config import compose as composing
+    from rmp.config.tree import config_dir
+
+    tree = tmp_path / "conf"
+    shutil.copytree(config_dir(), tree)
+    monkeypatch.setattr(composing, "config_dir", lambda: tree)
+    monkeypatch.setattr(composing, "_COMPOSED", {})
+    calls, typed = [], composing.typed
+    monkeypatch.setattr(composing, "typed", lambda node, name: calls.append(name) or typed(node, name))
+    overrides = ["controller=preconditioned", "controller.lam=3"]
+    first = composing.compose(overrides)
+    first.sim.control_rate = 1.0  # a caller's change stays its own
+    second = composing.compose(overrides)
+    assert len(calls) == 1 and second is not first and second.sim.control_rate == 500
+    sim = tree / "sim" / "default.yaml"
+    sim.write_text(sim.read_text().replace("control_rate: 500", "control_rate: 400"))
+    assert composing.compose(overrides).sim.control_rate == 400 and len(calls) == 2
+
+
 def test_an_override_with_an_interpolation_is_composed_each_time(tmp_path, monkeypatch):
     from rmp.config import compose as composing
 

@@ -257,3 +257,24 @@ def test_a_best_gains_file_flies_its_experiment_and_law(tmp_path):
     )
     assert notes == [f"--gains {best}: controller=euclidean wins over the file's controller=preconditioned"]
     assert compose(overrides + ["controller=euclidean"]).experiment.name == "inexact"
+
+
+@pytest.mark.parametrize("overrides", [[], ["controller.lam=3"], ["gains.kq=2.5", "sim.control_rate=400"]])
+def test_reproduce_flies_the_config_its_gains_file_composes(tmp_path, overrides):
+    """rmp reproduce sets a sweep's selected gains (and lambda) on the composed config: Hydra's
+    composition of the file as --gains composes it is the same config, the user's overrides of
+    those keys winning."""
+    from rmp.config.compose import gains_overrides
+    from rmp.studies.reproduce import _with_best
+
+    best = tmp_path / "best.yaml"
+    best.write_text(
+        "kR: 4.5\nkq: 7.25\nkv: 3\nkOmega: 0.6\ncontext:\n  experiment: exact\n  controller: preconditioned\n"
+        "  lam: 2.0\n  objective: 12.5\n"
+    )
+    chosen = ["experiment=exact", "controller=preconditioned"]
+    expected = compose(gains_overrides(best, chosen)[0] + chosen + overrides)
+    made = _with_best(compose(chosen + overrides), best, overrides)
+    assert made == expected
+    lam = 3.0 if "controller.lam=3" in overrides else 2.0
+    assert made.gains.kR == 4.5 and made.controller.lam == lam

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
 import math
 import re
 import threading
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -71,10 +73,22 @@ def _refuse_flags(overrides: Sequence[str]) -> None:
         )
 
 
+_COMPOSED: dict[str, schema.RmpConfig] = {}  # this process's compositions, by _compose_key
+
+
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> schema.RmpConfig:
     """The resolved, typed and checked config for ``overrides`` (Hydra override grammar);
-    UserError on bad input."""
-    return typed(_node(overrides, config_name), config_name)
+    UserError on bad input. A process composes the same overrides of the same tree once and
+    returns copies (not overrides with interpolations, which may read the environment)."""
+    _refuse_flags(overrides)
+    if any("${" in o for o in overrides):
+        return typed(_node(overrides, config_name), config_name)
+    key = _compose_key(overrides, config_name)
+    if key not in _COMPOSED:
+        while len(_COMPOSED) >= 64:
+            _COMPOSED.pop(next(iter(_COMPOSED)))
+        _COMPOSED[key] = typed(_node(overrides, config_name), config_name)
+    return copy.deepcopy(_COMPOSED[key])
 
 
 def _node(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
@@ -157,13 +171,19 @@ def _hydra_node(overrides: Sequence[str], config_name: str) -> DictConfig:
     return cfg
 
 
+@lru_cache(maxsize=None)
+def _schema() -> DictConfig:
+    """The schema as OmegaConf's structured config, made once (merge copies it)."""
+    return OmegaConf.structured(schema.RmpConfig)
+
+
 def typed(node: DictConfig, config_name: str = "config") -> schema.RmpConfig:
     """The schema's dataclasses of a composed node (after the checks past the schema's: the keys
     of maze field nodes), with every value checked (rmp.config.validate): the one place where
     a config is checked."""
     _check_keys(node, config_name)
     try:
-        cfg = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema.RmpConfig), node))
+        cfg = OmegaConf.to_object(OmegaConf.merge(_schema(), node))
     except OmegaConfBaseException as exc:
         key = _full_key(exc)
         if isinstance(exc, MissingMandatoryValue) and key in ("field._target_", "alt_field._target_"):
@@ -585,7 +605,13 @@ def _saved_configs(path: Path) -> list[Path]:
 
 
 def gains_overrides(path: Path, overrides: Sequence[str] = ()) -> tuple[list[str], list[str]]:
-    """(overrides, notes) for the gains file ``path`` in front of the user's ``overrides``.
+    """(overrides, notes): :func:`gains_values` as Hydra overrides, in front of the user's."""
+    values, notes = gains_values(path, overrides)
+    return [f"{k}={v!r}" if isinstance(v, float) else f"{k}={v}" for k, v in values.items()], notes
+
+
+def gains_values(path: Path, overrides: Sequence[str] = ()) -> tuple[dict[str, Any], list[str]]:
+    """(values by dotted key, notes) of the gains file ``path`` under the user's ``overrides``.
 
     A gains file is data: kR, kq, kv, kOmega (finite numbers); an optional ``context`` with the
     experiment, the law and lambda it was found for (applied unless ``overrides`` set them,
@@ -623,7 +649,7 @@ def gains_overrides(path: Path, overrides: Sequence[str] = ()) -> tuple[list[str
             raise UserError(f"--gains {path}: context.{key} must be one of {', '.join(allowed)}")
     if "lam" in context and not (isinstance(context["lam"], (int, float)) and context["lam"] >= 0):
         raise UserError(f"--gains {path}: context.lam must be a number >= 0")
-    applied, notes = [], []
+    applied, notes = {}, []
     law = chosen_option(overrides, "controller") or context.get("controller")
     for key, target in CONTEXT_KEYS.items():
         if key not in context:
@@ -632,5 +658,5 @@ def gains_overrides(path: Path, overrides: Sequence[str] = ()) -> tuple[list[str
         if mine:
             notes.append(f"--gains {path}: {mine[-1]} wins over the file's {target}={context[key]}")
         elif key != "lam" or (law in REGISTRY and REGISTRY[law].preconditioned):
-            applied.append(f"{target}={context[key]}")
-    return applied + [f"gains.{k}={float(data[k])!r}" for k in GAIN_KEYS], notes
+            applied[target] = context[key]
+    return applied | {f"gains.{k}": float(data[k]) for k in GAIN_KEYS}, notes

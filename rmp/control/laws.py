@@ -98,13 +98,14 @@ class Law:
     ``form``: ``section5`` is nu = u_f - T_{p'} e_v (Section V); ``full`` is eq.
     preconditioned-control-rewrite, nu = u_f + T^{(p_d)}_{p_d'} p_d' - T^{(p)}_{p'} p';
     ``se3`` is the same equation on SE(3) (:func:`se3_terms`) for the roto-translational field
-    of ``rotation`` (rmp.geometry.se3.heading_field). ``lam``: a number, or one per run (B,).
+    of ``rotation`` (rmp.geometry.se3.heading_field). ``lam``: a number, or one per run (B,);
+    ``tensor``: the form of T, or per run (B,) whether it is the printed one.
     """
 
     name: Literal["euclidean", "preconditioned", "hybrid"] = "euclidean"
     form: Literal["section5", "full", "se3"] = "section5"
     lam: float | np.ndarray = 1.0
-    tensor: Literal["exact", "as_printed"] = "exact"
+    tensor: Literal["exact", "as_printed"] | np.ndarray = "exact"
     switch: Optional[Switch] = None
     rotation: float = 0.0
 

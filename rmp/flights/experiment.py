@@ -8,7 +8,7 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from rmp.control.controller import Controller, Saturation
 from rmp.control.laws import GAIN_KEYS, REGISTRY, Gains, Law, Switch
 from rmp.errors import UserError
 from rmp.flights.user import user_field
+from rmp.geometry.metric import FORMS
 from rmp.sim.engine import Perturbation, SimOptions, initial_state, simulate
 from rmp.sim.result import Result
 from rmp.sim.step import MultirotorPlant, RotorpyPlant, Smoothing
@@ -273,10 +274,12 @@ class Experiment:
         lam: Optional[np.ndarray] = None,
         perturbation: Optional[Perturbation] = None,
         smooth: Optional[Smoothing] = None,
+        tensor: Optional[Sequence[str]] = None,
     ) -> tuple:
         """The arguments of rmp.sim.engine.simulate (and prepare): the controller for a batch of
         gain sets (rows kR, kq, kv, kOmega; None: the configured gains) and, when given, one
-        lambda and one perturbation (start, plant, noise) per run. Time series are kept when
+        lambda, one form of T (``tensor``: exact or as_printed) and one perturbation (start,
+        plant, noise) per run. Time series are kept when
         ``record`` (default: only for the configured gains, a batch of one); the settled errors
         are taken from ``settle_time`` on (default: the success test's,
         sweep.success.settle_time, so that pos_max_settled means the same in every table);
@@ -290,6 +293,11 @@ class Experiment:
             if not ctrl.law.spec.preconditioned or (lam < 0).any():
                 raise UserError("controller.lam must be >= 0, for the preconditioned or hybrid law")
             ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
+        if tensor is not None:
+            if len(tensor) != len(batch) or set(tensor) - set(FORMS):
+                allowed = ", ".join(FORMS)
+                raise UserError(f"tensor: one of {allowed} per run ({len(batch)}); got {list(tensor)}")
+            ctrl = replace(ctrl, law=replace(ctrl.law, tensor=np.asarray(tensor) == "as_printed"))
         settle = self.cfg.sweep.success.settle_time if settle_time is None else settle_time
         opts = replace(
             build_sim(self.cfg, self.curve.t_f),

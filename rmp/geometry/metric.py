@@ -78,14 +78,17 @@ def F_lambda_prime(X, dX, ddX, lam: float):
     return lam**2 * ((dX**2 + X * ddX) * q - 2 * lam**2 * X**2 * dX**2) / q**2
 
 
-def difference_tensor(mu, dmu, x, y, form: Form = "exact"):
+def difference_tensor(mu, dmu, x, y, form: Form | np.ndarray = "exact"):
     """T_x y of Lemma lemma:new-levi-civita for Euclidean g on R^n: tilde-nabla = nabla + T.
 
     mu (..., n) are the components of mu = mu^#; dmu[..., i, j] = d mu_i / d x_j;
     x, y (..., n). ``form="exact"`` is the corrected Lemma (docs/erratum.md);
-    ``form="as_printed"`` is eq. levi-civita-connection exactly as the paper prints it.
+    ``form="as_printed"`` is eq. levi-civita-connection exactly as the paper prints it; a
+    boolean array (...) instead chooses per run, True for the printed form (the jax engine
+    flies both forms in one program).
     """
-    if form not in FORMS:
+    per_run = not isinstance(form, str)
+    if not per_run and form not in FORMS:
         raise ValueError(f"form must be one of {', '.join(FORMS)}; got {form!r}")
     xp = namespace(mu, dmu, x, y)
     mu, dmu, x, y = (xp.asarray(a) for a in (mu, dmu, x, y))
@@ -107,22 +110,29 @@ def difference_tensor(mu, dmu, x, y, form: Form = "exact"):
     first = (dot(my * Jx + mx * Jy, m)[..., None] / Lam - dot(Jx, y)[..., None]) * m
     d_perp = dmu_form(mu_perp, m)
     W_perp = matvec(W, mu_perp)  # d mu(mu_perp, .)^#
-    if form == "exact":
+
+    def exact():
         return (
             first
             + 0.5 * dmu_form(x, y) * m
             - mx * my / Lam**2 * (Jm + dot(m, Jm)[..., None] * m)
             + (W_perp + d_perp * m) / Lam
         )
-    inv_m2 = xp.where(m2 > 0, 1.0 / xp.where(m2 > 0, m2, 1.0), 0.0)
-    mJm = dot(m, Jm)[..., None]
-    return (
-        first
-        + (0.5 * dmu_form(x, y) - mx * my / Lam * mJm * inv_m2 + Lam * d_perp * inv_m2) * m
-        - mx * my / Lam**2 * (Jm - mJm * inv_m2 * m)
-        + W_perp / Lam
-        - d_perp * inv_m2 * m
-    )
+
+    def printed():
+        inv_m2 = xp.where(m2 > 0, 1.0 / xp.where(m2 > 0, m2, 1.0), 0.0)
+        mJm = dot(m, Jm)[..., None]
+        return (
+            first
+            + (0.5 * dmu_form(x, y) - mx * my / Lam * mJm * inv_m2 + Lam * d_perp * inv_m2) * m
+            - mx * my / Lam**2 * (Jm - mJm * inv_m2 * m)
+            + W_perp / Lam
+            - d_perp * inv_m2 * m
+        )
+
+    if per_run:
+        return xp.where(xp.asarray(form)[..., None], printed(), exact())
+    return exact() if form == "exact" else printed()
 
 
 def christoffel_difference(

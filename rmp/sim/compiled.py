@@ -1,7 +1,7 @@
 """The jax engine: a flight of rmp.sim.step's control step as one compiled ``jax.lax.scan``.
 
 The step is the numpy engine's own function (rmp.sim.step); here it is traced once per (controller, plant
-model, maze, options, batch shape) and compiled with XLA in float64. Gains, lambda, inertia,
+model, maze, options, batch shape) and compiled with XLA in float64. Gains, lambda, the form of T, inertia,
 start, reference samples and noise draws are arguments, so a new gain grid reuses the
 compiled flight. Batches are padded to a few shapes (1, 2, 4, ..., 64, then multiples of
 64), repeating the last run, so a sweep's chunks share one compilation. Compiled flights
@@ -70,6 +70,7 @@ def _split(flight: Flight, size: int, differentiated: bool = False):
     arrays = {
         "gains": Gains(*(_pad(getattr(flight.gains, k), size) for k in GAIN_KEYS)),
         "lam": _pad(np.asarray(ctrl.law.lam, dtype=float), size),
+        "printed": _printed(ctrl.law.tensor, size),
         "inertia": _pad(np.asarray(ctrl.body.inertia, dtype=float), size, 2),
         "plant": None
         if vehicle
@@ -92,12 +93,19 @@ def _split(flight: Flight, size: int, differentiated: bool = False):
         ctrl=dataclasses.replace(
             ctrl,
             field=field,
-            law=dataclasses.replace(ctrl.law, lam=None),
+            law=dataclasses.replace(ctrl.law, lam=None, tensor=None),
             body=dataclasses.replace(ctrl.body, inertia=None),
         ),
         plant=plant if vehicle else Body(None, plant.torque_input),
     )
     return static, arrays
+
+
+def _printed(tensor, size: int) -> np.ndarray:
+    """Per run whether T is the printed form (an argument: both forms fly in one program)."""
+    if isinstance(tensor, str):
+        return np.full(size, tensor == "as_printed")
+    return _pad(np.asarray(tensor, dtype=bool), size)
 
 
 def _parameters(field) -> dict:
@@ -141,7 +149,7 @@ def _flight_function():
         ctrl = dataclasses.replace(
             f.ctrl,
             field=field,
-            law=dataclasses.replace(f.ctrl.law, lam=arrays["lam"]),
+            law=dataclasses.replace(f.ctrl.law, lam=arrays["lam"], tensor=arrays["printed"]),
             body=dataclasses.replace(f.ctrl.body, inertia=arrays["inertia"]),
         )
         plant = f.plant  # a multirotor
@@ -171,6 +179,20 @@ def _compiled():
     return jax.jit(_flight_function(), static_argnums=0)
 
 
+class _Program:
+    """jit of an exported flight and its executable, compiled once in a process: by the first
+    thread to call it, while the others wait (two threads never compile one program twice)."""
+
+    def __init__(self, call, specs: list) -> None:
+        self.call, self.specs, self.lock, self.executable = call, specs, threading.Lock(), None
+
+    def __call__(self, *leaves):
+        with self.lock:
+            if self.executable is None:
+                self.executable = self.call.lower(*self.specs).compile()
+        return self.executable(*leaves)
+
+
 _PROGRAMS: dict = {}
 _EXPORTING = threading.Lock()
 EXPORTED = "exported"  # the folder, beside jax's cache, of the exported flights
@@ -179,7 +201,7 @@ EXPORTED = "exported"  # the folder, beside jax's cache, of the exported flights
 def program(static: _Static, args: tuple):
     """The compiled flight of ``static`` for arguments shaped like ``args``: for a portable
     flight the exported program, deserialised when a process before this one exported it
-    (else traced, exported and kept), called through jit (XLA's compile then hits the
+    (else traced, exported and kept), compiled once per process (XLA's compile then hits the
     persistent cache); for any other, jit of the traced flight."""
     import jax
 
@@ -190,13 +212,14 @@ def program(static: _Static, args: tuple):
     shapes = [(np.shape(a), np.asarray(a).dtype.str) for a in leaves]
     key = hashlib.sha256(repr((static.key, str(tree), shapes, jax.__version__, source_hash())).encode())
     key = key.hexdigest()
-    with _EXPORTING:  # worker threads wait for the one tracing
+    with _EXPORTING:  # worker threads wait for the one tracing; each program compiles on its own
         if key not in _PROGRAMS:
-            _PROGRAMS[key] = _exported(static, tree, leaves, kept(EXPORTED, f"{key}.jax"))
+            specs = [jax.ShapeDtypeStruct(np.shape(a), np.asarray(a).dtype) for a in leaves]
+            _PROGRAMS[key] = _Program(_exported(static, tree, specs, kept(EXPORTED, f"{key}.jax")), specs)
     return lambda *a: _PROGRAMS[key](*jax.tree_util.tree_leaves(a))
 
 
-def _exported(static: _Static, tree, leaves: list, path):
+def _exported(static: _Static, tree, specs: list, path):
     """jit of the exported flight at ``path``, exported there first when missing or unreadable."""
     import jax
     from jax import export
@@ -211,9 +234,7 @@ def _exported(static: _Static, tree, leaves: list, path):
         out = {k: carry[k] for k in ("status", "stop", "metrics")}
         return out, (None if samples is None else tuple(samples))
 
-    exported = export.export(jax.jit(flat))(
-        *(jax.ShapeDtypeStruct(np.shape(a), np.asarray(a).dtype) for a in leaves)
-    )
+    exported = export.export(jax.jit(flat))(*specs)
     try:
         keep(path, exported.serialize())
     except ImportError:

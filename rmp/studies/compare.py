@@ -1,8 +1,8 @@
 """The paired ablation (docs/compare.md): the same gains flown with the preconditioner at
 lambda and at lambda = 0, so that the only change between two flights is T.
 
-One batched simulation per experiment and tensor form holds every gain set at every lambda
-(lambda is a batch axis); lambda = 0 is the Euclidean law bit for bit. With the measured
+One batched simulation per experiment holds both tensor forms and every gain set at every
+lambda (lambda and the form are batch axes); lambda = 0 is the Euclidean law bit for bit. With the measured
 band each batch is flown again at ``compare.refine`` times the control rate, and every
 measure of every comparison is judged against the numerical error those flights measure
 (rmp.studies.paired). The text is rmp.output.verdict's.
@@ -10,6 +10,7 @@ measure of every comparison is judged against the numerical error those flights 
 
 from __future__ import annotations
 
+from itertools import zip_longest
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -44,9 +45,9 @@ def gain_sets(cfg: RmpConfig, s: CompareSettings) -> dict[str, tuple[float, ...]
 
 
 def tasks(cfgs: Sequence[RmpConfig], extra: Optional[dict[str, dict[str, tuple]]] = None) -> list[dict]:
-    """The ablation's batches, one per experiment and tensor: every distinct gain set at every
-    lambda (lambda = 0 only in the first tensor's batch: it has no tensor); with the measured
-    band each again at ``refine`` times the control rate. ``extra``: more gain sets per
+    """The ablation's batches, one per experiment: every distinct gain set at every lambda for
+    each tensor form (lambda = 0 only with the first: it has no tensor); with the measured band
+    each again at ``refine`` times the control rate. ``extra``: more gain sets per
     experiment (label -> gains), e.g. a sweep's selection. What a flight would refuse is
     refused here, before anything flies."""
     out = []
@@ -60,26 +61,27 @@ def tasks(cfgs: Sequence[RmpConfig], extra: Optional[dict[str, dict[str, tuple]]
         for g in distinct:
             if min(g) < 0 or not np.all(np.isfinite(g)):
                 raise UserError(f"compare: gains must be finite and >= 0; got {g}")
+        rows = [
+            (list(g), lam, tensor)
+            for k, tensor in enumerate(s.tensors)
+            for g in distinct
+            for lam in (s.lams if k == 0 else tuple(lam for lam in s.lams if lam > 0))
+        ]
         for refine in (1, s.band.refine) if s.band.measured else (1,):
-            for k, tensor in enumerate(s.tensors):
-                run_cfg = replaced(
-                    cfg,
-                    {"controller.tensor": tensor, "sim.control_rate": float(cfg.sim.control_rate) * refine},
-                )
-                check(run_cfg, reference=k == 0 and refine == 1)
-                lams = s.lams if k == 0 else tuple(lam for lam in s.lams if lam > 0)
-                rows = [(list(g), lam) for g in distinct for lam in lams]
-                out.append(
-                    {
-                        "config": run_cfg,
-                        "experiment": e,
-                        "tensor": tensor,
-                        "refine": refine,
-                        "sets": {n: list(g) for n, g in sets.items()},
-                        "gains": [r[0] for r in rows],
-                        "lams": [r[1] for r in rows],
-                    }
-                )
+            rate = float(cfg.sim.control_rate) * refine
+            run_cfg = replaced(cfg, {"controller.tensor": s.tensors[0], "sim.control_rate": rate})
+            check(run_cfg, reference=refine == 1)
+            out.append(
+                {
+                    "config": run_cfg,
+                    "experiment": e,
+                    "refine": refine,
+                    "sets": {n: list(g) for n, g in sets.items()},
+                    "gains": [r[0] for r in rows],
+                    "lams": [r[1] for r in rows],
+                    "tensors": [r[2] for r in rows],
+                }
+            )
     width = max(len(task["lams"]) for task in out)  # on jax, every batch flies as wide as the widest
     return [task | {"width": width if str(task["config"].sim.engine) == "jax" else 0} for task in out]
 
@@ -97,6 +99,7 @@ def run_task(task: dict):
         np.array(task["gains"] + task["gains"][-1:] * extra),
         record=True,
         lam=np.array(task["lams"] + task["lams"][-1:] * extra),
+        tensor=task["tensors"] + task["tensors"][-1:] * extra,
         settle_time=cfg.sweep.success.settle_time,
     ).take(slice(0, runs))
     return (result if task["refine"] == 1 else None), traces(task, result, experiment.maze)
@@ -157,7 +160,9 @@ def run(cfgs: Sequence[RmpConfig], work: list[dict], mapper, progress=None):
     s_of = {cfg.experiment.name: settings(cfg) for cfg in cfgs}
     results, coarse, fine, done = {}, [], {}, 0
     total = sum(len(t["lams"]) for t in work)
-    for i, (result, flown) in mapper(work, run_task):
+    order = _schedule(work)
+    for j, (result, flown) in mapper([work[i] for i in order], run_task):
+        i = order[j]
         if result is not None:
             results[i] = result
         for trace in flown:
@@ -175,16 +180,23 @@ def run(cfgs: Sequence[RmpConfig], work: list[dict], mapper, progress=None):
     return tabs, results
 
 
+def _schedule(work: list[dict]) -> list[int]:
+    """The order in which the batches go to the workers: each refined (longer) batch followed by
+    one at the configured rate, so that two workers start on two programs at once (neither
+    waits for the other's compile) and end together. The tables keep ``work``'s order."""
+    fine = [i for i, task in enumerate(work) if task["refine"] != 1]
+    coarse = [i for i, task in enumerate(work) if task["refine"] == 1]
+    return [i for pair in zip_longest(fine, coarse) for i in pair if i is not None]
+
+
 def _position(work: list[dict], trace: Trace) -> tuple[int, int]:
     """Where a trace's flight is in ``work`` (task, run): the tables' order, whatever the order
     in which the workers finish."""
     for i, task in enumerate(work):
         if task["refine"] != trace.refine or task["experiment"] != trace.experiment:
             continue
-        if trace.lam and task["tensor"] != trace.tensor:
-            continue
-        for j, (g, lam) in enumerate(zip(task["gains"], task["lams"])):
-            if lam == trace.lam and tuple(g) == trace.gains:
+        for j, (g, lam, tensor) in enumerate(zip(task["gains"], task["lams"], task["tensors"])):
+            if lam == trace.lam and tuple(g) == trace.gains and (not lam or tensor == trace.tensor):
                 return i, j
     raise KeyError(trace.key)
 
@@ -199,10 +211,10 @@ def flown_result(work: list[dict], results: dict, experiment: str, gains, lam: f
     """The flight of ``experiment`` with ``gains`` at ``lam`` (and ``tensor`` when lam > 0), as a
     Result of one run; lambda = 0 is the Euclidean law's flight."""
     for i, task in enumerate(work):
-        if task["experiment"] != experiment or task["refine"] != 1 or (lam > 0 and task["tensor"] != tensor):
+        if task["experiment"] != experiment or task["refine"] != 1:
             continue
-        for j, (g, value) in enumerate(zip(task["gains"], task["lams"])):
-            if value == lam and tuple(g) == tuple(gains):
+        for j, (g, value, form) in enumerate(zip(task["gains"], task["lams"], task["tensors"])):
+            if value == lam and tuple(g) == tuple(gains) and (lam == 0 or form == tensor):
                 return results[i].take(j)
     raise UserError(
         f"the ablation did not fly {experiment} with gains {tuple(gains)} at lambda = {lam:g}"

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
-from rmp.config.compose import EXPERIMENTS, chosen_option, compose, gains_overrides
+from rmp.config.compose import EXPERIMENTS, chosen_option, compose, gains_values
 from rmp.config.schema import RmpConfig
 from rmp.config.values import plain, replaced
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
@@ -275,11 +275,14 @@ def _gain_row(cfg: RmpConfig) -> list[float]:
 
 
 def _with_best(cfg: RmpConfig, best: Path, overrides: Sequence[str] = ()) -> RmpConfig:
-    """``cfg`` with the sweep's selected gains, or the paper's when no point succeeded."""
+    """``cfg`` (composed with the user's ``overrides``) with the sweep's selected gains (and its
+    lambda, when the file holds one), or the paper's when no point succeeded: the config
+    ``--gains`` would compose, the user's overrides of those keys winning."""
     if not best.exists():
         return cfg
     chosen = [f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"]
-    return compose(gains_overrides(best, chosen)[0] + chosen + list(overrides))
+    mine = {o.partition("=")[0].lstrip("+~") for o in overrides}
+    return replaced(cfg, {k: v for k, v in gains_values(best, chosen)[0].items() if k not in mine})
 
 
 def _sha256(path: Path) -> str:

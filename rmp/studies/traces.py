@@ -69,7 +69,7 @@ def traces(task: dict, result, maze) -> list[Trace]:
     s, dt = result.series, float(result.t[1] - result.t[0])
     last = int(np.floor(result.t[-1] / (dt * r) + 1e-9)) * r  # the comparison's grid ends at t_{N}
     out = []
-    for i, (g, lam) in enumerate(zip(task["gains"], task["lams"])):
+    for i, (g, lam, tensor) in enumerate(zip(task["gains"], task["lams"], task["tensors"])):
         n = min(int(result.stop[i]), last) + 1
         pos, vel = (np.linalg.norm(a[i, :n], axis=-1) for a in (s.e_q, s.e_v))
         u2 = s.f[i, :n] ** 2 + np.sum(s.tau[i, :n] ** 2, -1)
@@ -82,7 +82,7 @@ def traces(task: dict, result, maze) -> list[Trace]:
         out.append(
             Trace(
                 task["experiment"],
-                task["tensor"],
+                tensor,
                 float(lam),
                 tuple(g),
                 r,
