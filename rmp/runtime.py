@@ -75,13 +75,18 @@ def set_up_jax() -> None:
     """Turn on float64, XLA's earlier CPU emitters and the persistent compilation cache, and
     count compile time (once). These settings are process-wide (the README's API section says
     so): rmp computes in float64, and it sets the emitters only where XLA_FLAGS does not name
-    them and the cache folder only where the process has not chosen one."""
+    them and jax has made no backend yet, and the cache folder only where the process has not
+    chosen one."""
     if _SET_UP:
         return
-    flags = os.environ.get("XLA_FLAGS", "")
-    if XLA_CPU_FLAG.split("=")[0] not in flags:  # read when jax first makes its CPU client
-        os.environ["XLA_FLAGS"] = f"{flags} {XLA_CPU_FLAG}".strip()
     import jax
+    from jax._src import xla_bridge
+
+    flags = os.environ.get("XLA_FLAGS", "")
+    # XLA reads XLA_FLAGS as jax makes its backends, jax's cache keys read it at every compile:
+    # set once a process has compiled, it would label programs of the default emitters
+    if XLA_CPU_FLAG.split("=")[0] not in flags and not xla_bridge.backends_are_initialized():
+        os.environ["XLA_FLAGS"] = f"{flags} {XLA_CPU_FLAG}".strip()
 
     jax.config.update("jax_enable_x64", True)
     folder = cache_folder()

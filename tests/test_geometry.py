@@ -156,6 +156,22 @@ def test_shape_errors_name_the_shapes(shapes, fragment):
 def test_unknown_form_is_rejected():
     with pytest.raises(ValueError, match="exact, as_printed"):
         difference_tensor(np.zeros(3), np.zeros((3, 3)), np.zeros(3), np.zeros(3), form="printed")
+    v, J = np.zeros((2, 3)), np.zeros((2, 3, 3))
+    for form in (None, [True, False], np.array([1.0, 0.0])):  # per run: booleans only
+        with pytest.raises(ValueError, match="boolean array"):
+            difference_tensor(v, J, v, v, form=form)
+
+
+def test_a_form_per_run_is_each_runs_form(rng):
+    """form as booleans per run (True: as printed) gives each run the tensor of its form."""
+    mu, x, y = (rng.normal(size=(4, 3)) for _ in range(3))
+    dmu = rng.normal(size=(4, 3, 3))
+    printed = np.array([True, False, False, True])
+    mixed = difference_tensor(mu, dmu, x, y, form=printed)
+    as_printed, exact = (difference_tensor(mu, dmu, x, y, form=f) for f in ("as_printed", "exact"))
+    np.testing.assert_array_equal(mixed[printed], as_printed[printed])
+    np.testing.assert_array_equal(mixed[~printed], exact[~printed])
+    assert np.abs(as_printed - exact)[printed].max() > 1e-6
 
 
 def test_metric_shape_error():

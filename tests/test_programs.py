@@ -375,3 +375,28 @@ def test_a_composition_with_a_key_the_schema_lacks_is_never_kept(tmp_path, monke
     assert not list((tmp_path / "configs").glob("*.json"))
     compose(["sim.substeps=3"])
     assert len(list((tmp_path / "configs").glob("*.json"))) == 1
+
+
+@pytest.mark.parametrize(
+    "given, before, expected",
+    [
+        (None, False, "--xla_cpu_use_fusion_emitters=false"),
+        ("--xla_cpu_use_fusion_emitters=true", False, "--xla_cpu_use_fusion_emitters=true"),
+        ("--xla_dump_to=/nowhere", False, "--xla_dump_to=/nowhere --xla_cpu_use_fusion_emitters=false"),
+        (None, True, None),
+    ],
+)
+def test_xla_flags_are_set_only_where_the_user_and_jax_have_not(given, before, expected):
+    """rmp adds its XLA emitter flag to XLA_FLAGS, keeps the user's own setting of it, and sets
+    nothing once jax has made its backends (XLA would not read it; jax's cache key would)."""
+    import json
+    import os
+
+    code = (
+        "import os, json, jax\n"
+        + ("jax.numpy.zeros(1)\n" if before else "")
+        + "from rmp.runtime import set_up_jax\nset_up_jax()\nprint(json.dumps(os.environ.get('XLA_FLAGS')))"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | ({"XLA_FLAGS": given} if given else {})
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert json.loads(out.stdout.splitlines()[-1]) == expected

@@ -383,3 +383,20 @@ def test_mocap_noise_is_seeded_and_the_errors_are_the_true_ones():
     assert not np.array_equal(a.series.p, c.series.p) and not np.array_equal(a.series.p, clean.series.p)
     ref = Experiment.build(_rotorpy_cfg("sim.duration=0.3")).curve.sample(a.t)
     np.testing.assert_allclose(a.series.e_q[0], a.series.p[0] - ref.p, atol=1e-12)
+
+
+def test_rotorpy_flies_each_runs_own_tensor():
+    """rotorpy flies the runs of a batch one by one: each with its own lambda and form of T (the
+    ablation's batches hold both tensors), as the run flown alone."""
+    from rmp.config.compose import compose
+    from rmp.config.values import replaced
+    from rmp.flights.experiment import Experiment
+
+    cfg = compose(["plant=rotorpy", "controller=preconditioned", "sim.duration=0.3"])
+    gains = np.array([[5.75, 5.75, 5.05, 5.05]] * 2)
+    mixed = Experiment.build(cfg).fly(gains, record=True, lam=[5.0, 5.0], tensor=["exact", "as_printed"])
+    for i, form in enumerate(("exact", "as_printed")):
+        one = Experiment.build(replaced(cfg, {"controller.tensor": form}))
+        alone = one.fly(gains[:1], record=True, lam=[5.0])
+        np.testing.assert_array_equal(mixed.series.p[i], alone.series.p[0])
+    assert np.abs(mixed.series.p[1] - mixed.series.p[0]).max() > 1e-9

@@ -74,6 +74,7 @@ def _refuse_flags(overrides: Sequence[str]) -> None:
 
 
 _COMPOSED: dict[str, schema.RmpConfig] = {}  # this process's compositions, by _compose_key
+_MEMO = threading.Lock()
 
 
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> schema.RmpConfig:
@@ -84,21 +85,25 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> schem
     if any("${" in o for o in overrides):
         return typed(_node(overrides, config_name), config_name)
     key = _compose_key(overrides, config_name)
-    if key not in _COMPOSED:
-        while len(_COMPOSED) >= 64:
-            _COMPOSED.pop(next(iter(_COMPOSED)))
-        _COMPOSED[key] = typed(_node(overrides, config_name), config_name)
-    return copy.deepcopy(_COMPOSED[key])
+    with _MEMO:
+        made = _COMPOSED.get(key)
+    if made is None:
+        made = typed(_node(overrides, config_name, key), config_name)
+        with _MEMO:
+            while len(_COMPOSED) >= 64:
+                _COMPOSED.pop(next(iter(_COMPOSED)))
+            _COMPOSED[key] = made
+    return copy.deepcopy(made)
 
 
-def _node(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
+def _node(overrides: Sequence[str] = (), config_name: str = "config", key: str | None = None) -> DictConfig:
     """Hydra's composition of ``overrides``, resolved (the config as OmegaConf nodes); kept
     beside jax's cache under a key of the overrides, the config tree's files, Hydra's and
-    OmegaConf's versions and rmp's source, and read back as the same nodes (not for overrides
-    with interpolations, which may read the environment)."""
+    OmegaConf's versions and rmp's source (``key``, when the caller has it), and read back as
+    the same nodes (not for overrides with interpolations, which may read the environment)."""
     _refuse_flags(overrides)
     interpolated = any("${" in o for o in overrides)
-    path = None if interpolated else kept("configs", _compose_key(overrides, config_name))
+    path = None if interpolated else kept("configs", key or _compose_key(overrides, config_name))
     if path is not None and path.exists():
         try:
             node = OmegaConf.create(json.loads(path.read_text()))

@@ -7,7 +7,7 @@ B; reference samples broadcast.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal, Optional
 
 import numpy as np
@@ -123,6 +123,13 @@ class Law:
         """The form rmp.geometry.linearisation linearises for this law: ``se3`` as ``full``
         (the translational part; exact when ``rotation`` is 0)."""
         return "full" if self.form == "se3" else self.form
+
+    def take(self, i: int) -> "Law":
+        """The law of run i alone: a per-run lambda and tensor form cut to that run's."""
+        cut = {
+            k: np.asarray(getattr(self, k))[i : i + 1] for k in ("lam", "tensor") if np.ndim(getattr(self, k))
+        }
+        return replace(self, **cut) if cut else self
 
 
 def tracking_errors(x: State, ref: Reference):

@@ -88,6 +88,8 @@ def difference_tensor(mu, dmu, x, y, form: Form | np.ndarray = "exact"):
     flies both forms in one program).
     """
     per_run = not isinstance(form, str)
+    if per_run and np.dtype(getattr(form, "dtype", object)) != np.bool_:
+        raise ValueError(f"form per run must be a boolean array (True: as printed); got {form!r}")
     if not per_run and form not in FORMS:
         raise ValueError(f"form must be one of {', '.join(FORMS)}; got {form!r}")
     xp = namespace(mu, dmu, x, y)

@@ -349,9 +349,7 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
     from rotorpy.wind.default_winds import ConstantWind
 
     params = vehicle_params(plant.vehicle, plant.params)
-    law = flight.ctrl.law
-    if np.ndim(law.lam):
-        law = replace(law, lam=np.asarray(law.lam)[i : i + 1])
+    law = flight.ctrl.law.take(i)
     if plant.peer is None:
         controller = RmpController(replace(flight.ctrl, law=law), flight.gains.take([i]), params)
     else:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
-from rmp.config.compose import EXPERIMENTS, chosen_option, compose, gains_values
+from rmp.config.compose import EXPERIMENTS, chosen_option, compose, gains_overrides, gains_values
 from rmp.config.schema import RmpConfig
 from rmp.config.values import plain, replaced
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
@@ -214,7 +214,7 @@ def _sweeps(out: Path, plans: dict, mapper, timings: Timings, say, tick) -> dict
 
 def _ablation(out: Path, base: dict, finals: dict, laws: Sequence[str], mapper) -> tuple:
     """The paired ablation with the paper's and the selected gains, written to ``out``: one
-    batch per experiment and tensor, all four gain sets at every lambda (the Euclidean runs
+    batch per experiment, all four gain sets at every lambda with each tensor (the Euclidean runs
     are its lambda = 0 flights, the preconditioned ones its lambda = 1). (tasks, tables,
     Results by task, verdict context)."""
     pre_cfgs = [base[e]["preconditioned"] for e in EXPERIMENTS]
@@ -281,6 +281,8 @@ def _with_best(cfg: RmpConfig, best: Path, overrides: Sequence[str] = ()) -> Rmp
     if not best.exists():
         return cfg
     chosen = [f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"]
+    if any("${" in o for o in overrides):  # an interpolation may read the gains: Hydra resolves it
+        return compose(gains_overrides(best, chosen)[0] + chosen + list(overrides))
     mine = {o.partition("=")[0].lstrip("+~") for o in overrides}
     return replaced(cfg, {k: v for k, v in gains_values(best, chosen)[0].items() if k not in mine})
 
