@@ -16,7 +16,7 @@ from pathlib import Path
 
 CACHE_ENV = "RMP_JAX_CACHE"  # the persistent compilation cache's folder ("" turns it off)
 _SET_UP: list = []
-# XLA's earlier CPU emitters: a flight compiles in 25 % less time and flies 7 % faster (docs/engine.md)
+# XLA's earlier CPU emitters: a first call 0.66-0.76x, flights 0.88x the default's (docs/engine.md)
 XLA_CPU_FLAG = "--xla_cpu_use_fusion_emitters=false"
 _COMPILING = {"seconds": 0.0}
 _COMPILE_EVENTS = (
