@@ -81,7 +81,7 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> schem
     """The resolved, typed and checked config for ``overrides`` (Hydra override grammar);
     UserError on bad input. A process composes the same overrides of the same tree once and
     returns copies (not overrides with interpolations, which may read the environment)."""
-    _refuse_flags(overrides)
+    _refuse_flags(overrides)  # first: the checks below take every override for text
     if any("${" in o for o in overrides):
         return typed(_node(overrides, config_name), config_name)
     key = _compose_key(overrides, config_name)
@@ -423,9 +423,14 @@ def raise_limit(limit: int, size: float) -> str:
     return f"sweep.max_runs is {limit}: raise it (sweep.max_runs={int(size)}) to go ahead"
 
 
+def override_key(override: str) -> str:
+    """The key (or config group) an override sets: its text before ``=``, without ``+``/``~``."""
+    return override.partition("=")[0].lstrip("+~")
+
+
 def chosen_option(overrides: Sequence[str], group: str) -> str | None:
     """The option the last override of config group ``group`` picks ("" for ``~group``), or None."""
-    picked = [o.partition("=")[2] for o in overrides if o.partition("=")[0].lstrip("+~") == group]
+    picked = [o.partition("=")[2] for o in overrides if override_key(o) == group]
     return picked[-1] if picked else None
 
 
@@ -659,7 +664,7 @@ def gains_values(path: Path, overrides: Sequence[str] = ()) -> tuple[dict[str, A
     for key, target in CONTEXT_KEYS.items():
         if key not in context:
             continue
-        mine = [o for o in overrides if o.partition("=")[0].lstrip("+~") == target]
+        mine = [o for o in overrides if override_key(o) == target]
         if mine:
             notes.append(f"--gains {path}: {mine[-1]} wins over the file's {target}={context[key]}")
         elif key != "lam" or (law in REGISTRY and REGISTRY[law].preconditioned):

@@ -68,7 +68,7 @@ class Result:
         )
         return Result(
             self.t,
-            self.gains.take(list(range(len(self.status)))[k]),
+            self.gains.take(k),
             self.status[k],
             self.message[k],
             self.stop[k],

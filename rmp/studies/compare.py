@@ -94,15 +94,21 @@ def run_task(task: dict):
     cfg = task["config"]
     experiment = Experiment.cached(cfg)
     runs = len(task["lams"])
-    extra = max(task.get("width", 0) - runs, 0)
+    gains, lams, tensors = (_widened(task[k], task.get("width", 0)) for k in ("gains", "lams", "tensors"))
     result = experiment.fly(
-        np.array(task["gains"] + task["gains"][-1:] * extra),
+        np.array(gains),
         record=True,
-        lam=np.array(task["lams"] + task["lams"][-1:] * extra),
-        tensor=task["tensors"] + task["tensors"][-1:] * extra,
+        lam=np.array(lams),
+        tensor=tensors,
         settle_time=cfg.sweep.success.settle_time,
-    ).take(slice(0, runs))
+    )
+    result = result.take(slice(0, runs))
     return (result if task["refine"] == 1 else None), traces(task, result, experiment.maze)
+
+
+def _widened(rows: list, width: int) -> list:
+    """``rows`` with the last repeated up to ``width`` (as they are when already as wide)."""
+    return rows + rows[-1:] * max(width - len(rows), 0)
 
 
 def why(cfgs: Sequence[RmpConfig], runs: pd.DataFrame, s_of: dict[str, CompareSettings]) -> pd.DataFrame:
@@ -192,13 +198,22 @@ def _schedule(work: list[dict]) -> list[int]:
 def _position(work: list[dict], trace: Trace) -> tuple[int, int]:
     """Where a trace's flight is in ``work`` (task, run): the tables' order, whatever the order
     in which the workers finish."""
+    found = _find(work, trace.experiment, trace.refine, trace.gains, trace.lam, trace.tensor)
+    if found is None:
+        raise KeyError(trace.key)
+    return found
+
+
+def _find(work: list[dict], experiment: str, refine: int, gains, lam: float, tensor) -> Optional[tuple]:
+    """(task, run) of the flight of ``experiment`` at ``refine`` times the rate with ``gains`` at
+    ``lam`` (and ``tensor`` when lam > 0: lambda = 0 has no tensor), or None."""
     for i, task in enumerate(work):
-        if task["refine"] != trace.refine or task["experiment"] != trace.experiment:
+        if task["refine"] != refine or task["experiment"] != experiment:
             continue
-        for j, (g, lam, tensor) in enumerate(zip(task["gains"], task["lams"], task["tensors"])):
-            if lam == trace.lam and tuple(g) == trace.gains and (not lam or tensor == trace.tensor):
+        for j, (g, value, form) in enumerate(zip(task["gains"], task["lams"], task["tensors"])):
+            if value == lam and tuple(g) == tuple(gains) and (not lam or form == tensor):
                 return i, j
-    raise KeyError(trace.key)
+    return None
 
 
 def context(cfgs: Sequence[RmpConfig], paper: Optional[dict[str, tuple[float, str]]] = None) -> text.Context:
@@ -210,12 +225,9 @@ def context(cfgs: Sequence[RmpConfig], paper: Optional[dict[str, tuple[float, st
 def flown_result(work: list[dict], results: dict, experiment: str, gains, lam: float, tensor: Optional[str]):
     """The flight of ``experiment`` with ``gains`` at ``lam`` (and ``tensor`` when lam > 0), as a
     Result of one run; lambda = 0 is the Euclidean law's flight."""
-    for i, task in enumerate(work):
-        if task["experiment"] != experiment or task["refine"] != 1:
-            continue
-        for j, (g, value, form) in enumerate(zip(task["gains"], task["lams"], task["tensors"])):
-            if value == lam and tuple(g) == tuple(gains) and (lam == 0 or form == tensor):
-                return results[i].take(j)
+    found = _find(work, experiment, 1, gains, lam, tensor)
+    if found is not None:
+        return results[found[0]].take(found[1])
     raise UserError(
         f"the ablation did not fly {experiment} with gains {tuple(gains)} at lambda = {lam:g}"
         + ("" if lam == 0 else f" ({tensor} tensor); add it to compare.lams / compare.tensors")

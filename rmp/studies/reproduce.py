@@ -17,7 +17,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
-from rmp.config.compose import EXPERIMENTS, chosen_option, compose, gains_overrides, gains_values
+from rmp.config.compose import (
+    EXPERIMENTS,
+    chosen_option,
+    compose,
+    gains_overrides,
+    gains_values,
+    override_key,
+)
 from rmp.config.schema import RmpConfig
 from rmp.config.values import plain, replaced
 from rmp.control.laws import CONTROLLERS, GAIN_KEYS
@@ -283,7 +290,7 @@ def _with_best(cfg: RmpConfig, best: Path, overrides: Sequence[str] = ()) -> Rmp
     chosen = [f"experiment={cfg.experiment.name}", f"controller={cfg.controller.name}"]
     if any("${" in o for o in overrides):  # an interpolation may read the gains: Hydra resolves it
         return compose(gains_overrides(best, chosen)[0] + chosen + list(overrides))
-    mine = {o.partition("=")[0].lstrip("+~") for o in overrides}
+    mine = {override_key(o) for o in overrides}
     return replaced(cfg, {k: v for k, v in gains_values(best, chosen)[0].items() if k not in mine})
 
 
