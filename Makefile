@@ -8,6 +8,10 @@ export OMP_NUM_THREADS := 1
 export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 export MPLBACKEND := Agg
+# Python keeps the bytecode it compiles: the set-up installs without compiling (below), so a
+# Python told not to write bytecode (PYTHONDONTWRITEBYTECODE, set on some machines) would
+# compile every module again in every process (about 1 s more per command and per worker).
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: setup lint test test-slow reproduce bench clean
 

@@ -32,6 +32,7 @@ class Tree:
         self.root, self.cache, self.out = root, work / "cache", work / "out"
         self.command = [python, "-m", "rmp"]
         self.env = os.environ | {"RMP_JAX_CACHE": str(self.cache)}
+        self.env.pop("PYTHONDONTWRITEBYTECODE", None)  # as make runs it (Makefile): bytecode is kept
 
     def run(self, args: list[str], fresh: str = "out") -> float:
         """Wall seconds of ``rmp ARGS`` after clearing ``fresh`` (out, kept or all)."""

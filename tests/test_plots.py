@@ -13,6 +13,7 @@ from matplotlib.colors import to_rgba
 from PIL import Image
 
 from rmp.errors import UserError
+from rmp.output.animate import animate
 from rmp.output.files import write_csv
 from rmp.output.plots import COLORS, load_experiment, paper_figure, plot_folder, sweep_figure
 
@@ -99,6 +100,60 @@ def test_rmp_plot_and_animate_write_files(tmp_path):
     assert proc.returncode == 0, proc.stderr
     gif = Image.open(tmp_path / "figures" / "exact_f10_u100.gif")
     assert gif.n_frames == 11  # 0, 0.2, ..., 2 s
+
+
+def test_reproduces_drawers_write_what_rmp_plot_writes_and_its_process_never_imports_matplotlib(tmp_path):
+    """rmp reproduce's drawing stage: spawned drawers list both gain sets' folders and draw the
+    pickled jobs and the GIF; the files are those rmp plot and rmp animate write, byte for
+    byte, and the process handing the jobs on imports no matplotlib (it did, to unpickle them)."""
+    for folder in ("plotted", "drawn", "drawn/paper_gains"):
+        synthetic(tmp_path / folder)
+    plotted = tmp_path / "plotted"
+    subtitle = "with the gains the paper reports (Section V)"  # as rmp reproduce titles its paper_gains/
+    expected = [p.relative_to(plotted) for p in plot_folder(plotted, subtitle=subtitle)]
+    probe = (
+        "import sys\n"
+        "from rmp.output.drawers import drawn\n"
+        "from rmp.studies.executors import pool_mapper, process_pool\n"
+        "from rmp.studies.reproduce import _draw\n"
+        "with process_pool(2, engine=False) as drawers:\n"
+        "    warm = [drawers.submit(drawn, None) for _ in range(2)]\n"
+        f"    _draw(__import__('pathlib').Path({str(tmp_path / 'drawn')!r}), pool_mapper(drawers))\n"
+        "    assert all(w.result() is None for w in warm)\n"
+        "print('matplotlib' in sys.modules)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"
+    drawn = tmp_path / "drawn" / "paper_gains"
+    assert sorted(p.relative_to(drawn) for p in (drawn / "figures").iterdir()) == sorted(expected)
+    for rel in expected:
+        assert (drawn / rel).read_bytes() == (plotted / rel).read_bytes(), rel
+    gif = animate(plotted, "exact").relative_to(plotted)
+    assert (tmp_path / "drawn" / gif).read_bytes() == (plotted / gif).read_bytes()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a thread's own nice value is Linux's")
+def test_a_drawer_imports_at_the_lowest_priority_in_a_thread_of_its_own():
+    """imported_idly lowers the priority of the thread that imports, not of the worker that
+    draws afterwards: the importing thread runs at nice 19, the caller keeps its own."""
+    probe = (
+        "import os, sys, threading\n"
+        "seen = []\n"
+        "real = os.setpriority\n"
+        "def spy(which, who, value):\n"
+        "    real(which, who, value)\n"
+        "    seen.append((who == threading.get_native_id(), os.getpriority(which, who)))\n"
+        "os.setpriority = spy\n"
+        "before = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
+        "from rmp.output.drawers import imported_idly\n"
+        "imported_idly()\n"
+        "after = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
+        "print(seen, before == after, all(f'rmp.output.{m}' in sys.modules for m in ('plots', 'animate')))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[(True, 19)] True True"
 
 
 def test_each_gif_frame_is_the_whole_scene_drawn_at_its_time(tmp_path):

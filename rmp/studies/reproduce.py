@@ -31,6 +31,7 @@ from rmp.control.laws import CONTROLLERS, GAIN_KEYS
 from rmp.errors import UserError, check_interrupt
 from rmp.flights.experiment import Experiment, build_maze, build_sim, fly_recorded
 from rmp.output import files, provenance, verdict
+from rmp.output.drawers import drawn, listed
 from rmp.output.files import write_csv, write_text
 from rmp.output.report import PAPER_SHARES, report_markdown
 from rmp.output.tables import write_outputs
@@ -92,20 +93,20 @@ def run(
     out, timings = Path(out), Timings()
     laws = CONTROLLERS + (("hybrid",) if hybrid else ())
     base = _configs(laws, overrides)
-    block = _shared_horizon(base)
-    base = {e: {c: _padded(cfg, block) for c, cfg in row.items()} for e, row in base.items()}
-    plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
-    with _stage(timings, "erratum evidence", say):
-        write_csv(out / files.DATA / files.ERRATUM, erratum_table())
-    jax = all(str(cfg.sim.engine) == "jax" for row in base.values() for cfg in row.values())
     drawing = min(workers, DRAWERS)
     with process_pool(drawing, engine=False) as drawers:
+        for _ in range(drawing if drawers else 0):  # the drawers import while this process plans and flies
+            drawers.submit(drawn, None)
+        block = _shared_horizon(base)
+        base = {e: {c: _padded(cfg, block) for c, cfg in row.items()} for e, row in base.items()}
+        plans = {(e, c): plan(cfg) for e, row in base.items() for c, cfg in row.items()}
+        with _stage(timings, "erratum evidence", say):
+            write_csv(out / files.DATA / files.ERRATUM, erratum_table())
+        jax = all(str(cfg.sim.engine) == "jax" for row in base.values() for cfg in row.values())
         with process_pool(workers, threads=jax) as pool:
             mapper = pool_mapper(pool)
             tables = _sweeps(out, plans, mapper, timings, say, tick)
             with _stage(timings, "paired ablation and the paper's runs", say):
-                for _ in range(drawing if drawers else 0):  # the drawers start while this stage flies
-                    drawers.submit(_drawn, None)
                 finals = {
                     e: [
                         _padded(_with_best(base[e][c], _best_file(out, e, c), overrides), block) for c in laws
@@ -145,29 +146,10 @@ def _draw(out: Path, mapper) -> None:
         (out, "with the gains this reproduction's sweep selects"),
         (out / files.PAPER_GAINS, "with the gains the paper reports (Section V)"),
     ]
-    listed = [jobs for _, jobs in sorted(mapper(folders, _listed), key=lambda done: done[0])]
-    jobs = sorted((job for part in listed for job in part), key=lambda job: job.stem is not None)
-    for _ in mapper([(out, "exact"), *jobs], _drawn):  # the animation, the studies' figures, ...
+    parts = [jobs for _, jobs in sorted(mapper(folders, listed), key=lambda done: done[0])]
+    jobs = [job for _, job in sorted((job for part in parts for job in part), key=lambda job: job[0])]
+    for _ in mapper([(out, "exact"), *jobs], drawn):  # the animation, the studies' figures, ...
         check_interrupt()
-
-
-def _listed(folder: tuple[Path, str]) -> list:
-    """Worker entry point: a folder's FigureJobs, subtitled."""
-    from rmp.output.plots import figure_jobs
-
-    return figure_jobs(folder[0], subtitle=folder[1])
-
-
-def _drawn(job) -> None:
-    """Worker entry point: a FigureJob, the animation (folder, experiment), or (None) only the
-    imports, so that a worker is ready when the figures are."""
-    from rmp.output.animate import animate
-    from rmp.output.plots import FigureJob, draw
-
-    if isinstance(job, FigureJob):
-        draw(job)
-    elif job is not None:
-        animate(*job)
 
 
 def _configs(laws: Sequence[str], overrides: Sequence[str]) -> dict[str, dict[str, RmpConfig]]:
