@@ -44,3 +44,4 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build dist .pytest_cache
+	find rmp tests benchmarks -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -16,6 +17,7 @@ from rmp.errors import UserError
 from rmp.output.animate import animate
 from rmp.output.files import write_csv
 from rmp.output.plots import COLORS, load_experiment, paper_figure, plot_folder, sweep_figure
+from rmp.studies.executors import process_pool
 
 RMP = [sys.executable, "-m", "rmp"]
 WALLS = [
@@ -125,35 +127,48 @@ def test_reproduces_drawers_write_what_rmp_plot_writes_and_its_process_never_imp
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "False"
+    gif = animate(plotted, "exact").relative_to(plotted)
+    main = tmp_path / "drawn"  # the selected gains' folder: the same figures and the GIF
+    assert sorted(p.relative_to(main) for p in (main / "figures").iterdir()) == sorted([*expected, gif])
     drawn = tmp_path / "drawn" / "paper_gains"
     assert sorted(p.relative_to(drawn) for p in (drawn / "figures").iterdir()) == sorted(expected)
     for rel in expected:
         assert (drawn / rel).read_bytes() == (plotted / rel).read_bytes(), rel
-    gif = animate(plotted, "exact").relative_to(plotted)
     assert (tmp_path / "drawn" / gif).read_bytes() == (plotted / gif).read_bytes()
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a thread's own nice value is Linux's")
 def test_a_drawer_imports_at_the_lowest_priority_in_a_thread_of_its_own():
-    """imported_idly lowers the priority of the thread that imports, not of the worker that
-    draws afterwards: the importing thread runs at nice 19, the caller keeps its own."""
+    """A drawer's warm-up lowers the priority of the thread that imports, not of the worker
+    that draws afterwards: the importing thread runs at nice 19, the caller keeps its own."""
     probe = (
         "import os, sys, threading\n"
         "seen = []\n"
         "real = os.setpriority\n"
         "def spy(which, who, value):\n"
         "    real(which, who, value)\n"
-        "    seen.append((who == threading.get_native_id(), os.getpriority(which, who)))\n"
+        "    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
+        "    seen.append((threading.current_thread() is not threading.main_thread(), mine))\n"
         "os.setpriority = spy\n"
         "before = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
-        "from rmp.output.drawers import imported_idly\n"
-        "imported_idly()\n"
+        "from rmp.output.drawers import drawn\n"
+        "assert 'rmp.output.plots' not in sys.modules\n"
+        "drawn(None)\n"
         "after = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
         "print(seen, before == after, all(f'rmp.output.{m}' in sys.modules for m in ('plots', 'animate')))\n"
     )
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[(True, 19)] True True"
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="no CPU affinity here")
+def test_drawers_are_left_to_the_scheduler():
+    """Workers that fly are pinned to a core each; drawers are not, so that an import waiting
+    at idle priority takes whichever core is free."""
+    with process_pool(2, engine=False) as pool:
+        cores = {frozenset(f.result()) for f in [pool.submit(os.sched_getaffinity, 0) for _ in range(4)]}
+    assert cores == {frozenset(os.sched_getaffinity(0))}
 
 
 def test_each_gif_frame_is_the_whole_scene_drawn_at_its_time(tmp_path):

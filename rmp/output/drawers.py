@@ -41,12 +41,14 @@ def drawn(job) -> None:
 def imported_idly() -> None:
     """Import the drawing modules in a thread of the lowest priority (on Linux a thread has its
     own nice value), so that a drawer started while its command flies takes only an idle
-    core; the worker itself keeps its priority and draws at it."""
+    core; the worker itself keeps its priority and draws at it. numpy is imported first, by
+    the caller, so that any thread it starts (a BLAS pool) keeps the caller's priority."""
+    import numpy  # noqa: F401 - see above
 
     def imports() -> None:
-        if sys.platform.startswith("linux"):  # elsewhere a thread's id is not what setpriority takes
-            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
         try:
+            if sys.platform.startswith("linux"):  # elsewhere a thread's id is not what setpriority takes
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
             import rmp.output.animate  # noqa: F401 - imported for the drawings to come
             import rmp.output.plots  # noqa: F401
         except Exception:  # noqa: BLE001 - the drawing that imports them again reports it

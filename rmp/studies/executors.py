@@ -5,7 +5,7 @@ to a Mapper from :func:`connect` (or :func:`pool_mapper` on a pool it keeps open
 yields (task position, result) as they finish. Local workers for the jax engine are threads
 of this process: a compiled flight computes outside the GIL, so imports, tracing and
 compiling are paid once (docs/engine.md). Otherwise they are spawned processes with one BLAS
-thread each, each pinned to one core (XLA's own thread flags do not keep it on one).
+thread each, each that flies pinned to one core (XLA's own thread flags do not keep it on one).
 """
 
 from __future__ import annotations
@@ -83,8 +83,8 @@ def on_jax(tasks: list[dict]) -> bool:
 @contextmanager
 def process_pool(workers: int, threads: bool = False, engine: bool = True) -> Iterator[Optional[Executor]]:
     """``workers`` threads of this process (``threads``), or spawned processes with one BLAS
-    thread each, each on its own core where the system allows, importing the jax engine as
-    they start unless not ``engine`` (None for a single worker)."""
+    thread each, each importing the jax engine as it starts and on its own core where the
+    system allows, unless not ``engine`` (None for a single worker)."""
     if workers == 1:
         yield None
         return
@@ -134,9 +134,11 @@ def _import_jax_engine() -> None:
 def _worker_started(counter, engine: bool = True) -> None:
     """In each worker: first die with the parent (Linux: the kernel sends SIGTERM when the parent
     exits, even by SIGKILL), so that no worker is orphaned, even one still starting; leave
-    Ctrl-C to the parent. Then take the next of the parent's cores (worker i: core i mod n)
-    for this process alone, collect cycles less often (rmp.runtime.collect_less) and import
-    the jax engine (when ``engine``)."""
+    Ctrl-C to the parent. Then, when ``engine``, take the next of the parent's cores (worker
+    i: core i mod n) for this process alone; collect cycles less often
+    (rmp.runtime.collect_less) and import the jax engine (when ``engine``). A worker that
+    does not fly is left to the scheduler: a drawer whose import waits at idle priority
+    (rmp.output.drawers) can then take whichever core is idle."""
     if sys.platform.startswith("linux"):  # first: a parent killed during start-up takes us along
         import ctypes
 
@@ -144,7 +146,7 @@ def _worker_started(counter, engine: bool = True) -> None:
         if os.getppid() == 1:  # the parent died before the request took effect
             os._exit(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if hasattr(os, "sched_setaffinity"):
+    if engine and hasattr(os, "sched_setaffinity"):
         with counter.get_lock():
             index, counter.value = counter.value, counter.value + 1
         cores = sorted(os.sched_getaffinity(0))
