@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -60,3 +63,14 @@ def corridors_atan(x, y, z):
     cx, cy, cz = corridors(x, y, z)
     slow = 1.0 + 0.1 * xp.log1p(0.1 * (x * x + y * y))
     return cx * slow + 0.05 * xp.arctan2(0.5 - x, 1.0 + y * y), cy * slow, cz
+
+
+def gated_corridors(x, y, z):
+    """The example's corridor field, which stalls once a chunk checkpoint is in the folder
+    $RMP_TEST_GATE names: a sweep stopped after its first chunk, whatever the machine's speed."""
+    from rmp.examples.maze_follower import corridors
+
+    gate = os.environ.get("RMP_TEST_GATE")
+    while gate and any(Path(gate).glob("chunk_*.csv")):
+        time.sleep(1.0)
+    return corridors(x, y, z)

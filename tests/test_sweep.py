@@ -88,26 +88,36 @@ def test_one_and_two_workers_and_dask_give_identical_tables(tmp_path):
 
 @pytest.mark.slow
 def test_killed_sweep_resumes_to_the_identical_csv(tmp_path):
-    command = RMP + ["sweep", "--quiet", "--workers", "1"] + SMALL + ["sweep.chunk_size=2"]
-    whole = tmp_path / "whole"
+    field = [
+        "field=python",
+        "field._target_=tests.fields_for_tests.gated_corridors",
+        "sim.engine=numpy",
+        "controller=preconditioned",
+    ]
+    command = RMP + ["sweep", "--quiet", "--workers", "1"] + SMALL + field + ["sweep.chunk_size=2"]
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
     subprocess.run(command + ["--out", str(whole)], check=True, capture_output=True)
-    cut = tmp_path / "cut"
     proc = subprocess.Popen(
         command + ["--out", str(cut)],
+        env={**os.environ, "RMP_TEST_GATE": str(cut / ".sweep")},  # stalls the second chunk's flight
         start_new_session=True,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
     deadline = time.time() + 120
-    while time.time() < deadline and len(list((cut / ".sweep").glob("chunk_*.csv"))) < 1:
+    while time.time() < deadline and proc.poll() is None and not list((cut / ".sweep").glob("chunk_*.csv")):
         time.sleep(0.05)
+    time.sleep(0.5)  # a second checkpoint, were the gate broken, would land now
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = len(list((cut / ".sweep").glob("chunk_*.csv")))
-    assert 1 <= done < 4 and not (cut / "sweep_exact_euclidean.csv").exists()
+    (first,) = (cut / ".sweep").glob("chunk_*.csv")
+    kept = first.stat().st_mtime_ns, first.read_bytes()
+    assert not (cut / "sweep_exact_preconditioned.csv").exists()
     subprocess.run(command + ["--out", str(cut)], check=True, capture_output=True)
-    name = "sweep_exact_euclidean.csv"
+    name = "sweep_exact_preconditioned.csv"
     assert (cut / name).read_bytes() == (whole / name).read_bytes()
+    assert len(list((cut / ".sweep").glob("chunk_*.csv"))) == 4
+    assert (first.stat().st_mtime_ns, first.read_bytes()) == kept  # resumed, not flown again
 
 
 def test_diverging_gains_complete_and_carry_no_nan(tmp_path):
