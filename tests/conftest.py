@@ -75,6 +75,19 @@ def run_rmp(args):
     return result.output
 
 
+def run_python(code, timeout=300, **options):
+    """Run ``code`` in a fresh interpreter (``options``: subprocess's cwd, env); it must
+    succeed. Returns what it printed."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout, **options
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout.strip()
+
+
 def assert_provenance(out, command):
     """``out/provenance.json`` names the command, rmp's version and the packages, and each
     config file it lists is there and is one config that ``rmp simulate --config`` can load."""

@@ -18,6 +18,7 @@ from rmp.output.animate import animate
 from rmp.output.files import write_csv
 from rmp.output.plots import COLORS, load_experiment, paper_figure, plot_folder, sweep_figure
 from rmp.studies.executors import process_pool
+from tests.conftest import run_python
 
 RMP = [sys.executable, "-m", "rmp"]
 WALLS = [
@@ -124,9 +125,7 @@ def test_reproduces_drawers_write_what_rmp_plot_writes_and_its_process_never_imp
         "    assert all(w.result() is None for w in warm)\n"
         "print('matplotlib' in sys.modules)\n"
     )
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "False"
+    assert run_python(probe) == "False"
     gif = animate(plotted, "exact").relative_to(plotted)
     main = tmp_path / "drawn"  # the selected gains' folder: the same figures and the GIF
     assert sorted(p.relative_to(main) for p in (main / "figures").iterdir()) == sorted([*expected, gif])
@@ -157,9 +156,7 @@ def test_a_drawer_imports_at_the_lowest_priority_in_a_thread_of_its_own():
         "after = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())\n"
         "print(seen, before == after, all(f'rmp.output.{m}' in sys.modules for m in ('plots', 'animate')))\n"
     )
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "[(True, 19)] True True"
+    assert run_python(probe, timeout=120) == "[(True, 19)] True True"
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="no CPU affinity here")

@@ -4,15 +4,12 @@ tables one process gives."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
 from rmp.config.compose import compose
 from rmp.flights.experiment import Experiment
-from tests.conftest import run_rmp
+from tests.conftest import run_python, run_rmp
 
 SHORT = ["sim.duration=0.5"]
 
@@ -78,11 +75,7 @@ def test_an_edited_user_field_is_flown_as_edited_in_a_new_process(tmp_path):
     results = []
     for speed in (0.5, 0.6, 0.5):
         (tmp_path / "userfield.py").write_text(FIELD.format(speed=speed))
-        done = subprocess.run(
-            [sys.executable, "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
-        )
-        assert done.returncode == 0, done.stderr[-2000:]
-        results.append(float(done.stdout.split()[-1]))
+        results.append(float(run_python(script, cwd=tmp_path, env=env).split()[-1]))
     assert results[0] != results[1] and results[0] == results[2]
     assert not list((tmp_path / "cache").glob("exported/*.jax"))
 
@@ -139,9 +132,7 @@ def test_worker_threads_start_with_jax_imported():
         "with process_pool(2, threads=True):\n"
         "    print(all(m in sys.modules for m in ('jax', 'jax.export', 'rmp.sim.compiled')))\n"
     )
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "True"
+    assert run_python(probe, timeout=120) == "True"
 
 
 def _maze_curve_inputs():
@@ -398,5 +389,4 @@ def test_xla_flags_are_set_only_where_the_user_and_jax_have_not(given, before, e
         + "from rmp.runtime import set_up_jax\nset_up_jax()\nprint(json.dumps(os.environ.get('XLA_FLAGS')))"
     )
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"} | ({"XLA_FLAGS": given} if given else {})
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
-    assert json.loads(out.stdout.splitlines()[-1]) == expected
+    assert json.loads(run_python(code, timeout=None, env=env).splitlines()[-1]) == expected
