@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -191,10 +192,12 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
         assert "stage times:" in result.output and "total" in result.output
         verified = runner.invoke(app, ["verify", str(out)])
         assert verified.exit_code == 0, verified.output
-        for said in (result.stdout, verified.stdout):  # both end with the verdict, in six lines at most
+        for said in (result.stdout, verified.stdout):  # both end with the one-minute answer
             tail = said.strip().splitlines()
-            start = max(i for i, line in enumerate(tail) if line.startswith("verdict ("))
-            assert len(tail) - start <= 6 and "tied" in tail[-2], tail[start:]
+            start = max(i for i, line in enumerate(tail) if line.startswith("Summary:"))
+            assert len(tail) - start <= 8 and max(map(len, tail[start:])) <= 100, tail[start:]
+            assert "integral curve" in tail[start + 1] and "REPORT.md" in tail[-1]
+        assert_the_reports_claims_hold(out)
         manifest = json.loads((out / "manifest.json").read_text())
         hashes[workers] = manifest["csv_sha256"]
         assert manifest["packages"]["numpy"] and manifest["platform"]["python"]
@@ -227,6 +230,51 @@ def test_reproduce_is_complete_and_identical_for_one_and_two_workers(tmp_path):
     assert refused.exit_code == 2 and "REPORT.md does not match its sha256" in refused.stderr, refused.output
     (edited / "REPORT.md").write_bytes(b"\xff\xfe\x00binary")
     assert runner.invoke(app, ["verify", str(edited)]).exit_code == 2
+
+
+def assert_the_reports_claims_hold(out: Path) -> None:
+    """Over REPORT.md's own tables: no sentence calls a measure unchanged, and no comparison is
+    said to tie on every measure, whose difference exceeds its own numerical error (recomputed
+    here from the difference at both rates: |d - d_fine| 4/3 + 1e-9 max(|a|, |b|)); and the
+    issue's examples, measured by an independent simulator, read as clear changes."""
+    from rmp.output import verdict as text
+
+    report = (out / "REPORT.md").read_text()
+    paired = pd.read_csv(out / "compare_paired.csv")
+    verdicts = pd.read_csv(out / "compare_verdicts.csv")
+    whole = paired[(paired["segment"] == "all") & (paired["tensor"] == "exact")].copy()
+    error = (whole["diff"] - whole["diff_fine"]).abs() * 4 / 3
+    error += 1e-9 * np.maximum(whole["base"].abs(), whole["value"].abs())
+    whole["clear"] = (whole["diff"].abs() > error) & (np.sign(whole["diff"]) == np.sign(whole["diff_fine"]))
+    kinds = {"tracking": ("pos_rms", "vel_rms", "pos_settled"), "effort": ("u2_l2", "u2_peak")}
+    sentences = [line for line in report.splitlines() if line.startswith("  - At λ = ")]
+    tied = [line for line in report.splitlines() if line.startswith("  - Every measure ties")]
+    checked = 0
+    for v in verdicts[verdicts["tensor"] == "exact"].itertuples():
+        rows = whole[(whole["experiment"] == v.experiment) & (whole["gain_set"] == v.gain_set)]
+        rows = rows[rows["lam"] == v.lam].set_index("measure")
+        title = text.TITLES[v.experiment]
+        where = f"At λ = {v.lam:g} on {title}, with {text.gains_text(v.gain_set)} "
+        (said,) = [line for line in sentences if where in line] or [""]
+        for kind, names in kinds.items():
+            if f"unchanged {kind}" in said:
+                assert not rows.loc[list(names), "clear"].any(), (said, rows.loc[list(names)])
+        if not said:  # a comparison without a sentence ties on every measure
+            assert v.outcome == "tie" and not rows["clear"].any(), (v, rows)
+            assert any(f"λ = {v.lam:g}" in line for line in tied)
+        elif v.outcome not in ("failed", "unresolved"):  # each clear difference is named
+            for name in rows.index[rows["clear"]]:
+                assert text.LABELS[name][0] in said, (name, said)
+                checked += 1
+    assert checked
+    preconditioned = whole[(whole["experiment"] == "exact") & (whole["gain_set"] == "preconditioned")]
+    effort = preconditioned[(preconditioned["lam"] == 1.0)].set_index("measure").loc["u2_l2"]
+    assert effort["verdict"] == "worse" and 0.10 < effort["rel_diff"] < 0.16  # 663 -> 747 (+12.6 %)
+    other = whole[(whole["experiment"] == "inexact") & (whole["lam"] == 2.0)]
+    for label in ("euclidean", "preconditioned"):  # effort +15 %, peak +28 % / +32 %
+        rows = other[other["gain_set"] == label].set_index("measure")
+        assert rows.loc["u2_l2", "verdict"] == rows.loc["u2_peak", "verdict"] == "worse", rows
+    assert "Every measure ties at λ = 0.5 with the paper's Euclidean gains and the paper's" not in report
 
 
 def test_module_entry_point_matches_console_script(tmp_path):

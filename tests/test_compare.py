@@ -72,13 +72,14 @@ def test_pairing_splits_transient_and_rest_and_judges_each():
     assert failed["t_to"].max() == pytest.approx(0.99)
 
 
-def test_the_measured_band_is_the_sum_of_both_flights_errors():
-    """Each flight again at 4x the rate, its error ||e_q|| shifted by a known amount: the band
-    of ΔRMS is the sum of both flights' Richardson errors, and a difference below it ties."""
+def test_the_sum_band_adds_both_flights_errors():
+    """compare.band=sum: each flight again at 4x the rate, its error ||e_q|| shifted by a known
+    amount: the band of ΔRMS is the sum of both flights' Richardson errors, and a difference
+    below it ties."""
     t = np.arange(0, 6, 0.01)
     base, pre = 0.2 * np.exp(-t), 0.2 * np.exp(-t) - 2e-5
     sets = {"exact": {"g": [1.0, 2.0, 3.0, 4.0]}}
-    s = _settings("compare.band=measured", "compare.refine=4")
+    s = _settings("compare.band=sum", "compare.refine=4")
     fine = {t_.key: t_ for t_ in (_trace(base + 3e-5, 0.0, refine=4), _trace(pre - 1e-5, 1.0, refine=4))}
     tabs = vd.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, s)
     row = tabs["paired"].query("measure == 'pos_rms' and segment == 'all'").iloc[0]
@@ -91,6 +92,29 @@ def test_the_measured_band_is_the_sum_of_both_flights_errors():
     fine[(*_trace(pre, 1.0).key,)] = _trace(pre[:300] - 1e-5, 1.0, refine=4, status="collided")
     unresolved = vd.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, s)["verdicts"]
     assert unresolved.iloc[0]["outcome"] == "unresolved"
+
+
+def test_the_paired_band_is_the_differences_own_error_whole_flight_and_per_sample():
+    """Both flights' ||e_q|| shifted at the finer rate by nearly the same amount (errors that
+    move together): the paired band of ΔRMS is |d - d_fine| 4/3, the difference is clear where
+    the sum band (the earlier default) would tie it, and per sample the same holds."""
+    t = np.arange(0, 6, 0.01)
+    base, pre = 0.2 * np.exp(-t) + 1e-3, 0.2 * np.exp(-t) + 1e-3 - 2e-5
+    sets = {"exact": {"g": [1.0, 2.0, 3.0, 4.0]}}
+    fine = {t_.key: t_ for t_ in (_trace(base - 3e-5, 0.0, refine=4), _trace(pre - 3.1e-5, 1.0, refine=4))}
+    rms = lambda x: np.sqrt(np.mean(x**2))  # noqa: E731
+    d, d_fine = rms(pre) - rms(base), rms(pre - 3.1e-5) - rms(base - 3e-5)
+    judged = {}
+    for mode in ("paired", "sum"):
+        tabs = vd.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, _settings(f"compare.band={mode}"))
+        judged[mode] = tabs["paired"].query("measure == 'pos_rms' and segment == 'all'").iloc[0]
+    row = judged["paired"]
+    assert row["band"] == pytest.approx(abs(d - d_fine) * 4 / 3 + 1e-9 * rms(base), rel=1e-9)
+    assert row["diff_fine"] == pytest.approx(d_fine) and row["diff_extrapolated"] == pytest.approx(
+        (4 * d_fine - d) / 3
+    )
+    assert (row["verdict"], judged["sum"]["verdict"]) == ("better", "tie")
+    assert row["share_better"] == 1.0 and judged["sum"]["share_tie"] == 1.0
 
 
 def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
@@ -169,10 +193,9 @@ def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):
         assert (out / name).is_file(), name
     assert assert_provenance(out, "compare")["config_files"] == ["config_inexact.yaml"]
     tail = result.stdout.strip().splitlines()
-    start = next(i for i, line in enumerate(tail) if line.startswith("verdict ("))
-    assert (
-        len(tail) - start <= 6 and "tied" in tail[-2] and "COMPARE.md" in tail[-1]
-    )  # the protocol's tie share
+    start = next(i for i, line in enumerate(tail) if line.startswith("Summary:"))
+    assert len(tail) - start <= 8 and "COMPARE.md" in tail[-1], tail[start:]  # the one-minute answer
+    assert max(len(line) for line in tail[start:]) <= 100
     import pandas as pd
 
     paired = pd.read_csv(out / cp.FILES["paired"])

@@ -6,45 +6,77 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from rmp.output import verdict as text
 from rmp.studies import paired as pr
 
-MEASURED = pr.BandRule("measured", 4, 0.001, 0.01, 0.1)
+PAIRED = pr.BandRule("paired", 4, 0.001, 0.01, 0.1)
+SUM = pr.BandRule("sum", 4, 0.001, 0.01, 0.1)
 
 
 def test_richardsons_estimate_is_the_error_of_a_first_order_measure():
-    """m(T) = m0 + c T: the flight at T/4 gives |m(T) - m(T/4)| 4/3 = |c| T, the error itself."""
+    """m(T) = m0 + c T: the flight at T/4 gives |m(T) - m(T/4)| 4/3 = |c| T, the error itself,
+    and (4 m(T/4) - m(T))/3 = m0, the value at T -> 0."""
     m0, c, T = 0.1141, 0.016, 0.002
     for refine in (2, 4, 8):
-        rule = pr.BandRule("measured", refine, 0, 0, 0)
+        rule = pr.BandRule("paired", refine, 0, 0, 0)
         assert rule.error(m0 + c * T, m0 + c * T / refine) == pytest.approx(abs(c) * T, rel=1e-12)
+        assert rule.extrapolated(m0 + c * T, m0 + c * T / refine) == pytest.approx(m0, rel=1e-12)
+
+
+def _pair(a0, b0, ca, cb, T=0.002, r=4):
+    """Two flights' measure at T and T/r with first-order errors ca T and cb T."""
+    return a0 + ca * T, b0 + cb * T, a0 + ca * T / r, b0 + cb * T / r
 
 
 @pytest.mark.parametrize("gap", [0.4, 0.9, 1.1, 3.0])
-def test_a_difference_inside_the_measured_band_ties_and_outside_it_does_not(gap):
-    """Two synthetic flights whose measures carry known first-order errors: the band is the sum
-    of both errors, and the verdict is a tie exactly when the true difference plus the errors'
-    difference stays within it."""
-    T = 0.002
-    a0, ca, cb = 0.100, 0.02, -0.01
+def test_the_sum_band_adds_both_flights_errors(gap):
+    """compare.band=sum: the band is |ca| T + |cb| T, and the verdict is a tie exactly when the
+    difference at T stays within it."""
+    T, ca, cb = 0.002, 0.02, -0.01
     band = (abs(ca) + abs(cb)) * T
-    b0 = a0 + gap * band  # the preconditioned flight a is lower by gap bands in truth
-    a, b = a0 + ca * T, b0 + cb * T
-    af, bf = a0 + ca * T / 4, b0 + cb * T / 4
-    errors = MEASURED.error(a, af), MEASURED.error(b, bf)
-    measured = MEASURED.band("pos_rms", a, b, *errors)
-    assert measured == pytest.approx(band + pr.ROUNDING * max(a, b), rel=1e-9)
-    expected = "tie" if abs(a - b) <= band else "better"
-    assert pr.judge("pos_rms", a, b, float(measured)) == expected
+    a, b, fa, fb = _pair(0.100, 0.100 + gap * band, ca, cb, T)
+    assert SUM.band("pos_rms", a, b, fa, fb) == pytest.approx(band + pr.ROUNDING * max(a, b), rel=1e-9)
+    assert SUM.judge("pos_rms", a, b, fa, fb).verdict == ("tie" if abs(a - b) <= band else "better")
+
+
+def test_a_pair_whose_errors_move_together_is_judged_by_its_differences_own_error():
+    """Two flights whose measures move together with the rate (the effort of the issue's first
+    example, 589.5 -> 682.8 in truth, both carrying about +75 at T): the paired band is the
+    difference's error |ca - cb| T, far below the sum |ca| T + |cb| T that called it a tie, and
+    the extrapolated difference is the true one."""
+    T, ca, cb = 0.002, 37_000.0, 32_000.0  # errors of +74 and +64 at T
+    a, b, fa, fb = _pair(682.8, 589.5, ca, cb, T)
+    paired, total = PAIRED.judge("u2_l2", a, b, fa, fb), SUM.judge("u2_l2", a, b, fa, fb)
+    assert paired.band == pytest.approx(abs(ca - cb) * T + pr.ROUNDING * a, rel=1e-9)
+    assert total.band == pytest.approx((ca + cb) * T + pr.ROUNDING * a, rel=1e-9)
+    assert (paired.verdict, total.verdict) == ("worse", "tie")
+    assert paired.diff_extrapolated == pytest.approx(682.8 - 589.5, rel=1e-9)
+    assert paired.diff_fine == pytest.approx(fa - fb)
+
+
+@given(
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+    st.sampled_from([2, 4, 8]),
+)
+def test_beyond_the_paired_band_a_difference_keeps_its_sign_at_both_rates(a, b, fa, fb, refine):
+    rule = pr.BandRule("paired", refine, 0, 0, 0)
+    step = int(rule.direction("pos_rms", a, b, fa, fb))
+    if step:
+        assert np.sign(a - b) == np.sign(fa - fb) == step
 
 
 def test_the_success_test_needs_both_rates_and_higher_is_better():
-    ok_both = MEASURED.band("success", 1.0, 0.0, MEASURED.error(1.0, 1.0), MEASURED.error(0.0, 0.0))
-    assert pr.judge("success", 1.0, 0.0, float(ok_both)) == "better"
-    assert pr.judge("success", 0.0, 1.0, float(ok_both)) == "worse"
-    only_coarse = MEASURED.band("success", 1.0, 0.0, MEASURED.error(1.0, 0.0), MEASURED.error(0.0, 0.0))
-    assert pr.judge("success", 1.0, 0.0, float(only_coarse)) == "tie"
+    for rule in (PAIRED, SUM):
+        assert rule.judge("success", 1.0, 0.0, 1.0, 0.0).verdict == "better"
+        assert rule.judge("success", 0.0, 1.0, 0.0, 1.0).verdict == "worse"
+        assert rule.judge("success", 1.0, 0.0, 0.0, 0.0).verdict == "tie"  # passes at one rate only
+        assert rule.judge("success", 1.0, 1.0, 1.0, 1.0).verdict == "tie"
 
 
 def test_the_fixed_band_is_the_earlier_releases():
@@ -52,15 +84,21 @@ def test_the_fixed_band_is_the_earlier_releases():
     assert fixed.band("pos_rms", 0.0050, 0.0054) == pytest.approx(0.001)
     assert fixed.band("pos_rms", 0.100, 0.200) == pytest.approx(0.02)
     assert fixed.band("u2_l2", 100.0, 200.0) == pytest.approx(20.0)  # effort: relative only
-    assert pr.judge("pos_rms", 0.090, 0.101, 0.0101) == "better"
-    assert pr.judge("pos_rms", 0.095, 0.101, 0.0101) == "tie"
+    assert fixed.judge("pos_rms", 0.090, 0.101).verdict == "better"
+    assert fixed.judge("pos_rms", 0.095, 0.101).verdict == "tie"
+    assert np.isnan(fixed.judge("pos_rms", 0.095, 0.101).diff_fine)
 
 
 def test_per_sample_shares_with_a_pointwise_band():
+    """Per sample, the paired band of each sample's difference: the samples whose difference
+    moves with the rate by more than it is tie."""
     a = np.array([0.0, 0.010, 0.100, 0.200, 0.011])
     b = np.array([0.0005, 0.0125, 0.200, 0.100, 0.010])
-    band = np.array([1e-3, 1e-3, 1e-2, 1e-2, 2e-3])
-    assert pr.shares(a, b, band) == pytest.approx((0.4, 0.4, 0.2))
+    fa = a + np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+    fb = b + np.array([0.0, 0.002, 0.0, -0.09, 0.0])  # sample 1: d -0.0025 -> -0.0045; 3: +0.1 -> +0.19
+    step = PAIRED.direction("pos_rms", a, b, fa, fb)
+    assert list(step) == [-1, 0, -1, 0, 1]
+    assert pr.shares(step) == pytest.approx((0.4, 0.4, 0.2))
 
 
 @pytest.mark.parametrize(
@@ -94,6 +132,11 @@ def _verdicts(outcomes, lam=10.0, experiment="inexact"):
                 "tensor": "exact",
                 "lam": lam,
                 "outcome": outcome,
+                "category": outcome,
+                "tracking": outcome,
+                "effort": "tie",
+                "success": "tie",
+                "plant": "the ideal body",
             }
             | {"kR": 1.0, "kq": 2.0, "kv": 3.0, "kOmega": 4.0, "status": "ok", "base_status": "ok"}
         )
@@ -121,7 +164,7 @@ def test_mixed_outcomes_with_none_better_never_say_better():
     words = " ".join(
         [
             text._counts(v["outcome"]),
-            *text.terminal(v, paired, ctx, "COMPARE.md"),
+            *text.summary(v, paired, ctx.tensors, "COMPARE.md"),
             *text.when(v, paired, "exact"),
         ]
     )

@@ -103,17 +103,23 @@ def test_bad_stability_settings_are_refused(tmp_path):
     )
 
 
-def test_a_window_is_faster_or_slower_only_beyond_both_flights_numerical_errors():
+def test_a_window_is_faster_or_slower_only_beyond_its_differences_numerical_error():
+    """Exponents at T and at T/4 (first order in T): the paired band is the difference's own
+    error |d - d_fine| 4/3, and a window is clear only when d keeps its sign at both rates; the
+    sum band adds both exponents' errors and ties the window whose errors move together."""
+    from rmp.studies.paired import BandRule
     from rmp.studies.stability import contraction_verdicts
 
-    rows = [  # (lam, window, exponent, its error): lambda = 0 at -1.0 +- 0.01
-        (0.0, 0, -1.0, 0.01),
-        (0.0, 1, -1.0, 0.01),
-        (0.0, 2, -1.0, 0.01),
-        (5.0, 0, -1.05, 0.01),  # 0.05 below, band 0.02: faster
-        (5.0, 1, -0.985, 0.01),  # 0.015 above, band 0.02: tie
-        (5.0, 2, -0.9, 0.05),  # 0.1 above, band 0.06: slower
+    rows = [  # (lam, window, exponent at T, at T/4): lambda = 0 moves by 0.04 with the rate
+        (0.0, 0, -1.0, -1.03),
+        (0.0, 1, -1.0, -1.03),
+        (0.0, 2, -1.0, -1.03),
+        (5.0, 0, -1.05, -1.08),  # d = -0.05 at both rates, error 0: faster (sum band 0.08: tie)
+        (5.0, 1, -0.99, -1.04),  # d = +0.01, d_fine = -0.01: the sign flips, a tie
+        (5.0, 2, -0.9, -0.96),  # d = +0.1, d_fine = +0.07, error 0.04: slower (sum 0.12: tie)
     ]
-    table = pd.DataFrame(rows, columns=["lam", "window", "ftle_tracking", "ftle_tracking_error"])
+    table = pd.DataFrame(rows, columns=["lam", "window", "ftle_tracking", "ftle_tracking_fine"])
     table = table.assign(experiment="exact", gain_set="euclidean")
-    assert list(contraction_verdicts(table)) == ["", "", "", "faster", "tie", "slower"]
+    paired, total = (BandRule(mode, 4, 0.0, 0.0, 0.0) for mode in ("paired", "sum"))
+    assert list(contraction_verdicts(table, paired)) == ["", "", "", "faster", "tie", "slower"]
+    assert list(contraction_verdicts(table, total)) == ["", "", "", "tie", "tie", "tie"]

@@ -88,8 +88,10 @@ def test_lambda_study_writes_the_curve_with_lambda_zero_equal_to_euclidean(tmp_p
         ).metrics["pos_rms"]
         row = long.loc[(kq, "pos_rms")]
         assert row["diff"] == pytest.approx(at.loc[1.0, "pos_rms"] - at.loc[0.0, "pos_rms"], rel=1e-12)
-        errors = [abs(at.loc[lam, "pos_rms"] - fine[i]) * 4 / 3 for i, lam in enumerate((1.0, 0.0))]
-        assert row["band"] == pytest.approx(sum(errors) + 1e-9 * at["pos_rms"].max(), rel=1e-6)
+        d_fine = fine[0] - fine[1]  # the paired band: the difference's own Richardson error
+        assert row["diff_fine"] == pytest.approx(d_fine, rel=1e-6)
+        error = abs(row["diff"] - d_fine) * 4 / 3
+        assert row["band"] == pytest.approx(error + 1e-9 * at["pos_rms"].max(), rel=1e-6)
         worse = "better" if row["diff"] < 0 else "worse"
         assert row["verdict"] == ("tie" if abs(row["diff"]) <= row["band"] else worse)
     summary = pd.read_csv(out / "lambda_map_summary.csv")

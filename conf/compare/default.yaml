@@ -3,8 +3,8 @@
 lams: [0.5, 1, 2, 5, 10]        # lambda > 0; the law's own controller.lam is always added
 tensors: [exact, as_printed]    # the corrected and the printed difference tensor (docs/erratum.md)
 gain_sets: [euclidean, preconditioned]   # whose gains: each law's configured (the paper's) for the experiment | configured: cfg.gains with your overrides
-band: measured                  # measured: each flight's numerical error, from the same flight at refine x the control rate | fixed: the tie band below (the earlier release's)
-refine: 4                       # the finer rate's factor for the measured band (2000 Hz against 500 Hz)
+band: paired                    # paired: the difference's own numerical error, from both flights at refine x the control rate (and the same sign at both rates) | sum: the sum of both flights' errors | fixed: the tie band below (the earlier release's)
+refine: 4                       # the finer rate's factor for the measured bands (2000 Hz against 500 Hz)
 tie:                            # band=fixed: |a - b| <= max(absolute, relative * max(a, b)) is a tie
   position: 0.001               # [m]
   velocity: 0.01                # [m/s]

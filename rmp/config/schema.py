@@ -103,7 +103,8 @@ class Protocol(StrEnum):
 
 
 class BandMode(StrEnum):
-    measured = "measured"
+    paired = "paired"
+    sum = "sum"
     fixed = "fixed"
 
 

@@ -502,7 +502,7 @@ def lambda_map_figure(points: pd.DataFrame) -> Figure:
         axes[1, col].set_yticks([])
     handles = [Rectangle((0, 0), 1, 1, color=CATEGORY_COLOURS[n]) for n in names]
     fig.legend(handles, [CATEGORY_WORDS[n] for n in names], loc="outside lower center", ncol=4, fontsize=8)
-    fig.suptitle("Where the preconditioner helps: every measure, each with its measured band")
+    fig.suptitle("Where the preconditioner helps: every measure, each with its band")
     return fig
 
 

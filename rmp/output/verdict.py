@@ -3,8 +3,9 @@ every sentence and number is read off the tables rmp.studies.compare computes.""
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
-from typing import Iterable, Optional
+from typing import Iterable
 
 import numpy as np
 import pandas as pd
@@ -217,57 +218,140 @@ def lead(ctx: Context) -> str:
     )
 
 
-def terminal(verdicts: pd.DataFrame, paired: pd.DataFrame, ctx: Context, where: str) -> list[str]:
-    """The verdict in at most six lines: per experiment, for the first tensor, the lambdas by
-    the outcomes of their gain sets; one line for the other tensors; where the rest is."""
-    first = ctx.tensors[0]
-    lines = [f"verdict ({first} tensor; the preconditioner at λ against λ = 0, same gains):"]
-    for e, part in verdicts[verdicts["tensor"] == first].groupby("experiment", sort=False):
-        lines.append(f"  {SHORT.get(e, e)}: " + _by_lambda(part, paired))
-    for tensor in ctx.tensors[1:]:
-        part = verdicts[verdicts["tensor"] == tensor]
-        lines.append(
-            f"  {tensor} tensor: "
-            + "; ".join(
-                f"{SHORT.get(e, e)} {_by_lambda(g)}" for e, g in part.groupby("experiment", sort=False)
-            )
+WIDTH = 100  # the summary's lines, for a terminal of 100 columns
+HELPS = ("both", "tracking", "effort")
+
+
+def summary(verdicts: pd.DataFrame, paired: pd.DataFrame, tensors: tuple[str, ...], where: str) -> list[str]:
+    """The one-minute answer, at most 8 lines of at most WIDTH characters: per plant and
+    experiment (first tensor) how many comparisons the preconditioner helps, trades, hurts or
+    ties and from which λ it fails; where the RMS position error and the effort are clearly lower
+    or higher, with the range of their relative changes; the other tensors' failures; where the
+    rest is."""
+    first = tensors[0]
+    mine = verdicts[verdicts["tensor"] == first]
+    plants = list(dict.fromkeys(mine["plant"])) if "plant" in mine else []
+    about = ", ".join([*plants[:1] * (len(plants) == 1), f"{first} tensor", f"{_band_word(paired)} band"])
+    lines = [_fit([f"Summary: the preconditioner at λ vs λ = 0, equal gains ({about}):"])]
+    whole = paired[(paired["segment"] == "all") & (paired["tensor"] == first)]
+    for key, part in mine.groupby(["plant", "experiment"] if len(plants) > 1 else ["experiment"], sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+        name = ", ".join([*key[:-1], SHORT.get(key[-1], key[-1])])
+        at = whole[whole["experiment"] == key[-1]].merge(part[["gain_set", "lam"]], on=["gain_set", "lam"])
+        title = f"{name} ({part['gain_set'].nunique()} gain sets × λ {_span(part['lam'])}): "
+        lines.append(_fit([title, _outcomes(part), _fails(part)]))
+        for measure, label in (("pos_rms", "RMS position error"), ("u2_l2", "effort ‖u‖²_L2")):
+            lines.append(_fit([f"  {label}: ", *_measure_parts(at[at["measure"] == measure])]))
+    others = []
+    for t in tensors[1:]:
+        part = verdicts[verdicts["tensor"] == t]
+        fails = {
+            SHORT.get(e, e): _fails(g).split(" (")[0][2:] or "never fails"
+            for e, g in part.groupby("experiment", sort=False)
+        }
+        said = set(fails.values())
+        text = (
+            f"{said.pop()} on every experiment"
+            if len(said) == 1
+            else ", ".join(f"{k} {v}" for k, v in fails.items())
         )
-    lines.append(f"  every measure, the band and the sentences: {where}")
-    return lines[:6]
+        others.append(f"{t} tensor: {text}; ")
+    lines.append(_fit([*others, f"details: {where}"]))
+    return lines[:7] + lines[-1:]
 
 
-def _by_lambda(part: pd.DataFrame, paired: Optional[pd.DataFrame] = None) -> str:
-    """'λ = 0.5, 1, 2: tied (2); λ = 5: better 1, trade-off 1 (RMS position −0.1 … +0.2 %,
-    effort −34 … −81 %)' for one experiment's comparisons; the sizes from ``paired``."""
+def _band_word(paired: pd.DataFrame) -> str:
+    """The band's name as the tables record it."""
+    return str(paired["band_rule"].iloc[0]) if "band_rule" in paired and len(paired) else "measured"
+
+
+def _span(lams) -> str:
+    values = sorted(set(map(float, lams)))
+    return f"{values[0]:g}" if len(values) == 1 else f"{values[0]:g}–{values[-1]:g}"
+
+
+def _fit(parts: list[str]) -> str:
+    """The parts joined; while the line is longer than WIDTH, the parenthesised sizes dropped
+    from the last part on, then the leading parts."""
+    parts = [p for p in parts if p]
+    line = "".join(parts)
+    k = len(parts) - 1
+    while len(line) > WIDTH and k >= 0:
+        parts[k] = re.sub(r" \([^()]*\)", "", parts[k])
+        line, k = "".join(parts), k - 1
+    while len(line) > WIDTH and len(parts) > 1:  # then the leading parts, the last (a path) kept
+        parts = parts[1:]
+        line = "".join(parts)
+    return line
+
+
+def _outcomes(part: pd.DataFrame) -> str:
+    """'helps 3, trades 9, hurts 2' over one experiment's comparisons (their ``category``:
+    better in a kind and worse in none, better in one kind and worse in another, worse only,
+    tied on every measure, unresolved), the empty ones left out."""
+    cats = part["category"]
+    counts = {
+        "helps": int(cats.isin(HELPS).sum()),
+        "trades": int((cats == "trade-off").sum()),
+        "hurts": int((cats == "worse").sum()),
+        "ties": int((cats == "tie").sum()),
+        "unresolved": int((cats == "unresolved").sum()),
+    }
+    return ", ".join(f"{k} {v}" for k, v in counts.items() if v) or "no comparison flew"
+
+
+def _fails(part: pd.DataFrame) -> str:
+    """'; fails from λ = 5 (1 of 3 gain sets; 3 of 3 at λ = 10)': where the preconditioned flight
+    stops early or loses the success test its λ = 0 twin passes, or '' where it never does."""
+    lost = (part["outcome"] == "failed") | (part["success"] == "worse")
+    if not lost.any():
+        return ""
+    sets = part["gain_set"].nunique()
+    by = part[lost].groupby("lam")["gain_set"].nunique()
+    text = f"; fails from λ = {by.index[0]:g} ({by.iloc[0]} of {sets} gain sets"
+    if len(by) > 1:
+        text += f"; {by.iloc[-1]} of {sets} at λ = {by.index[-1]:g}"
+    return text + ")"
+
+
+def _measure_parts(rows: pd.DataFrame) -> list[str]:
+    """'lower 8 (λ 0.5–10, -87 … -0.54 %), higher 2 (λ 0.5, 1, +8.1 … +14 %), tied 5': one
+    measure's comparisons by verdict, with their λs and the range of the relative change."""
+    bits = []
+    for verdict, word in (("better", "lower"), ("worse", "higher")):
+        hit = rows[rows["verdict"] == verdict]
+        if len(hit):
+            low, high = (_signed(100 * x) for x in (hit["rel_diff"].min(), hit["rel_diff"].max()))
+            size = low if low == high else f"{low} … {high}"
+            bits.append(f"{word} {len(hit)} (λ {_lams_of(hit['lam'], rows['lam'])}, {size} %)")
+    tied = int((rows["verdict"] == "tie").sum())
+    return [", ".join(bits + ([f"tied {tied}"] if tied else [])) or "no comparison flew"]
+
+
+def _lams_of(lams, flown) -> str:
+    """The λs of some comparisons among the λs ``flown``: runs of three or more consecutive ones
+    as '0.5–2', the rest listed: '0.5–2, 10'."""
+    order = sorted(set(map(float, flown)))
+    index = sorted({order.index(float(v)) for v in lams})
+    runs, start = [], 0
+    for k in range(1, len(index) + 1):
+        if k == len(index) or index[k] != index[k - 1] + 1:
+            run = [order[i] for i in index[start:k]]
+            runs.append(f"{run[0]:g}–{run[-1]:g}" if len(run) > 2 else _lams(run))
+            start = k
+    return ", ".join(runs)
+
+
+def _by_lambda(part: pd.DataFrame) -> str:
+    """'λ = 0.5, 1, 2: tied on every measure | λ = 5: better 1, trade-off 1' for one experiment's
+    comparisons."""
     parts, tied = [], []
     for lam, g in part.groupby("lam"):
         if (g["outcome"] == "tie").all():
             tied.append(float(lam))
             continue
-        text = f"λ = {lam:g}: {_counts(g['outcome'])}"
-        if paired is not None:
-            text += _sizes(paired, g["experiment"].iloc[0], g["tensor"].iloc[0], float(lam))
-        parts.append(text)
+        parts.append(f"λ = {lam:g}: {_counts(g['outcome'])}")
     return " | ".join(([f"λ = {_lams(tied)}: tied on every measure"] if tied else []) + parts)
-
-
-def _sizes(paired: pd.DataFrame, e: str, tensor: str, lam: float) -> str:
-    """', RMS position −9.9 … −9.1 %, effort +135 … +175 %': the range of the relative changes."""
-    at = paired[
-        (paired["segment"] == "all")
-        & (paired["experiment"] == e)
-        & (paired["tensor"] == tensor)
-        & (paired["lam"] == lam)
-    ]
-    bits = []
-    for name, label in (("pos_rms", "RMS position"), ("u2_l2", "effort")):
-        values = (
-            100 * at.loc[(at["measure"] == name) & ~at["verdict"].isin(["failed", "unresolved"]), "rel_diff"]
-        )
-        if len(values):
-            low, high = _signed(values.min()), _signed(values.max())
-            bits.append(f"{label} {low} %" if low == high else f"{label} {low} … {high} %")
-    return "".join(f", {b}" for b in bits)
 
 
 def _signed(x: float) -> str:
@@ -402,8 +486,15 @@ def _protocol_lines(protocol: pd.DataFrame, whole: pd.DataFrame, ctx: Context, e
     return lines
 
 
+def in_a_minute(tabs: dict[str, pd.DataFrame], ctx: Context) -> list[str]:
+    """The one-minute answer as a Markdown block, above the verdict's table."""
+    lines = summary(tabs["verdicts"], tabs["paired"], ctx.tensors, "the table and the sentences below")
+    return ["**In a minute.**", "", "```text", *lines, "```", ""]
+
+
 def compare_markdown(tabs: dict[str, pd.DataFrame], ctx: Context) -> str:
-    """COMPARE.md: the lead, the table, the sentences for every tensor, then the details."""
+    """COMPARE.md: the one-minute answer, the lead, the table, the sentences for every tensor,
+    then the details."""
     first = ctx.tensors[0]
     lines = [
         "# Does preconditioning help? The paired ablation",
@@ -412,6 +503,7 @@ def compare_markdown(tabs: dict[str, pd.DataFrame], ctx: Context) -> str:
         "tables are the CSVs beside this file (compare_paired.csv: one row per comparison, segment and",
         "measure, with the band used).",
         "",
+        *in_a_minute(tabs, ctx),
         lead(ctx),
         "",
         f"Whole flight, {first} tensor, the number of gain sets by verdict:",
@@ -429,9 +521,11 @@ def compare_markdown(tabs: dict[str, pd.DataFrame], ctx: Context) -> str:
 
 
 def report_section(tabs: dict[str, pd.DataFrame], ctx: Context) -> list[str]:
-    """REPORT.md's first screen: the lead, the table λ × experiment × measure, the sentences."""
+    """REPORT.md's first screen: the one-minute answer, the lead, the table λ × experiment ×
+    measure, the sentences."""
     first = ctx.tensors[0]
     lines = [
+        *in_a_minute(tabs, ctx),
         lead(ctx),
         "",
         summary_table(tabs["verdicts"], tabs["paired"], first),
@@ -447,22 +541,9 @@ def report_section(tabs: dict[str, pd.DataFrame], ctx: Context) -> list[str]:
     return lines
 
 
-def protocol_headline(protocol: pd.DataFrame, ctx: Context) -> Optional[str]:
-    """The paper's protocol share with its tie share, for the terminal."""
-    own = protocol[protocol["lam"] == ctx.lam]
-    if own.empty:
-        return None
-    return "the paper's protocol (each law its own gains), lower position error / tied: " + ", ".join(
-        f"{SHORT.get(r.experiment, r.experiment)} {r.precond_gains} {pct(r.lower_fraction)} / {pct(r.tie)}"
-        for r in own.itertuples()
-    )
-
-
 def terminal_lines(tabs: dict[str, pd.DataFrame], ctx: Context, where: str) -> list[str]:
-    """The verdict in at most six lines, the protocol's share only with its tie share."""
-    lines = terminal(tabs["verdicts"], tabs["paired"], ctx, where)
-    headline = protocol_headline(tabs["protocol"], ctx)
-    return (lines[:-1] + [f"  {headline}"] + lines[-1:] if headline and len(lines) < 6 else lines)[:6]
+    """The one-minute answer (:func:`summary`) that ends rmp compare, rmp reproduce and rmp verify."""
+    return summary(tabs["verdicts"], tabs["paired"], ctx.tensors, where)
 
 
 def context_of(tabs: dict[str, pd.DataFrame]) -> Context:

@@ -105,7 +105,7 @@ def verify_folder(folder: Path) -> list[str]:
         + ", ".join(f"{e} {g} {a} % / {b} %" for (e, g), (a, b) in zip(PROTOCOL_ORDER, found))
     )
     tabs = {key: pd.read_csv(folder / name) for key, name in files.COMPARE_FILES.items()}
-    return lines + verdict.terminal_lines(tabs, verdict.context_of(tabs), str(folder / files.COMPARE_MD))
+    return lines + verdict.terminal_lines(tabs, verdict.context_of(tabs), str(folder / files.REPORT))
 
 
 def _check_figure(path: Path) -> None:

@@ -46,7 +46,7 @@ def gain_sets(cfg: RmpConfig, s: CompareSettings) -> dict[str, tuple[float, ...]
 
 def tasks(cfgs: Sequence[RmpConfig], extra: Optional[dict[str, dict[str, tuple]]] = None) -> list[dict]:
     """The ablation's batches, one per experiment: every distinct gain set at every lambda for
-    each tensor form (lambda = 0 only with the first: it has no tensor); with the measured band
+    each tensor form (lambda = 0 only with the first: it has no tensor); with a measured band
     each again at ``refine`` times the control rate. ``extra``: more gain sets per
     experiment (label -> gains), e.g. a sweep's selection. What a flight would refuse is
     refused here, before anything flies."""

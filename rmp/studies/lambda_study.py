@@ -42,7 +42,7 @@ def lambda_plans(cfgs: Sequence[RmpConfig]) -> list[tuple[str, str, SweepPlan]]:
     """(experiment, kind, plan) of the lambda study, validated before anything runs: kind
     ``curve`` is lambda at the configured gains, ``joint`` lambda times the gain grid, and
     ``joint_fine`` the same at compare.refine times the control rate, for the map's measured
-    band (compare.band=measured)."""
+    band (compare.band=paired or sum)."""
     plans = []
     for cfg in cfgs:
         if cfg.controller.name == "euclidean":

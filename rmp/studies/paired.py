@@ -4,11 +4,13 @@ each difference is judged with, and the verdicts.
 A comparison changes one thing (lambda, the law, the gains) between two flights, a and its
 baseline b, and judges every measure: tracking (RMS position and velocity error, the
 settled position error), effort (||u||^2_L2 and its peak) and the success test. The band
-of a difference is the numerical error of the two flights, measured: each flight is flown
-again at ``refine`` times the control rate, and the change of a measure, scaled by
-Richardson's factor r/(r - 1) for an error of first order in the control period (the
-zero-order hold), estimates its error. A difference is clear only beyond the sum of both
-flights' errors, which assumes no cancellation between them.
+of a difference d = a - b is its own numerical error, measured: both flights are flown again
+at ``refine`` times the control rate, and the change of d, scaled by Richardson's factor
+r/(r - 1) for an error of first order in the control period (the zero-order hold), estimates
+the error of d. The two flights of a pair share gains, start, hold and rate, so their errors
+move together and d's error is far smaller than the sum of theirs (``sum``, kept as an
+option). A difference is clear when it exceeds its band, and then it has the same sign at
+both rates.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from rmp.config.schema import CompareConfig
 VERDICTS = ("better", "tie", "worse", "failed", "unresolved")
 OUTCOMES = ("better", "trade-off", "worse", "tie", "failed", "unresolved")
 KINDS = ("tracking", "effort", "success")
+BANDS = ("paired", "sum", "fixed")
 # a batch and its runs flown one by one agree to 1e-9 (relative) under jax, whose programs of
 # other batch shapes round differently (docs/engine.md): no band is narrower than that
 ROUNDING = 1e-9
@@ -52,14 +55,28 @@ MEASURES = {
 
 
 @dataclass(frozen=True)
-class BandRule:
-    """``measured``: the band of a difference is the sum of both flights' numerical errors,
-    each |m - m_fine| r/(r - 1) from a flight at ``refine`` times the control rate;
-    ``fixed``: max(absolute, relative * max(|a|, |b|)) with the absolute part ``position``
-    (m) or ``velocity`` (m/s) for those measures and none for effort (the earlier release's
-    band, kept for comparison)."""
+class Judgement:
+    """One difference judged: d = a - b, the same difference at the finer rate (NaN with the
+    fixed band), its extrapolation to a zero control period, the band and the verdict."""
 
-    mode: Literal["measured", "fixed"]
+    diff: float
+    diff_fine: float
+    diff_extrapolated: float
+    band: float
+    verdict: str
+
+
+@dataclass(frozen=True)
+class BandRule:
+    """How a difference d = a - b is judged (``compare.band``). ``paired``: its band is d's own
+    numerical error |d - d_fine| r/(r - 1), d_fine the same difference between both flights
+    flown at ``refine`` times the control rate (beyond it, d has the same sign at both
+    rates); ``sum``: the band is the sum of both flights' errors
+    |m - m_fine| r/(r - 1); ``fixed``: max(absolute, relative * max(|a|, |b|)) with the
+    absolute part ``position`` (m) or ``velocity`` (m/s) for those measures and none for
+    effort. Every measured band adds the rounding term ROUNDING * max(|a|, |b|)."""
+
+    mode: Literal["paired", "sum", "fixed"]
     refine: int
     position: float
     velocity: float
@@ -67,31 +84,67 @@ class BandRule:
 
     @property
     def measured(self) -> bool:
-        return self.mode == "measured"
+        """Whether the band is measured by flights at ``refine`` times the rate."""
+        return self.mode != "fixed"
 
     def error(self, coarse, fine):
-        """The numerical error of ``coarse`` estimated from the same flight at ``refine`` times
-        the rate: Richardson's |coarse - fine| r/(r - 1), for an error of first order in T."""
+        """The numerical error of ``coarse`` estimated from the same quantity at ``refine``
+        times the rate: Richardson's |coarse - fine| r/(r - 1), for an error of first order in T."""
         r = self.refine
         return np.abs(np.asarray(coarse, dtype=float) - np.asarray(fine, dtype=float)) * r / (r - 1)
 
-    def band(self, name: str, a, b, err_a=None, err_b=None):
-        """The band of the difference a - b of measure ``name`` (arrays broadcast)."""
+    def extrapolated(self, coarse, fine):
+        """Richardson's extrapolation to T -> 0 of a first-order quantity: (r fine - coarse)/(r - 1)."""
+        r = self.refine
+        return (r * np.asarray(fine, dtype=float) - np.asarray(coarse, dtype=float)) / (r - 1)
+
+    def band(self, name: str, a, b, fa=None, fb=None):
+        """The band of the difference a - b of measure (or series) ``name``; ``fa``, ``fb`` the
+        same flights at ``refine`` times the rate (arrays broadcast)."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         scale = np.maximum(np.abs(a), np.abs(b))
-        if self.measured:
-            return err_a + err_b + ROUNDING * scale
+        if self.mode == "paired":
+            return self.error(a - b, np.asarray(fa, dtype=float) - fb) + ROUNDING * scale
+        if self.mode == "sum":
+            return self.error(a, fa) + self.error(b, fb) + ROUNDING * scale
         absolute = {"pos": self.position, "vel": self.velocity}.get(name.split("_")[0], 0.0)
         if MEASURES.get(name, Measure("", "", "tracking")).kind == "success":
             absolute = 0.5
         return np.maximum(absolute, self.relative * scale)
 
+    def direction(self, name: str, a, b, fa=None, fb=None, band=None):
+        """-1 where a is clearly better than b, +1 where clearly worse, 0 where they tie (arrays
+        broadcast; ``band`` when already computed). Beyond the paired band d keeps its sign at
+        the finer rate: |d| > r/(r - 1) |d - d_fine| gives |d_fine| > |d|/r, of d's sign."""
+        d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+        band = self.band(name, a, b, fa, fb) if band is None else np.asarray(band, dtype=float)
+        clear = np.isfinite(band) & (np.abs(d) > band)
+        sign = -1.0 if MEASURES.get(name, Measure("", "", "tracking")).higher_is_better else 1.0
+        return np.where(clear, np.sign(d) * sign, 0.0).astype(int)
+
+    def judge(self, name: str, a: float, b: float, fa=None, fb=None) -> Judgement:
+        """Measure ``name`` of flight a against its baseline b (``fa``, ``fb``: both at the finer
+        rate when the band is measured): better, tie or worse (a success that holds at one
+        rate only ties: its band is r/(r - 1) > 1)."""
+        band = float(self.band(name, a, b, fa, fb))
+        step = int(self.direction(name, a, b, fa, fb, band))
+        d = float(a) - float(b)
+        d_fine = float(fa) - float(fb) if self.measured else np.nan
+        return Judgement(d, d_fine, float(self.extrapolated(d, d_fine)), band, WORDS[step])
+
     def text(self) -> str:
-        if self.measured:
+        """The band in words, for the verdict's lead."""
+        r = self.refine
+        if self.mode == "paired":
             return (
-                f"each flight's numerical error, measured against the same flight at {self.refine}× the "
-                f"control rate (|m − m_fine|·{self.refine}/{self.refine - 1}, first order in the period); "
-                "a difference is clear beyond the sum of both flights' errors"
+                f"the difference's own numerical error, measured by flying both flights again at {r}× the "
+                f"control rate (|d − d_fine|·{r}/{r - 1}, first order in the period); a difference beyond it "
+                "has the same sign at both rates"
+            )
+        if self.mode == "sum":
+            return (
+                f"the sum of both flights' numerical errors, each measured against the same flight at {r}× "
+                f"the control rate (|m − m_fine|·{r}/{r - 1}, first order in the period)"
             )
         return (
             f"max({1000 * self.position:g} mm, {100 * self.relative:g} %) in position, "
@@ -100,28 +153,20 @@ class BandRule:
         )
 
 
+WORDS = {-1: "better", 0: "tie", 1: "worse"}
+
+
 def band_rule(c: CompareConfig) -> BandRule:
     """The BandRule of the ``compare`` section (compare.band, compare.refine, compare.tie)."""
-    return BandRule(str(c.band), int(c.refine), c.tie.position, c.tie.velocity, c.tie.relative)
+    return BandRule(str(c.band), c.refine, c.tie.position, c.tie.velocity, c.tie.relative)
 
 
-def judge(name: str, a: float, b: float, band: float) -> str:
-    """``better``, ``tie`` or ``worse`` for a against its baseline b: the difference beyond the
-    band, in the measure's better direction (a success that holds at one rate only has an
-    error of r/(r - 1) > 1, so it ties)."""
-    d = (a - b) * (-1.0 if MEASURES[name].higher_is_better else 1.0)
-    if not np.isfinite(band) or abs(d) <= band:
-        return "tie"
-    return "better" if d < 0 else "worse"
-
-
-def shares(a: np.ndarray, b: np.ndarray, band: np.ndarray) -> tuple[float, float, float]:
-    """Shares of samples at which a is clearly below b, ties with it, is clearly above it."""
-    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-    band = np.broadcast_to(np.asarray(band, dtype=float), d.shape)
+def shares(direction: np.ndarray) -> tuple[float, float, float]:
+    """Shares of samples whose :meth:`BandRule.direction` is clearly better, tied, clearly worse."""
+    d = np.asarray(direction)
     if not d.size:
         return 0.0, 0.0, 0.0
-    return float(np.mean(d < -band)), float(np.mean(np.abs(d) <= band)), float(np.mean(d > band))
+    return float(np.mean(d < 0)), float(np.mean(d == 0)), float(np.mean(d > 0))
 
 
 def kind_verdict(verdicts: list[str], both: str = "mixed") -> str:
@@ -173,27 +218,30 @@ def judge_pair(
 ):
     """Every measure of one comparison of whole flights given by their measures (mappings with
     ``status`` and each name of MEASURES; ``fa``, ``fb`` the same flights at the finer rate):
-    one row per measure (base, value, diff, band, verdict), and the verdict of each kind."""
+    one row per measure (base, value, diff, the finer rate's diff and the extrapolated one,
+    band, verdict), and the verdict of each kind."""
     rows, kinds = [], {}
     flew = a["status"] == "ok" and b["status"] == "ok"
     resolved = not rule.measured or (fa["status"] == a["status"] and fb["status"] == b["status"])
     for name, m in MEASURES.items():
-        va, vb = float(a[name]), float(b[name])
-        errors = (rule.error(va, fa[name]), rule.error(vb, fb[name])) if rule.measured else (None, None)
-        band = float(rule.band(name, va, vb, *errors))
-        verdict = (
-            "failed"
-            if not flew and m.kind != "success"
-            else judge(name, va, vb, band)
-            if resolved
-            else "unresolved"
-        )
-        rows.append(
-            {"measure": name, "base": vb, "value": va, "diff": va - vb, "band": band, "verdict": verdict}
-        )
+        fine = (fa[name], fb[name]) if rule.measured else ()
+        j = rule.judge(name, float(a[name]), float(b[name]), *fine)
+        verdict = "failed" if not flew and m.kind != "success" else j.verdict if resolved else "unresolved"
+        rows.append({"measure": name, "base": float(b[name]), "value": float(a[name])} | row_of(j, verdict))
     for kind in KINDS:
         kinds[kind] = kind_verdict([r["verdict"] for r in rows if MEASURES[r["measure"]].kind == kind])
     return rows, kinds
+
+
+def row_of(j: Judgement, verdict: str) -> dict:
+    """A judgement's columns in the tables (compare_paired.csv and the studies' own)."""
+    return {
+        "diff": j.diff,
+        "diff_fine": j.diff_fine,
+        "diff_extrapolated": j.diff_extrapolated,
+        "band": j.band,
+        "verdict": verdict,
+    }
 
 
 def holm(p: np.ndarray) -> np.ndarray:

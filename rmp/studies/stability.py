@@ -9,13 +9,16 @@ finite-time exponent is (log s(b) - log s(a)) / (b - a), s the largest singular 
 tracking rows (e_q, e_v) or of all its rows. Beside it: the frozen-time diagnostic's spectral
 abscissa (rmp.geometry.linearisation) over the window, the slow root of s^2 + k_v s + k_q and
 the share of saturated samples. Each flight is flown again at compare.refine times the
-control rate; a window's numerical error is |rate - fine rate| r/(r - 1) and the band of a
-comparison with lambda = 0 is the sum of both flights' errors (as rmp compare's measured
-band). The Jacobian needs jax: the study flies on it whatever sim.engine says.
+control rate; a window's numerical error is |rate - fine rate| r/(r - 1), and a window is
+judged against the same window at lambda = 0 with rmp compare's band (compare.band: the
+difference's own error, kept in sign at both rates, or the sum of both errors; ``fixed`` has
+no meaning for an exponent and is read as ``sum``). The Jacobian needs jax: the study flies on
+it whatever sim.engine says.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
 
@@ -33,6 +36,7 @@ from rmp.sim.step import CODES
 from rmp.studies.compare import gain_sets
 from rmp.studies.executors import Mapper, in_order
 from rmp.studies.lambda_study import Progress
+from rmp.studies.paired import BandRule, band_rule
 from rmp.studies.traces import slow_rate
 from rmp.studies.verdicts import settings
 from rmp.world.reference import field_derivatives
@@ -139,6 +143,7 @@ def run_experiment(task: dict) -> list[dict]:
                     "t_end": float(t[a + size]),
                     "corridor": int(corridor[w]),
                     "ftle_tracking": float(tracking[w]),
+                    "ftle_tracking_fine": float(tracking_fine[w]),
                     "ftle_tracking_error": float(abs(tracking[w] - tracking_fine[w]) * r / (r - 1)),
                     "ftle_state": float(state[w]),
                     "frozen_abscissa": float(abscissa[window].mean()),
@@ -156,21 +161,23 @@ def stability_study(
 ) -> dict[Path, object]:
     """The windows of every run (with their verdicts against lambda = 0) and their summary."""
     table = pd.DataFrame([row for rows in in_order(mapper, tasks, run_experiment, progress) for row in rows])
-    table["verdict"] = contraction_verdicts(table)
+    table["verdict"] = contraction_verdicts(table, band_rule(cfgs[0].compare))
     return {Path(files.STABILITY): table, Path(files.STABILITY_SUMMARY): summary(table)}
 
 
-def contraction_verdicts(table: pd.DataFrame) -> pd.Series:
+def contraction_verdicts(table: pd.DataFrame, rule: BandRule) -> pd.Series:
     """Per window of a lambda > 0 flight, against the same window of its lambda = 0 flight (same
-    experiment and gains): ``faster`` or ``slower`` when the tracking exponents differ by more
-    than the band, the sum of both exponents' numerical errors (each from the flight at
-    compare.refine times the control rate), else ``tie``; empty at lambda = 0."""
+    experiment and gains): ``faster`` or ``slower`` when the tracking exponents differ clearly
+    under ``rule`` (rmp.studies.paired; each exponent also at compare.refine times the control
+    rate), else ``tie``; empty at lambda = 0."""
+    rule = replace(rule, mode="sum") if rule.mode == "fixed" else rule
     key = ["experiment", "gain_set", "window"]
-    base = table[table["lam"] == 0].set_index(key)[["ftle_tracking", "ftle_tracking_error"]]
-    paired = base.reindex(pd.MultiIndex.from_frame(table[key])).to_numpy()
-    d = table["ftle_tracking"].to_numpy() - paired[:, 0]
-    band = table["ftle_tracking_error"].to_numpy() + paired[:, 1]
-    verdict = np.where(d < -band, "faster", np.where(d > band, "slower", "tie"))
+    base = table[table["lam"] == 0].set_index(key)[["ftle_tracking", "ftle_tracking_fine"]]
+    b = base.reindex(pd.MultiIndex.from_frame(table[key])).to_numpy()
+    step = rule.direction(
+        "ftle_tracking", table["ftle_tracking"], b[:, 0], table["ftle_tracking_fine"], b[:, 1]
+    )
+    verdict = np.array(["faster", "tie", "slower"])[step + 1]
     return pd.Series(np.where(table["lam"].to_numpy() == 0, "", verdict), index=table.index)
 
 

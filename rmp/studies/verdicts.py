@@ -31,6 +31,7 @@ class CompareSettings:
     band: BandRule
     transient_tol: float
     fit_window: tuple[float, float]
+    plant: str  # in words: 'the ideal body', "rotorpy's hummingbird (plant=multirotor)"
 
 
 def settings(cfg: RmpConfig) -> CompareSettings:
@@ -44,7 +45,14 @@ def settings(cfg: RmpConfig) -> CompareSettings:
         pr.band_rule(c),
         float(c.transient_tol),
         (float(c.fit_window[0]), float(c.fit_window[1])),
+        plant_words(cfg),
     )
+
+
+def plant_words(cfg: RmpConfig) -> str:
+    """The plant a config flies, in words."""
+    kind = str(cfg.plant.kind)
+    return "the ideal body" if kind == "ideal" else f"rotorpy's {cfg.vehicle.name} (plant={kind})"
 
 
 def _segments(base: Trace, n: int, tol: float) -> tuple[float, dict[str, np.ndarray]]:
@@ -62,53 +70,54 @@ def _label(sets: dict[str, list], gains: tuple) -> str:
 
 
 def _pointwise(rule: BandRule, name: str, a: Trace, b: Trace, fa, fb, n: int) -> np.ndarray:
-    """The band of each sample's difference of series ``name`` (pos, vel, u2): the flights'
-    pointwise errors (inf where a refined flight stopped) or the fixed band."""
+    """Each sample's verdict on series ``name`` (pos, vel, u2) as :meth:`BandRule.direction`
+    (-1 clearly lower, 0 tied, +1 clearly higher): against the pointwise band of the same
+    samples of the refined flights (a tie where a refined flight stopped), or the fixed band."""
     x, y = getattr(a, name)[:n], getattr(b, name)[:n]
+    measure = f"{name}_rms" if name != "u2" else "u2_l2"
     if not rule.measured:
-        return rule.band(f"{name}_rms" if name != "u2" else "u2_l2", x, y)
+        return rule.direction(measure, x, y)
 
-    def error(coarse, fine):
-        values = np.full(n, np.inf)
-        m = min(n, len(fine.t))
-        values[:m] = rule.error(getattr(coarse, name)[:m], getattr(fine, name)[:m])
+    def fine(trace):
+        values = np.full(n, np.nan)
+        m = min(n, len(trace.t))
+        values[:m] = getattr(trace, name)[:m]
         return values
 
-    return error(a, fa) + error(b, fb) + pr.ROUNDING * np.maximum(np.abs(x), np.abs(y))
+    return rule.direction(measure, x, y, fine(fa), fine(fb))  # NaN past a stop: no finite band, a tie
 
 
 def _judged(rule: BandRule, name: str, a: Trace, b: Trace, fine: tuple, n: int, mask) -> dict:
-    """One measure of one comparison and segment: both values, the difference, its band, the
-    verdict. The errors are taken over the part all four flights (both rates) flew; where a
-    refined flight ends differently from its own at the configured rate the verdict is
-    ``unresolved``, and where a flight at the configured rate fails, ``failed``."""
+    """One measure of one comparison and segment: both values, the difference at both rates and
+    extrapolated, its band, the verdict. The finer rate's values are taken over the part all
+    four flights (both rates) flew; where a refined flight ends differently from its own at the
+    configured rate the verdict is ``unresolved``, and where a flight at the configured rate
+    fails, ``failed``."""
     va, vb = a.measure(name, n, mask), b.measure(name, n, mask)
-    err_a = err_b = None
-    resolved = True
+    resolved, finer = True, ()
     if rule.measured:
         fa, fb = fine
         m = min(n, len(fa.t), len(fb.t))
         resolved = fa.status == a.status and fb.status == b.status and mask[:m].any()
-        if mask[:m].any():
-            err_a, err_b = (
-                rule.error(x.measure(name, m, mask[:m]), f.measure(name, m, mask[:m]))
-                for x, f in ((a, fa), (b, fb))
-            )
-        else:
-            err_a = err_b = 0.0
-    band = float(rule.band(name, va, vb, err_a, err_b))
+        finer = tuple(f.measure(name, m, mask[:m]) if mask[:m].any() else v for f, v in ((fa, va), (fb, vb)))
+    j = rule.judge(name, va, vb, *finer)
     flew = a.status == "ok" and b.status == "ok"
     if not flew and MEASURES[name].kind != "success":
         verdict = "failed"
     else:
-        verdict = pr.judge(name, va, vb, band) if resolved else "unresolved"
-    row = {"measure": name, "base": vb, "value": va, "diff": va - vb}
-    row |= {"rel_diff": (va - vb) / abs(vb) if vb else 0.0, "band": band, "verdict": verdict}
+        verdict = j.verdict if resolved else "unresolved"
+    row = {
+        "measure": name,
+        "base": vb,
+        "value": va,
+        "diff": j.diff,
+        "rel_diff": (va - vb) / abs(vb) if vb else 0.0,
+    }
+    row |= pr.row_of(j, verdict)
     series = MEASURES[name].series
     if series is not None:
-        band_k = _pointwise(rule, series, a, b, *fine, n)
-        x, y = getattr(a, series)[:n][mask], getattr(b, series)[:n][mask]
-        better, tie, worse = pr.shares(x, y, band_k[mask])
+        direction = _pointwise(rule, series, a, b, *fine, n)
+        better, tie, worse = pr.shares(direction[mask])
         row |= {"share_better": better, "share_tie": tie, "share_worse": worse}
     return row
 
@@ -132,7 +141,8 @@ def tables(
         pair = (fine.get(f.key), fine.get(b.key))
         n = min(len(f.t), len(b.t))
         split, masks = _segments(b, n, s.transient_tol)
-        head |= {"tensor": f.tensor, "status": f.status, "base_status": b.status, "split_time": split}
+        head |= {"tensor": f.tensor, "plant": s.plant, "status": f.status, "base_status": b.status}
+        head |= {"split_time": split, "band_rule": s.band.mode}
         judged = {}
         for segment, mask in masks.items():
             if not mask.any():
@@ -150,7 +160,9 @@ def tables(
         messages = {"message": f.message, "base_message": b.message}
         if s.band.measured:
             messages |= {"status_fine": pair[0].status, "base_status_fine": pair[1].status}
-        verdicts.append(head | kinds | {"outcome": pr.outcome(judged)} | messages)
+        verdicts.append(
+            head | kinds | {"outcome": pr.outcome(judged), "category": pr.category(kinds)} | messages
+        )
     return {
         "runs": pd.DataFrame(runs),
         "paired": pd.DataFrame(paired),
@@ -161,7 +173,7 @@ def tables(
 
 def _run_row(f: Trace, fine: Optional[Trace], s: CompareSettings) -> dict:
     """One flight's row: status, every measure over the whole flight, the fitted decay rate and
-    the slow root; with the measured band also the refined flight's measures and the error."""
+    the slow root; with a measured band also the refined flight's measures and the error."""
     n = len(f.t)
     row = {"status": f.status, "message": f.message, "stop_time": float(f.t[-1]), "reason": f.reason}
     row |= {name: f.measure(name, n) for name in MEASURES}
@@ -198,8 +210,8 @@ def protocol(
             for lam in (s.lam, 0.0):
                 f = find[(e, s.tensors[0] if lam else None, lam, tuple(g))]
                 n = min(len(f.t), len(euclid.t))
-                band = _pointwise(s.band, "pos", f, euclid, fine.get(f.key), fine.get(euclid.key), n)
-                better, tie, worse = pr.shares(f.pos[:n], euclid.pos[:n], band)
+                direction = _pointwise(s.band, "pos", f, euclid, fine.get(f.key), fine.get(euclid.key), n)
+                better, tie, worse = pr.shares(direction)
                 rows.append(
                     {
                         "experiment": e,
