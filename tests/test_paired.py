@@ -169,6 +169,8 @@ def test_mixed_outcomes_with_none_better_never_say_better():
         ]
     )
     assert "better" not in words
+    lines = text.summary(v, paired, ctx.tensors, "COMPARE.md")  # one experiment: five lines
+    assert len(lines) == 5 and sum("COMPARE.md" in line for line in lines) == 1, lines
     assert "worse 1" in text._counts(v["outcome"]) and "tied 3" in text._counts(v["outcome"])
     assert "raises the RMS position error by 4 mm" in words
 

@@ -257,7 +257,7 @@ def summary(verdicts: pd.DataFrame, paired: pd.DataFrame, tensors: tuple[str, ..
         )
         others.append(f"{t} tensor: {text}; ")
     lines.append(_fit([*others, f"details: {where}"]))
-    return lines[:7] + lines[-1:]
+    return lines if len(lines) <= 8 else lines[:7] + lines[-1:]
 
 
 def _band_word(paired: pd.DataFrame) -> str:
