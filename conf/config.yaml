@@ -5,6 +5,7 @@ defaults:
   - field@field: maze           # X: the metric's field and the exact reference's
   - field@alt_field: maze_alt   # the inexact experiment's reference field
   - reference: default
+  - trajectory: maze            # where the reference comes from: maze (the paper's) | circle | lissajous | minsnap | waypoints | csv
   - experiment: exact
   - controller: euclidean
   - gains: ${experiment}_${controller}   # the paper's gains for this experiment and law

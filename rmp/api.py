@@ -123,16 +123,38 @@ def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = 
     return Flights(tuple(cfgs), tuple(used), simulate(cfgs))
 
 
-def rotorpy_controller(quad_params: dict, *overrides: str):
+def rotorpy_controller(quad_params: dict, *overrides: str, trajectory=None, duration: Optional[float] = None):
     """The law of ``overrides`` (its field X, gains and limits) as a rotorpy controller for the
     vehicle ``quad_params`` (rotorpy's parameter dict): fly it with
-    ``Multirotor(quad_params, control_abstraction="cmd_ctbm")`` (docs/vehicle.md)."""
-    from rmp.flights.experiment import build_controller, build_field, build_gains, build_maze
+    ``Multirotor(quad_params, control_abstraction="cmd_ctbm")`` (docs/vehicle.md).
+    ``trajectory``: the rotorpy trajectory object it will track (its ``update(t)``, for
+    ``duration`` seconds, or a min-snap's own end): X is then its tube field (the ``field.*``
+    keys of conf/field/tube.yaml) and the law takes the trajectory's yaw (controller.heading=yaw),
+    unless ``overrides`` say otherwise (docs/trajectories.md)."""
+    from rmp.flights.experiment import build_controller, build_field, build_gains, build_maze, world_field
     from rmp.sim.multirotor import RmpController
 
-    cfg = compose(_overrides(overrides))
-    ctrl = build_controller(cfg, build_field(cfg, "field", build_maze(cfg)))
-    return RmpController(ctrl, build_gains(cfg), quad_params)
+    if trajectory is None:
+        cfg = compose(_overrides(overrides))
+        ctrl = build_controller(cfg, build_field(cfg, "field", build_maze(cfg)))
+        return RmpController(ctrl, build_gains(cfg), quad_params)
+    from rmp.world.trajectory import from_flat_outputs
+
+    # trajectory=circle stands for the object handed over: the adapter never builds a reference
+    cfg = compose(["trajectory=circle", "field=tube", "controller.heading=yaw", *_overrides(overrides)])
+    end = duration if duration is not None else getattr(trajectory, "t_keyframes", [None])[-1]
+    if end is None:
+        raise UserError(
+            f"rotorpy_controller: a {type(trajectory).__name__} has no end; "
+            "say how long it is flown (duration=...)"
+        )
+    reference = from_flat_outputs(
+        trajectory.update, float(end), float(cfg.trajectory.knot_dt), type(trajectory).__name__
+    )
+    maze = build_maze(cfg)
+    return RmpController(
+        build_controller(cfg, world_field(cfg, maze, reference)), build_gains(cfg), quad_params
+    )
 
 
 def rotorpy_maze(*overrides: str):

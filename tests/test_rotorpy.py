@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 from rmp import api  # noqa: E402
 from rmp.errors import UserError  # noqa: E402
 from rmp.sim.multirotor import GRAVITY, HEADING, maze_world, vehicle_params  # noqa: E402
+from rmp.world.body import Body  # noqa: E402
 
 J_MODEL = np.array([0.082, 0.0845, 0.1377])  # conf/body/pounds.yaml
 PERIOD = 0.002
@@ -303,9 +304,11 @@ def test_peer_controller_is_rotorpys_se3control_recorded():
         np.testing.assert_array_equal(out[key], plain[key])
     np.testing.assert_allclose(peer.commands[-1].e_q[0], state["x"] - flat["x"], rtol=0, atol=1e-15)
     gains = api.rotorpy_controller(quad_params, "controller=euclidean").gains
-    matched = PeerController(quad_params, gains, J_MODEL)
+    matched = PeerController(quad_params, gains, Body(J_MODEL))
     np.testing.assert_allclose(matched.se3.kp_att, gains.kR[0] / J_MODEL)
     np.testing.assert_allclose(matched.se3.kd_pos, gains.kv[0])
+    per_acceleration = PeerController(quad_params, gains, Body(J_MODEL, "acceleration"))
+    np.testing.assert_allclose(per_acceleration.se3.kd_att, gains.kOmega[0])
 
 
 @pytest.mark.slow

@@ -11,3 +11,5 @@ switch:
   q_off: 0.05        # ... off again when ||e_q|| > q_off or ||e_v|| > v_off
   v_off: 0.15
   ramp: 0.25        # seconds to fade the preconditioner in or out (0: at once, which saturates the torque)
+heading: paper       # paper: b1_d from e1 x b3 (Section IV) | yaw: b1_d from the reference's yaw psi_d, as Lee et al. (docs/trajectories.md)
+max_misalignment: 45.0   # as preconditioned.yaml

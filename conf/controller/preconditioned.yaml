@@ -6,3 +6,5 @@ lam: 1.0             # lambda >= 0; the paper fixes 1
 tensor: exact        # exact | as_printed (docs/erratum.md)
 omega_d: finite_difference   # finite_difference only: the chain rule is not derived for T
 # rotation: 0.5      # law=se3 only: X's rotational part, rotation e1 x R^T d(p), turning b1 toward X [1/s] (unset: 0)
+heading: paper       # paper: b1_d from e1 x b3 (Section IV) | yaw: b1_d from the reference's yaw psi_d, as Lee et al. (docs/trajectories.md)
+max_misalignment: 45.0   # refuse X whose angle to the reference's velocity exceeds this along it [deg] (null: no check; docs/trajectories.md)

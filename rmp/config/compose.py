@@ -317,12 +317,16 @@ def load(path: Path, overrides: Sequence[str] = (), filled: list | None = None) 
     return typed(cfg)
 
 
+FIELD_SCHEMAS = {"maze": schema.MazeFieldConfig, "tube": schema.TubeFieldConfig}
+
+
 def _check_keys(node: DictConfig, config_name: str, path: str = "") -> None:
     """Refuse keys the schema does not have (Hydra's ``+key=value`` adds them past struct
-    mode); a field node of kind ``maze`` is held to MazeFieldConfig, a user field is free."""
+    mode); a field node of kind ``maze`` or ``tube`` is held to its schema, a user field is free."""
     kind = OmegaConf.get_type(node)
-    if kind is dict and isinstance(node.get("kind"), str) and node.get("kind") == "maze":
-        kind = schema.MazeFieldConfig
+    field = path in ("field", "alt_field")
+    if field and kind is dict and isinstance(node.get("kind"), str) and node.get("kind") in FIELD_SCHEMAS:
+        kind = FIELD_SCHEMAS[node.get("kind")]
     if dataclasses.is_dataclass(kind):
         allowed = [f.name for f in dataclasses.fields(kind)]
         extra = [k for k in node.keys() if k not in allowed]
@@ -466,7 +470,8 @@ def study_configs(
     """One composed config per experiment (both unless ``experiment=`` is given), with
     ``controller=default_controller`` unless a controller is chosen."""
     chosen = chosen_option(overrides, "experiment")
-    experiments = [chosen] if chosen else list(EXPERIMENTS)
+    maze = chosen_option(overrides, "trajectory") in (None, "maze")  # a trajectory has one experiment
+    experiments = [chosen] if chosen else list(EXPERIMENTS) if maze else ["exact"]
     extra = [] if chosen_option(overrides, "controller") else [f"controller={default_controller}"]
     return [compose_sweep([f"experiment={e}"] + extra + list(overrides), raw=raw) for e in experiments]
 

@@ -5,8 +5,8 @@ into these dataclasses (``OmegaConf.to_object``) and rmp.config.validate checks 
 the rules between them, once: every layer above receives this typed config.
 
 A field node (``field``, ``alt_field``) is the maze field (``MazeFieldConfig``'s keys, checked
-by validate) or a user's ``_target_`` with keyword arguments of the user's choosing, so it is
-a plain mapping here.
+by validate), the tube field of a reference (``TubeFieldConfig``'s) or a user's ``_target_``
+with keyword arguments of the user's choosing, so it is a plain mapping here.
 """
 
 from __future__ import annotations
@@ -74,6 +74,26 @@ class TorqueInput(StrEnum):
 class ReferenceField(StrEnum):
     field = "field"
     alt_field = "alt_field"
+
+
+class TrajectoryKind(StrEnum):
+    maze = "maze"
+    circle = "circle"
+    lissajous = "lissajous"
+    minsnap = "minsnap"
+    waypoints = "waypoints"
+    csv = "csv"
+
+
+class Heading(StrEnum):
+    paper = "paper"
+    yaw = "yaw"
+
+
+class YawMode(StrEnum):
+    zero = "zero"
+    sinusoid = "sinusoid"
+    forward = "forward"
 
 
 class Attitude(StrEnum):
@@ -161,6 +181,45 @@ class MazeFieldConfig:
 
 
 @dataclass
+class TubeFieldConfig:
+    """The keys of a field built from the reference (docs/trajectories.md), for validate."""
+
+    kind: str = "tube"
+    radius: Optional[float] = MISSING
+    gain: float = MISSING
+    speed: float = MISSING
+    shift: List[float] = MISSING
+    extend: float = MISSING
+
+
+@dataclass
+class TrajectoryConfig:
+    """Where the reference comes from (docs/trajectories.md): the maze's integral curves, one of
+    rotorpy's trajectory classes, waypoints or a CSV; each kind's keys, the others null."""
+
+    kind: TrajectoryKind = MISSING
+    duration: Optional[float] = None
+    knot_dt: Optional[float] = None
+    yaw: Optional[YawMode] = None
+    center: Optional[List[float]] = None
+    radius: Optional[List[float]] = None
+    freq: Optional[List[float]] = None
+    A: Optional[float] = None
+    B: Optional[float] = None
+    a: Optional[float] = None
+    b: Optional[float] = None
+    delta: Optional[float] = None
+    x_offset: Optional[float] = None
+    y_offset: Optional[float] = None
+    height: Optional[float] = None
+    points: Optional[List[Any]] = None  # (n, 3), checked by validate (ints as floats)
+    times: Optional[List[float]] = None
+    v_avg: Optional[float] = None
+    velocity: Optional[List[Any]] = None  # (2, 3)
+    path: Optional[str] = None
+
+
+@dataclass
 class ReferenceConfig:
     p0: List[float] = MISSING
     p_end: List[float] = MISSING
@@ -208,6 +267,8 @@ class ControllerConfig:
     tensor: Optional[Tensor] = None
     switch: Optional[SwitchConfig] = None
     rotation: Optional[float] = None
+    heading: Heading = Heading.paper
+    max_misalignment: Optional[float] = 45.0
 
 
 @dataclass
@@ -414,6 +475,7 @@ class RmpConfig:
     field: Any = MISSING
     alt_field: Any = MISSING
     reference: ReferenceConfig = dc_field(default_factory=ReferenceConfig)
+    trajectory: TrajectoryConfig = dc_field(default_factory=TrajectoryConfig)
     experiment: ExperimentConfig = dc_field(default_factory=ExperimentConfig)
     controller: ControllerConfig = dc_field(default_factory=ControllerConfig)
     gains: GainsConfig = dc_field(default_factory=GainsConfig)

@@ -14,6 +14,7 @@ import numpy as np
 from rmp.config import schema
 from rmp.control.laws import REGISTRY
 from rmp.errors import UserError
+from rmp.world.trajectory import MAX_KNOTS
 
 PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 GAIN_SOURCES = ("euclidean", "preconditioned", "configured")  # compare.gain_sets: whose gains
@@ -72,6 +73,7 @@ def validate(cfg: schema.RmpConfig) -> schema.RmpConfig:
         _maze,
         _fields,
         _reference,
+        _trajectory,
         _initial,
         _controller,
         _gains,
@@ -132,7 +134,10 @@ def _fields(cfg) -> None:
         if "_target_" in node:
             _user_field(node, path)
             continue
-        choice(node.get("kind"), f"{path}.kind", ("maze",))
+        choice(node.get("kind"), f"{path}.kind", ("maze", "tube") if path == "field" else ("maze",))
+        if node.get("kind") == "tube":
+            _tube(cfg, node, path)
+            continue
         for key, (low, strict, high) in FIELD_NUMBERS.items():
             number(node.get(key), f"{path}.{key}", low=low, strict=strict, high=high)
         order = number(node.get("saturation_order"), f"{path}.saturation_order", low=0)
@@ -141,6 +146,103 @@ def _fields(cfg) -> None:
         array(node.get("gates"), f"{path}.gates", (corridors, 2))
         array(node.get("offsets"), f"{path}.offsets", (corridors,))
         choice(node.get("blend"), f"{path}.blend", [b.value for b in schema.Blend])
+
+
+def _tube(cfg, node: dict, path: str) -> None:
+    """A tube field's keys; it is built around a trajectory (not the maze's integral curve)."""
+    if cfg.trajectory.kind == "maze":
+        raise UserError(
+            f"{path}=tube builds X around a trajectory (trajectory=circle, lissajous, minsnap, waypoints or "
+            "csv); on the maze the reference is X's own integral curve: use field=maze"
+        )
+    if node.get("radius") is not None:
+        number(node.get("radius"), f"{path}.radius", low=0)
+    number(node.get("gain"), f"{path}.gain", low=0, strict=False)
+    number(node.get("speed"), f"{path}.speed", low=0)
+    number(node.get("extend"), f"{path}.extend", low=0, strict=False, high=60)
+    array(node.get("shift"), f"{path}.shift", (3,))
+
+
+TRAJECTORY_KEYS = {  # each kind's keys (conf/trajectory/KIND.yaml); the others stay null
+    "maze": (),
+    "circle": ("center", "radius", "freq", "yaw", "duration", "knot_dt"),
+    "lissajous": (
+        "A",
+        "B",
+        "a",
+        "b",
+        "delta",
+        "x_offset",
+        "y_offset",
+        "height",
+        "yaw",
+        "duration",
+        "knot_dt",
+    ),
+    "minsnap": ("points", "v_avg", "velocity", "yaw", "knot_dt"),
+    "waypoints": ("times", "points", "velocity"),
+    "csv": ("path",),
+}
+MAX_POINTS = MAX_KNOTS  # waypoints and knots: a reference is a handful to thousands of them
+
+
+def _trajectory(cfg) -> None:
+    t, path = cfg.trajectory, "trajectory"
+    kind = choice(str(t.kind), f"{path}.kind", TRAJECTORY_KEYS)
+    keys = TRAJECTORY_KEYS[kind]
+    for name in schema.TrajectoryConfig.__dataclass_fields__:
+        if name != "kind" and name not in keys and getattr(t, name) is not None:
+            allowed = ", ".join(keys) or "none"
+            raise UserError(f"{path}.{name} is not a key of trajectory={kind} (its keys: {allowed})")
+    if kind == "maze":
+        return
+    if cfg.experiment.reference_field == "alt_field":
+        raise UserError(
+            f"experiment={cfg.experiment.name} flies the maze's other curve; with trajectory={kind} the "
+            "reference is the trajectory (experiment=exact): a reference that is not an integral curve of "
+            "X is field.shift or field.speed != 1 (docs/trajectories.md)"
+        )
+    for name in ("center", "radius", "freq"):
+        if name in keys:
+            array(getattr(t, name), f"{path}.{name}", (3,))
+    if kind == "circle" and (min(t.radius) < 0 or min(t.freq) < 0):
+        raise UserError(f"{path}.radius and {path}.freq must be >= 0; got {list(t.radius)}, {list(t.freq)}")
+    for name in ("A", "B", "a", "b", "delta", "x_offset", "y_offset", "height"):
+        if name in keys:
+            number(getattr(t, name), f"{path}.{name}")
+    if "duration" in keys:
+        number(t.duration, f"{path}.duration", low=0, high=3600)
+    if "knot_dt" in keys:
+        number(t.knot_dt, f"{path}.knot_dt", low=0, high=1)
+        span = t.duration if t.duration is not None else 0.0  # minsnap's: rmp.world.trajectory checks it
+        if span / t.knot_dt > MAX_POINTS:
+            raise UserError(
+                f"{path}.knot_dt = {t.knot_dt:g} s makes {span / t.knot_dt:.3g} knots; at most "
+                f"{MAX_POINTS}: raise it"
+            )
+    if "points" in keys:
+        points = array(t.points, f"{path}.points", (-1, 3))
+        if not 2 <= len(points) <= MAX_POINTS:
+            raise UserError(f"{path}.points must hold 2 to {MAX_POINTS} points; got {len(points)}")
+    if kind == "minsnap":
+        number(t.v_avg, f"{path}.v_avg", low=0)
+    if "velocity" in keys and t.velocity is not None:
+        array(t.velocity, f"{path}.velocity", (2, 3))
+    if kind == "waypoints":
+        times = array(t.times, f"{path}.times", (len(t.points),))
+        if not np.all(np.diff(times) > 0):
+            bad = int(np.argmax(np.diff(times) <= 0)) + 1
+            raise UserError(
+                f"{path}.times must increase; times[{bad}] = {times[bad]:g} follows {times[bad - 1]:g}"
+            )
+        if len(times) < 4:
+            raise UserError(
+                f"{path}.points must hold at least 4 waypoints for the spline of degree 7; got {len(times)}"
+            )
+    if kind == "csv" and (not isinstance(t.path, str) or not t.path.strip() or t.path == "???"):
+        raise UserError(
+            f"{path}.path must name a CSV file of t, x, y, z (trajectory.path=my_path.csv); got {t.path!r}"
+        )
 
 
 def _user_field(node: dict, path: str) -> None:
@@ -201,6 +303,8 @@ def _controller(cfg) -> None:
             f"{path}.{unused[0]} is for the {' and '.join(users)} law{'s' * (len(users) > 1)}; the "
             f"{c.name} law has none"
         )
+    if c.max_misalignment is not None:
+        number(c.max_misalignment, "controller.max_misalignment", low=0, strict=False, high=180)
     if not spec.preconditioned:
         return
     if c.omega_d == "analytic":

@@ -40,6 +40,7 @@ class Controller:
     ``omega_d``: ``finite_difference`` (any law) differentiates R_d over the last two
     control samples; ``analytic`` (Euclidean only) is Lee et al.'s chain rule; ``autodiff``
     (any law, jax engine) differentiates R_d(nu) along the model's flow by jax.jvp.
+    ``heading``: the paper's b1 = e1 x b3, or Lee et al.'s from the reference's yaw.
     """
 
     law: Law
@@ -49,6 +50,7 @@ class Controller:
     period: float
     omega_d: Literal["finite_difference", "analytic", "autodiff"] = "finite_difference"
     gravity: float = 0.0  # g of a plant with gravity: the thrust vector is nu + g e3 (Section IV-B)
+    heading: Literal["paper", "yaw"] = "paper"  # b1 from e1 x b3, or Lee et al.'s from the reference's yaw
 
     def thrust_vector(self, nu):
         """nu + g e3: what the thrust supplies for p'' = nu under gravity (nu itself at g = 0)."""
@@ -111,8 +113,10 @@ def _unit(w, dw=None, ddw=None):
     return u, du, ddu
 
 
-def desired_attitude(nu, R, dnu=None, ddnu=None):
-    """R_d = [b1 b2 b3] with b3 = nu/|nu|, b1 = e1 x b3/|e1 x b3| (eq. desired-orientation).
+def desired_attitude(nu, R, dnu=None, ddnu=None, yaw=None):
+    """R_d = [b1 b2 b3] with b3 = nu/|nu|, b1 = e1 x b3/|e1 x b3| (eq. desired-orientation); or,
+    with ``yaw`` (psi_d, psi_d', psi_d'') (..., 3), Lee et al.'s heading: b1_d = (cos psi_d,
+    sin psi_d, 0), b2 = b3 x b1_d/|b3 x b1_d|, b1 = b2 x b3.
 
     With nu' and nu'' also R_d' and R_d''. Guards: where |nu| < 1e-9, b3 is the body's
     current R e3; where |e1 x b3| < 1e-6 (b3 = +-e1, the construction's singularity), b1 is
@@ -125,6 +129,8 @@ def desired_attitude(nu, R, dnu=None, ddnu=None):
         dnu = xp.where(small_nu, 0.0, dnu)
         ddnu = None if ddnu is None else xp.where(small_nu, 0.0, ddnu)
     b3, db3, ddb3 = _unit(nu, dnu, ddnu)
+    if yaw is not None:
+        return _lee_frame(xp, b3, db3, ddb3, yaw)
     c1 = cross(xp.broadcast_to(E1, b3.shape), b3)
     axis = xp.broadcast_to(xp.where((dot(c1, c1) < 1e-12)[..., None], E2, E1), b3.shape)
     c = cross(axis, b3)
@@ -140,6 +146,44 @@ def desired_attitude(nu, R, dnu=None, ddnu=None):
         return R_d, dR_d, None
     ddb2 = cross(ddb3, b1) + 2 * cross(db3, db1) + cross(b3, ddb1)
     return R_d, dR_d, xp.stack([ddb1, ddb2, ddb3], -1)
+
+
+def _lee_frame(xp, b3, db3, ddb3, yaw):
+    """Lee et al.'s R_d (and its derivatives where b3's are given) from b3 and the heading
+    psi_d: b2 = b3 x b1_d/|b3 x b1_d|, b1 = b2 x b3, b1_d = (cos psi_d, sin psi_d, 0)."""
+    psi, dpsi, ddpsi = (xp.broadcast_to(yaw[..., i], b3.shape[:-1])[..., None] for i in range(3))
+    zero = xp.zeros_like(psi)
+    h = xp.concatenate([xp.cos(psi), xp.sin(psi), zero], -1)
+    turn = xp.concatenate([-xp.sin(psi), xp.cos(psi), zero], -1)  # dh/dpsi
+    c = cross(b3, h)
+    dc = ddc = None
+    if db3 is not None:
+        dh = dpsi * turn
+        dc = cross(db3, h) + cross(b3, dh)
+        if ddb3 is not None:
+            ddh = ddpsi * turn - dpsi * dpsi * h
+            ddc = cross(ddb3, h) + 2 * cross(db3, dh) + cross(b3, ddh)
+    b2, db2, ddb2 = _unit(c, dc, ddc)
+    b1 = cross(b2, b3)
+    R_d = xp.stack([b1, b2, b3], -1)
+    if db3 is None:
+        return R_d, None, None
+    db1 = cross(db2, b3) + cross(b2, db3)
+    dR_d = xp.stack([db1, db2, db3], -1)
+    if ddb3 is None:
+        return R_d, dR_d, None
+    ddb1 = cross(ddb2, b3) + 2 * cross(db2, db3) + cross(b2, ddb3)
+    return R_d, dR_d, xp.stack([ddb1, ddb2, ddb3], -1)
+
+
+def heading_of(ctrl: "Controller", ref: Reference):
+    """The reference's (psi_d, psi_d', psi_d'') for ``controller.heading=yaw`` (zero where it has
+    none), else None: the paper's e1 x b3."""
+    if ctrl.heading != "yaw":
+        return None
+    if ref.yaw is None:
+        return namespace(ref.p).zeros(ref.p.shape[:-1] + (3,))
+    return ref.yaw
 
 
 def thrust(nu, R, sat: Saturation):
@@ -247,12 +291,13 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
     )
     thrust_vector = ctrl.thrust_vector(nu)
     f, f_active = thrust(thrust_vector, x.R, ctrl.saturation)
+    yaw = heading_of(ctrl, ref)
     if ctrl.omega_d == "finite_difference":
-        R_d = desired_attitude(thrust_vector, x.R)[0]
+        R_d = desired_attitude(thrust_vector, x.R, yaw=yaw)[0]
         Omega_d, dOmega_d = finite_difference_rates(R_d, memory, ctrl.period)
     else:
         dnu, ddnu = RATES[ctrl.omega_d](ctrl, x, ref, gains, weight, thrust_vector, f, f_active)
-        R_d, dR_d, ddR_d = desired_attitude(thrust_vector, x.R, dnu, ddnu)
+        R_d, dR_d, ddR_d = desired_attitude(thrust_vector, x.R, dnu, ddnu, yaw=yaw)
         R_dt = transpose(R_d)
         Omega_d = vee(matmul(R_dt, dR_d))
         dOmega_d = vee(matmul(transpose(dR_d), dR_d) + matmul(R_dt, ddR_d))
@@ -283,7 +328,7 @@ def initial_memory(ctrl: Controller, x: State, ref: Reference, gains: Gains) -> 
         xj = State(x.R, x.p - s * x.pdot + 0.5 * s * s * acc, tmatvec(x.R, pdot), x.Omega)
         shifted = ref.shifted(-s, ctrl.field)
         nu = translational_command(ctrl.law, ctrl.field, xj, shifted, gains, weight, ctrl.body.inertia)[0]
-        past.append(desired_attitude(ctrl.thrust_vector(nu), x.R)[0])
+        past.append(desired_attitude(ctrl.thrust_vector(nu), x.R, yaw=heading_of(ctrl, shifted))[0])
     if not ctrl.law.spec.switched:
         return Memory(*past)
     xp = namespace(x.p)

@@ -17,6 +17,7 @@ from rmp.config.values import canonical_json
 from rmp.control.controller import Controller, Saturation
 from rmp.control.laws import GAIN_KEYS, REGISTRY, Gains, Law, Switch
 from rmp.errors import UserError
+from rmp.flights.trajectories import build_trajectory
 from rmp.flights.user import user_field
 from rmp.geometry.metric import FORMS
 from rmp.sim.engine import Perturbation, SimOptions, initial_state, simulate
@@ -24,15 +25,20 @@ from rmp.sim.result import Result
 from rmp.sim.step import MultirotorPlant, RotorpyPlant, Smoothing
 from rmp.world.body import Body, State
 from rmp.world.fields import MazeField, SmoothField
-from rmp.world.maze import Maze
+from rmp.world.maze import Maze, OpenSpace
 from rmp.world.reference import IntegralCurve, integral_curve, reference_autodiff
+from rmp.world.trajectory import Trajectory
+from rmp.world.tube import REACH_SHARE, TubeField, check_reach, misalignment, reach
 
 FIELD_KEYS = ("v0", "alpha", "s_bar", "l", "gamma", "sigma", "gate_width", "wave_amplitude", "wave_omega")
 FIELD_KEYS += ("wave_phase", "saturation", "eps")
 
 
-def build_maze(cfg: RmpConfig) -> Maze:
-    """The maze of ``cfg.maze``."""
+def build_maze(cfg: RmpConfig, world: bool = True) -> Maze | OpenSpace:
+    """The maze of ``cfg.maze``; as the ``world`` flown in, open space (no walls) for a reference
+    of another kind (the maze field still takes its shape from the maze)."""
+    if world and cfg.trajectory.kind != "maze":
+        return OpenSpace(float(cfg.sim.bound))
     m = cfg.maze
     return Maze.from_centre_line(
         np.asarray(m.walls, dtype=float),
@@ -43,12 +49,26 @@ def build_maze(cfg: RmpConfig) -> Maze:
     )
 
 
-def build_field(cfg: RmpConfig, name: str, maze: Maze) -> SmoothField:
+def build_field(cfg: RmpConfig, name: str, maze: Maze, reference: Optional[Trajectory] = None) -> SmoothField:
     """The field ``cfg.<name>`` (``field`` is X; ``alt_field`` the inexact reference's): the
-    maze field, or a user's function named by ``_target_``."""
+    maze field, the tube field around ``reference`` (checked against its reach), or a user's
+    function named by ``_target_``."""
     node = getattr(cfg, name)
     if "_target_" in node:
         return user_field(node, name, cfg.sim.engine)
+    if node["kind"] == "tube":
+        keys = ("gain", "speed", "extend")
+        radius = node["radius"]
+        field = TubeField.around(
+            reference,
+            0.0 if radius is None else float(radius),
+            **{k: float(node[k]) for k in keys},
+            shift=tuple(node["shift"]),
+        )
+        if radius is None:  # half the reference's reach
+            field = replace(field, radius=REACH_SHARE * reach(field).radius)
+        check_reach(field, f"{name}.radius")
+        return field
     return MazeField(
         maze=maze,
         **{k: float(node[k]) for k in FIELD_KEYS},
@@ -61,9 +81,11 @@ def build_field(cfg: RmpConfig, name: str, maze: Maze) -> SmoothField:
 
 def build_reference(
     cfg: RmpConfig, field_name: str, maze: Maze, field: Optional[SmoothField] = None
-) -> IntegralCurve:
-    """The integral curve of ``cfg.<field_name>`` (``field`` if already built) from
-    reference.p0, checked against the maze."""
+) -> IntegralCurve | Trajectory:
+    """The reference: ``cfg.trajectory``'s (any kind but the maze), or the integral curve of
+    ``cfg.<field_name>`` (``field`` if already built) from reference.p0, checked against the maze."""
+    if cfg.trajectory.kind != "maze":
+        return build_trajectory(cfg)
     r = cfg.reference
     p0, p_end = np.asarray(r.p0, dtype=float), np.asarray(r.p_end, dtype=float)
     for key, point in (("p0", p0), ("p_end", p_end)):
@@ -92,6 +114,26 @@ def build_reference(
     return curve
 
 
+def world_field(cfg: RmpConfig, maze, trajectory: Trajectory) -> SmoothField:
+    """X for a trajectory (``field``: its tube field, or a field the config names), refused
+    with the measured misalignment when the preconditioner would use a field that does not
+    fit the reference: the largest angle between p_r' and X(p_r) beyond
+    ``controller.max_misalignment``."""
+    field = build_field(
+        cfg, "field", maze if isinstance(maze, Maze) else build_maze(cfg, world=False), trajectory
+    )
+    limit = cfg.controller.max_misalignment
+    if REGISTRY[cfg.controller.name].preconditioned and limit is not None:
+        angle, at = misalignment(field, trajectory)
+        if angle > limit:
+            raise UserError(
+                f"field does not fit the reference: X(p_r) turns {angle:.0f}° from p_r' at t = {at:.3g} s "
+                f"(controller.max_misalignment = {limit:g}°); use field=tube (X built from the reference), "
+                "or raise controller.max_misalignment to precondition with it anyway"
+            )
+    return field
+
+
 def build_controller(cfg: RmpConfig, field: Optional[SmoothField]) -> Controller:
     """The controller of ``cfg.controller`` with ``body``, ``saturation`` and ``sim.control_rate``;
     ``field`` is X, for the preconditioned laws."""
@@ -110,7 +152,13 @@ def build_controller(cfg: RmpConfig, field: Optional[SmoothField]) -> Controller
     s = cfg.saturation
     sat = Saturation(float(s.f_min), float(s.f_max), float(s.tau_max))
     return Controller(
-        law, field if spec.preconditioned else None, body, sat, 1.0 / cfg.sim.control_rate, str(c.omega_d)
+        law,
+        field if spec.preconditioned else None,
+        body,
+        sat,
+        1.0 / cfg.sim.control_rate,
+        str(c.omega_d),
+        heading=str(c.heading),
     )
 
 
@@ -186,10 +234,14 @@ def check(cfg: RmpConfig, reference: bool = True, t_f: Optional[float] = None) -
     controller, the reference (only when asked, else with its known ``t_f``) and the
     simulation options are built; the reference (None when not asked)."""
     maze = build_maze(cfg)
-    field = build_field(cfg, "field", maze)
+    if cfg.trajectory.kind != "maze":
+        curve = build_trajectory(cfg)
+        field = world_field(cfg, maze, curve)
+    else:
+        field = build_field(cfg, "field", maze)
+        name = str(cfg.experiment.reference_field)
+        curve = build_reference(cfg, name, maze, field if name == "field" else None) if reference else None
     build_controller(cfg, field)
-    name = str(cfg.experiment.reference_field)
-    curve = build_reference(cfg, name, maze, field if name == "field" else None) if reference else None
     build_sim(cfg, curve.t_f if curve is not None else np.inf if t_f is None else t_f)
     return curve
 
@@ -213,8 +265,11 @@ class Experiment:
         reference settings, whose maze, X and references are reused."""
         name = str(cfg.experiment.reference_field)
         if shared is not None:
-            own = name == shared.cfg.experiment.reference_field
+            own = name == shared.cfg.experiment.reference_field or cfg.trajectory.kind != "maze"
             maze, field, curve = shared.maze, shared.field, shared.curve if own else shared.curves[name]
+        elif cfg.trajectory.kind != "maze":
+            maze, curve = build_maze(cfg), build_trajectory(cfg)
+            field = world_field(cfg, maze, curve)
         else:
             maze = build_maze(cfg)
             field = build_field(cfg, "field", maze)
@@ -234,8 +289,11 @@ class Experiment:
             return _BUILT[key]
 
     @cached_property
-    def curves(self) -> dict[str, IntegralCurve]:
-        """Both references, ``field``'s and ``alt_field``'s (this experiment's among them)."""
+    def curves(self) -> dict[str, IntegralCurve | Trajectory]:
+        """Both references, ``field``'s and ``alt_field``'s (this experiment's among them); the
+        one reference of a trajectory, as ``field``'s."""
+        if isinstance(self.curve, Trajectory):
+            return {"field": self.curve}
         own = str(self.cfg.experiment.reference_field)
 
         def curve(name: str) -> IntegralCurve:
@@ -263,6 +321,13 @@ class Experiment:
         if outside.any():
             raise UserError(
                 f"experiment.initial.offset puts q0 = {x0.p[np.argmax(outside)].tolist()} outside the maze"
+            )
+        field = ctrl.field
+        if getattr(field, "bounded", False) and not (inside := field.inside(x0.p)).all():
+            raise UserError(
+                f"experiment.initial.offset puts q0 = {x0.p[np.argmin(inside)].tolist()} outside the tube of "
+                f"field.radius = {field.radius:g} m around the reference, where X is not defined: lower "
+                "the offset or widen the tube"
             )
         return x0
 

@@ -326,9 +326,12 @@ COMPARE_FILES = {
 COMPARE_MD = "COMPARE.md"
 
 
+MAY_BE_EMPTY = (WALLS,)  # a world without walls (docs/trajectories.md)
+
+
 def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
     """The CSV at ``path`` with at least ``columns``, all finite, and ``flags``, all true or
-    false; else a UserError naming them."""
+    false, and rows unless it may be empty; else a UserError naming them."""
     if not path.is_file():
         raise UserError(f"missing {path}")
     try:
@@ -344,6 +347,7 @@ def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
                 f"{path} has no column '{column}' (columns: {', '.join(map(str, frame.columns))})"
             )
         values = pd.to_numeric(frame[column], errors="coerce")
-        if values.isna().any() or not np.isfinite(values).all() or len(values) == 0:
+        empty = len(values) == 0 and path.name not in MAY_BE_EMPTY
+        if values.isna().any() or not np.isfinite(values).all() or empty:
             raise UserError(f"{path}: column '{column}' must hold finite numbers")
     return frame

@@ -43,13 +43,19 @@ def walls_frame(maze: Maze) -> pd.DataFrame:
     return pd.DataFrame(maze.walls, columns=["x0", "y0", "x1", "y1"])
 
 
-def vector_field_frame(field: SmoothField, maze: Maze, step: float, z: float) -> pd.DataFrame:
-    """vector_field.csv: x, y, u, v on a grid of spacing ``step`` at height z, inside the maze."""
-    lo = maze.walls.reshape(-1, 2).min(axis=0)
-    hi = maze.walls.reshape(-1, 2).max(axis=0)
+def vector_field_frame(field: SmoothField, maze: Maze, step: float, z: float, region=None) -> pd.DataFrame:
+    """vector_field.csv: x, y, u, v on a grid of spacing ``step`` at height z, inside the maze
+    (over ``region``, (lo, hi) in xy, where there are no walls) and the field's domain."""
+    lo, hi = (
+        region
+        if region is not None
+        else (maze.walls.reshape(-1, 2).min(axis=0), maze.walls.reshape(-1, 2).max(axis=0))
+    )
     gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + step / 2, step), np.arange(lo[1], hi[1] + step / 2, step))
     points = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], -1)
     points = points[maze.clearance(points) > 0]
+    if getattr(field, "bounded", False):
+        points = points[field.inside(points)]
     X = field(points)
     return pd.DataFrame({"x": points[:, 0], "y": points[:, 1], "u": X[:, 0], "v": X[:, 1]})
 
@@ -178,26 +184,34 @@ def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
     )
 
 
-def reference_outputs(cfg, maze: Maze, curves: dict[str, IntegralCurve], check_memory) -> Stage:
-    """Both references sampled every reference.csv_dt, the quiver grid of X, the walls, the
-    references' comparison and the resolved config, as a Stage (``check_memory(key, value,
-    floats)`` refuses samplings too large)."""
+def reference_outputs(cfg, maze: Maze, field: SmoothField, curves: dict, check_memory) -> Stage:
+    """The references (both of the maze's, or a trajectory) sampled every reference.csv_dt, the
+    quiver grid of X, the walls, the references' comparison and the resolved config, as a
+    Stage (``check_memory(key, value, floats)`` refuses samplings too large)."""
     r = cfg.reference
     outputs: dict[Path, Output] = {}
-    rows = []
+    rows, printed = [], {}
     for name, curve in curves.items():
         check_memory("reference.csv_dt", r.csv_dt, curve.t_f / r.csv_dt * 16)
         ref = curve.sample(curve.grid(r.csv_dt))
         outputs[files.DATA / files.REFERENCE_FILES[name]] = reference_frame(ref)
         rows.append(reference_summary(name, curve, ref, maze))
+    region = None
+    if not len(maze.walls):  # no maze: the trajectory's extent, and a margin
+        p = next(iter(curves.values())).position(next(iter(curves.values())).grid(r.csv_dt))
+        margin = getattr(field, "radius", 0.5)
+        region = (p[:, :2].min(axis=0) - margin, p[:, :2].max(axis=0) + margin)
     outputs[files.DATA / files.VECTOR_FIELD] = vector_field_frame(
-        curves["field"].field, maze, r.quiver_step, r.quiver_z
+        field, maze, r.quiver_step, r.quiver_z, region
     )
     outputs[files.DATA / files.WALLS] = walls_frame(maze)
-    comparison = compare_references(curves["field"], curves["alt_field"], maze, r.csv_dt)
-    outputs[files.DATA / files.REFERENCE_COMPARISON] = comparison
+    printed["references"] = pd.DataFrame(rows)
+    if "alt_field" in curves:
+        comparison = compare_references(curves["field"], curves["alt_field"], maze, r.csv_dt)
+        outputs[files.DATA / files.REFERENCE_COMPARISON] = comparison
+        printed["comparison"] = comparison
     outputs |= config_outputs([cfg])
-    return Stage(outputs, {"references": pd.DataFrame(rows), "comparison": comparison}, curves)
+    return Stage(outputs, printed, curves)
 
 
 def config_outputs(cfgs: Sequence, by: Sequence[str] = ()) -> dict[Path, str]:

@@ -232,7 +232,7 @@ def summary(verdicts: pd.DataFrame, paired: pd.DataFrame, tensors: tuple[str, ..
     mine = verdicts[verdicts["tensor"] == first]
     plants = list(dict.fromkeys(mine["plant"])) if "plant" in mine else []
     about = ", ".join([*plants[:1] * (len(plants) == 1), f"{first} tensor", f"{_band_word(paired)} band"])
-    lines = [_fit([f"Summary: the preconditioner at λ vs λ = 0, equal gains ({about}):"])]
+    lines = [_fit([f"Summary: λ vs λ = 0 at equal gains ({about}):"])]
     whole = paired[(paired["segment"] == "all") & (paired["tensor"] == first)]
     for key, part in mine.groupby(["plant", "experiment"] if len(plants) > 1 else ["experiment"], sort=False):
         key = key if isinstance(key, tuple) else (key,)

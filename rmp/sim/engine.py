@@ -16,7 +16,7 @@ from typing import Optional
 
 import numpy as np
 
-from rmp.control.controller import Controller, control, desired_attitude, initial_memory
+from rmp.control.controller import Controller, control, desired_attitude, heading_of, initial_memory
 from rmp.control.laws import Gains
 from rmp.errors import UserError
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
@@ -81,12 +81,13 @@ def initial_state(
     With zero offset and all three ``desired``/``reference`` the run starts on the reference.
     """
     B = len(gains)
-    start = curve.position(np.zeros(1))  # p_d(0) and p_d'(0) = X(p_d(0)): no derivatives needed
+    start = curve.position(np.zeros(1))  # p_d(0) and p_d'(0): no higher derivatives needed
     p0 = np.broadcast_to(start[0] + offset, (B, 3)).copy()
-    pdot = np.broadcast_to(
-        np.asarray(curve.field(start))[0] if velocity == "reference" else np.zeros(3), (B, 3)
-    )
-    R0 = np.eye(3) if attitude == "identity" else desired_attitude(E3[None], np.eye(3)[None])[0][0]
+    pdot = np.broadcast_to(curve.velocity(np.zeros(1))[0] if velocity == "reference" else np.zeros(3), (B, 3))
+    yaw = None
+    if attitude == "heading" and ctrl.heading == "yaw":  # level, at the reference's yaw at t = 0
+        yaw = heading_of(ctrl, _reference_samples(ctrl, curve, np.zeros(1), "numpy"))
+    R0 = np.eye(3) if attitude == "identity" else desired_attitude(E3[None], np.eye(3)[None], yaw=yaw)[0][0]
     x = State(np.broadcast_to(R0, (B, 3, 3)).copy(), p0, tmatvec(R0[None], pdot), np.zeros((B, 3)))
     if attitude != "desired" and rates == "zero":
         return x
@@ -134,7 +135,7 @@ def _reference_samples(ctrl: Controller, curve: IntegralCurve, t: np.ndarray, en
     key = content_key((curve, t, field, engine))
     with _SAMPLING:
         if key not in _SAMPLED:
-            refs = curve.sample(t, autodiff=reference_autodiff(curve.field, engine))
+            refs = curve.samples(t, engine)
             if field is not None:
                 refs = refs.with_field(field, autodiff=reference_autodiff(field, engine))
             while len(_SAMPLED) >= 4:
@@ -265,6 +266,9 @@ def simulate(
         else "reached the end of the reference"
     )
     why = carry.get("why", ("",) * len(status))  # rotorpy's flights say which check stopped them
+    if getattr(ctrl.field, "bounded", False):
+        where = f" (the tube of radius {ctrl.field.radius:g} m around the reference, where X is defined)"
+        why = tuple(w or (where if s == Status.LEFT_FIELD else "") for s, w in zip(status, why))
     message = tuple(
         done if s == Status.OK else f"{s} between t = {t[i]:.3f} s and {t[i] + ctrl.period:.3f} s{w}"
         for s, i, w in zip(status, stop, why)

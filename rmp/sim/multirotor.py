@@ -20,7 +20,7 @@ from rmp.control.laws import Gains, tracking_errors
 from rmp.errors import UserError
 from rmp.sim.dynamics import rotor_command
 from rmp.sim.step import Flight, RotorpyPlant, accumulate, metrics_start
-from rmp.world.body import E3, Input, State, Vehicle
+from rmp.world.body import E3, Body, Input, State, Vehicle
 from rmp.world.maze import Maze
 from rmp.world.reference import Reference
 
@@ -144,9 +144,10 @@ def state_of(state: dict) -> State:
 
 
 def reference_of(flat: dict) -> Reference:
-    """rotorpy's flat outputs (x ... x_ddddot) as one reference sample."""
+    """rotorpy's flat outputs (x ... x_ddddot, yaw, yaw_dot, yaw_ddot) as one reference sample."""
     keys = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
-    return Reference(np.zeros(()), *(np.asarray(flat[k], dtype=float) for k in keys))
+    yaw = np.array([float(np.asarray(flat.get(k, 0.0))) for k in ("yaw", "yaw_dot", "yaw_ddot")])
+    return Reference(np.zeros(()), *(np.asarray(flat[k], dtype=float) for k in keys), yaw=yaw)
 
 
 class RmpController:
@@ -188,16 +189,17 @@ class RmpController:
 
 class PeerController:
     """rotorpy's SE3Control (Lee et al.) recorded as rmp Commands, for the peer baseline: its own
-    gains, or with ``gains`` matched to rmp's for a model of ``inertia`` J: kp_pos = k_q,
-    kd_pos = k_v, kp_att = k_R / J, kd_att = k_Omega / J (docs/vehicle.md)."""
+    gains, or with ``gains`` matched to rmp's for its model ``body``: kp_pos = k_q, kd_pos = k_v,
+    kp_att = k_R / J, kd_att = k_Omega / J (J = 1 for body.torque_input=acceleration, whose
+    torque is an angular acceleration) (docs/vehicle.md)."""
 
-    def __init__(self, params: dict, gains: Optional[Gains] = None, inertia: Optional[np.ndarray] = None):
+    def __init__(self, params: dict, gains: Optional[Gains] = None, body: Optional[Body] = None):
         rotorpy()
         from rotorpy.controllers.quadrotor_control import SE3Control
 
         self.se3, self.commands = SE3Control(params), []
         if gains is not None:
-            J = np.asarray(inertia, dtype=float)
+            J = np.asarray(body.inertia, dtype=float) if body.torque_input == "moment" else np.ones(3)
             self.se3.kp_pos, self.se3.kd_pos = np.full(3, gains.kq[0]), np.full(3, gains.kv[0])
             self.se3.kp_att, self.se3.kd_att = gains.kR[0] / J, gains.kOmega[0] / J
 
@@ -231,12 +233,13 @@ class PeerController:
 
 class ReferenceTrajectory:
     """An rmp reference as a rotorpy trajectory: ``update(t)`` gives the flat outputs of the
-    samples ``refs`` at t = k ``period``, held (derivatives 0) after the last; the yaw is
-    HEADING, the one of rmp's desired attitude at hover (rotorpy's SE3Control reads it, rmp's
-    laws do not)."""
+    samples ``refs`` at t = k ``period``, held (derivatives 0) after the last; the yaw is the
+    reference's, or ``heading`` where it has none: by default HEADING, the one of the paper's
+    desired attitude at hover (rotorpy's SE3Control reads it; rmp's laws with
+    controller.heading=yaw read the yaw, and 0 where the reference has none)."""
 
-    def __init__(self, refs: Reference, period: float):
-        self.refs, self.period = refs, float(period)
+    def __init__(self, refs: Reference, period: float, heading: float = HEADING):
+        self.refs, self.period, self.heading = refs, float(period), float(heading)
 
     def update(self, t: float) -> dict:
         n = len(self.refs.t)
@@ -248,7 +251,10 @@ class ReferenceTrajectory:
             np.zeros(3) if held else a[k] for a in (self.refs.v, self.refs.a, self.refs.jerk, self.refs.snap)
         ]
         keys = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
-        return dict(zip(keys, values)) | {"yaw": HEADING, "yaw_dot": 0.0}
+        if self.refs.yaw is None:
+            return dict(zip(keys, values)) | {"yaw": self.heading, "yaw_dot": 0.0}
+        yaw = self.refs.yaw[k] * (1.0, 0.0 if held else 1.0, 0.0 if held else 1.0)
+        return dict(zip(keys, values)) | dict(zip(("yaw", "yaw_dot", "yaw_ddot"), map(float, yaw)))
 
 
 def maze_world(maze: Maze, wall: float = 0.005):
@@ -259,6 +265,8 @@ def maze_world(maze: Maze, wall: float = 0.005):
     rotorpy()
     from rotorpy.world import World
 
+    if not maze.corridors:  # open space: only its bounds
+        return World({"bounds": {"extents": [-maze.bound, maze.bound] * 3}, "blocks": []})
     boxes = np.array([c.box for c in maze.corridors])
     bounds = [
         boxes[:, 0].min() - OPEN,
@@ -285,6 +293,7 @@ class Exit(enum.Enum):
     DIVERGED = "rmp: a non-finite command, or |p|, |v| or |Omega| beyond sim.bound"
     COLLIDED = "rmp: crossed or touched a wall of the maze"
     LEFT_MAZE = "rmp: left the maze"
+    LEFT_FIELD = "rmp: left the tube around the reference, where the field X is defined"
 
 
 def _maze_exit(flight: Flight, controller: RmpController):
@@ -303,7 +312,13 @@ def _maze_exit(flight: Flight, controller: RmpController):
             step > 0 and flight.maze.crosses_wall(before, p)[0]
         ):
             return Exit.COLLIDED
-        return None if flight.maze.inside(p)[0] else Exit.LEFT_MAZE
+        if not flight.maze.inside(p)[0]:
+            return Exit.LEFT_MAZE
+        ctrl = getattr(
+            controller, "ctrl", flight.ctrl
+        )  # the run's own lambda: the tube binds where X is used
+        used = getattr(ctrl.field, "bounded", False) and bool(np.all(np.asarray(ctrl.law.lam) > 0))
+        return Exit.LEFT_FIELD if used and not ctrl.field.inside(p)[0] else None
 
     return terminate
 
@@ -311,7 +326,7 @@ def _maze_exit(flight: Flight, controller: RmpController):
 def _code(status) -> int:
     """rmp's status code (rmp.sim.step.CODES) of a rotorpy or rmp exit."""
     name = getattr(status, "name", "")
-    return {"TIMEOUT": 0, "COLLISION": 2, "COLLIDED": 2, "LEFT_MAZE": 3}.get(name, 1)
+    return {"TIMEOUT": 0, "COLLISION": 2, "COLLIDED": 2, "LEFT_MAZE": 3, "LEFT_FIELD": 4}.get(name, 1)
 
 
 def rotorpy_start(x0: State, i: int, params: dict) -> dict:
@@ -354,7 +369,7 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         controller = RmpController(replace(flight.ctrl, law=law), flight.gains.take([i]), params)
     else:
         matched = flight.gains.take([i]) if plant.peer == "matched" else None
-        controller = PeerController(params, matched, flight.ctrl.body.inertia)
+        controller = PeerController(params, matched, flight.ctrl.body)
     start = rotorpy_start(x0, i, params)
     vehicle = Multirotor(
         params,
@@ -379,7 +394,7 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         start,
         vehicle,
         controller,
-        ReferenceTrajectory(refs, flight.ctrl.period),
+        ReferenceTrajectory(refs, flight.ctrl.period, HEADING if flight.ctrl.heading == "paper" else 0.0),
         ConstantWind(*plant.wind),
         Unread(),  # rmp reads no IMU
         MotionCapture(rate, mocap_params) if plant.mocap is not None else Unread(),

@@ -20,6 +20,7 @@ class Status(StrEnum):
     DIVERGED = "diverged"
     COLLIDED = "collided"
     LEFT_MAZE = "left_maze"
+    LEFT_FIELD = "left_field"  # left the domain of the field X (a tube around the reference)
 
 
 @dataclass(frozen=True)

@@ -111,8 +111,8 @@ class Noise:
         return State(R, x.p + d[:, 0:3], tmatvec(R, x.pdot + d[:, 3:6]), x.Omega + d[:, 6:9])
 
 
-CODES = (Status.OK, Status.DIVERGED, Status.COLLIDED, Status.LEFT_MAZE)  # status as int 0..3
-_DIVERGED, _COLLIDED, _LEFT = 1, 2, 3
+CODES = (Status.OK, Status.DIVERGED, Status.COLLIDED, Status.LEFT_MAZE, Status.LEFT_FIELD)  # status as int
+_DIVERGED, _COLLIDED, _LEFT, _LEFT_FIELD = 1, 2, 3, 4
 
 
 @dataclass(frozen=True)
@@ -237,10 +237,12 @@ def metrics(acc: dict) -> dict[str, np.ndarray]:
     )
 
 
-def _check(x: State, before, clearance, maze: Maze, opts: SimOptions):
+def _check(x: State, before, clearance, maze: Maze, opts: SimOptions, ctrl=None):
     """(status code per run, 0 while flying, and wall distance) after a move from positions
     ``before``, whose wall distance was ``clearance``: finite and bounded, no wall crossed or
-    touched, still inside. A move shorter than the distance to the walls cannot cross one."""
+    touched, still inside, and, where ``ctrl``'s law uses its field (lambda > 0), inside the
+    field's domain if it has one (a tube). A move shorter than the distance to the walls cannot
+    cross one."""
     xp = namespace(x.p, before)
     big = xp.maximum(xp.abs(x.p).max(-1), xp.maximum(xp.abs(x.v).max(-1), xp.abs(x.Omega).max(-1)))
     finite = xp.isfinite(big) & (big < opts.bound) & xp.isfinite(x.R).all(axis=(-1, -2))
@@ -251,6 +253,9 @@ def _check(x: State, before, clearance, maze: Maze, opts: SimOptions):
     near = xp.sqrt(dot(step, step)) >= clearance
     hit = (inside & (distance <= opts.body_radius)) | (near & maze.crosses_wall(before, p))
     code = xp.where(~finite, _DIVERGED, xp.where(hit, _COLLIDED, xp.where(~inside, _LEFT, 0)))
+    if ctrl is not None and getattr(ctrl.field, "bounded", False):
+        used = xp.asarray(ctrl.law.lam) > 0
+        code = xp.where((code == 0) & used & ~ctrl.field.inside(p), _LEFT_FIELD, code)
     return code, distance
 
 
@@ -276,7 +281,7 @@ def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
     acc = accumulate(flight, carry["metrics"], k, active, cmd, carry["clearance"])
     sample = (x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, u.f, u.tau, cmd.on)
     x_next = advance(x, u, k, active)
-    code, clearance = _check(x_next, x.p, carry["clearance"], flight.maze, flight.opts)
+    code, clearance = _check(x_next, x.p, carry["clearance"], flight.maze, flight.opts, flight.ctrl)
     newly = active & (code != 0) & (k < flight.N)
     status = xp.where(newly, code, status)
     stop = xp.where(newly, k, stop)

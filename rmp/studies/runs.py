@@ -11,13 +11,20 @@ from rmp.flights.experiment import Experiment, check_memory
 from rmp.output.tables import Stage, reference_outputs, runs_outputs
 from rmp.sim.result import Result
 
-REFERENCE_KEYS = ("maze", "field", "alt_field", "reference", "sim")  # what a reference is made of
+REFERENCE_KEYS = (
+    "maze",
+    "field",
+    "alt_field",
+    "reference",
+    "trajectory",
+    "sim",
+)  # what a reference is made of
 
 
 def references(cfg: RmpConfig, experiment: Optional[Experiment] = None) -> Stage:
     """Both references, the quiver grid of X, their comparison and the resolved config."""
     exp = experiment or Experiment.build(cfg)
-    return reference_outputs(cfg, exp.maze, exp.curves, lambda *args: check_memory(cfg, *args))
+    return reference_outputs(cfg, exp.maze, exp.field, exp.curves, lambda *args: check_memory(cfg, *args))
 
 
 def same_references(a: RmpConfig, b: RmpConfig) -> bool:

@@ -50,9 +50,11 @@ def settings(cfg: RmpConfig) -> CompareSettings:
 
 
 def plant_words(cfg: RmpConfig) -> str:
-    """The plant a config flies, in words."""
+    """The plant a config flies, and the trajectory when it is not the maze's, in words."""
     kind = str(cfg.plant.kind)
-    return "the ideal body" if kind == "ideal" else f"rotorpy's {cfg.vehicle.name} (plant={kind})"
+    plant = "the ideal body" if kind == "ideal" else f"rotorpy's {cfg.vehicle.name} (plant={kind})"
+    where = str(cfg.trajectory.kind)
+    return plant if where == "maze" else f"{plant}, {where}"
 
 
 def _segments(base: Trace, n: int, tol: float) -> tuple[float, dict[str, np.ndarray]]:

@@ -115,6 +115,44 @@ class Maze:
         return np.where(self.inside(p), self.wall_distance(p), -outside)
 
 
+@dataclass(frozen=True)
+class OpenSpace:
+    """A world without walls, for a reference that is not the maze's (docs/trajectories.md):
+    its only bounds are the faces of the box |x|, |y|, |z| <= ``bound`` (a run that gets there
+    has diverged first), and it has no corridors (every point is in corridor 0)."""
+
+    bound: float
+    walls = np.zeros((0, 4))
+    corridors: tuple = ()
+
+    @property
+    def z_min(self) -> float:
+        return -self.bound
+
+    @property
+    def z_max(self) -> float:
+        return self.bound
+
+    def corridor_index(self, p: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(p)[:-1], dtype=int)
+
+    def wall_distance(self, p):
+        """Distance to the box's faces."""
+        xp = namespace(p)
+        return self.bound - xp.abs(xp.asarray(p, dtype=float)).max(axis=-1)
+
+    def crosses_wall(self, a, b):
+        xp = namespace(a, b)
+        return xp.abs(xp.asarray(b, dtype=float)).max(axis=-1) > self.bound
+
+    def inside(self, p):
+        xp = namespace(p)
+        return xp.abs(xp.asarray(p, dtype=float)).max(axis=-1) <= self.bound
+
+    def clearance(self, p: np.ndarray) -> np.ndarray:
+        return self.wall_distance(p)
+
+
 def corridor_masks(corridor: np.ndarray) -> list[tuple[str, np.ndarray]]:
     """("all", every sample) and, for each corridor number c (1, 2, ...) that occurs in
     ``corridor``, (str(c), its samples): the one per-corridor split of every table."""

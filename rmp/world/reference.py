@@ -10,7 +10,7 @@ from typing import Optional
 import numpy as np
 
 from rmp.errors import UserError
-from rmp.geometry.arrays import jax_numpy
+from rmp.geometry.arrays import jax_numpy, namespace
 from rmp.runtime import content_key, keep, kept, rmp_only, source_hash
 from rmp.world.fields import SmoothField
 
@@ -19,7 +19,8 @@ from rmp.world.fields import SmoothField
 class Reference:
     """p_d and its time derivatives up to snap, at times t: arrays (N, 3) on a grid t (N,), or
     (3,) at one time (``at``). X_d, DX_d: the field and its Jacobian at p_d, when a law needs
-    them (the full preconditioned law)."""
+    them (the full preconditioned law); ``yaw``: (psi_d, psi_d', psi_d'') (N, 3), when the
+    reference has a heading (rmp.world.trajectory)."""
 
     t: np.ndarray
     p: np.ndarray
@@ -29,6 +30,7 @@ class Reference:
     snap: np.ndarray
     X_d: Optional[np.ndarray] = None
     DX_d: Optional[np.ndarray] = None
+    yaw: Optional[np.ndarray] = None
 
     def with_field(self, field: SmoothField, autodiff: bool = False) -> "Reference":
         """The same samples with X and DX at p_d (DX by jax.jacfwd when ``autodiff``)."""
@@ -45,10 +47,13 @@ class Reference:
         p = self.p + s * (self.v + s / 2 * (self.a + s / 3 * (self.jerk + s / 4 * self.snap)))
         v = self.v + s * (self.a + s / 2 * (self.jerk + s / 3 * self.snap))
         a = self.a + s * (self.jerk + s / 2 * self.snap)
-        X_d = DX_d = None
+        X_d = DX_d = yaw = None
         if field is not None and self.X_d is not None:
             X_d, DX_d = field.with_jacobian(p)
-        return Reference(self.t + s, p, v, a, self.jerk + s * self.snap, self.snap, X_d, DX_d)
+        if self.yaw is not None:
+            psi, rate, acc = (self.yaw[..., i] for i in range(3))
+            yaw = namespace(psi).stack([psi + s * (rate + s / 2 * acc), rate + s * acc, acc], -1)
+        return Reference(self.t + s, p, v, a, self.jerk + s * self.snap, self.snap, X_d, DX_d, yaw)
 
 
 _COMPILED: dict = {}
@@ -163,6 +168,15 @@ class IntegralCurve:
         autodiff = self.autodiff if autodiff is None else autodiff
         d = field_derivatives(self.field, "flow", self.position(t), autodiff)
         return Reference(t, d[0], d[1], d[2], d[3], d[4])
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        """p_d'(t) = X(p_d(t)): shape (..., 3)."""
+        return np.asarray(self.field(self.position(t)))
+
+    def samples(self, t: np.ndarray, engine: str) -> Reference:
+        """:meth:`sample` by jets, or by compiled automatic derivatives under the jax engine for
+        a field that does not take jets (:func:`reference_autodiff`)."""
+        return self.sample(t, autodiff=reference_autodiff(self.field, engine))
 
     def grid(self, dt: float) -> np.ndarray:
         """0, dt, 2 dt, ... up to t_f, with t_f itself as the last point."""
