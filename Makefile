@@ -18,7 +18,7 @@ unexport PYTHONDONTWRITEBYTECODE
 setup: $(STAMP)
 
 # --no-compile: Python compiles a module when it is first imported (and keeps it), not every
-# module of every package at install: 29 s of set-up instead of 53 s (README, Benchmarks).
+# module of every package at install: 29 s of set-up instead of 53 s (CHANGELOG.md).
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e '.[test]'

@@ -32,8 +32,10 @@ def _module(path: Path) -> str:
 
 
 def _layer(module: str) -> int:
+    """The index of ``module``'s layer in LAYERS; -1 for a package that is in none."""
     name = (module.split(".") + [""])[1]
-    return LAYERS.index({"": "errors", "__main__": "cli"}.get(name, name))
+    name = {"": "errors", "__main__": "cli"}.get(name, name)
+    return LAYERS.index(name) if name in LAYERS else -1
 
 
 def _imports(path: Path, module: str) -> set[str]:
@@ -63,8 +65,9 @@ GRAPH = {_module(p): _imports(p, _module(p)) for p in sorted(ROOT.rglob("*.py"))
 
 
 def test_every_module_belongs_to_a_layer():
-    for module in GRAPH:
-        assert _layer(module) >= 0, module
+    assert _layer("rmp.elsewhere.module") == -1  # the check can fail
+    strays = [module for module in GRAPH if _layer(module) < 0]
+    assert not strays, strays
 
 
 def test_imports_point_down_the_layers():
