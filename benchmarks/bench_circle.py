@@ -1,6 +1,6 @@
 """rotorpy's circle on the hummingbird from a start at rest with the identity attitude, side by
 side in one run: rotorpy's SE3Control at its own gains (plant=rotorpy, plant.peer=own), rmp's
-Euclidean law at those gains (conf/gains/se3control.yaml, body.torque_input=acceleration) on
+Euclidean law at those gains (conf/gains/se3control.yaml) with and without its feedforward of Omega_d on
 rotorpy's multirotor, and rmp's preconditioned law with X the circle's tube field at lambda = 1
 and 5 on the same vehicle in rmp's engine (plant=multirotor). Prints each flight's status, RMS
 and largest position error and seconds, and rmp's RMS error over SE3Control's (docs/trajectories.md).
@@ -16,7 +16,7 @@ from rmp.config.compose import compose
 from rmp.flights.experiment import Experiment
 
 TASK = ["experiment=exact", "trajectory=circle", "field=tube", "controller.heading=yaw", "gains=se3control"]
-TASK += ["body.torque_input=acceleration", "experiment.initial.offset=[0,0,0]"]
+TASK += ["experiment.initial.offset=[0,0,0]"]
 TASK += ["experiment.initial.attitude=identity", "sim.engine=numpy"]
 
 
@@ -42,6 +42,9 @@ def main() -> None:
             v, "plant=rotorpy", "plant.peer=own", "controller=euclidean"
         ),
         "rmp Euclidean (rotorpy)": flown(v, "plant=rotorpy", "controller=euclidean"),
+        "rmp Euclidean, no Omega_d feedforward (rotorpy)": flown(
+            v, "plant=rotorpy", "controller=euclidean", "controller.omega_d=none"
+        ),
         "rmp Euclidean (multirotor)": flown(v, "plant=multirotor", "controller=euclidean"),
     }
     for lam in (1, 5):

@@ -188,7 +188,7 @@ def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_p
         ("sim.bogus=1", "unknown key 'sim.bogus'"),
         (
             "controller.omega_d=analytic",
-            "controller.omega_d must be finite_difference or autodiff for the preconditioned",
+            "controller.omega_d must be finite_difference, autodiff or none for the preconditioned",
         ),
         ("experiment.initial.offset=[5,0,0]", "outside the maze"),
     ],

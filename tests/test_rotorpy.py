@@ -307,8 +307,6 @@ def test_peer_controller_is_rotorpys_se3control_recorded():
     matched = PeerController(quad_params, gains, Body(J_MODEL))
     np.testing.assert_allclose(matched.se3.kp_att, gains.kR[0] / J_MODEL)
     np.testing.assert_allclose(matched.se3.kd_pos, gains.kv[0])
-    per_acceleration = PeerController(quad_params, gains, Body(J_MODEL, "acceleration"))
-    np.testing.assert_allclose(per_acceleration.se3.kd_att, gains.kOmega[0])
 
 
 @pytest.mark.slow
@@ -403,3 +401,30 @@ def test_rotorpy_flies_each_runs_own_tensor():
         alone = one.fly(gains[:1], record=True, lam=[5.0])
         np.testing.assert_array_equal(mixed.series.p[i], alone.series.p[0])
     assert np.abs(mixed.series.p[1] - mixed.series.p[0]).max() > 1e-9
+
+
+def test_lee_law_without_the_feedforward_is_se3controls_command():
+    """rmp's Euclidean law with the heading from the reference's yaw and no Omega_d fed forward
+    (controller.omega_d=none) gives SE3Control's thrust and moment at matched gains (kp_att =
+    k_R/J for the model's J, conf/gains/se3control.yaml's position gains) at a state at rest in
+    rotation (Omega = 0, where the two laws' gyroscopic terms vanish), for any position,
+    velocity and attitude error."""
+    from rmp.sim.multirotor import PeerController
+
+    rng = np.random.default_rng(11)
+    overrides = ("controller=euclidean", "controller.omega_d=none", "controller.heading=yaw")
+    overrides += (
+        "gains=se3control",
+        "body.torque_input=acceleration",
+        "saturation.tau_max=1e6",
+    )  # SE3Control: none
+    for _ in range(3):
+        state, flat = _state(rng, tilt=0.3) | {"w": np.zeros(3)}, _flat(rng)
+        flat["yaw"] = rng.uniform(-3, 3)
+        ours = api.rotorpy_controller(quad_params, *overrides)
+        se3 = PeerController(quad_params, ours.gains, Body(J_MODEL, "acceleration")).se3.update(
+            0.0, state, flat
+        )
+        rmp = ours.update(0.0, state, flat)
+        np.testing.assert_allclose(rmp["cmd_thrust"], se3["cmd_thrust"], rtol=1e-12)
+        np.testing.assert_allclose(rmp["cmd_moment"], se3["cmd_moment"], rtol=1e-9, atol=1e-12)

@@ -42,6 +42,7 @@ class OmegaD(StrEnum):
     finite_difference = "finite_difference"
     analytic = "analytic"
     autodiff = "autodiff"
+    none = "none"
 
 
 class Engine(StrEnum):

@@ -309,7 +309,7 @@ def _controller(cfg) -> None:
         return
     if c.omega_d == "analytic":
         raise UserError(
-            f"controller.omega_d must be finite_difference or autodiff for the {c.name} law "
+            f"controller.omega_d must be finite_difference, autodiff or none for the {c.name} law "
             "(the analytic chain is derived for the Euclidean law only)"
         )
     choice(c.law, "controller.law", spec.forms)

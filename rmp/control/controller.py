@@ -39,7 +39,8 @@ class Controller:
 
     ``omega_d``: ``finite_difference`` (any law) differentiates R_d over the last two
     control samples; ``analytic`` (Euclidean only) is Lee et al.'s chain rule; ``autodiff``
-    (any law, jax engine) differentiates R_d(nu) along the model's flow by jax.jvp.
+    (any law, jax engine) differentiates R_d(nu) along the model's flow by jax.jvp; ``none``
+    (any law) feeds no Omega_d forward, as rotorpy's SE3Control.
     ``heading``: the paper's b1 = e1 x b3, or Lee et al.'s from the reference's yaw.
     """
 
@@ -48,7 +49,7 @@ class Controller:
     body: Body
     saturation: Saturation
     period: float
-    omega_d: Literal["finite_difference", "analytic", "autodiff"] = "finite_difference"
+    omega_d: Literal["finite_difference", "analytic", "autodiff", "none"] = "finite_difference"
     gravity: float = 0.0  # g of a plant with gravity: the thrust vector is nu + g e3 (Section IV-B)
     heading: Literal["paper", "yaw"] = "paper"  # b1 from e1 x b3, or Lee et al.'s from the reference's yaw
 
@@ -292,9 +293,11 @@ def control(ctrl: Controller, x: State, ref: Reference, gains: Gains, memory: Me
     thrust_vector = ctrl.thrust_vector(nu)
     f, f_active = thrust(thrust_vector, x.R, ctrl.saturation)
     yaw = heading_of(ctrl, ref)
-    if ctrl.omega_d == "finite_difference":
+    if ctrl.omega_d in ("finite_difference", "none"):
         R_d = desired_attitude(thrust_vector, x.R, yaw=yaw)[0]
         Omega_d, dOmega_d = finite_difference_rates(R_d, memory, ctrl.period)
+        if ctrl.omega_d == "none":
+            Omega_d = dOmega_d = namespace(Omega_d).zeros_like(Omega_d)
     else:
         dnu, ddnu = RATES[ctrl.omega_d](ctrl, x, ref, gains, weight, thrust_vector, f, f_active)
         R_d, dR_d, ddR_d = desired_attitude(thrust_vector, x.R, dnu, ddnu, yaw=yaw)

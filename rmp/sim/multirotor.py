@@ -189,9 +189,10 @@ class RmpController:
 
 class PeerController:
     """rotorpy's SE3Control (Lee et al.) recorded as rmp Commands, for the peer baseline: its own
-    gains, or with ``gains`` matched to rmp's for its model ``body``: kp_pos = k_q, kd_pos = k_v,
-    kp_att = k_R / J, kd_att = k_Omega / J (J = 1 for body.torque_input=acceleration, whose
-    torque is an angular acceleration) (docs/vehicle.md)."""
+    gains, or with ``gains`` matched to rmp's for its model ``body`` of inertia J: kp_pos = k_q,
+    kd_pos = k_v, kp_att = k_R / J, kd_att = k_Omega / J, whatever body.torque_input (rmp's
+    attitude loop gives the model the angular acceleration -J^-1 (k_R e_R + k_Omega e_Omega),
+    which the vehicle reproduces) (docs/vehicle.md)."""
 
     def __init__(self, params: dict, gains: Optional[Gains] = None, body: Optional[Body] = None):
         rotorpy()
@@ -199,7 +200,7 @@ class PeerController:
 
         self.se3, self.commands = SE3Control(params), []
         if gains is not None:
-            J = np.asarray(body.inertia, dtype=float) if body.torque_input == "moment" else np.ones(3)
+            J = np.asarray(body.inertia, dtype=float)
             self.se3.kp_pos, self.se3.kd_pos = np.full(3, gains.kq[0]), np.full(3, gains.kv[0])
             self.se3.kp_att, self.se3.kd_att = gains.kR[0] / J, gains.kOmega[0] / J
 
@@ -314,9 +315,8 @@ def _maze_exit(flight: Flight, controller: RmpController):
             return Exit.COLLIDED
         if not flight.maze.inside(p)[0]:
             return Exit.LEFT_MAZE
-        ctrl = getattr(
-            controller, "ctrl", flight.ctrl
-        )  # the run's own lambda: the tube binds where X is used
+        # the run's own lambda: the tube binds where X is used (lambda > 0)
+        ctrl = getattr(controller, "ctrl", flight.ctrl)
         used = getattr(ctrl.field, "bounded", False) and bool(np.all(np.asarray(ctrl.law.lam) > 0))
         return Exit.LEFT_FIELD if used and not ctrl.field.inside(p)[0] else None
 
