@@ -65,9 +65,10 @@ def build_field(cfg: RmpConfig, name: str, maze: Maze, reference: Optional[Traje
             **{k: float(node[k]) for k in keys},
             shift=tuple(node["shift"]),
         )
+        measured = reach(field)
         if radius is None:  # half the reference's reach
-            field = replace(field, radius=REACH_SHARE * reach(field).radius)
-        check_reach(field, f"{name}.radius")
+            field = replace(field, radius=REACH_SHARE * measured.radius)
+        check_reach(field, f"{name}.radius", measured)
         return field
     return MazeField(
         maze=maze,
@@ -229,18 +230,24 @@ def check_memory(cfg: RmpConfig, key: str, value: float, floats: float) -> None:
         )
 
 
+def _world(cfg: RmpConfig, reference: bool = True):
+    """(the world flown in, X, the reference) of ``cfg``: a trajectory's always, the maze's
+    integral curve only when ``reference`` (else None)."""
+    maze = build_maze(cfg)
+    if cfg.trajectory.kind != "maze":
+        curve = build_trajectory(cfg)
+        return maze, world_field(cfg, maze, curve), curve
+    field = build_field(cfg, "field", maze)
+    name = str(cfg.experiment.reference_field)
+    curve = build_reference(cfg, name, maze, field if name == "field" else None) if reference else None
+    return maze, field, curve
+
+
 def check(cfg: RmpConfig, reference: bool = True, t_f: Optional[float] = None) -> Optional[IntegralCurve]:
     """Raise the UserError a flight of ``cfg`` would raise, without flying it: the maze, X, the
     controller, the reference (only when asked, else with its known ``t_f``) and the
     simulation options are built; the reference (None when not asked)."""
-    maze = build_maze(cfg)
-    if cfg.trajectory.kind != "maze":
-        curve = build_trajectory(cfg)
-        field = world_field(cfg, maze, curve)
-    else:
-        field = build_field(cfg, "field", maze)
-        name = str(cfg.experiment.reference_field)
-        curve = build_reference(cfg, name, maze, field if name == "field" else None) if reference else None
+    _, field, curve = _world(cfg, reference)
     build_controller(cfg, field)
     build_sim(cfg, curve.t_f if curve is not None else np.inf if t_f is None else t_f)
     return curve
@@ -267,13 +274,8 @@ class Experiment:
         if shared is not None:
             own = name == shared.cfg.experiment.reference_field or cfg.trajectory.kind != "maze"
             maze, field, curve = shared.maze, shared.field, shared.curve if own else shared.curves[name]
-        elif cfg.trajectory.kind != "maze":
-            maze, curve = build_maze(cfg), build_trajectory(cfg)
-            field = world_field(cfg, maze, curve)
         else:
-            maze = build_maze(cfg)
-            field = build_field(cfg, "field", maze)
-            curve = build_reference(cfg, name, maze, field if name == "field" else None)
+            maze, field, curve = _world(cfg)
         return cls(cfg, maze, field, curve, build_controller(cfg, field), build_gains(cfg))
 
     @classmethod

@@ -23,6 +23,7 @@ exactly.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -216,11 +217,12 @@ def reach(field: TubeField) -> Reach:
     )
 
 
-def check_reach(field: TubeField, key: str = "field.radius") -> Reach:
-    """Refuse a tube wider than its curve admits, in one line naming ``key``."""
+def check_reach(field: TubeField, key: str = "field.radius", measured: Optional[Reach] = None) -> Reach:
+    """Refuse a tube wider than its curve admits, in one line naming ``key``; ``measured``: its
+    path's :func:`reach`, if already taken (the radius does not change it)."""
     if not field.radius > 0:
         raise UserError(f"{key} must be > 0 m; got {field.radius!r}")
-    r = reach(field)
+    r = reach(field) if measured is None else measured
     if field.radius >= r.local:
         raise UserError(
             f"{key} = {field.radius:g} m is not below the reference's reach: at t = {r.local_at:.3g} s "
