@@ -13,7 +13,7 @@ export MPLBACKEND := Agg
 # compile every module again in every process (about 1 s more per command and per worker).
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: setup lint test test-slow reproduce bench clean
+.PHONY: setup lint test test-slow reproduce docs bench clean
 
 setup: $(STAMP)
 
@@ -38,6 +38,9 @@ test-slow: $(STAMP)
 
 reproduce: $(STAMP)
 	$(BIN)/rmp reproduce
+
+docs: $(STAMP)
+	$(BIN)/python docs/build_reference.py
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done

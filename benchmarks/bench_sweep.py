@@ -22,12 +22,12 @@ import numpy as np  # noqa: E402
 from rmp.config.compose import compose  # noqa: E402
 from rmp.control.laws import Gains  # noqa: E402
 from rmp.flights.experiment import Experiment, build_sim  # noqa: E402
-from rmp.sim.engine import simulate  # noqa: E402
-from rmp.studies.executors import connect  # noqa: E402
-from rmp.studies.sweep import (
+from rmp.infra.executors import connect  # noqa: E402
+from rmp.infra.sweep import (
     plan,  # noqa: E402
     run,  # noqa: E402
 )
+from rmp.sim.engine import simulate  # noqa: E402
 
 
 def oracle_seconds_per_flight(cfg, runs: int) -> float:

@@ -1,32 +1,45 @@
-"""rmp from Python, e.g. in a notebook: compose a config, fly it, get a DataFrame and a figure.
+"""rmp from Python, e.g. in a notebook: describe an experiment, fly it, get a DataFrame and a
+figure (docs/api.md; the reference of every name: docs/reference.md).
 
     from rmp import api
-    flights = api.fly("experiment=inexact", "gains.kq=5")   # both laws, as rmp simulate flies them
+    experiment = api.Experiment("inexact", duration=5.0)
+    flights = experiment.fly(api.Controller("preconditioned", lam=2.0, gains={"kq": 5.0}))
     frame = flights.to_pandas()                            # one row per control sample and law
     fig = flights.plot()                                   # the paper's figure of these runs
 
-Overrides are the command line's (Hydra's grammar); bad input raises rmp.errors.UserError
-with the message the command line prints.
+The objects become the command line's overrides, so they are checked as the command line
+checks them; ``api.fly("experiment=inexact", "gains.kq=5")`` is the shortcut in that grammar.
+Bad input raises rmp.errors.UserError with the message the command line prints.
 """
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import Mapping, Optional, Sequence
 
 import pandas as pd
 
-from rmp.config.compose import compose, simulate_configs
+from rmp.config.compose import compose
+from rmp.config.saved import simulate_configs
 from rmp.config.schema import RmpConfig
 from rmp.errors import UserError
+from rmp.infra.runs import simulate
 from rmp.output import files, provenance
 from rmp.output.plots import load_experiment, paper_figure
 from rmp.output.tables import Stage, run_stem, write_outputs
-from rmp.studies.runs import simulate
 
-__all__ = ["Flights", "config", "fly", "rotorpy_controller", "rotorpy_maze"]
+__all__ = [
+    "Controller",
+    "Experiment",
+    "Flights",
+    "Vehicle",
+    "config",
+    "fly",
+    "rotorpy_controller",
+    "rotorpy_maze",
+]
 
 
 def _overrides(overrides: tuple) -> list[str]:
@@ -63,13 +76,205 @@ def _path(value, name: str) -> Optional[Path]:
 
 
 def config(*overrides: str) -> RmpConfig:
-    """The resolved, typed and checked config of ``overrides``, as ``rmp config`` prints it."""
+    """The resolved, typed and checked config of ``overrides``, as ``rmp config`` prints it.
+
+    Parameters
+    ----------
+    *overrides : str
+        KEY=VALUE overrides in Hydra's grammar, e.g. ``"controller=preconditioned"``.
+
+    Returns
+    -------
+    RmpConfig
+        The typed config (rmp.config.schema), every value checked.
+    """
     return compose(_overrides(overrides))
+
+
+def _keys(pairs: Mapping[str, object]) -> list[str]:
+    return [f"{key}={_value(value)}" for key, value in pairs.items() if value is not None]
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A tracking law and its keys (conf/controller/, docs/closed-loop.md).
+
+    Parameters
+    ----------
+    law : str
+        ``euclidean`` (Lee et al.), ``preconditioned`` (Sections IV-A and V) or ``hybrid``
+        (Euclidean, then preconditioned once the errors are small).
+    lam : float, optional
+        λ of μ = λX, for the preconditioned and hybrid laws (default: the config's, 1).
+    form : str, optional
+        The form of the preconditioning term: ``section5`` (the experiments), ``full`` or
+        ``se3`` (docs/se3.md).
+    tensor : str, optional
+        ``exact`` (the corrected Lemma) or ``as_printed`` (docs/erratum.md).
+    heading : str, optional
+        ``paper`` (b1_d from e1 x b3) or ``yaw`` (the reference's yaw).
+    gains : dict, optional
+        Any of ``kR``, ``kq``, ``kv``, ``kOmega``; the others are the paper's for the experiment
+        and law.
+    """
+
+    law: str = "preconditioned"
+    lam: Optional[float] = None
+    form: Optional[str] = None
+    tensor: Optional[str] = None
+    heading: Optional[str] = None
+    gains: Optional[Mapping[str, float]] = None
+
+    def overrides(self) -> list[str]:
+        """The command line's overrides of this controller.
+
+        Returns
+        -------
+        list of str
+            ``controller=LAW``, then each key given.
+        """
+        keys = {"controller.lam": self.lam, "controller.form": self.form, "controller.tensor": self.tensor}
+        keys |= {"controller.heading": self.heading}
+        gains = {f"gains.{k}": v for k, v in dict(self.gains or {}).items()}
+        return _keys({"controller": self.law} | keys | gains)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """What flies the controller (docs/vehicle.md).
+
+    Parameters
+    ----------
+    name : str
+        ``ideal`` (the paper's rigid body, Section IV-B), or rotorpy's ``hummingbird`` or
+        ``crazyflie``.
+    plant : str
+        For a rotorpy vehicle: ``multirotor`` (its model in rmp's engines) or ``rotorpy``
+        (rotorpy's own simulator).
+    params : dict, optional
+        The vehicle's parameters changed, e.g. ``{"mass": 0.6}`` (rotorpy's names).
+    wind : sequence of float, optional
+        A constant wind [m/s], world frame.
+    """
+
+    name: str = "ideal"
+    plant: str = "multirotor"
+    params: Optional[Mapping[str, float]] = None
+    wind: Optional[Sequence[float]] = None
+
+    def overrides(self) -> list[str]:
+        """The command line's overrides of this vehicle.
+
+        Returns
+        -------
+        list of str
+            ``plant=ideal``, or the plant, the vehicle and each key given.
+        """
+        if self.name == "ideal":
+            if self.params or self.wind is not None:
+                raise UserError(
+                    "Vehicle('ideal') is the paper's body: params and wind are for a multirotor "
+                    "(Vehicle('hummingbird') or Vehicle('crazyflie'))"
+                )
+            return ["plant=ideal"]
+        params = {f"+vehicle.params.{k}": v for k, v in dict(self.params or {}).items()}
+        wind = {"plant.wind": None if self.wind is None else list(self.wind)}
+        return _keys({"plant": self.plant, "vehicle": self.name} | params | wind)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """What is flown: a reference, a world and a vehicle (docs/experiment.md).
+
+    Parameters
+    ----------
+    name : str
+        ``exact`` (an integral curve of the maze field X, Section V-A) or ``inexact`` (a curve
+        that is not one, Section V-B).
+    trajectory : str, optional
+        Fly a trajectory instead of the maze's reference: ``circle``, ``lissajous``,
+        ``minsnap``, ``waypoints`` or ``csv``, with X built from it (``field=tube``,
+        docs/trajectories.md).
+    vehicle : Vehicle
+        What flies (default: the paper's body).
+    duration : float, optional
+        Fly only the first ``duration`` seconds [s].
+    engine : str, optional
+        ``jax`` (the default), ``numpy`` or ``scipy``.
+    extra : tuple of str
+        Any other key, as the command line takes it, e.g. ``("field.v0=0.6",)``.
+    """
+
+    name: str = "exact"
+    trajectory: Optional[str] = None
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    duration: Optional[float] = None
+    engine: Optional[str] = None
+    extra: tuple[str, ...] = ()
+
+    def overrides(self, controller: Optional[Controller] = None) -> list[str]:
+        """The command line's overrides of this experiment flown by ``controller``.
+
+        Parameters
+        ----------
+        controller : Controller, optional
+            The law; None: both of the paper's laws, each at its gains.
+
+        Returns
+        -------
+        list of str
+            The overrides, in the order the command line would apply them.
+        """
+        keys = {"experiment": self.name, "trajectory": self.trajectory}
+        keys |= {"field": None if self.trajectory is None else "tube"}
+        keys |= {"sim.duration": self.duration, "sim.engine": self.engine}
+        laws = [] if controller is None else controller.overrides()
+        return _keys(keys) + self.vehicle.overrides() + laws + _overrides(self.extra)
+
+    def config(self, controller: Optional[Controller] = None) -> RmpConfig:
+        """The typed, checked config of this experiment flown by ``controller``.
+
+        Parameters
+        ----------
+        controller : Controller, optional
+            The law (default: the preconditioned law, the config's default).
+
+        Returns
+        -------
+        RmpConfig
+            As :func:`config` returns it.
+        """
+        return config(*self.overrides(controller))
+
+    def fly(self, controller: Optional[Controller] = None) -> Flights:
+        """Fly ``controller``, as ``rmp simulate`` flies these overrides.
+
+        Parameters
+        ----------
+        controller : Controller, optional
+            The law; None: both of the paper's laws, each at its gains.
+
+        Returns
+        -------
+        Flights
+            The runs, with ``to_pandas()``, ``summary()``, ``plot()`` and ``save()``.
+        """
+        return fly(*self.overrides(controller))
 
 
 @dataclass(frozen=True)
 class Flights:
-    """The runs of one :func:`fly`: their configs, and the outputs ``rmp simulate`` writes."""
+    """The runs of one :func:`fly`: their configs, and the outputs ``rmp simulate`` writes.
+
+    Parameters
+    ----------
+    configs : tuple of RmpConfig
+        One config per law flown.
+    overrides : tuple of str
+        The overrides composed (a gains file's included).
+    stage : Stage
+        The outputs, as ``rmp simulate`` writes them (rmp.output.tables).
+    """
 
     configs: tuple[RmpConfig, ...]
     overrides: tuple[str, ...]
@@ -77,30 +282,67 @@ class Flights:
 
     @property
     def laws(self) -> list[str]:
+        """The laws flown, in order."""
         return list(self.stage.frames)
 
     def to_pandas(self) -> pd.DataFrame:
-        """Every control sample of every run: law, t, q_*, pos_err, vel_err, u_norm, f, v_*,
-        omega_*, tau_*, r11..r33 (docs/outputs.md gives the units), in full precision."""
+        """Every control sample of every run, in full precision.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns law, t, q_*, pos_err, vel_err, u_norm, f, v_*, omega_*, tau_*, r11..r33
+            (docs/outputs.md gives the units).
+        """
         parts = [frame.assign(law=law) for law, frame in self.stage.frames.items()]
         table = pd.concat(parts, ignore_index=True)
         return table[["law", *[c for c in table.columns if c != "law"]]]
 
     def summary(self) -> pd.DataFrame:
-        """One row per run: status, RMS / max / final position error, effort."""
+        """The table ``rmp simulate`` prints.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per run: status, RMS / max / final position error, effort.
+        """
         return self.stage.printed["runs"]
 
     def plot(self, log_errors: bool = False, fig=None, ax=None):
-        """The paper's figure (Fig. 2 / 3) of these runs, as a matplotlib Figure of its own (pyplot's
-        current figure is left alone); drawn into ``fig`` or into ``ax``, five axes (trajectory,
-        position, velocity, torque, thrust), when given, as python-control's plots take them."""
+        """The paper's figure (Fig. 2 / 3) of these runs; pyplot's current figure is left alone.
+
+        Parameters
+        ----------
+        log_errors : bool
+            The error panels on a log scale.
+        fig : matplotlib.figure.Figure, optional
+            Draw into this figure.
+        ax : sequence of five matplotlib Axes, optional
+            Draw into these: trajectory, position, velocity, torque, thrust.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure drawn.
+        """
         if ax is not None and len(list(ax)) != 5:
             raise UserError("ax must be five axes: trajectory, position, velocity, torque, thrust")
         data = load_experiment(files.DATA, run_stem(self.configs[0]), self.stage.outputs)
         return paper_figure(data, log_errors, fig=fig, axes=None if ax is None else list(ax))
 
     def save(self, out: Path) -> list[Path]:
-        """Write what ``rmp simulate --out OUT`` writes (``rmp plot OUT`` draws it)."""
+        """Write what ``rmp simulate --out OUT`` writes (``rmp plot OUT`` draws it).
+
+        Parameters
+        ----------
+        out : str or pathlib.Path
+            The folder.
+
+        Returns
+        -------
+        list of pathlib.Path
+            The files written.
+        """
         if out is None:
             raise UserError("Flights.save needs a folder, e.g. flights.save('outputs/run')")
         out = files.ensure_folder(_path(out, "out"))
@@ -111,9 +353,24 @@ class Flights:
 
 
 def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = None, **keys) -> Flights:
-    """Fly the closed loop of ``overrides``, as ``rmp simulate OVERRIDES [--gains G] [--config C]``:
-    with no ``controller=`` override, both of the paper's laws. Keyword arguments are overrides
-    too: fly(experiment="inexact", controller="preconditioned"), fly(**{"gains.kq": 5})."""
+    """Fly the closed loop of ``overrides``, as ``rmp simulate OVERRIDES [--gains G] [--config C]``.
+
+    Parameters
+    ----------
+    *overrides : str
+        KEY=VALUE overrides; with no ``controller=``, both of the paper's laws fly.
+    gains : str or pathlib.Path, optional
+        A gains file (``rmp sweep``'s best_*.yaml): its experiment, law, λ and gains.
+    config : str or pathlib.Path, optional
+        A saved config, or a folder of them, flown again.
+    **keys
+        More overrides: ``fly(experiment="inexact")``, ``fly(**{"gains.kq": 5})``.
+
+    Returns
+    -------
+    Flights
+        The runs.
+    """
     overrides = overrides + tuple(f"{k}={_value(v)}" for k, v in keys.items())
     cfgs, used, notes = simulate_configs(
         _overrides(overrides), _path(gains, "gains"), _path(config, "config")
@@ -124,13 +381,27 @@ def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = 
 
 
 def rotorpy_controller(quad_params: dict, *overrides: str, trajectory=None, duration: Optional[float] = None):
-    """The law of ``overrides`` (its field X, gains and limits) as a rotorpy controller for the
-    vehicle ``quad_params`` (rotorpy's parameter dict): fly it with
-    ``Multirotor(quad_params, control_abstraction="cmd_ctbm")`` (docs/vehicle.md).
-    ``trajectory``: the rotorpy trajectory object it will track (its ``update(t)``, for
-    ``duration`` seconds, or a min-snap's own end): X is then its tube field (the ``field.*``
-    keys of conf/field/tube.yaml) and the law takes the trajectory's yaw (controller.heading=yaw),
-    unless ``overrides`` say otherwise (docs/trajectories.md)."""
+    """The law of ``overrides`` (its field X, gains and limits) as a rotorpy controller.
+
+    Parameters
+    ----------
+    quad_params : dict
+        rotorpy's parameters of the vehicle; fly it with
+        ``Multirotor(quad_params, control_abstraction="cmd_ctbm")`` (docs/vehicle.md).
+    *overrides : str
+        KEY=VALUE overrides of the law, its gains and limits.
+    trajectory : rotorpy trajectory, optional
+        The trajectory it will track (its ``update(t)``): X is then its tube field (the
+        ``field.*`` keys of conf/field/tube.yaml) and the law takes its yaw
+        (controller.heading=yaw), unless ``overrides`` say otherwise (docs/trajectories.md).
+    duration : float, optional
+        How long ``trajectory`` is flown [s] (a min-snap's own end by default).
+
+    Returns
+    -------
+    rmp.sim.multirotor.RmpController
+        rotorpy's controller interface: ``update(t, state, flat_output)``.
+    """
     from rmp.flights.experiment import build_controller, build_field, build_gains, build_maze, world_field
     from rmp.sim.multirotor import RmpController
 
@@ -158,9 +429,20 @@ def rotorpy_controller(quad_params: dict, *overrides: str, trajectory=None, dura
 
 
 def rotorpy_maze(*overrides: str):
-    """(trajectory, world, initial state) of the experiment of ``overrides`` for rotorpy: its
-    reference on the control grid, the maze as a World (walls as blocks of plant.wall), and its
-    start q0 with the rotors at ``vehicle``'s hover speed."""
+    """The experiment of ``overrides`` as rotorpy takes it.
+
+    Parameters
+    ----------
+    *overrides : str
+        KEY=VALUE overrides of the experiment.
+
+    Returns
+    -------
+    tuple
+        (trajectory, world, initial state): the reference on the control grid, the maze as a
+        World (walls as blocks of plant.wall), and the start q0 with the rotors at the
+        vehicle's hover speed.
+    """
     from rmp.flights.experiment import Experiment, vehicle_of
     from rmp.sim.engine import SimOptions, control_grid
     from rmp.sim.multirotor import ReferenceTrajectory, maze_world, rotorpy_start, vehicle_params

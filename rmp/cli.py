@@ -1,8 +1,8 @@
 """The ``rmp`` command line: parse options and overrides, call one function, print.
 
 Every option is declared once (OPTIONS, ``typing.Annotated``); every command is a row of
-COMMANDS (its options, examples and the function it calls) and the studies of
-rmp.studies.registry.STUDIES are registered from that table too.
+COMMANDS (its options, examples and the function it calls); :func:`make_app` registers them
+and a command for each study of rmp.studies.registry (or of the studies it is given).
 """
 
 from __future__ import annotations
@@ -18,12 +18,6 @@ import typer
 
 from rmp.errors import INTERRUPTED, RunError, UserError, check_interrupt, one_line
 
-app = typer.Typer(
-    no_args_is_help=True,
-    help="Riemannian metric preconditioning: experiments of the paper, from config to figures.",
-)
-study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
-app.add_typer(study_app, name="study")
 OVERRIDES_HELP = "Hydra overrides, e.g. controller=preconditioned gains.kq=5"
 
 
@@ -32,6 +26,13 @@ def rconfig():
     from rmp.config import compose
 
     return compose
+
+
+def rsaved():
+    """rmp.config.saved (configs and gains from files), imported when a command reads them."""
+    from rmp.config import saved
+
+    return saved
 
 
 def _opt(kind, default, flag: str, help: str, **kw) -> tuple:
@@ -80,7 +81,6 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def _main(
     version: Annotated[
         bool, typer.Option("--version", callback=_version, is_eager=True, help="Print rmp's version and exit")
@@ -185,6 +185,7 @@ class Run:
     fps: float = 10.0
     force: bool = False
     quiet: bool = False
+    drawn: tuple = ()  # what draws and verifies the studies' folders (rmp.studies.registry)
 
     def __post_init__(self) -> None:
         self.overrides = list(self.overrides or [])
@@ -203,7 +204,7 @@ class Run:
             typer.echo(f"rmp: note: {note}", err=True)
 
     def mapper(self):
-        from rmp.studies.executors import connect
+        from rmp.infra.executors import connect
 
         return connect(self.executor, self.workers, self.address)
 
@@ -218,7 +219,7 @@ class Run:
         if figures:
             from rmp.output.plots import plot_folder
 
-            written += plot_folder(folder)
+            written += plot_folder(folder, studies=self.drawn)
         self.say(*printed)
         typer.echo(str(folder) if self.quiet else f"wrote {len(written)} files under {folder}")
 
@@ -241,7 +242,7 @@ def _config(run: Run) -> None:
 
 def _reference(run: Run) -> None:
     """Write both references, the quiver grid of X and config.yaml (Section V)."""
-    from rmp.studies.runs import references
+    from rmp.infra.runs import references
 
     folder = run.output_folder("reference")
     run.stage(folder, references(rconfig().compose(run.overrides)), run.overrides)
@@ -249,17 +250,17 @@ def _reference(run: Run) -> None:
 
 def _simulate(run: Run) -> None:
     """Fly the closed loop; with no controller= override, both laws (Section V)."""
-    from rmp.studies.runs import simulate
+    from rmp.infra.runs import simulate
 
-    cfgs, overrides, notes = rconfig().simulate_configs(run.overrides, run.gains, run.config_file)
+    cfgs, overrides, notes = rsaved().simulate_configs(run.overrides, run.gains, run.config_file)
     run.notes(notes)
     run.stage(run.output_folder("simulate"), simulate(cfgs), overrides)
 
 
 def _sweep(run: Run) -> None:
     """Sweep a gain grid (Section V-A) in parallel; resumable; writes the table and the best gains."""
+    from rmp.infra import sweep
     from rmp.output.terminal import progress, table
-    from rmp.studies import sweep
 
     mapper = run.mapper()
     plan = sweep.plan(rconfig().compose_sweep(run.overrides))
@@ -278,9 +279,9 @@ def _tune(run: Run) -> None:
     """Tune the gains (and lambda) by gradient descent through the flight, then judge every
     iterate by the sweep's strict success test (docs/tune.md)."""
     from rmp.output.terminal import progress
-    from rmp.studies import tune
+    from rmp.studies.tune import work as tune
 
-    (cfg,), overrides, notes = rconfig().simulate_configs(run.overrides, run.gains, None, "preconditioned")
+    (cfg,), overrides, notes = rsaved().simulate_configs(run.overrides, run.gains, None, "preconditioned")
     run.notes(notes)
     folder = run.output_folder("tune")
     with progress(run.quiet, f"tune {cfg.experiment.name} {cfg.controller.name}") as tick:
@@ -288,29 +289,26 @@ def _tune(run: Run) -> None:
     run.finish(folder, outputs, overrides, [tune.terminal(outputs), message], figures=True)
 
 
-def _study(spec, run: Run) -> None:
+def _study(study, run: Run) -> None:
     """Compose one config per experiment, plan and check the work before anything runs, fly it
     on local workers or Dask, write its outputs and figures, print its terminal text."""
-    import importlib
-
     from rmp.output.tables import config_outputs
     from rmp.output.terminal import progress
 
-    module = importlib.import_module(spec.module)
     mapper = run.mapper()
-    cfgs = rconfig().study_configs(run.overrides, spec.controller)
-    work = getattr(module, spec.prepare)(cfgs)
-    folder = run.output_folder(spec.command)
-    with progress(run.quiet, spec.command) as tick:
-        outputs = getattr(module, spec.run)(cfgs, work, folder, mapper, tick)
+    cfgs = rconfig().study_configs(run.overrides, study.controller)
+    plan = study.plan(cfgs)
+    folder = run.output_folder(study.command)
+    with progress(run.quiet, study.command) as tick:
+        outputs = study.run(cfgs, plan, folder, mapper, tick)
     outputs |= config_outputs(cfgs, ("experiment",))
     run.finish(folder, outputs, run.overrides, figures=True)
-    run.say(module.terminal(cfgs, outputs, folder))  # last: a verdict ends the output
+    run.say(study.terminal(cfgs, outputs, folder))  # last: a verdict ends the output
 
 
 def _diagnose(run: Run) -> None:
     """Frozen-time linearisation of the error dynamics along the reference, per law (Remark of Section IV)."""
-    from rmp.studies.diagnose import diagnose_stage
+    from rmp.studies.diagnose.work import diagnose_stage
 
     folder = run.output_folder("diagnose")
     stage = diagnose_stage(rconfig().study_configs(run.overrides, "preconditioned"))
@@ -338,9 +336,9 @@ def _erratum(run: Run) -> None:
 def _reproduce(run: Run) -> None:
     """Reproduce the paper: references, four sweeps, the paired ablation, the paper's CSVs, figures,
     GIF, REPORT.md; overrides change the set-up (the manifest records them)."""
+    from rmp.infra.executors import connect
     from rmp.output.terminal import progress
-    from rmp.studies.executors import connect
-    from rmp.studies.reproduce import run as reproduce
+    from rmp.reproduce import run as reproduce
 
     connect("local", run.workers)  # --workers checked before anything runs
     folder = run.output_folder("reproduce")
@@ -359,7 +357,7 @@ def _plot(run: Run) -> None:
     from rmp.output.plots import plot_folder
 
     files.confine(run.folder)
-    for path in plot_folder(run.folder, run.log_errors, run.view3d):
+    for path in plot_folder(run.folder, run.log_errors, run.view3d, studies=run.drawn):
         typer.echo(str(path))
 
 
@@ -381,7 +379,7 @@ def _verify(run: Run) -> None:
     """Check a reproduction: its CSVs' schema, figures, every file's sha256, REPORT.md, the verdict."""
     from rmp.output.verify import verify_folder
 
-    for line in verify_folder(run.folder):
+    for line in verify_folder(run.folder, [d for d in run.drawn if hasattr(d, "command")]):
         typer.echo(line)
 
 
@@ -397,16 +395,18 @@ class Command:
     doc: Optional[str] = None
     folder_default: Optional[str] = None
 
-    def register(self) -> None:
+    def register(self, app: typer.Typer, study_app: typer.Typer, drawn: tuple) -> None:
         group, name = (
             (study_app, self.name.split()[1]) if self.name.startswith("study ") else (app, self.name)
         )
         takes = "overrides" in self.options
         settings = {"allow_extra_args": False, "ignore_unknown_options": True} if takes else {}
         examples = self.examples or EXAMPLES[self.name]
-        group.command(name, context_settings=settings, epilog=epilog(*examples, groups=takes))(self.typer())
+        group.command(name, context_settings=settings, epilog=epilog(*examples, groups=takes))(
+            self.typer(drawn)
+        )
 
-    def typer(self) -> Callable:
+    def typer(self, drawn: tuple) -> Callable:
         """The typer function: ctx and the options' parameters, as OPTIONS declares them."""
         kind = inspect.Parameter.POSITIONAL_OR_KEYWORD
         params = [inspect.Parameter("ctx", kind, annotation=typer.Context)]
@@ -419,7 +419,7 @@ class Command:
         call = self.call
 
         def command(ctx: typer.Context, **options) -> None:
-            call(Run(ctx, **options))
+            call(Run(ctx, **options, drawn=drawn))
 
         command.__signature__ = inspect.Signature(params)
         command.__annotations__ = {p.name: p.annotation for p in params}
@@ -461,16 +461,30 @@ COMMANDS = (
 )
 
 
-def _register() -> None:
-    from rmp.studies.registry import STUDIES
+def make_app(studies: tuple | None = None, drawn: tuple | None = None) -> typer.Typer:
+    """The ``rmp`` application: every command of COMMANDS and one for each of ``studies``;
+    ``rmp plot`` and ``rmp verify`` know the studies of ``drawn`` (by default the registry's)."""
+    if studies is None or drawn is None:
+        from rmp.studies import registry
 
+        studies, drawn = registry.STUDIES, registry.DRAWN
+    app = typer.Typer(
+        no_args_is_help=True,
+        help="Riemannian metric preconditioning: experiments of the paper, from config to figures.",
+    )
+    app.callback()(_main)
+    study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
+    app.add_typer(study_app, name="study")
     for command in COMMANDS:
-        command.register()
-    for spec in STUDIES:
-        Command(spec.command, functools.partial(_study, spec), FLIES, spec.examples, spec.doc).register()
+        command.register(app, study_app, drawn)
+    for study in studies:
+        Command(study.command, functools.partial(_study, study), FLIES, study.examples, study.doc).register(
+            app, study_app, drawn
+        )
+    return app
 
 
-_register()
+app = make_app()
 
 
 def main() -> None:

@@ -93,7 +93,7 @@ def assert_provenance(out, command):
     config file it lists is there and is one config that ``rmp simulate --config`` can load."""
     import json
 
-    from rmp.config.compose import load
+    from rmp.config.saved import load
 
     record = json.loads((out / "provenance.json").read_text())
     assert record["command"].startswith(f"rmp {command}"), record["command"]

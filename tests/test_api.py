@@ -51,3 +51,63 @@ def test_bad_input_raises_the_command_lines_message():
 
     with pytest.raises(UserError, match="unknown key 'gains.kx'; keys under 'gains'"):
         api.fly("gains.kx=1")
+
+
+def test_the_objects_compose_the_config_the_command_line_does():
+    from rmp import api
+    from rmp.config.values import plain
+
+    law = api.Controller("preconditioned", lam=2.0, form="full", heading="yaw", gains={"kq": 5.0})
+    vehicle = api.Vehicle("hummingbird", params={"mass": 0.6}, wind=(1.0, 0.0, 0.0))
+    built = api.Experiment("inexact", duration=0.5, engine="numpy", vehicle=vehicle).config(law)
+    typed = api.config(  # the same experiment, spelt out as rmp simulate takes it
+        "experiment=inexact", "sim.duration=0.5", "sim.engine=numpy", "plant=multirotor",
+        "vehicle=hummingbird", "+vehicle.params.mass=0.6", "plant.wind=[1,0,0]",
+        "controller=preconditioned", "controller.lam=2", "controller.form=full",
+        "controller.heading=yaw", "gains.kq=5",
+    )  # fmt: skip
+    assert plain(built) == plain(typed)
+    assert built.gains.kq == 5.0 and built.gains.kR == 20.0  # the others: the paper's (Section V-B)
+
+
+def test_the_objects_fly_as_the_strings_do():
+    from rmp import api
+
+    objects = api.Experiment("exact", duration=0.3).fly(api.Controller("euclidean", gains={"kv": 3.0}))
+    strings = api.fly("experiment=exact", "sim.duration=0.3", "controller=euclidean", "gains.kv=3")
+    pd.testing.assert_frame_equal(objects.to_pandas(), strings.to_pandas())
+
+
+@pytest.mark.parametrize(
+    "make, fragment",
+    [
+        (
+            lambda api: api.Experiment().config(api.Controller("lqr")),
+            "allowed: euclidean, hybrid, preconditioned",
+        ),
+        (lambda api: api.Experiment().config(api.Controller(gains={"kr": 1.0})), "did you mean gains.kR?"),
+        (lambda api: api.Experiment("other").config(), "experiment"),
+        (lambda api: api.Experiment(vehicle=api.Vehicle(params={"mass": 1.0})).config(), "Vehicle('ideal')"),
+        (lambda api: api.Experiment(duration="long").config(), "sim.duration"),
+    ],
+)
+def test_bad_objects_raise_the_command_lines_message(make, fragment):
+    from rmp import api
+
+    with pytest.raises(UserError, match=fragment.replace("(", r"\(").replace(")", r"\)").replace("?", r"\?")):
+        make(api)
+
+
+def test_the_api_reference_is_built_from_the_docstrings_and_current():
+    """docs/build_reference.py --check: docs/reference.md is what the numpydoc docstrings of
+    rmp.api and rmp.geometry make, and none lacks its Parameters or Returns section."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    done = subprocess.run(
+        [sys.executable, str(root / "docs" / "build_reference.py"), "--check"], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    assert "#### `rmp.api.Experiment.fly`" in (root / "docs" / "reference.md").read_text()

@@ -26,11 +26,11 @@ ON_REFERENCE = [
     "saturation.f_max=1e9",
     "saturation.tau_max=1e9",
 ]
-LAWS = [
+TERM_FORMS = [
     ["controller=euclidean"],
     ["controller=euclidean", "controller.omega_d=analytic"],
     ["controller=preconditioned"],
-    ["controller=preconditioned", "controller.law=full"],
+    ["controller=preconditioned", "controller.form=full"],
     ["controller=hybrid"],
 ]
 
@@ -40,7 +40,7 @@ def _parts(overrides):
     return exp, exp.maze, exp.curve, exp.controller, build_sim(exp.cfg, exp.curve.t_f)
 
 
-@pytest.mark.parametrize("law", LAWS, ids=lambda o: "-".join(x.split("=")[1] for x in o))
+@pytest.mark.parametrize("law", TERM_FORMS, ids=lambda o: "-".join(x.split("=")[1] for x in o))
 def test_zero_error_stays_small_and_shrinks_at_first_order(law):
     """Started on the reference, the sampled-data loop leaves it by O(T) only (zero-order hold).
     On the numpy engine (three control rates: three compiled programs per law under jax);
@@ -180,7 +180,7 @@ def test_paper_gains_reach_the_end_and_rmp_simulate_writes_the_papers_csvs(tmp_p
             "controller=pid",
             "unknown option 'pid' for 'controller'; allowed: euclidean, hybrid, preconditioned",
         ),
-        ("controller.law=other", "controller.law must be one of section5, full"),
+        ("controller.form=other", "controller.form must be one of section5, full"),
         ("gains.kq=-1", "gains.kq must be >= 0"),
         ("saturation.f_max=0", "saturation.f_max must be > 0"),
         ("sim.control_rate=0", "sim.control_rate must be > 0"),
@@ -214,7 +214,7 @@ def test_rmp_simulate_builds_each_reference_once(monkeypatch):
     """Two laws on one experiment: the maze, X and each reference are built once; the second
     law's flight and the references' outputs reuse them."""
     import rmp.flights.experiment as experiment
-    from rmp.studies import runs
+    from rmp.infra import runs
 
     calls = {"build_reference": [], "build_maze": [], "build_field": []}
     for name, made in calls.items():

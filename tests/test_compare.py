@@ -10,9 +10,9 @@ from rmp.config.values import replaced
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
 from rmp.flights.experiment import Experiment, fly
-from rmp.studies import compare as cp
-from rmp.studies import traces as tr
-from rmp.studies import verdicts as vd
+from rmp.infra import traces as tr
+from rmp.infra import verdicts as vd
+from rmp.studies.compare import work as cp
 from tests.conftest import assert_provenance, assert_refused
 
 SHORT = ["sim.duration=1.0", "compare.lams=[1]", "compare.tensors=[exact]"]
@@ -121,7 +121,7 @@ def test_the_lambda_zero_flight_is_the_euclidean_laws_exactly():
     """Exactly: T vanishes with mu. On the numpy engine, where both laws run the same operations;
     under jax the two laws compile to different programs (equal to rounding)."""
     cfg = compose(["experiment=exact", "controller=preconditioned", "sim.engine=numpy", *SHORT])
-    work = [task for task in cp.tasks([cfg]) if task["refine"] == 1]
+    work = [task for task in cp.plan([cfg]) if task["refine"] == 1]
     (task,) = work
     result, _ = cp.run_task(task)
     euclid = fly(
@@ -141,7 +141,7 @@ def test_a_batch_flown_wider_keeps_its_runs():
     dropped), so that the ablation's batches share programs: the same runs come back, equal to
     rounding (another width is another program)."""
     cfg = compose(["experiment=exact", "controller=preconditioned", *SHORT[:2]])
-    work = cp.tasks([cfg])
+    work = cp.plan([cfg])
     assert {t["width"] for t in work} == {max(len(t["lams"]) for t in work)}
     task = [t for t in work if t["refine"] == 1][0]
     task = task | {k: task[k][-4:] for k in ("gains", "lams", "tensors")}  # as_printed among them
@@ -153,7 +153,7 @@ def test_a_batch_flown_wider_keeps_its_runs():
     np.testing.assert_allclose(wide.series.p, narrow.series.p, rtol=0, atol=1e-9)
     for name, values in narrow.metrics.items():
         np.testing.assert_allclose(wide.metrics[name], values, rtol=1e-9, err_msg=name)
-    numpy = cp.tasks([compose(["experiment=exact", "controller=preconditioned", "sim.engine=numpy", *SHORT])])
+    numpy = cp.plan([compose(["experiment=exact", "controller=preconditioned", "sim.engine=numpy", *SHORT])])
     assert all(t["width"] == 0 for t in numpy)  # numpy flies no repeats
 
 

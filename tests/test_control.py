@@ -94,10 +94,10 @@ def test_finite_difference_omega_d_converges_at_second_and_first_order(curves):
 def test_lambda_zero_gives_the_euclidean_law_exactly(law):
     common = ["sim.duration=2.0", "gains=exact_euclidean"]
     euclid = fly(compose(common + ["controller=euclidean"]))
-    pre = fly(compose(common + ["controller=preconditioned", f"controller.law={law}", "controller.lam=0"]))
+    pre = fly(compose(common + ["controller=preconditioned", f"controller.form={law}", "controller.lam=0"]))
     for name in ("p", "R", "Omega", "f", "tau"):
         np.testing.assert_array_equal(getattr(pre.series, name), getattr(euclid.series, name))
-    pre1 = fly(compose(common + ["controller=preconditioned", f"controller.law={law}"]))
+    pre1 = fly(compose(common + ["controller=preconditioned", f"controller.form={law}"]))
     assert np.abs(pre1.series.p - euclid.series.p).max() > 1e-4
 
 
@@ -125,7 +125,7 @@ def test_attitude_error_is_lees_half_skew_part(rng):
 def test_every_law_and_form_the_registry_allows_flies(name, form):
     """Each combination flies; a hybrid law whose switch is always on from the start, with no
     fade, is its preconditioned form exactly (so its full form gets X at p_d too)."""
-    law = [f"controller={name}", "sim.duration=0.5"] + ([f"controller.law={form}"] if form else [])
+    law = [f"controller={name}", "sim.duration=0.5"] + ([f"controller.form={form}"] if form else [])
     result = fly(compose(law))
     assert result.status == ("ok",) and np.isfinite(result.series.p).all()
     if REGISTRY[name].switched:
@@ -142,7 +142,7 @@ def test_every_law_and_form_the_registry_allows_flies(name, form):
                 [
                     "controller=preconditioned",
                     "sim.duration=0.5",
-                    f"controller.law={form}",
+                    f"controller.form={form}",
                     "gains=exact_hybrid",
                 ]
             )
@@ -154,8 +154,8 @@ def test_every_law_and_form_the_registry_allows_flies(name, form):
     "override, fragment",
     [
         (
-            "controller.law=full",
-            "controller.law is for the preconditioned and hybrid laws; the euclidean law has none",
+            "controller.form=full",
+            "controller.form is for the preconditioned and hybrid laws; the euclidean law has none",
         ),
         ("controller.lam=2", "controller.lam is for the preconditioned and hybrid laws"),
         ("controller.tensor=exact", "controller.tensor is for the preconditioned and hybrid laws"),
@@ -164,3 +164,18 @@ def test_every_law_and_form_the_registry_allows_flies(name, form):
 def test_what_the_registry_does_not_allow_is_refused(tmp_path, override, fragment):
     out = tmp_path / "sim"
     assert_refused(["simulate", "controller=euclidean", override, "--out", str(out)], fragment, out)
+
+
+@pytest.mark.parametrize("override", ["controller.law=se3", "+controller.law=se3"])
+def test_the_old_name_of_the_form_key_is_refused_with_the_new_name(tmp_path, override):
+    out = tmp_path / "sim"
+    fragment = "controller.law is now controller.form"
+    assert_refused(["simulate", "controller=preconditioned", override, "--out", str(out)], fragment, out)
+
+
+def test_a_saved_config_with_the_old_form_key_is_refused_with_the_new_name(tmp_path):
+    saved = tmp_path / "old.yaml"
+    saved.write_text("controller:\n  name: preconditioned\n  law: se3\n")
+    out = tmp_path / "sim"
+    fragment = "controller.law is now controller.form"
+    assert_refused(["simulate", "--config", str(saved), "--out", str(out)], fragment, out)

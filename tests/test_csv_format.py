@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from rmp.output import files
 from tests.conftest import run_rmp
@@ -66,3 +67,16 @@ def test_every_field_of_a_runs_figure_csvs_is_a_pgfplots_number(tmp_path):
         assert all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) for name in header), path
         bad = [v for row in rows for v in row if not PGF_NUMBER.fullmatch(v)]
         assert not bad and all(len(row) == len(header) for row in rows), (path, bad[:3])
+
+
+def test_a_header_of_control_characters_is_named_in_one_line(tmp_path):
+    """A column name that is a form feed (found by the property test) is shown by its repr:
+    the error stays one line."""
+    from rmp.errors import UserError
+    from rmp.output.files import read_table
+
+    path = tmp_path / "bad.csv"
+    path.write_text("\x0c\n1\n")
+    with pytest.raises(UserError) as found:
+        read_table(path, ("t",))
+    assert len(str(found.value).splitlines()) == 1 and "'\\x0c'" in str(found.value)

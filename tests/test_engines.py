@@ -20,7 +20,7 @@ from tests.conftest import assert_refused, central_difference, run_rmp
 FLIGHTS = [
     ["controller=euclidean"],
     ["controller=preconditioned"],
-    ["controller=preconditioned", "controller.law=full", "experiment=inexact"],
+    ["controller=preconditioned", "controller.form=full", "experiment=inexact"],
     ["controller=hybrid"],
     ["controller=preconditioned", "controller.tensor=as_printed", "controller.lam=5"],
 ]
@@ -127,7 +127,7 @@ def test_autodiff_rates_are_derivatives_of_nu_along_the_models_flow(form, rng):
     p(s) = p + s p' + s^2/2 f b3, p'(s) = p' + s f b3 + s^2/2 (f b3)', the reference shifted
     by s; (f b3)' = f' b3 + f R (Omega x e3) with f' = d(nu . b3)/ds."""
     jnp = jax_numpy()
-    cfg = compose(["controller=preconditioned", f"controller.law={form}", "controller.lam=2"])
+    cfg = compose(["controller=preconditioned", f"controller.form={form}", "controller.lam=2"])
     experiment = Experiment.build(cfg)
     ctrl, curve = experiment.controller, experiment.curve
     from rmp.control.laws import Gains

@@ -148,7 +148,7 @@ def test_a_swallowed_interrupt_still_ends_the_run_with_130(tmp_path):
     script.write_text(
         "import os, signal, sys\n"
         "import rmp.cli as cli\n"
-        "import rmp.studies.runs as runs\n"
+        "import rmp.infra.runs as runs\n"
         "real = runs.references\n"
         "class Finalized:\n"
         "    def __del__(self):\n"

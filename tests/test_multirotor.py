@@ -228,7 +228,7 @@ def test_jax_flies_the_multirotor_as_numpy():
 
 def test_multirotor_refusals():
     from rmp.flights.experiment import Experiment
-    from rmp.studies.executors import on_jax
+    from rmp.infra.executors import on_jax
 
     with pytest.raises(UserError, match="plant.mocap"):
         _cfg("plant=multirotor", "plant.mocap=[0,0,0,0]")

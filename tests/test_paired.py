@@ -1,4 +1,4 @@
-"""Paired comparisons (rmp.studies.paired, docs/compare.md): the band from a measured numerical
+"""Paired comparisons (rmp.infra.paired, docs/compare.md): the band from a measured numerical
 error, verdicts per measure and per comparison, the wording built from them."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from rmp.infra import paired as pr
 from rmp.output import verdict as text
-from rmp.studies import paired as pr
 
 PAIRED = pr.BandRule("paired", 4, 0.001, 0.01, 0.1)
 SUM = pr.BandRule("sum", 4, 0.001, 0.01, 0.1)
@@ -199,7 +199,7 @@ def test_holm_and_benjamini_hochberg_on_a_fixed_table():
     """Against scipy.stats' false discovery control and Holm's definition written out."""
     from scipy.stats import false_discovery_control
 
-    from rmp.studies.paired import benjamini_hochberg, holm
+    from rmp.infra.paired import benjamini_hochberg, holm
 
     p = np.array([0.004, 0.03, 0.0001, 0.2, 0.04, 0.011, 0.9, 0.004])
     np.testing.assert_allclose(benjamini_hochberg(p), false_discovery_control(p, method="bh"), rtol=1e-12)
@@ -216,7 +216,7 @@ def test_holm_and_benjamini_hochberg_on_a_fixed_table():
 
 
 def test_pairs_null_by_construction_are_left_out():
-    from rmp.studies.sensitivity import null_by_construction
+    from rmp.studies.sensitivity.work import null_by_construction
 
     assert null_by_construction("alt_field.v0", "field")  # the exact experiment never reads alt_field
     assert not null_by_construction("alt_field.v0", "alt_field")

@@ -14,10 +14,10 @@ from matplotlib.colors import to_rgba
 from PIL import Image
 
 from rmp.errors import UserError
+from rmp.infra.executors import process_pool
 from rmp.output.animate import animate
 from rmp.output.files import write_csv
 from rmp.output.plots import COLORS, load_experiment, paper_figure, plot_folder, sweep_figure
-from rmp.studies.executors import process_pool
 from tests.conftest import run_python
 
 RMP = [sys.executable, "-m", "rmp"]
@@ -117,8 +117,8 @@ def test_reproduces_drawers_write_what_rmp_plot_writes_and_its_process_never_imp
     probe = (
         "import sys\n"
         "from rmp.output.drawers import drawn\n"
-        "from rmp.studies.executors import pool_mapper, process_pool\n"
-        "from rmp.studies.reproduce import _draw\n"
+        "from rmp.infra.executors import pool_mapper, process_pool\n"
+        "from rmp.reproduce import _draw\n"
         "with process_pool(2, engine=False) as drawers:\n"
         "    warm = [drawers.submit(drawn, None) for _ in range(2)]\n"
         f"    _draw(__import__('pathlib').Path({str(tmp_path / 'drawn')!r}), pool_mapper(drawers))\n"
@@ -380,7 +380,7 @@ def _paired(effort_change: float) -> pd.DataFrame:
 def test_the_ablation_figure_draws_small_effort_changes_on_a_linear_axis(change, scale):
     """Effort changes of a few thousandths of a per cent (a vehicle's, whose effort is its weight)
     get a linear axis that holds them; changes of hundreds of per cent a symlog one."""
-    from rmp.output.plots import compare_figure
+    from rmp.studies.compare.figures import compare_figure
 
     fig = compare_figure(_paired(change))
     effort = fig.axes[2]

@@ -127,7 +127,7 @@ def test_worker_threads_start_with_jax_imported():
     thread imports jax and the compiled engine before any worker thread starts."""
     probe = (
         "import sys\n"
-        "from rmp.studies.executors import process_pool\n"
+        "from rmp.infra.executors import process_pool\n"
         "assert 'jax' not in sys.modules\n"
         "with process_pool(2, threads=True):\n"
         "    print(all(m in sys.modules for m in ('jax', 'jax.export', 'rmp.sim.compiled')))\n"
@@ -222,18 +222,18 @@ def test_a_kept_composition_is_hydras_and_an_edited_tree_composes_again(tmp_path
     monkeypatch.setattr(composing, "config_dir", lambda: tree)
     overrides = ["controller=preconditioned", "controller.lam=3"]
     hydra = composing._hydra_node(overrides, "config")
-    first = composing._node(overrides)
+    first = composing.compose_node(overrides)
     (kept,) = (tmp_path / "cache" / "configs").glob("*.json")
-    second = composing._node(overrides)
+    second = composing.compose_node(overrides)
     assert OmegaConf.to_container(first) == OmegaConf.to_container(second) == OmegaConf.to_container(hydra)
     assert OmegaConf.is_struct(second) and composing.typed(second) == composing.typed(hydra)
-    assert composing._node(["controller=preconditioned", "controller.lam=4"]).controller.lam == 4
+    assert composing.compose_node(["controller=preconditioned", "controller.lam=4"]).controller.lam == 4
     sim = tree / "sim" / "default.yaml"
     sim.write_text(sim.read_text().replace("control_rate: 500", "control_rate: 400"))
-    assert composing._node(overrides).sim.control_rate == 400
+    assert composing.compose_node(overrides).sim.control_rate == 400
     kept.write_text("{damaged")
     monkeypatch.setattr(composing, "_compose_key", lambda *_: kept.name)
-    assert OmegaConf.to_container(composing._node(overrides))["sim"]["control_rate"] == 400
+    assert OmegaConf.to_container(composing.compose_node(overrides))["sim"]["control_rate"] == 400
 
 
 def test_a_process_composes_the_same_overrides_once_and_returns_copies(tmp_path, monkeypatch):
@@ -323,7 +323,7 @@ def test_the_configs_yaml_is_omegaconfs(overrides):
 def test_chunks_of_one_config_share_their_reference_samples():
     """The reference's samples on the control grid are taken once for every chunk that flies
     them (and again for another grid or field)."""
-    cfg = compose(["controller=preconditioned", "controller.law=full", *SHORT])
+    cfg = compose(["controller=preconditioned", "controller.form=full", *SHORT])
     one = _flight(cfg, [[5.75, 5.75, 5.05, 5.05]])[2]
     two = _flight(cfg, [[3.0, 8.0, 6.0, 4.0], [1.0, 2.0, 3.0, 4.0]])[2]
     assert one is two and one.DX_d is not None
@@ -336,11 +336,11 @@ def test_chunks_of_one_config_share_their_reference_samples():
 def test_reproduces_experiments_share_their_programs():
     """rmp reproduce pads both experiments' horizons to the longer one's control samples: the
     integral curve's and the other curve's flights of a law are one program."""
-    from rmp.control.laws import CONTROLLERS
+    from rmp import reproduce
+    from rmp.control.laws import PAPER_LAWS
     from rmp.sim import compiled
-    from rmp.studies import reproduce
 
-    base = reproduce._configs(CONTROLLERS, ["sim.substeps=2"])
+    base = reproduce._configs(PAPER_LAWS, ["sim.substeps=2"])
     block = reproduce._shared_horizon(base)
     keys, lengths = [], []
     for e in ("exact", "inexact"):
@@ -348,7 +348,7 @@ def test_reproduces_experiments_share_their_programs():
         keys.append(compiled._Static(compiled._split(flight, 1)[0]).key)
         lengths.append(flight.N + 1)
     assert lengths[0] != lengths[1] and block == max(lengths) and keys[0] == keys[1]
-    assert reproduce._shared_horizon(reproduce._configs(CONTROLLERS, ["sim.engine=numpy"])) == 0
+    assert reproduce._shared_horizon(reproduce._configs(PAPER_LAWS, ["sim.engine=numpy"])) == 0
 
 
 def test_a_composition_with_a_key_the_schema_lacks_is_never_kept(tmp_path, monkeypatch):

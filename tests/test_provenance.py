@@ -103,7 +103,8 @@ def test_overrides_on_a_saved_config_are_refused_clearly(tmp_path, extra, fragme
 
 
 def test_an_older_config_takes_the_defaults_of_the_keys_it_lacks_and_folders_fly_one_experiment(tmp_path):
-    from rmp.config.compose import compose, simulate_configs, to_yaml
+    from rmp.config.compose import compose, to_yaml
+    from rmp.config.saved import simulate_configs
 
     full = yaml.safe_load(to_yaml(compose(["controller=euclidean", "gains.kq=7"])))
     older = {k: v for k, v in full.items() if k != "tune"}  # as written before rmp tune existed

@@ -16,6 +16,9 @@ from tests.conftest import run_rmp
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 BLOCKS = re.findall(r"```(sh|python)\n(.*?)```", README, re.S)
+GUIDE = re.findall(
+    r"```python\n(.*?)```", (ROOT / "docs" / "api.md").read_text(), re.S
+)  # README points at it
 PREFIX = ".venv/bin/rmp"
 SHELL = [line for lang, block in BLOCKS if lang == "sh" for line in block.splitlines() if line.strip()]
 CI_RUNS = ("make reproduce", "make test", f"{PREFIX} reproduce --out outputs/paper --workers 2")
@@ -81,11 +84,16 @@ def test_every_readme_command_runs_in_order(tmp_path, monkeypatch):
     assert (tmp_path / "outputs" / "swl" / "figures" / "sweep_exact_preconditioned.png").is_file()
 
 
+def test_the_readme_is_an_entry_point_not_a_manual():
+    assert len(README.splitlines()) <= 250
+
+
 @pytest.mark.slow
-def test_every_readme_python_block_runs(tmp_path, monkeypatch):
+def test_every_readme_and_api_guide_python_block_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     blocks = [block for lang, block in BLOCKS if lang == "python" and "(abridged)" not in block]
-    assert len(blocks) >= 2
+    blocks += GUIDE
+    assert len(blocks) >= 6
     for block in blocks:
         exec(
             compile(block.replace('"gains.kq=5")', '"gains.kq=5", "sim.duration=0.5")'), "README", "exec"), {}

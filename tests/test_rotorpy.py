@@ -340,7 +340,7 @@ def test_the_heading_start_is_level_at_rmps_hover_heading():
 def test_rotorpy_flights_get_processes_not_threads():
     """Worker threads serve the jax engine (XLA releases the GIL); rotorpy's flights are Python,
     so a study of them gets processes whatever sim.engine says."""
-    from rmp.studies.executors import on_jax
+    from rmp.infra.executors import on_jax
 
     assert on_jax([{"config": api.config("sim.engine=jax")}])
     assert not on_jax([{"config": _rotorpy_cfg("sim.engine=jax")}])
@@ -351,7 +351,7 @@ def test_the_peer_figure_draws_the_traces_it_is_given():
     table's (floored at 1e-6 m for the log scale)."""
     import pandas as pd
 
-    from rmp.output.plots import peer_figure
+    from rmp.studies.peer.figures import peer_figure
 
     t = np.linspace(0, 1, 5)
     rows = [

@@ -146,19 +146,19 @@ def test_the_se3_law_without_rotation_is_the_full_law_and_at_lambda_zero_lee():
     """A purely translational mu on SE(3) deforms only R^3 (a product metric): the se3 law's
     translational term is the full law's and its rotational term vanishes; at lambda = 0 there
     is no term at all."""
-    full = _fly(["controller.law=full", "controller.lam=5"])
-    se3_law = _fly(["controller.law=se3", "controller.lam=5"])
+    full = _fly(["controller.form=full", "controller.lam=5"])
+    se3_law = _fly(["controller.form=se3", "controller.lam=5"])
     assert np.abs(full.series.p - se3_law.series.p).max() < 1e-12
     assert np.abs(full.series.tau - se3_law.series.tau).max() < 1e-9
     lee = _fly(["controller=euclidean"])
-    zero = _fly(["controller.law=se3", "controller.lam=0", "controller.rotation=0.5"])
+    zero = _fly(["controller.form=se3", "controller.lam=0", "controller.rotation=0.5"])
     assert np.abs(lee.series.p - zero.series.p).max() < 1e-12
 
 
 @pytest.mark.parametrize("engine, atol", [("jax", 1e-9), ("scipy", 1e-6)])
 def test_the_se3_law_with_rotation_flies_alike_on_every_engine(engine, atol):
     """Over the first second (the heading term makes the loop sensitive later: docs/se3.md)."""
-    over = ["controller.law=se3", "controller.lam=5", "controller.rotation=0.5"]
+    over = ["controller.form=se3", "controller.lam=5", "controller.rotation=0.5"]
     numpy_flight, other = _fly(over, duration=1.0), _fly(over, engine, duration=1.0)
     assert np.abs(_fly(over[:2], duration=1.0).series.tau - numpy_flight.series.tau).max() > 1e-3  # it acts
     assert np.abs(numpy_flight.series.p - other.series.p).max() < atol
@@ -169,6 +169,8 @@ def test_rotation_is_for_the_se3_law(tmp_path):
 
     out = tmp_path / "x"
     pre = ["simulate", "--out", out, "controller=preconditioned"]
-    assert_refused(pre + ["controller.rotation=1"], "controller.rotation is for controller.law=se3", out)
-    assert_refused(pre + ["controller.law=se3", "controller.rotation=-1"], "controller.rotation must be", out)
+    assert_refused(pre + ["controller.rotation=1"], "controller.rotation is for controller.form=se3", out)
+    assert_refused(
+        pre + ["controller.form=se3", "controller.rotation=-1"], "controller.rotation must be", out
+    )
     assert_refused(["simulate", "--out", out, "controller.rotation=1"], "the euclidean law has none", out)

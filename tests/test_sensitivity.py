@@ -9,7 +9,7 @@ import pytest
 
 from rmp.config.compose import study_configs
 from rmp.config.values import replaced
-from rmp.studies.sensitivity import design, ranges
+from rmp.studies.sensitivity.work import design, ranges
 from tests.conftest import assert_provenance, assert_refused, run_rmp
 
 # t_max below the ~9.4 s the default reference needs: those samples' references fail
@@ -97,11 +97,11 @@ def test_the_study_on_jax_writes_numpys_table(tmp_path):
     """Samples of other fields and reference lengths, flown by a few padded jax programs in
     worker threads, give the numpy engine's claims: positions to 1e-9 m, the rest to 1e-8
     relative, the same verdicts."""
-    from rmp.studies.executors import on_jax
-    from rmp.studies.sensitivity import sensitivity_tasks
+    from rmp.infra.executors import on_jax
+    from rmp.studies.sensitivity.work import plan
 
     cfgs = study_configs(["study.sensitivity.samples=2"], "preconditioned")
-    assert on_jax(sensitivity_tasks(cfgs))  # threads, one compile per program
+    assert on_jax(plan(cfgs))  # threads, one compile per program
     args = ["study.sensitivity.samples=2", "sim.control_rate=250"]
     tables = {}
     for engine in ("numpy", "jax"):

@@ -14,7 +14,7 @@ from rmp.flights.experiment import Experiment
 from rmp.geometry import so3
 from rmp.sim.compiled import start_jacobian
 from rmp.sim.engine import prepare, simulate
-from rmp.studies.stability import attitude_root, slow_root, window_rates
+from rmp.studies.stability.work import attitude_root, slow_root, window_rates
 from rmp.world.body import State
 from tests.conftest import assert_refused, run_rmp
 
@@ -107,8 +107,8 @@ def test_a_window_is_faster_or_slower_only_beyond_its_differences_numerical_erro
     """Exponents at T and at T/4 (first order in T): the paired band is the difference's own
     error |d - d_fine| 4/3, and a window is clear only when d keeps its sign at both rates; the
     sum band adds both exponents' errors and ties the window whose errors move together."""
-    from rmp.studies.paired import BandRule
-    from rmp.studies.stability import contraction_verdicts
+    from rmp.infra.paired import BandRule
+    from rmp.studies.stability.work import contraction_verdicts
 
     rows = [  # (lam, window, exponent at T, at T/4): lambda = 0 moves by 0.04 with the rate
         (0.0, 0, -1.0, -1.03),

@@ -19,8 +19,8 @@ from typer.testing import CliRunner
 
 from rmp.cli import app
 from rmp.config.compose import compose, compose_sweep
-from rmp.studies.executors import connect
-from rmp.studies.sweep import expand_grid, plan, run
+from rmp.infra.executors import connect
+from rmp.infra.sweep import expand_grid, plan, run
 from tests.conftest import assert_provenance, assert_refused
 
 SMALL = [
@@ -259,7 +259,7 @@ def test_a_best_gains_file_flies_its_experiment_and_law(tmp_path):
     assert_provenance(sweep_out, "sweep")
     assert "--gains" in assert_provenance(sim_out, "simulate")["command"]
     assert flown["controller"]["lam"] == 2.0 and flown["gains"]["kq"] == data["kq"]
-    from rmp.config.compose import gains_overrides
+    from rmp.config.saved import gains_overrides
 
     overrides, notes = gains_overrides(best, ["controller=euclidean"])
     assert "controller=preconditioned" not in overrides and not any(
@@ -274,8 +274,8 @@ def test_reproduce_flies_the_config_its_gains_file_composes(tmp_path, overrides)
     """rmp reproduce sets a sweep's selected gains (and lambda) on the composed config: Hydra's
     composition of the file as --gains composes it is the same config, the user's overrides of
     those keys winning."""
-    from rmp.config.compose import gains_overrides
-    from rmp.studies.reproduce import _with_best
+    from rmp.config.saved import gains_overrides
+    from rmp.reproduce import _with_best
 
     best = tmp_path / "best.yaml"
     best.write_text(

@@ -159,8 +159,8 @@ def test_damaged_or_foreign_checkpoints_are_recomputed_never_merged(tmp_path):
     table of a fresh run, bit for bit, and each bad chunk is reported."""
     from rmp.config.compose import compose_sweep
     from rmp.errors import UserError
-    from rmp.studies.executors import connect
-    from rmp.studies.sweep import plan, run
+    from rmp.infra.executors import connect
+    from rmp.infra.sweep import plan, run
 
     grid = [
         "sim.duration=0.3",
@@ -194,7 +194,10 @@ BAD_INPUTS = [
     (["simulate", "experiment.name=../../x"], "experiment.name becomes part of file names"),
     (["simulate", "gains.kq=abc"], "gains.kq: Value 'abc' of type 'str' could not be converted to Float"),
     (["simulate", "+gains.kr=50"], "unknown key 'gains.kr'"),
-    (["simulate", "controller=euclidean", "controller.law=full"], "controller.law is for the preconditioned"),
+    (
+        ["simulate", "controller=euclidean", "controller.form=full"],
+        "controller.form is for the preconditioned",
+    ),
     (["simulate", "reference.csv_dt=1e-8"], "reference.csv_dt = 1e-08 would need about"),
     (["simulate", "sim.control_rate=1e8"], "sim.max_plant_steps is 1e+08"),
     (["sweep", "sweep.grid.kq=range(0,1e7)"], "sweep.max_runs is 1000000"),
@@ -313,8 +316,8 @@ def test_chunks_copied_from_another_sweep_are_recomputed(tmp_path):
     import shutil
 
     from rmp.config.compose import compose_sweep
-    from rmp.studies.executors import connect
-    from rmp.studies.sweep import plan, run
+    from rmp.infra.executors import connect
+    from rmp.infra.sweep import plan, run
 
     exact, inexact = (plan(compose_sweep([f"experiment={e}", *TINY_SWEEP])) for e in ("exact", "inexact"))
     run(exact, tmp_path / "exact", connect("local", 1))

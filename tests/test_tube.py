@@ -247,7 +247,7 @@ def test_lee_heading_frame_and_its_derivatives():
 
 def test_references_of_another_trajectory_are_not_reused():
     from rmp.config.compose import compose
-    from rmp.studies.runs import same_references
+    from rmp.infra.runs import same_references
 
     circle, ellipse = (
         compose(["trajectory=circle", "field=tube"]),

@@ -49,7 +49,7 @@ def test_the_soft_extremes_are_log_sum_exp_of_the_recorded_samples(engine):
 
 @pytest.mark.slow
 def test_the_gradient_matches_central_differences_with_the_penalties_active():
-    from rmp.studies.tune import objective_and_gradient
+    from rmp.studies.tune.work import objective_and_gradient
 
     cfg = compose(
         ["controller=preconditioned", "tune.lam=true", *SHORT, "sweep.success.settle_tol=0.05"]
@@ -89,7 +89,7 @@ def test_rmp_tune_lowers_the_objective_and_judges_every_iterate(tmp_path):
 def test_the_tracking_objective_adds_the_weighted_integral_of_the_position_error():
     """Smooth and strict alike: J_track - J = w * sum_k ||e_q||^2 T, the last from the recorded
     series of the same flight (a successful one: a failed flight has no objective)."""
-    from rmp.studies.tune import _judge, objective_and_gradient
+    from rmp.studies.tune.work import _judge, objective_and_gradient
 
     tracking = ["tune.objective=tracking", "tune.tracking_weight=500"]
     experiment = Experiment.build(compose(["controller=preconditioned", *SHORT, *EASY, *tracking]))
@@ -109,7 +109,7 @@ def test_the_tracking_objective_adds_the_weighted_integral_of_the_position_error
 
 
 def test_a_path_without_a_strict_success_writes_no_gains_file():
-    from rmp.studies.tune import outputs
+    from rmp.studies.tune.work import outputs
 
     cfg = compose(["controller=preconditioned"])
     path = pd.DataFrame(

@@ -194,7 +194,7 @@ def test_editing_a_helper_the_field_imports_changes_the_fingerprint(tmp_path, mo
     """W1: the fingerprint hashes every user module the field's module loads, transitively."""
     from rmp.config.compose import compose
     from rmp.flights.user import user_modules
-    from rmp.studies.sweep import fingerprint
+    from rmp.infra.sweep import fingerprint
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "helper.py").write_text("SPEED = 0.5\n")

@@ -14,7 +14,7 @@ TYPED = [  # set on the dataclasses
     {"sim.control_rate": 2000.0, "controller.tensor": "as_printed"},
     {"controller.lam": 2, "gains.kR": 5, "gains.kOmega": 0.5},  # ints for float keys
     {"sim.horizon_block": 1024, "sweep.success.settle_time": 3},
-    {"sim.engine": "numpy", "controller.law": "full"},
+    {"sim.engine": "numpy", "controller.form": "full"},
     {"sim.duration": 1},
 ]
 CONVERTED = [  # through OmegaConf

@@ -1,7 +1,7 @@
 # Section V-A's proposal: the Euclidean law until the tracking errors are small, then the
 # preconditioned law (mu = lam X), with hysteresis so that it does not chatter (docs/studies.md).
 name: hybrid
-law: section5        # the preconditioned law's form once it is on (see preconditioned.yaml)
+form: section5        # the preconditioned law's form once it is on (see preconditioned.yaml)
 lam: 1.0
 tensor: exact
 omega_d: finite_difference

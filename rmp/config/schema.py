@@ -263,7 +263,7 @@ class ControllerConfig:
 
     name: LawName = MISSING
     omega_d: OmegaD = OmegaD.finite_difference
-    law: Optional[Form] = None
+    form: Optional[Form] = None  # of the preconditioning term; the law is ``name``
     lam: Optional[float] = None
     tensor: Optional[Tensor] = None
     switch: Optional[SwitchConfig] = None

@@ -20,7 +20,7 @@ from rmp.world.fields import SmoothField
 from rmp.world.reference import Reference
 
 GAIN_KEYS = ("kR", "kq", "kv", "kOmega")
-LAWS = ("section5", "full", "se3")  # the forms of the preconditioned term (Law.form)
+TERM_FORMS = ("section5", "full", "se3")  # the forms of the preconditioning term (controller.form)
 
 
 @dataclass(frozen=True)
@@ -35,10 +35,10 @@ class LawSpec:
 
 REGISTRY = {
     "euclidean": LawSpec(preconditioned=False, switched=False, forms=()),  # Lee et al.
-    "preconditioned": LawSpec(preconditioned=True, switched=False, forms=LAWS),  # Sections IV-A, V
-    "hybrid": LawSpec(preconditioned=True, switched=True, forms=LAWS),  # Section V-A's proposal
+    "preconditioned": LawSpec(preconditioned=True, switched=False, forms=TERM_FORMS),  # Sections IV-A, V
+    "hybrid": LawSpec(preconditioned=True, switched=True, forms=TERM_FORMS),  # Section V-A's proposal
 }
-CONTROLLERS = ("euclidean", "preconditioned")  # the paper's two laws
+PAPER_LAWS = ("euclidean", "preconditioned")  # the paper's two laws
 LAW_NAMES = tuple(REGISTRY)
 
 

@@ -19,8 +19,8 @@ from rmp.control.laws import GAIN_KEYS, REGISTRY, Gains, Law, Switch
 from rmp.errors import UserError
 from rmp.flights.trajectories import build_trajectory
 from rmp.flights.user import user_field
-from rmp.geometry.metric import FORMS
-from rmp.sim.engine import Perturbation, SimOptions, initial_state, simulate
+from rmp.geometry.metric import TENSORS
+from rmp.sim.engine import ClosedLoop, Perturbation, SimOptions, initial_state, simulate
 from rmp.sim.result import Result
 from rmp.sim.step import MultirotorPlant, RotorpyPlant, Smoothing
 from rmp.world.body import Body, State
@@ -148,7 +148,7 @@ def build_controller(cfg: RmpConfig, field: Optional[SmoothField]) -> Controller
             if spec.switched
             else None
         )
-        law = Law(str(c.name), str(c.law), float(c.lam), str(c.tensor), switch, float(c.rotation or 0.0))
+        law = Law(str(c.name), str(c.form), float(c.lam), str(c.tensor), switch, float(c.rotation or 0.0))
     body = Body(np.asarray(cfg.body.inertia, dtype=float), str(cfg.body.torque_input))
     s = cfg.saturation
     sat = Saturation(float(s.f_min), float(s.f_max), float(s.tau_max))
@@ -342,7 +342,7 @@ class Experiment:
         perturbation: Optional[Perturbation] = None,
         smooth: Optional[Smoothing] = None,
         tensor: Optional[Sequence[str]] = None,
-    ) -> tuple:
+    ) -> ClosedLoop:
         """The arguments of rmp.sim.engine.simulate (and prepare): the controller for a batch of
         gain sets (rows kR, kq, kv, kOmega; None: the configured gains) and, when given, one
         lambda, one form of T (``tensor``: exact or as_printed) and one perturbation (start,
@@ -361,8 +361,8 @@ class Experiment:
                 raise UserError("controller.lam must be >= 0, for the preconditioned or hybrid law")
             ctrl = replace(ctrl, law=replace(ctrl.law, lam=lam))
         if tensor is not None:
-            if len(tensor) != len(batch) or set(tensor) - set(FORMS):
-                allowed = ", ".join(FORMS)
+            if len(tensor) != len(batch) or set(tensor) - set(TENSORS):
+                allowed = ", ".join(TENSORS)
                 raise UserError(f"tensor: one of {allowed} per run ({len(batch)}); got {list(tensor)}")
             ctrl = replace(ctrl, law=replace(ctrl.law, tensor=np.asarray(tensor) == "as_printed"))
         settle = self.cfg.sweep.success.settle_time if settle_time is None else settle_time
@@ -376,8 +376,10 @@ class Experiment:
         check_memory(self.cfg, "sim.control_rate", self.cfg.sim.control_rate, floats)
         x0 = self.start(batch, None if perturbation is None else perturbation.offset, ctrl)
         if perturbation is None:
-            return ctrl, self.curve, self.maze, batch, x0, opts
-        return ctrl, self.curve, self.maze, batch, x0, opts, perturbation.plant(ctrl.body), perturbation.noise
+            return ClosedLoop(ctrl, self.curve, self.maze, batch, x0, opts)
+        return ClosedLoop(
+            ctrl, self.curve, self.maze, batch, x0, opts, perturbation.plant(ctrl.body), perturbation.noise
+        )
 
     def fly(self, gains: Optional[np.ndarray] = None, **options) -> Result:
         """The controller flown for a batch of gain sets (None: the configured ones): :meth:`setup`'s

@@ -2,7 +2,7 @@
 jets (jets) and the frozen-time linearisation of the error dynamics (linearisation)."""
 
 from rmp.geometry.metric import (
-    FORMS,
+    TENSORS,
     F_lambda,
     F_lambda_prime,
     christoffel_difference,
@@ -11,7 +11,7 @@ from rmp.geometry.metric import (
 )
 
 __all__ = [
-    "FORMS",
+    "TENSORS",
     "F_lambda",
     "F_lambda_prime",
     "christoffel_difference",

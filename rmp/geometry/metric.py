@@ -13,7 +13,7 @@ import numpy as np
 from rmp.geometry.arrays import dot, matvec, namespace, transpose
 
 Form = Literal["exact", "as_printed"]
-FORMS: tuple[str, ...] = ("exact", "as_printed")
+TENSORS: tuple[str, ...] = ("exact", "as_printed")
 
 
 def _check_vectors(n: int, **arrays) -> None:
@@ -53,7 +53,20 @@ def norm(g, v):
 
 
 def reward_metric(g, mu):
-    """g_mu = g - mu (x) mu / (1 + ||mu^#||_g^2)  (Section III, Sherman-Morrison)."""
+    """g_mu = g - mu (x) mu / (1 + ||mu^#||_g^2)  (Section III, Sherman-Morrison).
+
+    Parameters
+    ----------
+    g : array (..., n, n)
+        A Riemannian metric: symmetric positive definite.
+    mu : array (..., n)
+        The reward covector's components.
+
+    Returns
+    -------
+    array (..., n, n)
+        g_mu, in the array namespace of the inputs.
+    """
     xp, (g, mu) = _arrays(g, mu)
     lam = 1.0 + dot(mu, sharp(g, mu))
     return g - mu[..., :, None] * mu[..., None, :] / lam[..., None, None]
@@ -67,13 +80,39 @@ def reward_cometric(g, mu):
 
 
 def F_lambda(X, dX, lam: float):
-    """F_lambda = lam^2 X X' / (1 + lam^2 X^2), Remark rm:preconditioner-gains-linearization."""
+    """F_lambda = lam^2 X X' / (1 + lam^2 X^2), Remark rm:preconditioner-gains-linearization.
+
+    Parameters
+    ----------
+    X, dX : array
+        A scalar field X on the line and its derivative X'.
+    lam : float
+        λ of μ = λX.
+
+    Returns
+    -------
+    array
+        F_lambda, elementwise.
+    """
     return lam**2 * X * dX / (1.0 + lam**2 * X**2)
 
 
 def F_lambda_prime(X, dX, ddX, lam: float):
     """F_lambda' = lam^2 ((X'^2 + X X'') (1 + lam^2 X^2) - 2 lam^2 X^2 X'^2) / (1 + lam^2 X^2)^2,
-    the derivative of F_lambda (Remark rm:preconditioner-gains-linearization)."""
+    the derivative of F_lambda (Remark rm:preconditioner-gains-linearization).
+
+    Parameters
+    ----------
+    X, dX, ddX : array
+        A scalar field X on the line and its first two derivatives.
+    lam : float
+        λ of μ = λX.
+
+    Returns
+    -------
+    array
+        F_lambda', elementwise.
+    """
     q = 1.0 + lam**2 * X**2
     return lam**2 * ((dX**2 + X * ddX) * q - 2 * lam**2 * X**2 * dX**2) / q**2
 
@@ -81,17 +120,29 @@ def F_lambda_prime(X, dX, ddX, lam: float):
 def difference_tensor(mu, dmu, x, y, form: Form | np.ndarray = "exact"):
     """T_x y of Lemma lemma:new-levi-civita for Euclidean g on R^n: tilde-nabla = nabla + T.
 
-    mu (..., n) are the components of mu = mu^#; dmu[..., i, j] = d mu_i / d x_j;
-    x, y (..., n). ``form="exact"`` is the corrected Lemma (docs/erratum.md);
-    ``form="as_printed"`` is eq. levi-civita-connection exactly as the paper prints it; a
-    boolean array (...) instead chooses per run, True for the printed form (the jax engine
-    flies both forms in one program).
+    Parameters
+    ----------
+    mu : array (..., n)
+        The components of mu = mu^# (g Euclidean).
+    dmu : array (..., n, n)
+        Its derivatives, ``dmu[..., i, j] = d mu_i / d x_j``.
+    x, y : array (..., n)
+        The vectors.
+    form : str or bool array (...)
+        ``"exact"``: the corrected Lemma (docs/erratum.md); ``"as_printed"``: eq.
+        levi-civita-connection as the paper prints it; a boolean array chooses per run, True
+        for the printed form (the jax engine flies both forms in one program).
+
+    Returns
+    -------
+    array (..., n)
+        T_x y, in the array namespace of the inputs.
     """
     per_run = not isinstance(form, str)
     if per_run and np.dtype(getattr(form, "dtype", object)) != np.bool_:
         raise ValueError(f"form per run must be a boolean array (True: as printed); got {form!r}")
-    if not per_run and form not in FORMS:
-        raise ValueError(f"form must be one of {', '.join(FORMS)}; got {form!r}")
+    if not per_run and form not in TENSORS:
+        raise ValueError(f"form must be one of {', '.join(TENSORS)}; got {form!r}")
     xp = namespace(mu, dmu, x, y)
     mu, dmu, x, y = (xp.asarray(a) for a in (mu, dmu, x, y))
     n = mu.shape[-1] if mu.ndim else 0
@@ -151,6 +202,22 @@ def christoffel_difference(
     numerical derivatives of the metric: a complex step (``metric`` must accept complex
     points and be real-analytic) or 8th-order central differences. The independent check
     of :func:`difference_tensor`.
+
+    Parameters
+    ----------
+    metric : callable
+        Points (..., n) -> metrics (..., n, n).
+    p, x, y : array (..., n)
+        The point and the vectors.
+    method : {"complex", "central"}
+        The derivative: a complex step or 8th-order central differences.
+    h : float, optional
+        The step (a default per method).
+
+    Returns
+    -------
+    numpy.ndarray (..., n)
+        Gamma(x, y) at p.
     """
     p, x, y = (np.asarray(a, dtype=float) for a in (p, x, y))
     n = p.shape[-1]

@@ -12,15 +12,18 @@ import os
 import pickle
 import sys
 import threading
-from pathlib import Path
 
 
-def listed(folder: tuple[Path, str]) -> list[tuple[bool, bytes]]:
-    """A folder's FigureJobs, subtitled (``folder`` is (path, subtitle)), each pickled, after
-    whether it draws a single figure."""
+def listed(folder: tuple) -> list[tuple[bool, bytes]]:
+    """A folder's FigureJobs, subtitled, with the studies' figures (``folder`` is (path,
+    subtitle, studies)), each pickled, after whether it draws a single figure."""
     from rmp.output.plots import figure_jobs
 
-    return [(job.stem is not None, pickle.dumps(job)) for job in figure_jobs(folder[0], subtitle=folder[1])]
+    path, subtitle, studies = folder
+    return [
+        (job.stem is not None, pickle.dumps(job))
+        for job in figure_jobs(path, subtitle=subtitle, studies=studies)
+    ]
 
 
 def drawn(job) -> None:

@@ -11,12 +11,13 @@ import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
-
-import numpy as np
-import pandas as pd
+from typing import TYPE_CHECKING, Iterator
 
 from rmp.errors import UserError, one_line
+
+if TYPE_CHECKING:  # numpy and pandas load with the first table read or written, not with the names
+    import numpy as np
+    import pandas as pd
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -189,6 +190,8 @@ def csv_bytes(path: Path, frame: pd.DataFrame) -> bytes:
     back for decisions (resumed sweeps, tie-breaks)."""
     if not is_figure_data(path):
         return frame.to_csv(index=False, lineterminator="\n").encode("utf-8")
+    import numpy as np
+
     floats = [c for c in frame.columns if frame[c].dtype.kind == "f"]
     tidy = frame.assign(**{c: _figure_text(frame[c].to_numpy(dtype=float, na_value=np.nan)) for c in floats})
     return tidy.to_csv(index=False, lineterminator="\n").encode("utf-8")
@@ -197,6 +200,8 @@ def csv_bytes(path: Path, frame: pd.DataFrame) -> bytes:
 def _figure_text(values: np.ndarray) -> list[str]:
     """Floats as the figures' CSVs write them: %.{FIGURE_DIGITS}g, 0 below FIGURE_ZERO, NaN (and
     a missing value) as an empty field: the text pandas' float_format writes, in half its time."""
+    import numpy as np
+
     form = f"%.{FIGURE_DIGITS}g"
     tidy = np.where(np.abs(values) < FIGURE_ZERO, 0.0, values)
     return [form % x if x == x else "" for x in tidy.tolist()]
@@ -332,6 +337,9 @@ MAY_BE_EMPTY = (WALLS,)  # a world without walls (docs/trajectories.md)
 def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
     """The CSV at ``path`` with at least ``columns``, all finite, and ``flags``, all true or
     false, and rows unless it may be empty; else a UserError naming them."""
+    import numpy as np
+    import pandas as pd
+
     if not path.is_file():
         raise UserError(f"missing {path}")
     try:
@@ -343,9 +351,8 @@ def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
             raise UserError(f"{path}: column '{column}' must hold True or False")
     for column in columns:
         if column not in frame.columns:
-            raise UserError(
-                f"{path} has no column '{column}' (columns: {', '.join(map(str, frame.columns))})"
-            )
+            held = ", ".join(c if c.isprintable() else repr(c) for c in map(str, frame.columns))
+            raise UserError(f"{path} has no column '{column}' (columns: {held})")
         values = pd.to_numeric(frame[column], errors="coerce")
         empty = len(values) == 0 and path.name not in MAY_BE_EMPTY
         if values.isna().any() or not np.isfinite(values).all() or empty:

@@ -8,9 +8,9 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
+from rmp.config.paper import PAPER_FRACTION, PAPER_SHARES, paper_gains
 from rmp.control.laws import GAIN_KEYS
-from rmp.output import files, verdict
-from rmp.output.paper import PAPER_FRACTION, PAPER_GAINS, PAPER_SHARES
+from rmp.output import ablation_text, files, verdict
 from rmp.world.maze import corridor_masks
 
 pct = verdict.pct
@@ -93,7 +93,7 @@ def _opening(ablation: dict[str, pd.DataFrame], ctx: verdict.Context) -> list[st
         "is the only change (docs/compare.md; tables `compare_*.csv`; per corridor, after the transient,",
         "the paper's protocol and why: COMPARE.md).",
         "",
-        *verdict.report_section(ablation, ctx),
+        *ablation_text.report_section(ablation, ctx),
         "",
         "![paired ablation](figures/compare_lambda.png)",
         "",
@@ -167,14 +167,15 @@ def _selected_gains(tables: dict, finals: dict) -> list[str]:
                 "controller": c,
                 "successful": f"{int(table['success'].sum())} / {len(table)}",
                 "selected (kR, kq, kv, kΩ)": str(_gains(cfg)),
-                "paper": str(PAPER_GAINS.get((e, c), "none")),
+                "paper": str(paper_gains().get((e, c), "none")),
             }
         )
     lines += [_md(pd.DataFrame(rows)), ""]
     differ = [
         r
         for r in rows
-        if (r["experiment"], r["controller"]) in PAPER_GAINS and r["selected (kR, kq, kv, kΩ)"] != r["paper"]
+        if (r["experiment"], r["controller"]) in paper_gains()
+        and r["selected (kR, kq, kv, kΩ)"] != r["paper"]
     ]
     if differ:
         lines += [

@@ -6,22 +6,27 @@ import hashlib
 import json
 import re
 from pathlib import Path
+from typing import Sequence
 
 import pandas as pd
 
+from rmp.control.laws import PAPER_LAWS
 from rmp.errors import UserError, one_line
-from rmp.output import files, verdict
+from rmp.output import ablation_text, files
 from rmp.output.files import read_table
 
-LAWS = ("euclidean", "preconditioned")
 SCHEMA = {
     **{name: files.REFERENCE_COLUMNS for name in files.REFERENCE_FILES.values()},
     files.VECTOR_FIELD: files.VECTOR_FIELD_COLUMNS,
-    **{files.run_csv(stem, c, files.TRAJECTORY): ("q_x", "q_y") for stem in files.PAPER_STEMS for c in LAWS},
+    **{
+        files.run_csv(stem, c, files.TRAJECTORY): ("q_x", "q_y")
+        for stem in files.PAPER_STEMS
+        for c in PAPER_LAWS
+    },
     **{
         files.run_csv(stem, c, files.ERRORS): tuple(files.ERROR_COLUMNS)
         for stem in files.PAPER_STEMS
-        for c in LAWS
+        for c in PAPER_LAWS
     },
 }
 FIGURES = (
@@ -43,16 +48,26 @@ SHARE = re.compile(
 )
 
 
-def verify_folder(folder: Path) -> list[str]:
-    """One line per check passed; the first failure raises a UserError naming the file."""
+def verify_folder(folder: Path, studies: Sequence = ()) -> list[str]:
+    """One line per check passed; the first failure raises a UserError naming the file. A
+    folder of one of ``studies`` (rmp.infra.study.Study) is checked by :func:`verify_study`."""
     folder = Path(folder)
     if not folder.is_dir():
         raise UserError(f"{folder} is not a folder")
     if not (folder / files.MANIFEST).is_file() and not files.made_by(folder, "reproduce"):
+        for study in studies:
+            if files.made_by(folder, study.command):
+                return verify_study(folder, study)
         raise UserError(
-            f"{folder} is not a folder rmp reproduce wrote (it has no {files.MANIFEST}); rmp verify checks "
-            "reproductions, e.g. rmp verify outputs/paper"
+            f"{folder} is not a folder rmp reproduce or a study wrote (it has no {files.MANIFEST} and its "
+            "provenance.json names no study); rmp verify checks them, e.g. rmp verify outputs/paper"
         )
+    return verify_reproduction(folder)
+
+
+def verify_reproduction(folder: Path) -> list[str]:
+    """A folder of rmp reproduce: the figures' CSVs and the ablation's tables with their columns,
+    the figures, every file's sha256 in manifest.json, REPORT.md's protocol lines, the verdict."""
     lines = []
     for name, columns in SCHEMA.items():
         read_table(folder / files.DATA / name, columns)
@@ -105,7 +120,22 @@ def verify_folder(folder: Path) -> list[str]:
         + ", ".join(f"{e} {g} {a} % / {b} %" for (e, g), (a, b) in zip(PROTOCOL_ORDER, found))
     )
     tabs = {key: pd.read_csv(folder / name) for key, name in files.COMPARE_FILES.items()}
-    return lines + verdict.terminal_lines(tabs, verdict.context_of(tabs), str(folder / files.REPORT))
+    return lines + ablation_text.terminal_lines(
+        tabs, ablation_text.context_of(tabs), str(folder / files.REPORT)
+    )
+
+
+def verify_study(folder: Path, study) -> list[str]:
+    """A study's folder: its first table and every other it holds, with their columns, finite;
+    each figure its tables draw, decoding."""
+    held = [t for i, t in enumerate(study.tables) if i == 0 or (folder / t.name).is_file()]
+    for table in held:
+        read_table(folder / table.name, table.columns)
+    lines = [f"rmp {study.command}: {', '.join(t.name for t in held)}, with their columns, finite"]
+    shown = [f"{stem}.{ext}" for stem in study.expected_figures(folder) for ext in ("png", "pdf")]
+    for name in shown:
+        _check_figure(folder / files.FIGURES / name)
+    return lines + [f"figures: {', '.join(shown)}"]
 
 
 def _check_figure(path: Path) -> None:

@@ -25,7 +25,7 @@ from rmp.control.laws import GAIN_KEYS, Gains
 from rmp.errors import UserError
 from rmp.geometry import so3
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
-from rmp.geometry.metric import FORMS
+from rmp.geometry.metric import TENSORS
 from rmp.runtime import cache_folder, content_key, keep, kept, rmp_only, source_hash
 from rmp.sim.step import Flight, RotorpyPlant, rk_advance, start, step
 from rmp.world.body import Body, State, Vehicle
@@ -105,8 +105,8 @@ def _split(flight: Flight, size: int, differentiated: bool = False):
 def _printed(tensor, size: int) -> np.ndarray:
     """Per run whether T is the printed form (an argument: both forms fly in one program)."""
     if isinstance(tensor, str):
-        if tensor not in FORMS:
-            raise ValueError(f"the tensor's form must be one of {', '.join(FORMS)}; got {tensor!r}")
+        if tensor not in TENSORS:
+            raise ValueError(f"the tensor's form must be one of {', '.join(TENSORS)}; got {tensor!r}")
         return np.full(size, tensor == "as_printed")
     return _pad(np.asarray(tensor, dtype=bool), size)
 

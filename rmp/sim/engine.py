@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass, replace
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -191,6 +191,30 @@ def _numpy_flight(flight: Flight, x0: State, refs: Reference, draws, t: np.ndarr
     return carry, series
 
 
+class ClosedLoop(NamedTuple):
+    """What :func:`simulate` flies (its arguments, by name): the controller, the reference, the
+    maze, a batch of gain sets and their starts, the options, and when given the body that
+    flies (default the controller's model) and the measurement noise."""
+
+    ctrl: Controller
+    curve: IntegralCurve
+    maze: Maze
+    gains: Gains
+    x0: State
+    opts: SimOptions
+    plant: Optional[Body] = None
+    noise: Optional[Noise] = None
+
+
+class Prepared(NamedTuple):
+    """:func:`prepare`'s flight, reference samples, noise draws (or None) and control grid."""
+
+    flight: Flight
+    refs: Reference
+    draws: Optional[np.ndarray]
+    t: np.ndarray
+
+
 def prepare(
     ctrl: Controller,
     curve: IntegralCurve,
@@ -200,8 +224,8 @@ def prepare(
     opts: SimOptions,
     plant: Optional[Body] = None,
     noise: Optional[Noise] = None,
-) -> tuple[Flight, Reference, Optional[np.ndarray], np.ndarray]:
-    """(the flight, the reference samples, the noise draws, the control grid) of
+) -> Prepared:
+    """The flight, the reference samples, the noise draws and the control grid of
     :func:`simulate`'s arguments, which every engine (and rmp tune) flies; for
     ``opts.plant`` a MultirotorPlant, the vehicle flies the controller as rmp.sim.multirotor.on_vehicle
     runs it."""
@@ -220,7 +244,7 @@ def prepare(
     horizon = -(-(N + 1) // block) * block - 1 if block else None
     flight = Flight(ctrl, plant or ctrl.body, maze, opts, gains, N, settle, noise is not None, horizon)
     draws = None if noise is None else noise.draws(N + 1)
-    return flight, refs, draws, t
+    return Prepared(flight, refs, draws, t)
 
 
 def simulate(

@@ -10,7 +10,7 @@ moment J_v alpha + Omega x J_v Omega, alpha the model's angular acceleration und
 from __future__ import annotations
 
 import enum
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
@@ -353,9 +353,29 @@ class Unread:
         return {}
 
 
-def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant):
-    """Run i through rotorpy.simulate: (status code, stop index, metrics accumulator, samples, and
-    which check stopped it)."""
+@dataclass(frozen=True)
+class VehicleRun:
+    """One run flown by rotorpy.simulate: rmp's status code and, when it stopped, which check
+    stopped it; the last sample counted; the metrics' accumulator; the samples, each the nine
+    series of rmp.sim.result.Series at one control step."""
+
+    code: int
+    why: str
+    stop: int
+    metrics: dict
+    samples: list
+
+
+def _mocap_params(plant: RotorpyPlant) -> dict:
+    """rotorpy's MotionCapture parameters: the plant's noise densities, no artifacts."""
+    keys = ("pos_noise_density", "vel_noise_density", "att_noise_density", "rate_noise_density")
+    found = {k: d * np.ones(3) for k, d in zip(keys, plant.mocap or (0.0,) * 4)}
+    artifacts = ("vel_artifact_max", "vel_artifact_prob", "rate_artifact_max", "rate_artifact_prob")
+    return found | dict.fromkeys(artifacts, 0.0)
+
+
+def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant) -> VehicleRun:
+    """Run i through rotorpy.simulate."""
     rotorpy()
     from rotorpy.estimators.nullestimator import NullEstimator
     from rotorpy.sensors.external_mocap import MotionCapture
@@ -379,15 +399,6 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         integrator_kwargs={"method": "RK45", "rtol": plant.rtol, "atol": plant.atol},
     )
     rate = 1.0 / flight.ctrl.period
-    densities = plant.mocap or (0.0,) * 4
-    keys = ("pos_noise_density", "vel_noise_density", "att_noise_density", "rate_noise_density")
-    mocap_params = {k: d * np.ones(3) for k, d in zip(keys, densities)}
-    mocap_params |= {
-        "vel_artifact_max": 0.0,
-        "vel_artifact_prob": 0.0,
-        "rate_artifact_max": 0.0,
-        "rate_artifact_prob": 0.0,
-    }
     np.random.seed(plant.seed)  # rotorpy draws from numpy's global stream: every run sees the same noise
     out = simulate(
         maze_world(flight.maze, plant.wall),
@@ -397,7 +408,7 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         ReferenceTrajectory(refs, flight.ctrl.period, HEADING if flight.ctrl.heading == "paper" else 0.0),
         ConstantWind(*plant.wind),
         Unread(),  # rmp reads no IMU
-        MotionCapture(rate, mocap_params) if plant.mocap is not None else Unread(),
+        MotionCapture(rate, _mocap_params(plant)) if plant.mocap is not None else Unread(),
         NullEstimator(),
         (flight.N - 0.5) * flight.ctrl.period,
         flight.ctrl.period,
@@ -422,7 +433,7 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         acc = accumulate(flight, acc, k, np.full(1, counted), cmd, clearance[k : k + 1])
         samples.append((x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, cmd.input.f, cmd.input.tau, cmd.on))
     why = "" if code == 0 else f" ({exit_status.value})"  # rotorpy's ExitStatus or rmp's Exit
-    return code, last, acc, samples, why
+    return VehicleRun(code, why, last, acc, samples)
 
 
 def _true_errors(cmd: Command, x: State, ref: Reference) -> Command:
@@ -435,21 +446,21 @@ def flight(flight: Flight, x0: State, refs: Reference, plant: RotorpyPlant):
     """(carry, series) of rmp.sim.engine's numpy flight, each run flown by rotorpy in turn."""
     runs = [_one(flight, refs, x0, i, plant) for i in range(len(flight.gains))]
     carry = {
-        "status": np.array([r[0] for r in runs]),
-        "why": tuple(r[4] for r in runs),
-        "stop": np.array([r[1] for r in runs]),
-        "metrics": {k: np.concatenate([np.atleast_1d(r[2][k]) for r in runs]) for k in runs[0][2]},
+        "status": np.array([r.code for r in runs]),
+        "why": tuple(r.why for r in runs),
+        "stop": np.array([r.stop for r in runs]),
+        "metrics": {k: np.concatenate([np.atleast_1d(r.metrics[k]) for r in runs]) for k in runs[0].metrics},
     }
     if not flight.opts.record:
         return carry, None
     series = []
     for j in range(9):
-        if runs[0][3][0][j] is None:
+        if runs[0].samples[0][j] is None:
             series.append(None)
             continue
         per_run = []
         for r in runs:
-            a = np.concatenate([s[j] for s in r[3]], 0)
+            a = np.concatenate([s[j] for s in r.samples], 0)
             pad = np.zeros((flight.N + 1 - len(a),) + a.shape[1:], a.dtype)
             per_run.append(np.concatenate([a, pad], 0))
         series.append(np.stack(per_run))

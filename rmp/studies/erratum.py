@@ -8,7 +8,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from rmp.geometry.metric import FORMS, christoffel_difference, difference_tensor, reward_metric
+from rmp.geometry.metric import TENSORS, christoffel_difference, difference_tensor, reward_metric
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ def erratum_table(
                 "seed": seed,
                 "mean_norm_mu": float(np.mean(np.linalg.norm(field(p), axis=-1))),
             }
-            for form in FORMS:
+            for form in TENSORS:
                 T = difference_tensor(field(p), field.jacobian(p), x, y, form=form)
                 rel = np.linalg.norm(T - reference, axis=-1) / scale
                 row[f"{form}_median_rel_err"] = float(np.median(rel))

@@ -19,16 +19,15 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from rmp.config.checks import leaves
 from rmp.config.schema import RmpConfig
-from rmp.config.validate import leaves
 from rmp.config.values import from_plain, plain, replaced, select
 from rmp.errors import RunError, UserError, one_line
 from rmp.flights.experiment import check
+from rmp.infra import paired as pr
+from rmp.infra.executors import Mapper, Progress
 from rmp.output import files
 from rmp.output.files import write_text
-from rmp.studies import paired as pr
-from rmp.studies.executors import Mapper
-from rmp.studies.lambda_study import Progress
 
 STATE = ".sensitivity"
 
@@ -60,7 +59,7 @@ def design(cfg: RmpConfig) -> np.ndarray:
     return low + unit * (high - low)
 
 
-def sensitivity_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
+def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
     """One task per sample: its values and both experiments' configs with them (plain data),
     flown with the paired ablation's settings ``lams`` and the exact tensor."""
     if cfgs[0].controller.name != "preconditioned":
@@ -68,15 +67,15 @@ def sensitivity_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
             f"rmp study sensitivity needs controller=preconditioned; got {cfgs[0].controller.name}"
         )
     s = cfgs[0].study.sensitivity
-    study = {"compare.lams": list(s.lams), "compare.tensors": ["exact"], "sim.engine": str(s.engine)}
-    study["sim.horizon_block"] = int(s.horizon_block) if s.engine == "jax" else 0
+    fixed = {"compare.lams": list(s.lams), "compare.tensors": ["exact"], "sim.engine": str(s.engine)}
+    fixed["sim.horizon_block"] = int(s.horizon_block) if s.engine == "jax" else 0
     tasks = []
     for j, point in enumerate(design(cfgs[0])):
         values = dict(zip(ranges(cfgs[0]), map(float, point)))
         configs = []
         for cfg in cfgs:
             try:  # what can be checked without flying is checked for every sample now
-                run = replaced(cfg, values | study)
+                run = replaced(cfg, values | fixed)
                 check(run, reference=False)
             except UserError as exc:
                 raise UserError(f"study.sensitivity sample {j} ({_point(values)}): {exc}") from None
@@ -92,13 +91,13 @@ def _point(values: dict) -> str:
 def run_sample(task: dict) -> list[dict]:
     """Worker entry point: one sample's paired ablation (whole flights, every measure, each with
     its band), as one record; failed, with the reason, when its config cannot fly."""
-    from rmp.studies import compare as cp
-    from rmp.studies.executors import connect
+    from rmp.infra.executors import connect
+    from rmp.studies.compare import work as cp
 
     record = {"sample": task["sample"], "values": task["values"], "claims": []}
     try:
         cfgs = [from_plain(c) for c in task["configs"]]
-        tabs, _ = cp.run(cfgs, cp.tasks(cfgs), connect("local", 1))
+        tabs, _ = cp.run(cfgs, cp.plan(cfgs), connect("local", 1))
     except (UserError, RunError) as exc:
         return [record | {"status": "failed", "reason": one_line(exc)}]
     whole = tabs["paired"]
@@ -115,7 +114,7 @@ def _fingerprint(tasks: list[dict]) -> str:
     return hashlib.sha256(json.dumps(tasks, sort_keys=True).encode()).hexdigest()
 
 
-def sensitivity_study(
+def study(
     cfgs: Sequence[RmpConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
     """Fly the samples not yet in ``out``/.sensitivity (the same design resumes; another one

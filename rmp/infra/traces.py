@@ -1,5 +1,5 @@
 """One flight of the paired ablation on its control grid (a Trace): the per-period sums and
-extremes every measure of rmp.studies.paired is computed from, at the configured rate and at
+extremes every measure of rmp.infra.paired is computed from, at the configured rate and at
 ``compare.refine`` times it; and the decay rates the ablation's why-table fits."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from typing import Optional
 
 import numpy as np
 
-from rmp.studies.sweep import judge
+from rmp.infra.sweep import judge
 
 
 @dataclass(frozen=True)

@@ -31,14 +31,13 @@ from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
 from rmp.flights.experiment import Experiment
 from rmp.geometry.linearisation import frozen_spectrum
+from rmp.infra.executors import Mapper, Progress, in_order
+from rmp.infra.paired import BandRule, band_rule
+from rmp.infra.traces import slow_rate
+from rmp.infra.verdicts import settings
 from rmp.output import files
 from rmp.sim.step import CODES
-from rmp.studies.compare import gain_sets
-from rmp.studies.executors import Mapper, in_order
-from rmp.studies.lambda_study import Progress
-from rmp.studies.paired import BandRule, band_rule
-from rmp.studies.traces import slow_rate
-from rmp.studies.verdicts import settings
+from rmp.studies.compare.work import gain_sets
 from rmp.world.reference import field_derivatives
 
 TRACKING = slice(0, 6)  # the rows e_q, e_v of the error state
@@ -64,7 +63,7 @@ def window_rates(J: np.ndarray, t: np.ndarray, size: int, rows: slice = slice(No
     return (np.log(s[k + size]) - np.log(s[k])) / (t[k + size] - t[k])
 
 
-def stability_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
+def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
     """One task per experiment: its gain sets, each at lambda = 0 and at each study.stability.lams,
     on the jax engine."""
     out = []
@@ -102,7 +101,7 @@ def run_experiment(task: dict) -> list[dict]:
         experiment = Experiment.cached(run_cfg)
         setup = experiment.setup(gains, lam=lams, record=False)
         flight, refs, _, t = prepare(*setup)
-        flown[rate] = (start_jacobian(flight, setup[4], refs), refs, t)
+        flown[rate] = (start_jacobian(flight, setup.x0, refs), refs, t)
     var, refs, t = flown[1]
     fine, _, t_fine = flown[r]
     law = experiment.controller.law
@@ -156,7 +155,7 @@ def run_experiment(task: dict) -> list[dict]:
     return rows
 
 
-def stability_study(
+def study(
     cfgs: Sequence[RmpConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
     """The windows of every run (with their verdicts against lambda = 0) and their summary."""
@@ -168,7 +167,7 @@ def stability_study(
 def contraction_verdicts(table: pd.DataFrame, rule: BandRule) -> pd.Series:
     """Per window of a lambda > 0 flight, against the same window of its lambda = 0 flight (same
     experiment and gains): ``faster`` or ``slower`` when the tracking exponents differ clearly
-    under ``rule`` (rmp.studies.paired; each exponent also at compare.refine times the control
+    under ``rule`` (rmp.infra.paired; each exponent also at compare.refine times the control
     rate), else ``tie``; empty at lambda = 0."""
     rule = replace(rule, mode="sum") if rule.mode == "fixed" else rule
     key = ["experiment", "gain_set", "window"]

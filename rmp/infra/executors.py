@@ -23,6 +23,7 @@ from rmp.runtime import collect_less
 EXECUTORS = ("local", "dask")
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 Mapper = Callable[..., Iterator[tuple[int, Any]]]  # (tasks, worker) -> (position, result)
+Progress = Optional[Callable[[int, int], None]]  # (runs done, runs in all)
 
 
 def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> Mapper:

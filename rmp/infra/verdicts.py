@@ -1,7 +1,7 @@
 """The paired ablation's tables from its Traces: one row per flight (``runs``), per comparison,
 segment and measure (``paired``, long), per comparison (``verdicts``: tracking, effort, success,
 the outcome) and the paper's protocol; each difference judged against its band
-(rmp.studies.paired). The text made of them is rmp.output.verdict's."""
+(rmp.infra.paired). The text made of them is rmp.output.verdict's."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import pandas as pd
 
 from rmp.config.schema import RmpConfig
 from rmp.control.laws import GAIN_KEYS
-from rmp.studies import paired as pr
-from rmp.studies.paired import MEASURES, BandRule
-from rmp.studies.traces import Trace, decay_rate, slow_rate
+from rmp.infra import paired as pr
+from rmp.infra.paired import MEASURES, BandRule
+from rmp.infra.traces import Trace, decay_rate, slow_rate
 from rmp.world.maze import corridor_masks
 
 

@@ -15,9 +15,8 @@ from rmp.config.schema import RmpConfig
 from rmp.config.values import replaced
 from rmp.errors import UserError
 from rmp.flights.experiment import Experiment, check
+from rmp.infra.executors import Mapper, Progress, in_order
 from rmp.output import files
-from rmp.studies.executors import Mapper, in_order
-from rmp.studies.lambda_study import Progress
 
 FLOWN = {  # label -> plant.peer
     "rmp euclidean": None,
@@ -27,7 +26,7 @@ FLOWN = {  # label -> plant.peer
 MEASURES = ("pos_rms", "pos_max", "pos_max_settled", "pos_final", "vel_rms", "u2_l2", "u2_peak", "tau2_l2")
 
 
-def peer_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
+def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
     """Per experiment, the three flights on plant=rotorpy, checked before anything flies."""
     out = []
     for cfg in cfgs:
@@ -68,7 +67,7 @@ def run_task(task: dict) -> tuple[dict, pd.DataFrame]:
     return row | {m: float(result.metrics[m][0]) for m in MEASURES}, trace
 
 
-def peer_study(
+def study(
     cfgs: Sequence[RmpConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict:
     found = in_order(mapper, tasks, run_task, progress)

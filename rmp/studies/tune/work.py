@@ -21,12 +21,12 @@ from rmp.control.laws import GAIN_KEYS, REGISTRY
 from rmp.errors import UserError
 from rmp.flights.experiment import Experiment
 from rmp.geometry.arrays import jax_numpy
+from rmp.infra.sweep import GAIN_AXES, LAMBDA_AXIS, best_yaml, score_batch
 from rmp.output import files
 from rmp.output.tables import Output, config_outputs
 from rmp.sim.compiled import differentiable_flight, interruptible
 from rmp.sim.engine import prepare
 from rmp.sim.step import Smoothing
-from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, best_yaml, score_batch
 
 PATH, COMPARISON = files.TUNE_PATH, files.TUNE_COMPARISON
 STRICT = (
@@ -101,7 +101,7 @@ def objective_and_gradient(experiment: Experiment) -> tuple[Callable, np.ndarray
         smooth=smoothing(cfg),
     )
     flight, refs, _, t = prepare(*setup)
-    metrics_of = differentiable_flight(flight, setup[4], refs)
+    metrics_of = differentiable_flight(flight, setup.x0, refs)
 
     def loss(theta):
         lam = theta[4] if s.lam else jnp.asarray(lam0)

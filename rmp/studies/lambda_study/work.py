@@ -1,13 +1,13 @@
 """The lambda study (docs/studies.md): lambda at fixed gains, and jointly with the gain grid.
 
-Both are sweeps in the sense of :mod:`rmp.studies.sweep`: fixed chunks of runs, sent as
+Both are sweeps in the sense of :mod:`rmp.infra.sweep`: fixed chunks of runs, sent as
 plain dicts to worker processes, checkpointed, and identical whoever computes them.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 import pandas as pd
@@ -15,13 +15,12 @@ import pandas as pd
 from rmp.config.schema import RmpConfig
 from rmp.config.values import replaced, select
 from rmp.errors import UserError
+from rmp.infra import paired as pr
+from rmp.infra.executors import Mapper, Progress
+from rmp.infra.sweep import GAIN_AXES, LAMBDA_AXIS, SweepPlan, best
+from rmp.infra.sweep import plan as sweep_plan
+from rmp.infra.sweep import run as run_sweep
 from rmp.output import files
-from rmp.studies import paired as pr
-from rmp.studies.executors import Mapper
-from rmp.studies.sweep import GAIN_AXES, LAMBDA_AXIS, SweepPlan, best, plan
-from rmp.studies.sweep import run as run_sweep
-
-Progress = Optional[Callable[[int, int], None]]  # (runs done, runs in all)
 
 
 def _with_grid(cfg: RmpConfig, axes: dict[str, str], keep_gain_grid: bool, refine: int = 1) -> RmpConfig:
@@ -38,7 +37,7 @@ def _with_grid(cfg: RmpConfig, axes: dict[str, str], keep_gain_grid: bool, refin
     )
 
 
-def lambda_plans(cfgs: Sequence[RmpConfig]) -> list[tuple[str, str, SweepPlan]]:
+def plan(cfgs: Sequence[RmpConfig]) -> list[tuple[str, str, SweepPlan]]:
     """(experiment, kind, plan) of the lambda study, validated before anything runs: kind
     ``curve`` is lambda at the configured gains, ``joint`` lambda times the gain grid, and
     ``joint_fine`` the same at compare.refine times the control rate, for the map's measured
@@ -51,24 +50,28 @@ def lambda_plans(cfgs: Sequence[RmpConfig]) -> list[tuple[str, str, SweepPlan]]:
             )
         e = cfg.experiment.name
         plans.append(
-            (e, "curve", plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.curve}, keep_gain_grid=False)))
+            (
+                e,
+                "curve",
+                sweep_plan(_with_grid(cfg, {LAMBDA_AXIS: cfg.study.lam.curve}, keep_gain_grid=False)),
+            )
         )
         if cfg.study.lam.joint not in (None, ""):
             band = pr.band_rule(cfg.compare)
             for kind, refine in [("joint", 1)] + ([("joint_fine", band.refine)] if band.measured else []):
                 grid = {LAMBDA_AXIS: cfg.study.lam.joint}
-                plans.append((e, kind, plan(_with_grid(cfg, grid, keep_gain_grid=True, refine=refine))))
+                plans.append((e, kind, sweep_plan(_with_grid(cfg, grid, keep_gain_grid=True, refine=refine))))
     return plans
 
 
-def lambda_study(
+def study(
     cfgs: Sequence[RmpConfig],
     plans: list[tuple[str, str, SweepPlan]],
     out: Path,
     mapper: Mapper,
     progress: Progress = None,
 ) -> dict[Path, object]:
-    """Run the :func:`lambda_plans` of ``cfgs`` (checkpoints under ``out``/sweeps); return the tables to
+    """Run the :func:`plan` of ``cfgs`` (checkpoints under ``out``/sweeps); return the tables to
     write."""
     parts: dict[str, list[pd.DataFrame]] = {"curve": [], "joint": [], "joint_fine": []}
     best_rows = []
@@ -110,7 +113,7 @@ def lambda_study(
     return outputs
 
 
-MAP_MEASURES = {  # the sweep table's column of each measure of rmp.studies.paired
+MAP_MEASURES = {  # the sweep table's column of each measure of rmp.infra.paired
     "pos_rms": "pos_rms",
     "vel_rms": "vel_rms",
     "pos_settled": "pos_max_settled",
@@ -127,7 +130,7 @@ def _measures(row) -> dict:
 
 def lambda_map(joint: pd.DataFrame, fine: Optional[pd.DataFrame], rule) -> dict[Path, pd.DataFrame]:
     """Every (lambda > 0, gains) of the joint sweep against lambda = 0 at the same gains, every
-    measure judged with ``rule``'s band (rmp.studies.paired), and where on the map each falls:
+    measure judged with ``rule``'s band (rmp.infra.paired), and where on the map each falls:
     better in tracking, in effort, in both, tied, a trade-off, worse, failed."""
     keys = ["experiment", *GAIN_AXES]
     index = {tuple(r[k] for k in keys) + (r[LAMBDA_AXIS],): r for _, r in joint.iterrows()}

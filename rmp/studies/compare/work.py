@@ -5,7 +5,7 @@ One batched simulation per experiment holds both tensor forms and every gain set
 lambda (lambda and the form are batch axes); lambda = 0 is the Euclidean law bit for bit. With the measured
 band each batch is flown again at ``compare.refine`` times the control rate, and every
 measure of every comparison is judged against the numerical error those flights measure
-(rmp.studies.paired). The text is rmp.output.verdict's.
+(rmp.infra.paired). The text is rmp.output.verdict's.
 """
 
 from __future__ import annotations
@@ -23,10 +23,10 @@ from rmp.config.values import replaced
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
 from rmp.flights.experiment import Experiment, build_gains, check
-from rmp.output import files
+from rmp.infra.traces import Trace, traces
+from rmp.infra.verdicts import CompareSettings, settings, tables
+from rmp.output import ablation_text, files
 from rmp.output import verdict as text
-from rmp.studies.traces import Trace, traces
-from rmp.studies.verdicts import CompareSettings, settings, tables
 
 
 def gain_sets(cfg: RmpConfig, s: CompareSettings) -> dict[str, tuple[float, ...]]:
@@ -44,7 +44,7 @@ def gain_sets(cfg: RmpConfig, s: CompareSettings) -> dict[str, tuple[float, ...]
     return out
 
 
-def tasks(cfgs: Sequence[RmpConfig], extra: Optional[dict[str, dict[str, tuple]]] = None) -> list[dict]:
+def plan(cfgs: Sequence[RmpConfig], extra: Optional[dict[str, dict[str, tuple]]] = None) -> list[dict]:
     """The ablation's batches, one per experiment: every distinct gain set at every lambda for
     each tensor form (lambda = 0 only with the first: it has no tensor); with a measured band
     each again at ``refine`` times the control rate. ``extra``: more gain sets per
@@ -161,7 +161,7 @@ def why(cfgs: Sequence[RmpConfig], runs: pd.DataFrame, s_of: dict[str, CompareSe
 
 
 def run(cfgs: Sequence[RmpConfig], work: list[dict], mapper, progress=None):
-    """Fly the :func:`tasks` ``work`` with ``mapper`` and build the tables: (tables by name,
+    """Fly the :func:`plan` ``work`` with ``mapper`` and build the tables: (tables by name,
     the Results of the batches at the configured rate, by task position)."""
     s_of = {cfg.experiment.name: settings(cfg) for cfg in cfgs}
     results, coarse, fine, done = {}, [], {}, 0
@@ -240,11 +240,11 @@ FILES = files.COMPARE_FILES
 def outputs(tabs: dict[str, pd.DataFrame], ctx: text.Context) -> dict[Path, object]:
     """The ablation's files: its tables and COMPARE.md."""
     out: dict[Path, object] = {Path(name): tabs[key] for key, name in FILES.items()}
-    out[Path(files.COMPARE_MD)] = text.compare_markdown(tabs, ctx)
+    out[Path(files.COMPARE_MD)] = ablation_text.compare_markdown(tabs, ctx)
     return out
 
 
-def compare_study(cfgs: Sequence[RmpConfig], work: list[dict], out: Path, mapper, progress=None) -> dict:
+def study(cfgs: Sequence[RmpConfig], work: list[dict], out: Path, mapper, progress=None) -> dict:
     """``rmp compare``: fly ``work`` and return the ablation's files (its tables and COMPARE.md)."""
     tabs, _ = run(cfgs, work, mapper, progress)
     return outputs(tabs, context(cfgs))
@@ -253,4 +253,4 @@ def compare_study(cfgs: Sequence[RmpConfig], work: list[dict], out: Path, mapper
 def terminal(cfgs: Sequence[RmpConfig], written: dict, folder: Path) -> str:
     """The verdict of the files ``written``, in at most six lines."""
     tabs = {key: written[Path(name)] for key, name in FILES.items()}
-    return "\n".join(text.terminal_lines(tabs, context(cfgs), str(Path(folder) / files.COMPARE_MD)))
+    return "\n".join(ablation_text.terminal_lines(tabs, context(cfgs), str(Path(folder) / files.COMPARE_MD)))

@@ -4,7 +4,7 @@ force and measurement noise, drawn per sample from its own seeded stream.
 ``paired`` (the default) flies every draw at lambda = 0 and at each lambda of
 ``study.robustness.lams`` with the same gains (each of compare.gain_sets), so the
 preconditioner is the only change, and judges every measure of the paired ablation against
-its band (rmp.studies.paired; the measured band flies each draw again at compare.refine times
+its band (rmp.infra.paired; the measured band flies each draw again at compare.refine times
 the rate, the noise held at the configured rate). ``own_gains`` flies each law at its own
 configured gains, which mixes the gains and the preconditioner (the paper's protocol).
 """
@@ -23,14 +23,13 @@ from rmp.config.values import replaced
 from rmp.control.laws import GAIN_KEYS
 from rmp.errors import UserError
 from rmp.flights.experiment import Experiment, check
+from rmp.infra import paired as pr
+from rmp.infra.executors import Mapper, Progress
+from rmp.infra.paired import MEASURES
+from rmp.infra.sweep import score_batch
+from rmp.infra.verdicts import settings
 from rmp.output import files
-from rmp.studies import paired as pr
-from rmp.studies.compare import gain_sets
-from rmp.studies.executors import Mapper
-from rmp.studies.lambda_study import Progress
-from rmp.studies.paired import MEASURES
-from rmp.studies.sweep import score_batch
-from rmp.studies.verdicts import settings
+from rmp.studies.compare.work import gain_sets
 
 ROBUSTNESS_COLUMNS = (
     "pos_rms",
@@ -95,7 +94,7 @@ def _chunks(r: RobustnessConfig, task: dict) -> list[dict]:
     ]
 
 
-def robustness_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
+def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
     """The Monte-Carlo's chunks of ``chunk_size`` samples: per experiment, Omega_d method and
     (paired) rate, every gain set at lambda = 0 and each lambda; (own gains) per law. What a
     flight would refuse is refused here (the reference, which no law changes, and every
@@ -175,10 +174,10 @@ def run_robustness_chunk(task: dict) -> list[dict]:
     ]
 
 
-def robustness_study(
+def study(
     cfgs: Sequence[RmpConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
-    """Run the :func:`robustness_tasks` of ``cfgs`` and return the study's tables: the flights
+    """Run the :func:`plan` of ``cfgs`` and return the study's tables: the flights
     and (paired) the judged comparisons, their summary, the per-measure shares and the
     drivers; (own gains) the per-law summary."""
     total, done, chunks = sum(len(t["samples"]) * len(t["runs"]) for t in tasks), 0, {}
@@ -198,7 +197,7 @@ def robustness_study(
 
 
 def _measures(row) -> dict:
-    """A flight's row as the mapping rmp.studies.paired judges: status and every measure."""
+    """A flight's row as the mapping rmp.infra.paired judges: status and every measure."""
     return {"status": row["status"], "success": float(row["success"])} | {
         name: float(row["pos_max_settled" if name == "pos_settled" else name])
         for name in MEASURES

@@ -20,19 +20,19 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 import pandas as pd
 
-from rmp.config.compose import parse_axis, raise_limit
+from rmp.config.checks import leaves
 from rmp.config.schema import RmpConfig, SuccessConfig
-from rmp.config.validate import leaves
+from rmp.config.sweep_syntax import parse_axis, raise_limit
 from rmp.config.values import canonical_json, plain, replaced, select
 from rmp.control.laws import GAIN_KEYS, REGISTRY
 from rmp.errors import UserError
 from rmp.flights.experiment import Experiment, check, check_memory
 from rmp.flights.user import user_modules
+from rmp.infra.executors import Mapper, connect
 from rmp.output import files
 from rmp.output.files import write_csv, write_text
 from rmp.output.tables import Output, config_outputs
 from rmp.runtime import source_hash
-from rmp.studies.executors import Mapper, connect
 
 GAIN_AXES = tuple(f"gains.{k}" for k in GAIN_KEYS)
 LAMBDA_AXIS = "controller.lam"  # batched like the gains: one simulation for many lambdas

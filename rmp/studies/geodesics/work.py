@@ -20,10 +20,9 @@ import pandas as pd
 from rmp.config.schema import RmpConfig
 from rmp.errors import UserError
 from rmp.flights.experiment import build_field, build_maze
+from rmp.infra.executors import Mapper, Progress, in_order
 from rmp.output import files
 from rmp.output.tables import walls_frame
-from rmp.studies.executors import Mapper, in_order
-from rmp.studies.lambda_study import Progress
 from rmp.world.geodesics import distance_to_polyline, geodesic, initial_velocity, integral_curve_polyline
 from rmp.world.maze import Maze
 
@@ -54,7 +53,7 @@ def starts(cfg: RmpConfig, maze: Maze) -> np.ndarray:
     return np.array(found)
 
 
-def geodesic_tasks(cfgs: Sequence[RmpConfig]) -> list[dict]:
+def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
     """One task per start (the field and maze built here once, to check them)."""
     cfg = cfgs[0]
     maze = build_maze(cfg)
@@ -107,7 +106,7 @@ def run_start(task: dict) -> list[dict]:
     return [{"geodesics": rows, "curve": curve}]
 
 
-def geodesics_study(
+def study(
     cfgs: Sequence[RmpConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
     """The geodesics, their paths, the integral curves through the starts, the summary per angle

@@ -17,31 +17,29 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
-from rmp.config.compose import (
-    EXPERIMENTS,
-    chosen_option,
-    compose,
-    gains_overrides,
-    gains_values,
-    override_key,
-)
+from rmp.config.compose import compose
+from rmp.config.overrides import chosen_option, override_key
+from rmp.config.paper import EXPERIMENTS, PAPER_SHARES
+from rmp.config.saved import gains_overrides, gains_values
 from rmp.config.schema import RmpConfig
 from rmp.config.values import plain, replaced
-from rmp.control.laws import CONTROLLERS, GAIN_KEYS
+from rmp.control.laws import GAIN_KEYS, PAPER_LAWS
 from rmp.errors import UserError, check_interrupt
 from rmp.flights.experiment import Experiment, build_maze, build_sim, fly_recorded
-from rmp.output import files, provenance, verdict
+from rmp.infra import runs
+from rmp.infra.executors import pool_mapper, process_pool
+from rmp.infra.sweep import plan, sweep_outputs
+from rmp.infra.sweep import run as run_sweep
+from rmp.output import ablation_text, files, provenance
 from rmp.output.drawers import drawn, listed
 from rmp.output.files import write_csv, write_text
-from rmp.output.report import PAPER_SHARES, report_markdown
+from rmp.output.report import report_markdown
 from rmp.output.tables import write_outputs
 from rmp.runtime import compile_seconds
 from rmp.sim.engine import control_grid
-from rmp.studies import compare, runs
+from rmp.studies.compare import work as compare
 from rmp.studies.erratum import erratum_table
-from rmp.studies.executors import pool_mapper, process_pool
-from rmp.studies.sweep import plan, sweep_outputs
-from rmp.studies.sweep import run as run_sweep
+from rmp.studies.registry import DRAWN
 
 DRAWERS = 4  # at most this many processes draw the figures (about ten jobs, each 0.6-1.9 s)
 
@@ -91,7 +89,7 @@ def run(
     ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown. Returns
     the stage times and the verdict in a few lines."""
     out, timings = Path(out), Timings()
-    laws = CONTROLLERS + (("hybrid",) if hybrid else ())
+    laws = PAPER_LAWS + (("hybrid",) if hybrid else ())
     base = _configs(laws, overrides)
     drawing = min(workers, DRAWERS)
     with process_pool(drawing, engine=False) as drawers:
@@ -129,22 +127,22 @@ def run(
                 tabs,
                 ctx,
                 flights,
-                build_maze(base[EXPERIMENTS[0]][CONTROLLERS[0]]),
+                build_maze(base[EXPERIMENTS[0]][PAPER_LAWS[0]]),
             ),
         )
         configs = sorted(str(p.relative_to(out)) for p in out.glob("**/config*.yaml"))
         record = provenance.record(command, list(overrides), configs)
         write_text(out / files.PROVENANCE, json.dumps(record, indent=2) + "\n")
         write_text(out / files.MANIFEST, json.dumps(manifest(out, finals, record), indent=2) + "\n")
-    return timings, verdict.terminal_lines(tabs, ctx, str(out / files.REPORT))
+    return timings, ablation_text.terminal_lines(tabs, ctx, str(out / files.REPORT))
 
 
 def _draw(out: Path, mapper) -> None:
     """The figures of both gain sets' folders and the GIF, one job each, listed and drawn by the
     ``mapper``'s processes (matplotlib keeps state per process), the longest first."""
     folders = [
-        (out, "with the gains this reproduction's sweep selects"),
-        (out / files.PAPER_GAINS, "with the gains the paper reports (Section V)"),
+        (out, "with the gains this reproduction's sweep selects", DRAWN),
+        (out / files.PAPER_GAINS, "with the gains the paper reports (Section V)", DRAWN),
     ]
     parts = [jobs for _, jobs in sorted(mapper(folders, listed), key=lambda done: done[0])]
     jobs = [job for _, job in sorted((job for part in parts for job in part), key=lambda job: job[0])]
@@ -208,10 +206,10 @@ def _ablation(out: Path, base: dict, finals: dict, laws: Sequence[str], mapper) 
     Results by task, verdict context)."""
     pre_cfgs = [base[e]["preconditioned"] for e in EXPERIMENTS]
     selected = {
-        e: {f"selected_{c}": _gain_row(cfg) for c, cfg in zip(laws, finals[e]) if c in CONTROLLERS}
+        e: {f"selected_{c}": _gain_row(cfg) for c, cfg in zip(laws, finals[e]) if c in PAPER_LAWS}
         for e in EXPERIMENTS
     }
-    work = compare.tasks(pre_cfgs, selected)
+    work = compare.plan(pre_cfgs, selected)
     tabs, flown = compare.run(pre_cfgs, work, mapper)
     ctx = compare.context(pre_cfgs, PAPER_SHARES)
     write_outputs(out, compare.outputs(tabs, ctx))
@@ -229,7 +227,7 @@ def _paper_runs(out: Path, base: dict, finals: dict, laws, work, flown, hybrid_r
     """The paper's CSVs, with the selected gains (``out``) and the paper's (``out``/paper_gains):
     the ablation's flights (the hybrid law's own), with the references. (summary.json's content
     by (experiment, 0 selected | 1 paper's), every run's table by path)."""
-    references = runs.references(base[EXPERIMENTS[0]][CONTROLLERS[0]])
+    references = runs.references(base[EXPERIMENTS[0]][PAPER_LAWS[0]])
     summaries, tables = {}, {}
     for e in EXPERIMENTS:
         for folder, cfgs, which in (

@@ -1,0 +1,62 @@
+"""Overrides as rmp takes them: Hydra's own flags refused, a bound on their length and depth,
+the key an override sets, the option a group is given."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from rmp.config.yaml_files import MAX_YAML_DEPTH
+from rmp.errors import UserError
+
+HYDRA_FLAGS = {
+    ("--cfg", "-c"): "rmp config OVERRIDES prints the resolved config",
+    ("--multirun", "-m"): "rmp sweep sweep.grid.KEY='a,b,c' runs a grid (in parallel, checkpointed)",
+    ("--info", "-i"): "rmp config OVERRIDES prints the resolved config; rmp --help lists the commands",
+    ("--hydra-help",): "rmp COMMAND --help lists a command's options; overrides are KEY=VALUE",
+    ("--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn"): (
+        "rmp's configs are packaged with it; override any key with KEY=VALUE"
+    ),
+}
+
+
+MAX_OVERRIDE = 4096  # characters of one override; a value this long is no config's
+
+
+def refuse_flags(overrides: Sequence[str]) -> None:
+    """Hydra's own command-line flags, which rmp does not take, answered with rmp's equivalent;
+    and overrides no config could hold: longer than MAX_OVERRIDE, keys deeper than
+    MAX_YAML_DEPTH."""
+    for o in overrides:
+        if not isinstance(o, str):
+            raise UserError(f"an override is KEY=VALUE text; got {o!r:.80}")
+        if len(o) > MAX_OVERRIDE:
+            raise UserError(f"override {o[:40]}... is {len(o)} characters long; at most {MAX_OVERRIDE}")
+        if o.partition("=")[0].count(".") >= MAX_YAML_DEPTH:
+            raise UserError(f"override key {o[:40]}... is nested deeper than {MAX_YAML_DEPTH} levels")
+        key, _, value = o.partition("=")
+        if key.lstrip("+~") == "hydra" or key.lstrip("+~").startswith("hydra."):
+            raise UserError(
+                f"{key.lstrip('+~')}: Hydra's own settings do nothing in rmp; a command writes where --out "
+                f"says (--out {value or 'DIR'})"
+            )
+    for o in overrides:
+        if not o.startswith("-"):
+            continue
+        flag = o.split("=")[0]
+        answer = next((a for flags, a in HYDRA_FLAGS.items() if flag in flags), None)
+        if answer:
+            raise UserError(f"{flag} is Hydra's flag, not rmp's: {answer}")
+        raise UserError(
+            f"unknown option {flag}: overrides are KEY=VALUE; rmp COMMAND --help lists the options"
+        )
+
+
+def override_key(override: str) -> str:
+    """The key (or config group) an override sets: its text before ``=``, without ``+``/``~``."""
+    return override.partition("=")[0].lstrip("+~")
+
+
+def chosen_option(overrides: Sequence[str], group: str) -> str | None:
+    """The option the last override of config group ``group`` picks ("" for ``~group``), or None."""
+    picked = [o.partition("=")[2] for o in overrides if override_key(o) == group]
+    return picked[-1] if picked else None
