@@ -35,7 +35,8 @@ SHORTER = {  # appended to each command (a later override wins), so that it runs
     "study": FLY
     + ["study.robustness.samples=2", "study.sensitivity.samples=2", "study.stability.lams=[1]"]
     + ["study.stability.window=0.25", "study.geodesics.starts=1", "study.geodesics.lams=[0,10]"]
-    + ["study.geodesics.angles=[0]", "study.geodesics.length=0.3"],
+    + ["study.geodesics.angles=[0]", "study.geodesics.length=0.3"]
+    + ["study.tasks.count=3", "study.tasks.families=[maze]", "study.tasks.duration=1"],
     "tune": FLY + EASY + ["tune.iterations=2"],
 }
 GRID = {"kR": "5.75", "kq": "5.75", "kv": "2.575", "kOmega": "2.575", "lam": "0,2"}

@@ -102,7 +102,7 @@ def test_held_noise_is_the_same_signal_at_a_finer_rate():
 def test_wilson_interval_matches_scipy(k, n):
     from scipy.stats import binomtest
 
-    from rmp.studies.robustness.work import wilson
+    from rmp.infra.paired import wilson
 
     lo, hi = wilson(k, n)
     ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")

@@ -138,6 +138,20 @@ def test_inside_is_the_tube():
     assert field.inside(p).tolist() == [True, False, True]
 
 
+@pytest.mark.parametrize("turns", [1.0, 2.0])
+def test_every_point_of_a_closed_or_retraced_reference_projects_onto_itself(turns):
+    """The reference itself lies in its tube at distance 0: a closed curve (whole turns, its
+    path wrapped across the seam) and one flown more than once. Regression: the search's
+    sample at the wrapped path's first knot ties with the same point inside the path, and
+    Newton from there was clipped at the end: the reference 'left' its own tube."""
+    traj = circle(0.02, turns)
+    field = TubeField.around(traj, 0.3, 2.0)
+    t = traj.grid(0.002)
+    _, _, distance = field.nearest(traj.position(t))
+    assert distance.max() < 1e-9
+    assert field.inside(traj.position(t)).all()
+
+
 WAYPOINTS = ["trajectory=waypoints", "field=tube", "experiment.initial.offset=[0,0,0]", "sim.duration=1"]
 
 

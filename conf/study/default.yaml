@@ -53,3 +53,17 @@ geodesics:            # rmp study geodesics: where g_lambda-geodesics of X go (t
 stability:            # rmp study stability: finite-time Lyapunov exponents along the flight (docs/studies.md)
   lams: [1, 5, 10]    # the preconditioner's lambdas, each against lambda = 0 (the Euclidean law), the same gains (compare.gain_sets)
   window: 0.5         # the windows' length [s]: each window's exponent is the growth rate of the flight map's largest singular value over it
+tasks:                # rmp study tasks: the paired ablation over many drawn tasks, and what predicts its answer (docs/studies.md)
+  count: 40           # tasks; task j is drawn from numpy's default_rng([seed, j]) alone
+  seed: 0
+  families: [circle, lissajous, waypoints, maze]   # rotorpy's circle and ellipse, a spline through waypoints, the paper's maze curves
+  lams: [2, 5]        # each against lambda = 0, at the same gains (the configured ones)
+  duration: 6.0       # each flight [s]: one or two laps of a closed curve, the whole of an open one
+  inexact_share: 0.5  # share of tasks whose X is built from a perturbed reference (the maze: experiment=inexact)
+  shift: 0.5          # ... the tube's curve moved by up to this share of its radius, in a uniform direction
+  speed_error: 0.3    # ... and X = s p_r' with s uniform in [1 - speed_error, 1 + speed_error]
+  offset: 0.4         # the start: on the reference, moved by up to this share of the tube's radius (the maze: 0.05 m)
+  holdout: 0.5        # share of tasks (the odd ones) the rule is not fitted on, and judged on
+  measure: pos_rms    # the measure whose verdict the rule predicts (any of compare's measures)
+  chunk_size: 4       # tasks per worker task; fixed, so results do not depend on --workers
+  horizon_block: 1024 # the horizon padded to a multiple of this, so that tasks share compiled programs

@@ -252,6 +252,14 @@ def with_controller(
     return validate(dataclasses.replace(cfg, controller=law.controller, gains=gains or law.gains))
 
 
+def with_groups(cfg: schema.RmpConfig, choices: dict[str, str]) -> schema.RmpConfig:
+    """``cfg`` with each config group of ``choices`` set to its option (the group's section as
+    that option's file gives it, e.g. {"trajectory": "circle", "field": "tube"}), the rest as
+    in ``cfg``; checked once, after all are set."""
+    composed = compose([f"{group}={option}" for group, option in choices.items()])
+    return validate(dataclasses.replace(cfg, **{group: getattr(composed, group) for group in choices}))
+
+
 def study_configs(
     overrides: Sequence[str], default_controller: str, raw: Sequence[str] = RAW_KEYS
 ) -> list[schema.RmpConfig]:

@@ -408,12 +408,30 @@ class StabilityConfig:
 
 
 @dataclass
+class TasksConfig:
+    count: int = MISSING
+    seed: int = MISSING
+    families: List[str] = MISSING
+    lams: List[float] = MISSING
+    duration: float = MISSING
+    inexact_share: float = MISSING
+    shift: float = MISSING
+    speed_error: float = MISSING
+    offset: float = MISSING
+    holdout: float = MISSING
+    measure: str = MISSING
+    chunk_size: int = MISSING
+    horizon_block: int = MISSING
+
+
+@dataclass
 class StudyConfig:
     lam: LambdaStudyConfig = dc_field(default_factory=LambdaStudyConfig)
     robustness: RobustnessConfig = dc_field(default_factory=RobustnessConfig)
     sensitivity: SensitivityConfig = dc_field(default_factory=SensitivityConfig)
     geodesics: GeodesicsConfig = dc_field(default_factory=GeodesicsConfig)
     stability: StabilityConfig = dc_field(default_factory=StabilityConfig)
+    tasks: TasksConfig = dc_field(default_factory=TasksConfig)
 
 
 @dataclass

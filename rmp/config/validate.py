@@ -48,6 +48,7 @@ def validate(cfg: schema.RmpConfig) -> schema.RmpConfig:
         studies.sensitivity,
         studies.geodesics,
         studies.stability,
+        studies.tasks,
         studies.diagnose,
         studies.compare,
         studies.tune,

@@ -122,6 +122,39 @@ def sensitivity(cfg) -> None:
             raise UserError(f"{path}.ranges.{key} must have low < high; got {pair}")
 
 
+TASK_FAMILIES = ("circle", "lissajous", "waypoints", "maze")  # rmp study tasks (rmp.studies.tasks)
+MAX_TASKS = 10_000  # each task is several flights at two rates
+
+
+def tasks(cfg) -> None:
+    s, path = cfg.study.tasks, "study.tasks"
+    count = whole(s.count, f"{path}.count", low=2)
+    if count > MAX_TASKS:
+        raise UserError(
+            f"{path}.count must be <= {MAX_TASKS} (each task flies 2 x (1 + lams) flights); got {count}"
+        )
+    whole(s.seed, f"{path}.seed", strict=False)
+    if not s.families or len(set(s.families)) != len(s.families):
+        raise UserError(f"{path}.families must list distinct families of {', '.join(TASK_FAMILIES)}")
+    for family in s.families:
+        choice(family, f"{path}.families", TASK_FAMILIES)
+    if not s.lams or any(not math.isfinite(v) or v <= 0 or v > 1e3 for v in s.lams):
+        raise UserError(
+            f"{path}.lams must list lambdas in (0, 1000] (lambda = 0 is always flown); got {list(s.lams)}"
+        )
+    number(s.duration, f"{path}.duration", low=0.5, high=60.0)
+    number(s.inexact_share, f"{path}.inexact_share", low=0.0, strict=False, high=1.0)
+    number(s.shift, f"{path}.shift", low=0.0, strict=False, high=0.9)
+    number(s.speed_error, f"{path}.speed_error", low=0.0, strict=False, high=0.9)
+    number(s.offset, f"{path}.offset", low=0.0, strict=False, high=0.9)
+    if s.shift + s.offset >= 1.0:
+        raise UserError(f"{path}.shift + {path}.offset must be < 1: the start must lie inside the tube")
+    number(s.holdout, f"{path}.holdout", low=0.0, high=0.9)
+    choice(s.measure, f"{path}.measure", ("pos_rms", "vel_rms", "pos_settled", "u2_l2", "u2_peak"))
+    whole(s.chunk_size, f"{path}.chunk_size", low=1)
+    whole(s.horizon_block, f"{path}.horizon_block", strict=False)
+
+
 def diagnose(cfg) -> None:
     d = cfg.diagnose
     number(d.dt, "diagnose.dt", low=0)

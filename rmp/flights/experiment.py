@@ -305,20 +305,29 @@ class Experiment:
 
         return {name: curve(name) for name in ("field", "alt_field")}
 
+    def flown_controller(self, ctrl: Optional[Controller] = None) -> Controller:
+        """``ctrl`` (default the experiment's) as it flies its plant: on a multirotor with the
+        vehicle's gravity and thrust limits (rmp.sim.multirotor.on_vehicle)."""
+        ctrl = ctrl or self.controller
+        if self.cfg.plant.kind == "ideal":
+            return ctrl
+        from rmp.sim.multirotor import on_vehicle, vehicle_model, vehicle_params
+
+        return on_vehicle(ctrl, vehicle_model(vehicle_params(*vehicle_of(self.cfg))))
+
     def start(
         self, gains: Gains, extra: Optional[np.ndarray] = None, ctrl: Optional[Controller] = None
     ) -> State:
         """q0 = p0 + experiment.initial.offset (+ ``extra``, (B, 3), per run) with the attitude,
         velocity and rates options."""
         initial = self.cfg.experiment.initial
-        ctrl = ctrl or self.controller
-        if self.cfg.plant.kind != "ideal":  # R_d of a start under gravity (attitude=desired)
-            from rmp.sim.multirotor import on_vehicle, vehicle_model, vehicle_params
-
-            ctrl = on_vehicle(ctrl, vehicle_model(vehicle_params(*vehicle_of(self.cfg))))
+        ctrl = self.flown_controller(ctrl)  # R_d of a start under gravity (attitude=desired)
         offset = np.asarray(initial.offset, dtype=float) + (0.0 if extra is None else extra)
         options = {k: str(getattr(initial, k)) for k in ("attitude", "velocity", "rates")}
-        x0 = initial_state(ctrl, self.curve, gains, offset, **options, engine=str(self.cfg.sim.engine))
+        # a tube field's start in numpy: its complex steps are exact, and jax's op-by-op
+        # derivatives of its nearest-point search take seconds (rmp study tasks builds hundreds)
+        engine = "numpy" if isinstance(ctrl.field, TubeField) else str(self.cfg.sim.engine)
+        x0 = initial_state(ctrl, self.curve, gains, offset, **options, engine=engine)
         outside = ~self.maze.inside(x0.p) | (self.maze.clearance(x0.p) <= 0)
         if outside.any():
             raise UserError(

@@ -288,3 +288,12 @@ def corrected(rows: list[dict], columns: list[str]):
     table = pd.DataFrame(rows, columns=[*columns, "samples", "spearman", "p_value"])
     p = table["p_value"].to_numpy()
     return table.assign(p_holm=holm(p), p_bh=benjamini_hochberg(p))
+
+
+def wilson(k, n, z: float = 1.959964) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson's 95 % score interval of a share k/n."""
+    k, n = np.asarray(k, dtype=float), np.asarray(n, dtype=float)
+    p = k / n
+    centre = (p + z**2 / (2 * n)) / (1 + z**2 / n)
+    half = z / (1 + z**2 / n) * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
+    return np.maximum(centre - half, 0.0), np.minimum(centre + half, 1.0)

@@ -115,6 +115,7 @@ REUSABLE = {  # a command's folder that the same command may write into again (r
     "sweep": (".sweep",),
     "study lambda": ("sweeps",),
     "study sensitivity": (".sensitivity",),
+    "study tasks": (".tasks",),
     "reproduce": ("sweeps", "manifest.json"),
 }
 

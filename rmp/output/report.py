@@ -44,7 +44,8 @@ def corridor_fractions(runs: Mapping[Path, pd.DataFrame], out: Path, stem: str, 
     return pd.DataFrame(rows)
 
 
-def _md(frame: pd.DataFrame) -> str:
+def markdown_table(frame: pd.DataFrame) -> str:
+    """``frame`` as a Markdown table, floats to 4 significant digits."""
     head = "| " + " | ".join(frame.columns) + " |"
     rule = "|" + "---|" * len(frame.columns)
     body = ["| " + " | ".join(_cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
@@ -139,7 +140,7 @@ def _protocol(summaries: dict, tied) -> list[str]:
         "preconditioned law has the lower position error, and in brackets the fraction in which the two",
         "flights tie within the ablation's band (a lower error there is no evidence):",
         "",
-        _md(summary),
+        markdown_table(summary),
         "",
         "Each experiment is flown with the gains this reproduction's sweep selects (the files of",
         "`data/`, the figures) and with the gains the paper reports (`paper_gains/data/`). The set-up",
@@ -170,7 +171,7 @@ def _selected_gains(tables: dict, finals: dict) -> list[str]:
                 "paper": str(paper_gains().get((e, c), "none")),
             }
         )
-    lines += [_md(pd.DataFrame(rows)), ""]
+    lines += [markdown_table(pd.DataFrame(rows)), ""]
     differ = [
         r
         for r in rows
@@ -223,10 +224,10 @@ def _experiment(out: Path, e: str, stem: str, summaries: dict, runs, maze, tied)
         lines += [
             "By corridor (where the preconditioned body is):",
             "",
-            _md(corridor_fractions(runs, folder, stem, maze)),
+            markdown_table(corridor_fractions(runs, folder, stem, maze)),
             "",
         ]
-        lines += ["Control effort and errors (‖u‖² = f² + ‖τ‖²):", "", _md(_effort(s)), ""]
+        lines += ["Control effort and errors (‖u‖² = f² + ‖τ‖²):", "", markdown_table(_effort(s)), ""]
     return lines
 
 

@@ -31,6 +31,8 @@ from rmp.sim.step import Flight, RotorpyPlant, rk_advance, start, step
 from rmp.world.body import Body, State, Vehicle
 from rmp.world.fields import MazeField
 from rmp.world.reference import Reference
+from rmp.world.trajectory import Polynomials
+from rmp.world.tube import TubeField
 
 PAD = 64
 
@@ -113,12 +115,15 @@ def _printed(tensor, size: int) -> np.ndarray:
 
 def _parameters(field) -> dict:
     """The real parameters of the maze field (its float fields: v0, alpha, gamma, sigma, gate
-    width, ...): arguments, so that one program serves a field family. A user's field keeps
-    its numbers, which its code may branch on."""
-    if not isinstance(field, MazeField):
+    width, ...) and every array and number of a tube field (its path's polynomials, radius,
+    gain, speed, search samples): arguments, so that one program serves a field family (a
+    tube field: every reference with as many segments). A user's field keeps its numbers,
+    which its code may branch on."""
+    if not isinstance(field, (MazeField, TubeField)):
         return {}
     values = {f.name: getattr(field, f.name) for f in dataclasses.fields(field)}
-    return {name: np.asarray(v) for name, v in values.items() if type(v) is float}
+    arrays = {name: np.asarray(v) for name, v in values.items() if type(v) in (float, np.ndarray)}
+    return arrays | ({"path": field.path} if isinstance(field, TubeField) else {})
 
 
 def _along(a, length: int, axis: int = 0):
@@ -142,7 +147,7 @@ def _flight_function():
     import jax
 
     jnp = jax_numpy()
-    for cls in (State, Memory, Gains):
+    for cls in (State, Memory, Gains, Polynomials):
         names = [f.name for f in dataclasses.fields(cls)]
         jax.tree_util.register_dataclass(cls, data_fields=names, meta_fields=[])
 

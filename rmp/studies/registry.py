@@ -14,6 +14,7 @@ from rmp.studies import (
     robustness,
     sensitivity,
     stability,
+    tasks,
     tune,
 )
 
@@ -25,5 +26,6 @@ STUDIES = (
     geodesics.STUDY,
     stability.STUDY,
     peer.STUDY,
+    tasks.STUDY,
 )
 DRAWN = (*STUDIES, tune.FIGURES, diagnose.FIGURES)

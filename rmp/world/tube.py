@@ -13,7 +13,7 @@ unique and the map p -> s smooth: inside the tube of radius r below the curve's 
 :func:`reach` measures (r |p_r''| < |p_r'|^2 along the curve, and no two distant parts of the
 curve within 2 r of each other unless the curve retraces itself, as a repeated circle does).
 
-s(p) is found on the real parts (a search over samples, then Newton steps on
+s(p) is found on the real parts (a search over samples every SEARCH_DT, then Newton steps on
 g(s) = (p - p_r(s)) . p_r'(s) = 0) and held constant; three Newton steps from it in the
 input's own arithmetic then carry exact derivatives up to order 7 (each step from the root
 doubles the order of the ones that are exact), so complex steps, jets and jax differentiate X
@@ -33,7 +33,7 @@ from rmp.geometry.jets import Jet
 from rmp.world.fields import SmoothField
 from rmp.world.trajectory import Polynomials, Trajectory
 
-SEARCH = 8  # samples per segment of the nearest-point search
+SEARCH_DT = 0.04  # [s]: the nearest-point search's samples, this far apart along the path
 NEWTON = 3  # generic Newton steps from the held root: exact derivatives up to order 2^3 - 1
 REACH_SHARE = 0.5  # field.radius = null: this share of the reference's reach
 
@@ -85,10 +85,10 @@ class TubeField(SmoothField):
         shifted = path.q.copy()
         shifted[:, 0] = shifted[:, 0] + np.asarray(shift, dtype=float)
         path = Polynomials(path.knots, shifted)
-        u = np.arange(SEARCH) / SEARCH
-        k = np.repeat(np.arange(len(path.q)), SEARCH)
-        t = path.knots[k] + np.tile(u, len(path.q)) * np.diff(path.knots)[k]
-        t = np.append(t, path.knots[-1])
+        count = int(np.ceil((path.knots[-1] - path.knots[0]) / SEARCH_DT))  # as many for as long a path
+        # not the path's two ends: Newton from there is clipped, and a closed path's ends are
+        # also inside it (a nearest end sample stopped the search at the end, outside the tube)
+        t = np.linspace(path.knots[0], path.knots[-1], count + 1)[1:-1]
         return cls(path, float(radius), float(gain), float(speed), t, path.derivatives(t, 0)[0])
 
     def nearest(self, p):
@@ -240,13 +240,18 @@ def check_reach(field: TubeField, key: str = "field.radius", measured: Optional[
     return r
 
 
-def misalignment(field: SmoothField, trajectory: Trajectory, dt: float = 0.01) -> tuple[float, float]:
-    """(the largest angle [deg] between p_r' and X(p_r) along the reference, its time): 0 for a
-    reference that is an integral curve of X (up to X's speed)."""
-    t = trajectory.grid(dt)
-    v, X = trajectory.velocity(t), np.asarray(field(trajectory.position(t)))
+def alignment(field: SmoothField, reference, t: np.ndarray) -> np.ndarray:
+    """The angle [deg] between p_r' and X(p_r) at times ``t`` of a reference (a Trajectory or an
+    integral curve): 0 where the reference is an integral curve of X (up to X's speed), and
+    where it is at rest."""
+    v, X = reference.velocity(t), np.asarray(field(reference.position(t)))
     angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(v, X), axis=-1), (v * X).sum(-1)))
-    moving = np.linalg.norm(v, axis=-1) > 1e-9
-    angle = np.where(moving, angle, 0.0)
+    return np.where(np.linalg.norm(v, axis=-1) > 1e-9, angle, 0.0)
+
+
+def misalignment(field: SmoothField, trajectory: Trajectory, dt: float = 0.01) -> tuple[float, float]:
+    """(the largest :func:`alignment` angle [deg] along the reference, its time)."""
+    t = trajectory.grid(dt)
+    angle = alignment(field, trajectory, t)
     i = int(np.argmax(angle))
     return float(angle[i]), float(t[i])

@@ -25,7 +25,7 @@ from rmp.errors import UserError
 from rmp.flights.experiment import Experiment, check
 from rmp.infra import paired as pr
 from rmp.infra.executors import Mapper, Progress
-from rmp.infra.paired import MEASURES
+from rmp.infra.paired import MEASURES, wilson
 from rmp.infra.sweep import score_batch
 from rmp.infra.verdicts import settings
 from rmp.output import files
@@ -249,15 +249,6 @@ def paired_tables(table: pd.DataFrame, rule: pr.BandRule) -> dict[str, pd.DataFr
         "measures": measure_shares(paired),
         "drivers": drivers(coarse, paired),
     }
-
-
-def wilson(k, n, z: float = 1.959964) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson's 95 % score interval of a share k/n."""
-    k, n = np.asarray(k, dtype=float), np.asarray(n, dtype=float)
-    p = k / n
-    centre = (p + z**2 / (2 * n)) / (1 + z**2 / n)
-    half = z / (1 + z**2 / n) * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
-    return np.maximum(centre - half, 0.0), np.minimum(centre + half, 1.0)
 
 
 GROUP = ["experiment", "omega_d", "gain_set", "lam"]
