@@ -89,10 +89,21 @@ def _main(
     """Riemannian metric preconditioning: experiments of the paper, from config to figures."""
 
 
-def epilog(*examples: str, groups: bool = True) -> str:
-    """A command's help epilog: its examples and, for a command that takes overrides, the
-    config groups with their options."""
+def epilog(*examples: str, groups: bool = True, section: str = "") -> str:
+    """A command's help epilog: its examples, the keys of its own config ``section`` and, for a
+    command that takes overrides, the config groups with their options."""
     lines = ["Examples:", "", *(f"  {e}" for e in examples)]
+    if section:
+        from rmp.config.tree import section_keys
+
+        keys = section_keys(section)
+        if keys:
+            lines += [
+                "",
+                f"This command's keys, {section}.KEY=VALUE (rmp config --section {section.split('.')[0]}):",
+                "",
+            ]
+            lines += [f"  {', '.join(f'{section}.{k}' for k in keys)}"]
     if groups:
         from rmp.config.tree import config_groups
 
@@ -394,6 +405,7 @@ class Command:
     examples: tuple[str, ...] = ()
     doc: Optional[str] = None
     folder_default: Optional[str] = None
+    section: str = ""  # the config section it reads, listed in its --help
 
     def register(self, app: typer.Typer, study_app: typer.Typer, drawn: tuple) -> None:
         group, name = (
@@ -402,9 +414,9 @@ class Command:
         takes = "overrides" in self.options
         settings = {"allow_extra_args": False, "ignore_unknown_options": True} if takes else {}
         examples = self.examples or EXAMPLES[self.name]
-        group.command(name, context_settings=settings, epilog=epilog(*examples, groups=takes))(
-            self.typer(drawn)
-        )
+        group.command(
+            name, context_settings=settings, epilog=epilog(*examples, groups=takes, section=self.section)
+        )(self.typer(drawn))
 
     def typer(self, drawn: tuple) -> Callable:
         """The typer function: ctx and the options' parameters, as OPTIONS declares them."""
@@ -450,9 +462,9 @@ COMMANDS = (
     Command("config", _config, ("overrides", "section", "cfg")),
     Command("reference", _reference, ("overrides", *WRITES)),
     Command("simulate", _simulate, ("overrides", "out", "gains", "config_file", "force", "quiet")),
-    Command("sweep", _sweep, FLIES),
-    Command("tune", _tune, ("overrides", "out", "gains", "force", "quiet")),
-    Command("diagnose", _diagnose, ("overrides", *WRITES)),
+    Command("sweep", _sweep, FLIES, section="sweep"),
+    Command("tune", _tune, ("overrides", "out", "gains", "force", "quiet"), section="tune"),
+    Command("diagnose", _diagnose, ("overrides", *WRITES), section="diagnose"),
     Command("erratum", _erratum, ("erratum_out", "force")),
     Command("reproduce", _reproduce, ("overrides", "paper_out", "workers", "hybrid", "force", "quiet")),
     Command("plot", _plot, ("folder", "log_errors", "view3d")),
@@ -478,7 +490,8 @@ def make_app(studies: tuple | None = None, drawn: tuple | None = None) -> typer.
     for command in COMMANDS:
         command.register(app, study_app, drawn)
     for study in studies:
-        Command(study.command, functools.partial(_study, study), FLIES, study.examples, study.doc).register(
+        call = functools.partial(_study, study)
+        Command(study.command, call, FLIES, study.examples, study.doc, section=study.section).register(
             app, study_app, drawn
         )
     return app

@@ -16,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from rmp.config import schema
-from rmp.config.overrides import chosen_option, refuse_flags
+from rmp.config.overrides import as_lists, chosen_option, refuse_flags
 from rmp.config.paper import EXPERIMENTS
 from rmp.config.tree import config_dir
 from rmp.config.validate import validate
@@ -56,8 +56,10 @@ def compose_node(
     """Hydra's composition of ``overrides``, resolved (the config as OmegaConf nodes); kept
     beside jax's cache under a key of the overrides, the config tree's files, Hydra's and
     OmegaConf's versions and rmp's source (``key``, when the caller has it), and read back as
-    the same nodes (not for overrides with interpolations, which may read the environment)."""
+    the same nodes (not for overrides with interpolations, which may read the environment). A
+    bare value for a list key is a one-element list (``compare.lams=5``)."""
     refuse_flags(overrides)
+    overrides = as_lists(overrides)
     interpolated = any("${" in o for o in overrides)
     path = None if interpolated else kept("configs", key or _compose_key(overrides, config_name))
     if path is not None and path.exists():

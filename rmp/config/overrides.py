@@ -3,7 +3,8 @@ the key an override sets, the option a group is given."""
 
 from __future__ import annotations
 
-from typing import Sequence
+import dataclasses
+from typing import Any, Sequence
 
 from rmp.config.yaml_files import MAX_YAML_DEPTH
 from rmp.errors import UserError
@@ -49,6 +50,34 @@ def refuse_flags(overrides: Sequence[str]) -> None:
         raise UserError(
             f"unknown option {flag}: overrides are KEY=VALUE; rmp COMMAND --help lists the options"
         )
+
+
+def _list_key(key: str) -> bool:
+    """Whether the dotted ``key`` is a list in the typed schema (compare.lams, field.offsets, ...)."""
+    import typing
+
+    from rmp.config import schema
+
+    node: Any = schema.RmpConfig
+    for part in key.split("."):
+        hints = typing.get_type_hints(node) if dataclasses.is_dataclass(node) else {}
+        if part not in hints:
+            return False
+        node = hints[part]
+        if typing.get_origin(node) is typing.Union:  # Optional[...]
+            node = next(a for a in typing.get_args(node) if a is not type(None))
+    return typing.get_origin(node) is list
+
+
+def as_lists(overrides: Sequence[str]) -> list[str]:
+    """Overrides with a bare value for a list key given as a one-element list
+    (``compare.lams=5`` is ``compare.lams=[5]``)."""
+    out = []
+    for o in overrides:
+        key, sep, value = o.partition("=")
+        bare = sep and value.strip() and value.strip()[0] not in "[(" and "," not in value and value != "null"
+        out.append(f"{key}=[{value}]" if bare and key[:1] not in "~+" and _list_key(key) else o)
+    return out
 
 
 def override_key(override: str) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -93,13 +93,22 @@ CONTEXT_KEYS = {  # what a gains file's context may say, and the override it bec
 CONTEXT_RECORDS = ("config_sha256", "rmp_version", "source", "objective")  # recorded, not applied
 
 
+class Composed(NamedTuple):
+    """What a command flies: one config per law, the overrides composed (a gains file's
+    included) and the notes to print (an override that wins over the file's context)."""
+
+    configs: list[schema.RmpConfig]
+    overrides: list[str]
+    notes: list[str]
+
+
 def simulate_configs(
     overrides: Sequence[str] = (),
     gains: Path | None = None,
     config: Path | None = None,
     default_controller: str | None = None,
-) -> tuple[list[schema.RmpConfig], list[str], list[str]]:
-    """(configs, overrides, notes) of ``rmp simulate``: the saved ``config`` files (a file, or
+) -> "Composed":
+    """The :class:`Composed` configs of ``rmp simulate``: the saved ``config`` files (a file, or
     every config*.yaml of a folder) with KEY=VALUE ``overrides``; else ``overrides`` after a
     ``gains`` file's, one config per law unless a controller is chosen (or
     ``default_controller`` is given)."""
@@ -123,7 +132,7 @@ def simulate_configs(
             if filled
             else []
         )
-        return cfgs, overrides, notes
+        return Composed(cfgs, overrides, notes)
     notes: list[str] = []
     if gains is not None:
         from_file, notes = gains_overrides(gains, overrides)
@@ -131,8 +140,8 @@ def simulate_configs(
     if chosen_option(overrides, "controller") is None and default_controller:
         overrides.append(f"controller={default_controller}")
     if chosen_option(overrides, "controller") is not None:
-        return [compose(overrides)], overrides, notes
-    return [compose(overrides + [f"controller={c}"]) for c in PAPER_LAWS], overrides, notes
+        return Composed([compose(overrides)], overrides, notes)
+    return Composed([compose(overrides + [f"controller={c}"]) for c in PAPER_LAWS], overrides, notes)
 
 
 def _saved_configs(path: Path) -> list[Path]:
@@ -162,8 +171,13 @@ def gains_values(path: Path, overrides: Sequence[str] = ()) -> tuple[dict[str, A
     optional ``provenance`` mapping of names to numbers or text, reported, never applied
     (README: trust model)."""
     data = read_yaml(path, "--gains")
-    if not isinstance(data, dict) or any(k not in data for k in GAIN_KEYS):
+    if not isinstance(data, dict):
         raise UserError(f"--gains {path} must map {', '.join(GAIN_KEYS)} to numbers")
+    missing = [k for k in GAIN_KEYS if k not in data]
+    if missing:
+        near = [k for k in data if isinstance(k, str) and k.lower() == missing[0].lower()]
+        hint = f" (it has {near[0]!r}: keys are case-sensitive)" if near else ""
+        raise UserError(f"--gains {path} has no {missing[0]}{hint}; a gains file maps {', '.join(GAIN_KEYS)}")
     extra = [k for k in data if k not in GAIN_KEYS + ("context", "provenance")]
     if extra:
         raise UserError(

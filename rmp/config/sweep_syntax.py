@@ -31,6 +31,11 @@ def parse_axis(key: str, spec: Any, limit: int | None = None) -> list[float]:
                     raise UserError(f"sweep.grid.{key} alone has {n:.3g} values; {raise_limit(limit, n)}")
             values = list(override.sweep_iterator()) if sweep is not None else [override.value()]
         except HydraException as exc:
+            if "input" in str(exc) or "expecting" in str(exc):  # the grammar's parse error: say what it takes
+                raise UserError(
+                    f"sweep.grid.{key}={spec!s:.80} is not an axis: give values between commas "
+                    f"(sweep.grid.{key}='1,5,9') or a range (sweep.grid.{key}='range(0,5,0.5)')"
+                ) from None
             raise UserError(f"sweep.grid.{key}: {one_line(exc)}") from None
     if not values:
         raise UserError(f"sweep.grid.{key} is empty")

@@ -23,3 +23,18 @@ def config_groups() -> dict[str, list[str]]:
         for d in sorted(root.iterdir())
         if d.is_dir() and any(d.glob("*.yaml"))
     }
+
+
+def section_keys(section: str) -> list[str]:
+    """The keys of config section ``section`` (``compare``, ``study.tasks``) as the packaged
+    tree's file of its group sets them (the group's only option), for a command's --help."""
+    import yaml
+
+    group, *inner = section.split(".")
+    options = sorted((config_dir() / group).glob("*.yaml"))
+    if len(options) != 1:
+        return []
+    node = yaml.safe_load(options[0].read_text(encoding="utf-8")) or {}
+    for part in inner:
+        node = node.get(part, {}) if isinstance(node, dict) else {}
+    return list(node) if isinstance(node, dict) else []

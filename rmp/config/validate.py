@@ -259,7 +259,7 @@ def _controller(cfg) -> None:
         ]
         raise UserError(
             f"{path}.{unused[0]} is for the {' and '.join(users)} law{'s' * (len(users) > 1)}; the "
-            f"{c.name} law has none"
+            f"{c.name} law has none: choose one with controller={users[0]}"
         )
     if c.max_misalignment is not None:
         number(c.max_misalignment, "controller.max_misalignment", low=0, strict=False, high=180)

@@ -62,6 +62,7 @@ class Study(Drawn):
     doc: str = ""
     examples: tuple[str, ...] = ()
     controller: str = "preconditioned"
+    section: str = ""  # its config section (study.NAME), whose keys its --help lists
 
     def plan(self, cfgs: Sequence[Any]) -> Any:
         return self.part("work").plan(cfgs)

@@ -268,6 +268,7 @@ def _integrate(field, p0, p_end, end_tangent, end_radius, t_max, rtol, atol) -> 
     miss = float(np.linalg.norm(q_f[:3] - p_end))
     if miss > end_radius:
         raise UserError(
-            f"the reference crosses the end plane {miss:.3g} from p_end, outside end_radius = {end_radius:g}"
+            f"the reference crosses the end plane {miss:.3g} m from p_end, outside end_radius = "
+            f"{end_radius:g} m: move reference.p_end onto the curve or raise reference.end_radius"
         )
     return IntegralCurve(field, t_f, float(q_f[3]), DenseOutput.of(sol.sol))

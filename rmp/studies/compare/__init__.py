@@ -12,6 +12,7 @@ STUDY = Study(
         Table(COMPARE_FILES["verdicts"], ("lam",)),
     ),
     drawn=((COMPARE_FILES["paired"], "compare_lambda"),),
+    section="compare",
     command="compare",
     doc="The paired ablation: the same gains with the preconditioner at each compare.lams and at lambda = 0.",
     examples=("rmp compare experiment=inexact compare.lams='[1,3,10]' --out outputs/cmp",),

@@ -13,6 +13,7 @@ STUDY = Study(
         Table(GEODESIC_CURVES, ("start", "x", "y")),
     ),
     drawn=((GEODESICS_SUMMARY, "geodesics"),),
+    section="study.geodesics",
     command="study geodesics",
     doc="Where g_lambda-geodesics of X go as lambda grows: from seeded starts and angles to X, their "
     "distance to the integral curve of X through the start and their alignment with X.",

@@ -11,6 +11,7 @@ STUDY = Study(
         Table(LAMBDA_MAP_POINTS, ("lam", "kq", "kv")),
     ),
     drawn=((LAMBDA_STUDY, "lambda_study"), (LAMBDA_MAP_POINTS, "lambda_map")),
+    section="study.lam",
     command="study lambda",
     doc="lambda from study.lam.curve at the configured gains, jointly with sweep.grid (study.lam.joint), "
     "and the map of where the preconditioner helps.",

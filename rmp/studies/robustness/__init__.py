@@ -8,6 +8,7 @@ STUDY = Study(
     package=__name__,
     tables=(Table(ROBUSTNESS, ("pos_rms", "u2_l2")), Table(ROBUSTNESS_SUMMARY)),
     drawn=((ROBUSTNESS, "robustness"),),
+    section="study.robustness",
     command="study robustness",
     doc="Monte-Carlo over start offsets, mass/inertia errors, a constant force and measurement noise: "
     "each draw at lambda = 0 and at each study.robustness.lams with the same gains "

@@ -12,6 +12,7 @@ STUDY = Study(
         Table(SENSITIVITY_DRIVERS),
     ),
     drawn=((SENSITIVITY_SUMMARY, "sensitivity"),),
+    section="study.sensitivity",
     command="study sensitivity",
     doc="The paired ablation at the samples of a seeded design over what the paper does not report "
     "(the fields' speed, centring, widths, gates; the second field); resumable.",

@@ -11,6 +11,7 @@ STUDY = Study(
         Table(STABILITY_SUMMARY),
     ),
     drawn=((STABILITY, "stability"),),
+    section="study.stability",
     command="study stability",
     doc="Finite-time Lyapunov exponents along the flight, by jax.jacfwd through it: each gain set of "
     "compare.gain_sets at lambda = 0 and at each study.stability.lams, beside the frozen-time "

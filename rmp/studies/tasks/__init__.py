@@ -22,6 +22,7 @@ STUDY = Study(
         Table(TABLES["tasks"], ("task",)),
     ),
     drawn=((TABLES["shares"], "tasks"),),
+    section="study.tasks",
     command="study tasks",
     doc="The paired ablation over study.tasks.count drawn tasks (rotorpy's circle and ellipse, waypoint "
     "splines, the maze; X from the reference or a perturbed one): the shares better / tied / worse "

@@ -180,10 +180,11 @@ def summary(path: pd.DataFrame, objective: str) -> str:
         if row is None:
             lines.append("selected: none (no iterate passes the strict success test)")
             continue
+        paper = "" if objective == "paper" else f", the paper's objective {row['objective']:.6g}"
+        test = "passed" if row["success"] else "failed: " + row["reason"]
         lines.append(
-            f"{label}: {objective} objective {row['tune_objective']:.6g}, the paper's objective "
-            f"{row['objective']:.6g}, RMS position error {row['pos_rms']:.4g} m, success test "
-            f"{'passed' if row['success'] else 'failed: ' + row['reason']}"
+            f"{label}: {objective} objective {row['tune_objective']:.6g}{paper}, RMS position error "
+            f"{row['pos_rms']:.4g} m, success test {test}"
         )
     return "\n".join(lines)
 
