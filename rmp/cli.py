@@ -500,6 +500,15 @@ def make_app(studies: tuple | None = None, drawn: tuple | None = None) -> typer.
 app = make_app()
 
 
+def quiet_interrupts(unraisable) -> None:
+    """sys.unraisablehook: an interrupt that lands in a callback the interpreter runs and ignores
+    (jax's garbage-collection callback) prints nothing, since INTERRUPTED, set first, ends the
+    run with its one line; anything else is reported as Python reports it."""
+    if isinstance(unraisable.exc_value, KeyboardInterrupt) and INTERRUPTED.is_set():
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def main() -> None:
     """Console-script entry point. SIGTERM (what timeout, kill and batch schedulers send) is
     handled like Ctrl-C: workers are ended, finished work kept. The cycle collector runs less
@@ -518,6 +527,7 @@ def main() -> None:
     signal.signal(signal.SIGTERM, interrupted)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, interrupted)
+    sys.unraisablehook = quiet_interrupts
     try:
         sys.exit(app())
     finally:

@@ -186,3 +186,35 @@ def test_workers_killed_with_their_parent_during_start_up_do_not_linger(tmp_path
     proc.kill()
     proc.communicate(timeout=30)
     assert _gone(workers, timeout=3.0), "workers outlived their parent by more than 3 s"
+
+
+def test_an_interrupt_inside_an_ignored_callback_prints_nothing(capsys, monkeypatch):
+    """A SIGTERM that lands in jax's garbage-collection callback raises KeyboardInterrupt where
+    Python ignores it and prints "Exception ignored in ..." with a traceback (seen in CI); the
+    hook keeps stderr to rmp's one line, and still reports any other unraisable exception."""
+    import sys
+
+    from rmp.cli import quiet_interrupts
+    from rmp.errors import INTERRUPTED
+
+    def unraisable(exc: BaseException):
+        """Python's own report of ``exc`` raised in a finaliser, as the hook receives it."""
+        caught = []
+        monkeypatch.setattr(sys, "unraisablehook", caught.append)
+
+        class Finaliser:
+            def __del__(self):
+                raise exc
+
+        Finaliser()
+        monkeypatch.undo()
+        return caught[0]
+
+    INTERRUPTED.set()
+    try:
+        quiet_interrupts(unraisable(KeyboardInterrupt()))
+        assert capsys.readouterr().err == ""
+        quiet_interrupts(unraisable(ValueError("boom")))
+        assert "ValueError: boom" in capsys.readouterr().err
+    finally:
+        INTERRUPTED.clear()
