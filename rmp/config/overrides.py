@@ -57,10 +57,11 @@ def _list_key(key: str) -> bool:
     import typing
 
     from rmp.config import schema
+    from rmp.config.values import type_hints
 
     node: Any = schema.RmpConfig
     for part in key.split("."):
-        hints = typing.get_type_hints(node) if dataclasses.is_dataclass(node) else {}
+        hints = type_hints(node) if dataclasses.is_dataclass(node) else {}
         if part not in hints:
             return False
         node = hints[part]

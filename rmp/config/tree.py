@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent.parent
@@ -28,13 +29,20 @@ def config_groups() -> dict[str, list[str]]:
 def section_keys(section: str) -> list[str]:
     """The keys of config section ``section`` (``compare``, ``study.tasks``) as the packaged
     tree's file of its group sets them (the group's only option), for a command's --help."""
-    import yaml
-
     group, *inner = section.split(".")
-    options = sorted((config_dir() / group).glob("*.yaml"))
-    if len(options) != 1:
-        return []
-    node = yaml.safe_load(options[0].read_text(encoding="utf-8")) or {}
+    node = _only_option(group)
     for part in inner:
         node = node.get(part, {}) if isinstance(node, dict) else {}
     return list(node) if isinstance(node, dict) else []
+
+
+@lru_cache(maxsize=None)
+def _only_option(group: str) -> dict:
+    """The packaged file of config group ``group`` when it has one option (else {}), parsed once:
+    every study's --help reads conf/study/default.yaml."""
+    import yaml
+
+    options = sorted((config_dir() / group).glob("*.yaml"))
+    if len(options) != 1:
+        return {}
+    return yaml.safe_load(options[0].read_text(encoding="utf-8")) or {}

@@ -64,17 +64,18 @@ def _set(node: Any, parts: list[str], value: Any) -> Any:
     """``node`` with the field at ``parts`` set to ``value`` (dataclasses copied along the path),
     or None where :func:`_scalar` cannot type the value."""
     name = parts[0]
-    if not dataclasses.is_dataclass(node) or name not in _hints(type(node)):
+    if not dataclasses.is_dataclass(node) or name not in type_hints(type(node)):
         return None
     if len(parts) > 1:
         inner = _set(getattr(node, name), parts[1:], value)
     else:
-        inner = _scalar(_hints(type(node))[name], value)
+        inner = _scalar(type_hints(type(node))[name], value)
     return None if inner is None else dataclasses.replace(node, **{name: inner})
 
 
 @lru_cache(maxsize=None)
-def _hints(cls: type) -> dict[str, Any]:
+def type_hints(cls: type) -> dict[str, Any]:
+    """The evaluated field types of a schema dataclass (cached)."""
     return typing.get_type_hints(cls)
 
 

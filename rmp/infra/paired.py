@@ -297,3 +297,13 @@ def wilson(k, n, z: float = 1.959964) -> tuple[np.ndarray, np.ndarray]:
     centre = (p + z**2 / (2 * n)) / (1 + z**2 / n)
     half = z / (1 + z**2 / n) * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
     return np.maximum(centre - half, 0.0), np.minimum(centre + half, 1.0)
+
+
+def row_measures(row) -> dict:
+    """A flight's table row (score_batch's columns) as the mapping :func:`judge_pair` judges:
+    its status and every measure of MEASURES (the settled error is pos_max_settled)."""
+    return {"status": row["status"], "success": float(row["success"])} | {
+        name: float(row["pos_max_settled" if name == "pos_settled" else name])
+        for name in MEASURES
+        if name != "success"
+    }

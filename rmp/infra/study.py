@@ -40,7 +40,7 @@ class Drawn:
 
     def draws(self, folder: Path) -> bool:
         """Whether ``folder`` holds a table this package draws from."""
-        return any((Path(folder) / trigger).is_file() for trigger, _ in self.drawn)
+        return bool(self.expected_figures(folder))
 
     def figures(self, folder: Path) -> list[tuple[str, Any]]:
         """[(stem, matplotlib Figure)] of every table of ``folder`` this package draws from."""

@@ -196,15 +196,6 @@ def study(
     return {Path(name): tabs[key] for key, name in files.ROBUSTNESS_FILES.items()}
 
 
-def _measures(row) -> dict:
-    """A flight's row as the mapping rmp.infra.paired judges: status and every measure."""
-    return {"status": row["status"], "success": float(row["success"])} | {
-        name: float(row["pos_max_settled" if name == "pos_settled" else name])
-        for name in MEASURES
-        if name != "success"
-    }
-
-
 def paired_tables(table: pd.DataFrame, rule: pr.BandRule) -> dict[str, pd.DataFrame]:
     """The paired protocol's tables from its flights (both rates): ``runs`` (one row per
     flight at the configured rate, with the finer rate's measures and the error), ``paired``
@@ -217,10 +208,10 @@ def paired_tables(table: pd.DataFrame, rule: pr.BandRule) -> dict[str, pd.DataFr
     for _, row in coarse.iterrows():
         key = tuple(row[c] for c in KEY)
         f = fine.get((*key, row["lam"]))
-        mine, extra = _measures(row), {}
+        mine, extra = pr.row_measures(row), {}
         if f is not None:
             extra["status_fine"] = f["status"]
-            for name, value in _measures(f).items():
+            for name, value in pr.row_measures(f).items():
                 if name != "status":
                     extra[f"{name}_fine"] = value
                     extra[f"{name}_error"] = float(rule.error(mine[name], value))
@@ -228,8 +219,8 @@ def paired_tables(table: pd.DataFrame, rule: pr.BandRule) -> dict[str, pd.DataFr
         if row["lam"] == 0:
             continue
         b, fb = base[key], fine.get((*key, 0.0))
-        pair = (None, None) if f is None else (_measures(f), _measures(fb))
-        rows, kinds = pr.judge_pair(rule, mine, _measures(b), *pair)
+        pair = (None, None) if f is None else (pr.row_measures(f), pr.row_measures(fb))
+        rows, kinds = pr.judge_pair(rule, mine, pr.row_measures(b), *pair)
         head = dict(zip(KEY, key)) | {"lam": row["lam"], "status": row["status"], "base_status": b["status"]}
         paired += [head | r for r in rows]
         verdicts.append(

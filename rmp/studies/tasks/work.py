@@ -33,7 +33,6 @@ from rmp.flights.experiment import Experiment
 from rmp.flights.trajectories import build_trajectory
 from rmp.infra import paired as pr
 from rmp.infra.executors import Mapper, Progress
-from rmp.infra.paired import MEASURES
 from rmp.infra.sweep import score_batch
 from rmp.infra.verdicts import settings
 from rmp.output.files import write_text
@@ -41,7 +40,6 @@ from rmp.runtime import source_hash
 from rmp.studies.tasks import predictor
 from rmp.world.tube import REACH_SHARE, TubeField, alignment, reach
 
-FEATURES = ("misalignment_max", "misalignment_mean", "speed_mean", "curvature_max", "thrust_margin")
 START = {"experiment.initial.velocity": "reference", "experiment.initial.attitude": "desired"}
 START |= {"experiment.initial.rates": "desired"}
 MAZE_SCALE = 0.125  # [m]: a maze task's start offset is ``offset`` times this (0.05 m at the default)
@@ -271,19 +269,11 @@ def tasks_table(tasks: pd.DataFrame, flights: pd.DataFrame) -> pd.DataFrame:
     """One row per task: what was drawn, its features and whether it was refused."""
     measured = flights[(flights["refine"] == 1) & (flights["lam"] == 0)].set_index("task")
     shown = tasks.drop(columns=["shift_dir", "offset_dir", "lateral", "rise"], errors="ignore")
-    for name in FEATURES:
+    for name in predictor.FEATURES:
         shown[name] = shown["task"].map(measured[name]) if name in measured else np.nan
     if "refused" not in shown:
         shown["refused"] = ""
     return shown.fillna({"refused": ""})
-
-
-def _measures(row) -> dict:
-    return {"status": row["status"], "success": float(row["success"])} | {
-        name: float(row["pos_max_settled" if name == "pos_settled" else name])
-        for name in MEASURES
-        if name != "success"
-    }
 
 
 def paired_table(flights: pd.DataFrame, rule: pr.BandRule) -> pd.DataFrame:
@@ -300,8 +290,8 @@ def paired_table(flights: pd.DataFrame, rule: pr.BandRule) -> pd.DataFrame:
             by.get((task, rule.refine, lam)),
             by.get((task, rule.refine, 0.0)),
         )
-        pair = (None, None) if fine is None else (_measures(fine), _measures(fine_base))
-        judged, _ = pr.judge_pair(rule, _measures(row), _measures(base), *pair)
+        pair = (None, None) if fine is None else (pr.row_measures(fine), pr.row_measures(fine_base))
+        judged, _ = pr.judge_pair(rule, pr.row_measures(row), pr.row_measures(base), *pair)
         head = {"task": task, "family": row["family"], "case": row["case"], "lam": lam}
         head |= {"status": row["status"], "base_status": base["status"]}
         rows += [head | r for r in judged]
