@@ -17,13 +17,14 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Optional, Sequence
+from typing import Any, Mapping, NamedTuple, Optional, Sequence
 
 import pandas as pd
 
 from rmp.config.compose import compose
 from rmp.config.saved import simulate_configs
 from rmp.config.schema import RmpConfig
+from rmp.config.values import plain
 from rmp.errors import UserError
 from rmp.infra.runs import simulate
 from rmp.output import files, provenance
@@ -327,7 +328,8 @@ class Flights:
         """
         if ax is not None and len(list(ax)) != 5:
             raise UserError("ax must be five axes: trajectory, position, velocity, torque, thrust")
-        data = load_experiment(files.DATA, run_stem(self.configs[0]), self.stage.outputs)
+        configs = {cfg.controller.name: plain(cfg) for cfg in self.configs}
+        data = load_experiment(files.DATA, run_stem(self.configs[0]), self.stage.outputs, configs)
         return paper_figure(data, log_errors, fig=fig, axes=None if ax is None else list(ax))
 
     def save(self, out: Path) -> list[Path]:
@@ -420,7 +422,7 @@ def rotorpy_controller(quad_params: dict, *overrides: str, trajectory=None, dura
             "say how long it is flown (duration=...)"
         )
     reference = from_flat_outputs(
-        trajectory.update, float(end), float(cfg.trajectory.knot_dt), type(trajectory).__name__
+        trajectory.update, float(end), cfg.trajectory.knot_dt, type(trajectory).__name__
     )
     maze = build_maze(cfg)
     return RmpController(
@@ -428,7 +430,15 @@ def rotorpy_controller(quad_params: dict, *overrides: str, trajectory=None, dura
     )
 
 
-def rotorpy_maze(*overrides: str):
+class RotorpyMaze(NamedTuple):
+    """An experiment as rotorpy takes it: the reference, the maze, the start."""
+
+    trajectory: Any
+    world: Any
+    start: dict
+
+
+def rotorpy_maze(*overrides: str) -> RotorpyMaze:
     """The experiment of ``overrides`` as rotorpy takes it.
 
     Parameters
@@ -438,8 +448,8 @@ def rotorpy_maze(*overrides: str):
 
     Returns
     -------
-    tuple
-        (trajectory, world, initial state): the reference on the control grid, the maze as a
+    RotorpyMaze
+        (trajectory, world, start): the reference on the control grid, the maze as a
         World (walls as blocks of plant.wall), and the start q0 with the rotors at the
         vehicle's hover speed.
     """
@@ -452,4 +462,5 @@ def rotorpy_maze(*overrides: str):
     opts = SimOptions(period=1.0 / cfg.sim.control_rate)  # the whole reference, whatever sim.duration
     refs = experiment.curve.sample(control_grid(experiment.curve.t_f, opts))
     start = rotorpy_start(experiment.start(experiment.gains), 0, vehicle_params(*vehicle_of(cfg)))
-    return ReferenceTrajectory(refs, opts.period), maze_world(experiment.maze, cfg.plant.wall), start
+    world = maze_world(experiment.maze, cfg.plant.wall)
+    return RotorpyMaze(ReferenceTrajectory(refs, opts.period), world, start)

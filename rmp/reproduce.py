@@ -242,7 +242,7 @@ def _paper_runs(out: Path, base: dict, finals: dict, laws, work, flown, hybrid_r
                     flown,
                     e,
                     _gain_row(cfg),
-                    0.0 if cfg.controller.name == "euclidean" else float(cfg.controller.lam),
+                    0.0 if cfg.controller.name == "euclidean" else cfg.controller.lam,
                     cfg.controller.tensor,
                 )
                 for cfg in cfgs
@@ -253,7 +253,7 @@ def _paper_runs(out: Path, base: dict, finals: dict, laws, work, flown, hybrid_r
             outputs[Path(f"summary_{e}.json")] = stage.outputs[Path(files.SUMMARY)]
             outputs |= {rel: text for rel, text in stage.outputs.items() if files.is_config(rel)}
             write_outputs(folder, outputs)
-            summaries[(e, which)] = json.loads(stage.outputs[Path(files.SUMMARY)])
+            summaries[(e, which)] = stage.summary
     return summaries, tables
 
 

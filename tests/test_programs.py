@@ -42,14 +42,14 @@ def test_an_exported_flight_equals_the_traced_one(tmp_path, monkeypatch):
     monkeypatch.setattr(compiled, "_PROGRAMS", {})
     loaded = compiled.program(key, args)(*args)  # deserialised from the file
     for a, b in ((traced, exported), (traced, loaded)):
-        assert np.array_equal(np.asarray(a[0]["status"]), np.asarray(b[0]["status"]))
-        for name, value in a[0]["metrics"].items():
-            np.testing.assert_array_equal(np.asarray(b[0]["metrics"][name]), np.asarray(value), err_msg=name)
+        assert np.array_equal(np.asarray(a[0].status), np.asarray(b[0].status))
+        for name, value in a[0].metrics.items():
+            np.testing.assert_array_equal(np.asarray(b[0].metrics[name]), np.asarray(value), err_msg=name)
     written[0].write_bytes(b"damaged")  # a damaged file is traced again, not trusted
     monkeypatch.setattr(compiled, "_PROGRAMS", {})
     again = compiled.program(key, args)(*args)
     np.testing.assert_array_equal(
-        np.asarray(again[0]["metrics"]["u2_l2"]), np.asarray(traced[0]["metrics"]["u2_l2"])
+        np.asarray(again[0].metrics["u2_l2"]), np.asarray(traced[0].metrics["u2_l2"])
     )
 
 

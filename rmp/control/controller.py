@@ -8,7 +8,7 @@ batch axis B; reference samples broadcast.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Optional
+from typing import Any, Literal, NamedTuple, Optional
 
 import numpy as np
 
@@ -114,6 +114,14 @@ def _unit(w, dw=None, ddw=None):
     return u, du, ddu
 
 
+class DesiredAttitude(NamedTuple):
+    """R_d and, when asked for, its derivatives R_d' and R_d'' (None otherwise)."""
+
+    R_d: Any
+    dR_d: Any = None
+    ddR_d: Any = None
+
+
 def desired_attitude(nu, R, dnu=None, ddnu=None, yaw=None):
     """R_d = [b1 b2 b3] with b3 = nu/|nu|, b1 = e1 x b3/|e1 x b3| (eq. desired-orientation); or,
     with ``yaw`` (psi_d, psi_d', psi_d'') (..., 3), Lee et al.'s heading: b1_d = (cos psi_d,
@@ -141,12 +149,12 @@ def desired_attitude(nu, R, dnu=None, ddnu=None, yaw=None):
     b2 = cross(b3, b1)
     R_d = xp.stack([b1, b2, b3], -1)
     if db3 is None:
-        return R_d, None, None
+        return DesiredAttitude(R_d)
     dR_d = xp.stack([db1, cross(db3, b1) + cross(b3, db1), db3], -1)
     if ddb3 is None:
-        return R_d, dR_d, None
+        return DesiredAttitude(R_d, dR_d)
     ddb2 = cross(ddb3, b1) + 2 * cross(db3, db1) + cross(b3, ddb1)
-    return R_d, dR_d, xp.stack([ddb1, ddb2, ddb3], -1)
+    return DesiredAttitude(R_d, dR_d, xp.stack([ddb1, ddb2, ddb3], -1))
 
 
 def _lee_frame(xp, b3, db3, ddb3, yaw):
@@ -168,13 +176,13 @@ def _lee_frame(xp, b3, db3, ddb3, yaw):
     b1 = cross(b2, b3)
     R_d = xp.stack([b1, b2, b3], -1)
     if db3 is None:
-        return R_d, None, None
+        return DesiredAttitude(R_d)
     db1 = cross(db2, b3) + cross(b2, db3)
     dR_d = xp.stack([db1, db2, db3], -1)
     if ddb3 is None:
-        return R_d, dR_d, None
+        return DesiredAttitude(R_d, dR_d)
     ddb1 = cross(ddb2, b3) + 2 * cross(db2, db3) + cross(b2, ddb3)
-    return R_d, dR_d, xp.stack([ddb1, ddb2, ddb3], -1)
+    return DesiredAttitude(R_d, dR_d, xp.stack([ddb1, ddb2, ddb3], -1))
 
 
 def heading_of(ctrl: "Controller", ref: Reference):

@@ -8,7 +8,7 @@ B; reference samples broadcast.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Literal, Optional
+from typing import Any, Literal, NamedTuple, Optional
 
 import numpy as np
 
@@ -158,6 +158,16 @@ def se3_terms(law: Law, field: SmoothField, x: State, ref: Reference, inertia):
     return matvec(x.R, du[..., 3:]), du[..., :3]
 
 
+class Translational(NamedTuple):
+    """The translational command of a law: nu, the errors e_q and e_v, and the se3 law's
+    rotational term alpha (body frame; None for the other laws)."""
+
+    nu: Any
+    e_q: Any
+    e_v: Any
+    alpha: Any = None
+
+
 def translational_command(
     law: Law,
     field: Optional[SmoothField],
@@ -166,18 +176,18 @@ def translational_command(
     gains: Gains,
     weight: Optional[np.ndarray] = None,
     inertia=None,
-):
+) -> Translational:
     """(nu, e_q, e_v, alpha) for the law: Lee's PD, or the preconditioned law of Section V / eq.
     preconditioned-control-rewrite (on SE(3): the body's ``inertia`` for the metric), its term
     scaled by ``weight`` (B,) when given (hybrid); ``alpha``, the se3 law's rotational term
     (body frame, the moment J alpha), None for the other laws."""
     u_f, e_q, e_v = feedforward_pd(x, ref, gains)
     if not law.spec.preconditioned:
-        return u_f, e_q, e_v, None
+        return Translational(u_f, e_q, e_v)
     if law.form == "se3":
         terms = se3_terms(law, field, x, ref, inertia)
         term, alpha = terms if weight is None else (weight[:, None] * t for t in terms)
-        return u_f + term, e_q, e_v, alpha
+        return Translational(u_f + term, e_q, e_v, alpha)
     lam = namespace(law.lam).asarray(law.lam, dtype=float)
     lam = lam[:, None] if lam.ndim else lam
     pdot = x.pdot
@@ -188,4 +198,4 @@ def translational_command(
     else:
         T_d = difference_tensor(lam * ref.X_d, lam[..., None] * ref.DX_d, ref.v, ref.v, form=law.tensor)
         term = T_d - difference_tensor(mu, dmu, pdot, pdot, form=law.tensor)
-    return u_f + (term if weight is None else weight[:, None] * term), e_q, e_v, None
+    return Translational(u_f + (term if weight is None else weight[:, None] * term), e_q, e_v)

@@ -38,7 +38,7 @@ def build_maze(cfg: RmpConfig, world: bool = True) -> Maze | OpenSpace:
     """The maze of ``cfg.maze``; as the ``world`` flown in, open space (no walls) for a reference
     of another kind (the maze field still takes its shape from the maze)."""
     if world and cfg.trajectory.kind != "maze":
-        return OpenSpace(float(cfg.sim.bound))
+        return OpenSpace(cfg.sim.bound)
     m = cfg.maze
     return Maze.from_centre_line(
         np.asarray(m.walls, dtype=float),
@@ -148,10 +148,10 @@ def build_controller(cfg: RmpConfig, field: Optional[SmoothField]) -> Controller
             if spec.switched
             else None
         )
-        law = Law(str(c.name), str(c.form), float(c.lam), str(c.tensor), switch, float(c.rotation or 0.0))
+        law = Law(str(c.name), str(c.form), c.lam, str(c.tensor), switch, c.rotation or 0.0)
     body = Body(np.asarray(cfg.body.inertia, dtype=float), str(cfg.body.torque_input))
     s = cfg.saturation
-    sat = Saturation(float(s.f_min), float(s.f_max), float(s.tau_max))
+    sat = Saturation(s.f_min, s.f_max, s.tau_max)
     return Controller(
         law,
         field if spec.preconditioned else None,
@@ -172,7 +172,7 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
     """``cfg.sim`` as SimOptions; the control period must lie in (0, t_f], the plant steps of a
     flight within ``sim.max_plant_steps``."""
     s = cfg.sim
-    rate, substeps = float(s.control_rate), int(s.substeps)
+    rate, substeps = s.control_rate, s.substeps
     if 1.0 / rate > t_f:
         raise UserError(f"sim.control_rate must give a control period <= t_f = {t_f:.4g} s; got {rate:g} Hz")
     steps, limit = t_f * rate * substeps, s.max_plant_steps
@@ -191,7 +191,7 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
             bool(p.aero),
             tuple(map(float, p.wind)),
             mocap,
-            int(p.seed),
+            p.seed,
             p.wall,
             p.rtol,
             p.atol,
@@ -209,7 +209,7 @@ def build_sim(cfg: RmpConfig, t_f: float) -> SimOptions:
         rtol=s.rtol,
         atol=s.atol,
         plant=plant,
-        horizon_block=int(s.horizon_block),
+        horizon_block=s.horizon_block,
     )
 
 

@@ -46,20 +46,20 @@ def rotorpy_object(cfg: RmpConfig):
             freq=np.asarray(t.freq, dtype=float),
             **_yaw(t.yaw),
         )
-        return traj, float(t.duration), "rotorpy's circle (ThreeDCircularTraj)"
+        return traj, t.duration, "rotorpy's circle (ThreeDCircularTraj)"
     if kind == "lissajous":
         from rotorpy.trajectories.lissajous_traj import TwoDLissajous
 
         keys = ("A", "B", "a", "b", "delta", "x_offset", "y_offset", "height")
         traj = TwoDLissajous(**{k: float(getattr(t, k)) for k in keys}, **_yaw(t.yaw))
-        return traj, float(t.duration), "rotorpy's Lissajous curve (TwoDLissajous)"
+        return traj, t.duration, "rotorpy's Lissajous curve (TwoDLissajous)"
     from rotorpy.trajectories.minsnap import MinSnap
 
     ends = np.zeros((2, 3)) if t.velocity is None else np.asarray(t.velocity, dtype=float)
     try:
         traj = MinSnap(
             np.asarray(t.points, dtype=float),
-            v_avg=float(t.v_avg),
+            v_avg=t.v_avg,
             v_start=ends[0],
             v_end=ends[1],
             verbose=False,
@@ -82,7 +82,7 @@ def build_trajectory(cfg: RmpConfig) -> Trajectory:
     kind = str(t.kind)
     if kind in ("circle", "lissajous", "minsnap"):
         traj, duration, name = rotorpy_object(cfg)
-        return from_flat_outputs(traj.update, duration, float(t.knot_dt), name)
+        return from_flat_outputs(traj.update, duration, t.knot_dt, name)
     if kind == "waypoints":
         velocity = None if t.velocity is None else np.asarray(t.velocity, dtype=float)
         return through_waypoints(t.times, t.points, velocity, "waypoints")

@@ -8,7 +8,7 @@ Pure array functions on R^n (as :mod:`rmp.geometry`); nothing here knows about r
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -61,12 +61,22 @@ def eigenvalues(A: np.ndarray) -> np.ndarray:
     return np.take_along_axis(w, order, -1)
 
 
-def frozen_spectrum(law: DiagnosedLaw, lam, X, DX, H, v_d, kq: float, kv: float, tensor: Form = "exact"):
+class FrozenSpectrum(NamedTuple):
+    """The frozen-time error matrix's eigenvalues and the added stiffness dK and damping dD."""
+
+    eigenvalues: np.ndarray
+    dK: np.ndarray
+    dD: np.ndarray
+
+
+def frozen_spectrum(
+    law: DiagnosedLaw, lam, X, DX, H, v_d, kq: float, kv: float, tensor: Form = "exact"
+) -> FrozenSpectrum:
     """(eigenvalues, dK, dD) of the frozen-time error matrix with K = k_q I + dK, D = k_v I + dD
     for mu = lam X along the reference (Remark rm:preconditioner-gains-linearization)."""
     dK, dD = added_stiffness_damping(law, lam * X, lam * DX, lam * H, v_d, tensor)
     eye = np.eye(dK.shape[-1])
-    return eigenvalues(error_matrix(kq * eye + dK, kv * eye + dD)), dK, dD
+    return FrozenSpectrum(eigenvalues(error_matrix(kq * eye + dK, kv * eye + dD)), dK, dD)
 
 
 def tangential(M: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ both rates.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Mapping, Optional
+from typing import Literal, Mapping, NamedTuple, Optional
 
 import numpy as np
 
@@ -161,12 +161,20 @@ def band_rule(c: CompareConfig) -> BandRule:
     return BandRule(str(c.band), c.refine, c.tie.position, c.tie.velocity, c.tie.relative)
 
 
-def shares(direction: np.ndarray) -> tuple[float, float, float]:
-    """Shares of samples whose :meth:`BandRule.direction` is clearly better, tied, clearly worse."""
+class Shares(NamedTuple):
+    """Shares of samples clearly better, tied, clearly worse."""
+
+    better: float
+    tied: float
+    worse: float
+
+
+def shares(direction: np.ndarray) -> Shares:
+    """The :class:`Shares` of samples by their :meth:`BandRule.direction`."""
     d = np.asarray(direction)
     if not d.size:
-        return 0.0, 0.0, 0.0
-    return float(np.mean(d < 0)), float(np.mean(d == 0)), float(np.mean(d > 0))
+        return Shares(0.0, 0.0, 0.0)
+    return Shares(float(np.mean(d < 0)), float(np.mean(d == 0)), float(np.mean(d > 0)))
 
 
 def kind_verdict(verdicts: list[str], both: str = "mixed") -> str:

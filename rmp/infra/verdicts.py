@@ -43,7 +43,7 @@ def settings(cfg: RmpConfig) -> CompareSettings:
         tuple(map(str, c.tensors)),
         tuple(c.gain_sets),
         pr.band_rule(c),
-        float(c.transient_tol),
+        c.transient_tol,
         (float(c.fit_window[0]), float(c.fit_window[1])),
         plant_words(cfg),
     )

@@ -68,10 +68,14 @@ def experiment_stems(data: Path) -> list[str]:
 
 
 def load_experiment(
-    data: Path, stem: str, frames: Mapping[Path, pd.DataFrame] | None = None
+    data: Path,
+    stem: str,
+    frames: Mapping[Path, pd.DataFrame] | None = None,
+    configs: Mapping[str, dict] | None = None,
 ) -> ExperimentData:
     """Read and check the CSVs of one experiment's figure, or take them from ``frames`` (a
-    stage's outputs, by path) when given."""
+    stage's outputs, by path) when given; the runs' configs (as plain data, by law) from
+    ``configs``, else from the folder's resolved configs."""
     experiment = stem.split("_")[0]
 
     def read(name: str, columns) -> pd.DataFrame:
@@ -88,9 +92,10 @@ def load_experiment(
         for c in COLORS
         if has(files.run_csv(stem, c, files.TRAJECTORY))
     }
-    configs = {c: _config(data.parent, files.config_yaml(f"{experiment}_{c}"), frames) for c in runs}
-    flown = {c: _gains_text(cfg) for c, cfg in configs.items() if cfg}
-    torque = next((cfg.get("body", {}).get("torque_input") for cfg in configs.values() if cfg), None)
+    if configs is None:
+        configs = {c: _config(data.parent / files.config_yaml(f"{experiment}_{c}")) for c in runs}
+    flown = {c: _gains_text(configs[c]) for c in runs if configs.get(c)}
+    torque = next((configs[c].get("body", {}).get("torque_input") for c in runs if configs.get(c)), None)
     return ExperimentData(
         stem,
         read(files.REFERENCE_BY_EXPERIMENT[experiment], ("q_ref_x", "q_ref_y")),
@@ -102,18 +107,13 @@ def load_experiment(
     )
 
 
-def _config(folder: Path, name: str, frames) -> dict:
-    """A resolved config the folder holds (or the stage's outputs do), as plain data; {} if none
-    or unreadable (the figure then names no gains)."""
+def _config(path: Path) -> dict:
+    """A resolved config the folder holds, as plain data; {} if none or unreadable (the figure
+    then names no gains)."""
     from rmp.config.yaml_files import read_yaml
 
     try:
-        if frames is not None:
-            text = frames.get(Path(name))
-            import yaml
-
-            return yaml.safe_load(text) if isinstance(text, str) else {}
-        return read_yaml(folder / name, "config") if (folder / name).is_file() else {}
+        return read_yaml(path, "config") if path.is_file() else {}
     except (UserError, ValueError, TypeError):
         return {}
 

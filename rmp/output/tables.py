@@ -159,13 +159,15 @@ def run_summary(result: Result) -> pd.DataFrame:
 @dataclass(frozen=True)
 class Stage:
     """A stage's outputs by relative path, the tables it prints, the references it built
-    (by field name), for the stages after it, and its runs' full frames (by law)."""
+    (by field name), for the stages after it, and its runs' full frames (by law), with the
+    content of their summary.json."""
 
     outputs: dict[Path, Output]
     printed: dict[str, pd.DataFrame]
     curves: dict[str, IntegralCurve] = dc_field(default_factory=dict)
     frames: dict[str, pd.DataFrame] = dc_field(default_factory=dict)
     notes: tuple[str, ...] = ()  # lines printed after the tables
+    summary: dict = dc_field(default_factory=dict)
 
 
 def write_outputs(out: Path, outputs: dict[Path, Output]) -> list[Path]:
@@ -280,7 +282,7 @@ def runs_outputs(cfgs: Sequence, results: Sequence[Result], references: Stage) -
     outputs |= config_outputs(cfgs, ("experiment", "controller"))
     columns = ["controller", "kR", "kq", "kv", "kOmega", "lam", "status", "pos_rms", "pos_max", "pos_final"]
     table = pd.DataFrame(rows)[columns + ["vel_rms", "u2_l2", "u2_peak"]]
-    return Stage(outputs, {"runs": table}, references.curves, frames, tuple(notes))
+    return Stage(outputs, {"runs": table}, references.curves, frames, tuple(notes), summary)
 
 
 def _switches(name: str, frame: pd.DataFrame) -> str:

@@ -27,7 +27,8 @@ from rmp.geometry import so3
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
 from rmp.geometry.metric import TENSORS
 from rmp.runtime import cache_folder, content_key, keep, kept, rmp_only, source_hash
-from rmp.sim.step import Flight, RotorpyPlant, rk_advance, start, step
+from rmp.sim.result import Series
+from rmp.sim.step import Ended, Flight, RotorpyPlant, rk_advance, start, step
 from rmp.world.body import Body, State, Vehicle
 from rmp.world.fields import MazeField
 from rmp.world.reference import Reference
@@ -150,6 +151,8 @@ def _flight_function():
     for cls in (State, Memory, Gains, Polynomials):
         names = [f.name for f in dataclasses.fields(cls)]
         jax.tree_util.register_dataclass(cls, data_fields=names, meta_fields=[])
+    for cls in (Ended, Series):  # the exported flight's results, by name
+        jax.export.register_namedtuple_serialization(cls, serialized_name=f"rmp.{cls.__name__}")
 
     def flight(static: _Static, arrays: dict, x0: tuple, refs: tuple, draws):
         f = static.flight
@@ -239,8 +242,7 @@ def _exported(static: _Static, tree, specs: list, path):
 
     def flat(*values):
         carry, samples = _flight_function()(static, *jax.tree_util.tree_unflatten(tree, values))
-        out = {k: carry[k] for k in ("status", "stop", "metrics")}
-        return out, (None if samples is None else tuple(samples))
+        return carry.ended(), samples
 
     exported = export.export(jax.jit(flat))(*specs)
     try:
@@ -293,7 +295,7 @@ def differentiable_flight(flight: Flight, x0: State, refs: Reference):
     def metrics_of(gains, lam):
         theta = arrays | {"gains": Gains(*(gains[i][None] for i in range(len(GAIN_KEYS)))), "lam": lam[None]}
         carry, _ = fn(key, theta, x, ref, None)
-        return carry["metrics"] | {"status": carry["status"]}
+        return carry.metrics | {"status": carry.status}
 
     return metrics_of
 
@@ -316,7 +318,7 @@ def _start_jacobian_function():
             R = R0 @ so3.exp(delta[6:9])
             x = (R, p0 + delta[:3], tmatvec(R, pdot0 + delta[3:6]), w0 + delta[9:])
             carry, out = fn(static, arrays, x, refs, None)
-            return out[:4], (carry["status"], carry["stop"], out[2], out[6], out[7])  # the flight at delta
+            return (out.p, out.pdot, out.R, out.Omega), (carry.status, carry.stop, out.R, out.f, out.tau)
 
         jacobian, nominal = jax.jacfwd(samples, has_aux=True)(jnp.zeros(12))
         return nominal, jacobian
@@ -357,7 +359,7 @@ def start_jacobian(flight: Flight, x0: State, refs: Reference) -> Variational:
 
 
 def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
-    """(carry, series) of the flight, as rmp.sim.engine's numpy loop returns them."""
+    """(how the runs ended, their series) of the flight, as rmp.sim.engine's numpy loop returns them."""
     B = len(flight.gains)
     size = padded(B)
     static, arrays = _split(flight, size)
@@ -365,15 +367,15 @@ def jax_flight(flight: Flight, x0: State, refs: Reference, draws):
     ref = _reference_arrays(refs, flight)
     d = None if draws is None else _along(np.moveaxis(_pad(draws, size), 1, 0), flight.last + 1)
     key = _Static(static)
-    carry, samples = interruptible(program(key, (arrays, x, ref, d)), arrays, x, ref, d)
-    carry = {
-        "status": np.asarray(carry["status"])[:B],
-        "stop": np.asarray(carry["stop"])[:B],
-        "metrics": {k: np.asarray(v)[:B] for k, v in carry["metrics"].items()},
-    }
+    ended, samples = interruptible(program(key, (arrays, x, ref, d)), arrays, x, ref, d)
+    ended = Ended(
+        np.asarray(ended.status)[:B],
+        np.asarray(ended.stop)[:B],
+        {k: np.asarray(v)[:B] for k, v in ended.metrics.items()},
+    )
     series = (
         None
         if samples is None
         else [None if a is None else np.moveaxis(np.asarray(a), 0, 1)[:B, : flight.N + 1] for a in samples]
     )
-    return carry, series
+    return ended, series

@@ -168,7 +168,7 @@ def _oracle_advance(flight: Flight, t: np.ndarray):
 
 
 def _numpy_flight(flight: Flight, x0: State, refs: Reference, draws, t: np.ndarray):
-    """(carry, samples) of the flight as a Python loop over the control samples."""
+    """(how the runs ended, their series) of the flight as a Python loop over the control samples."""
     advance = rk_advance(flight) if flight.opts.engine == "numpy" else _oracle_advance(flight, t)
     samples = []
     with np.errstate(all="ignore"):  # an overflowing run is marked diverged, not warned about
@@ -178,17 +178,17 @@ def _numpy_flight(flight: Flight, x0: State, refs: Reference, draws, t: np.ndarr
             carry, sample = step(flight, carry, k, refs.at(k), draw, advance)
             if flight.opts.record:
                 samples.append(sample)
-            if not carry["active"].any():
+            if not carry.active.any():
                 break
     series = None
     if flight.opts.record:
-        series = [None if s[0] is None else np.stack(s, 1) for s in zip(*samples)]
+        series = [None if s[0] is None else np.stack(s, 1) for s in zip(*samples)]  # field by field
         pad = flight.N + 1 - len(samples)  # after the last run stopped: zeros
         series = [
             None if a is None else np.concatenate([a, np.zeros((a.shape[0], pad) + a.shape[2:], a.dtype)], 1)
             for a in series
         ]
-    return carry, series
+    return carry.ended(), series
 
 
 class ClosedLoop(NamedTuple):
@@ -274,22 +274,22 @@ def simulate(
     if isinstance(opts.plant, RotorpyPlant):
         from rmp.sim.multirotor import flight as rotorpy_flight
 
-        carry, series = rotorpy_flight(flight, x0, refs, opts.plant)
+        ended, series = rotorpy_flight(flight, x0, refs, opts.plant)
     elif opts.engine == "jax":
         from rmp.sim.compiled import jax_flight
 
-        carry, series = jax_flight(flight, x0, refs, draws)
+        ended, series = jax_flight(flight, x0, refs, draws)
     else:
-        carry, series = _numpy_flight(flight, x0, refs, draws, t)
-    status = tuple(CODES[c] for c in np.asarray(carry["status"]))
-    stop = np.asarray(carry["stop"])
+        ended, series = _numpy_flight(flight, x0, refs, draws, t)
+    status = tuple(CODES[c] for c in np.asarray(ended.status))
+    stop = np.asarray(ended.stop)
     cut = opts.duration is not None and opts.duration < curve.t_f
     done = (
         f"reached sim.duration = {opts.duration:g} s (the reference goes on to t_f = {curve.t_f:.3f} s)"
         if cut
         else "reached the end of the reference"
     )
-    why = carry.get("why", ("",) * len(status))  # rotorpy's flights say which check stopped them
+    why = ended.why or ("",) * len(status)  # rotorpy's flights say which check stopped them
     if getattr(ctrl.field, "bounded", False):
         where = f" (the tube of radius {ctrl.field.radius:g} m around the reference, where X is defined)"
         why = tuple(w or (where if s == Status.LEFT_FIELD else "") for s, w in zip(status, why))
@@ -299,4 +299,4 @@ def simulate(
     )
     if series is not None:
         series = Series(*(None if a is None else np.asarray(a) for a in series))
-    return Result(t, gains, status, message, stop, metrics(carry["metrics"]), series)
+    return Result(t, gains, status, message, stop, metrics(ended.metrics), series)

@@ -1,5 +1,5 @@
 """rmp's laws on rotorpy's multirotor (docs/vehicle.md): the controller, the reference and the
-maze as rotorpy objects, and a flight through ``rotorpy.simulate`` as rmp's (carry, series).
+maze as rotorpy objects, and a flight through ``rotorpy.simulate`` as rmp's flights end.
 
 The law is the paper's, for its model body (unit mass, inertia J, gravity removed by feedback,
 Section IV-B). On a vehicle of mass m and inertia J_v the commands are mapped so that the
@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, replace
-from typing import Optional
+from functools import lru_cache
+from types import MappingProxyType
+from typing import Mapping, Optional
 
 import numpy as np
 
@@ -19,7 +21,8 @@ from rmp.control.controller import Command, Controller, Saturation, attitude_err
 from rmp.control.laws import Gains, tracking_errors
 from rmp.errors import UserError
 from rmp.sim.dynamics import rotor_command
-from rmp.sim.step import Flight, RotorpyPlant, accumulate, metrics_start
+from rmp.sim.result import Series
+from rmp.sim.step import Ended, Flight, RotorpyPlant, accumulate, metrics_start
 from rmp.world.body import E3, Body, Input, State, Vehicle
 from rmp.world.maze import Maze
 from rmp.world.reference import Reference
@@ -40,9 +43,11 @@ def rotorpy():
     return package
 
 
-def vehicle_params(name: str, params: tuple = ()) -> dict:
+@lru_cache(maxsize=64)
+def vehicle_params(name: str, params: tuple = ()) -> Mapping:
     """rotorpy's parameter set ``name`` (one of VEHICLES) with the (key, value) pairs ``params``
-    over its numbers; the inertia must be diagonal (rmp's body model)."""
+    over its numbers; the inertia must be diagonal (rmp's body model). Built and checked once
+    per process and configuration (read-only: every flight of it shares the one mapping)."""
     rotorpy()
     from rotorpy.vehicles import crazyflie_params, hummingbird_params
 
@@ -67,10 +72,10 @@ def vehicle_params(name: str, params: tuple = ()) -> dict:
             f"vehicle.params.rotor_speed_min must lie in [0, rotor_speed_max = {out['rotor_speed_max']:g}); "
             f"got {out['rotor_speed_min']:g}"
         )
-    return out
+    return MappingProxyType(out)
 
 
-def inertia(params: dict) -> np.ndarray:
+def inertia(params: Mapping) -> np.ndarray:
     """diag(J_v) (3,) of a vehicle."""
     return np.array([params["Ixx"], params["Iyy"], params["Izz"]], dtype=float)
 
@@ -87,7 +92,7 @@ def on_vehicle(ctrl: Controller, vehicle: Vehicle) -> Controller:
     return replace(ctrl, gravity=vehicle.gravity, saturation=thrust_limits(vehicle, ctrl.saturation))
 
 
-def check_multirotor(engine: str, params: dict) -> None:
+def check_multirotor(engine: str, params: Mapping) -> None:
     """What plant=multirotor cannot fly, in one line: the scipy engine, rotorpy's motor noise."""
     if engine == "scipy":
         raise UserError("plant=multirotor flies on sim.engine=jax or numpy; its oracle is plant=rotorpy")
@@ -98,7 +103,7 @@ def check_multirotor(engine: str, params: dict) -> None:
         )
 
 
-def vehicle_model(params: dict, aero: bool = True, wind=(0.0, 0.0, 0.0)) -> Vehicle:
+def vehicle_model(params: Mapping, aero: bool = True, wind=(0.0, 0.0, 0.0)) -> Vehicle:
     """rotorpy's parameter dict ``params`` as rmp's Vehicle, its aerodynamics on or off, in a
     constant ``wind`` [m/s] (world frame)."""
     if params["num_rotors"] != 4:
@@ -158,7 +163,7 @@ class RmpController:
     body; ``params`` the vehicle's (rotorpy's quad_params). ``commands``: every sample's rmp
     Command, its input the vehicle's."""
 
-    def __init__(self, ctrl: Controller, gains: Gains, params: dict):
+    def __init__(self, ctrl: Controller, gains: Gains, params: Mapping):
         self.vehicle = vehicle_model(params)
         self.ctrl = on_vehicle(ctrl, self.vehicle)
         self.gains, self.memory, self.commands = gains.take([0]), None, []
@@ -194,7 +199,7 @@ class PeerController:
     attitude loop gives the model the angular acceleration -J^-1 (k_R e_R + k_Omega e_Omega),
     which the vehicle reproduces) (docs/vehicle.md)."""
 
-    def __init__(self, params: dict, gains: Optional[Gains] = None, body: Optional[Body] = None):
+    def __init__(self, params: Mapping, gains: Optional[Gains] = None, body: Optional[Body] = None):
         rotorpy()
         from rotorpy.controllers.quadrotor_control import SE3Control
 
@@ -329,7 +334,7 @@ def _code(status) -> int:
     return {"TIMEOUT": 0, "COLLISION": 2, "COLLIDED": 2, "LEFT_MAZE": 3, "LEFT_FIELD": 4}.get(name, 1)
 
 
-def rotorpy_start(x0: State, i: int, params: dict) -> dict:
+def rotorpy_start(x0: State, i: int, params: Mapping) -> dict:
     """Run i's start x0 as rotorpy's state dict, the rotors at hover speed."""
     R = x0.R[i]
     return {
@@ -356,8 +361,8 @@ class Unread:
 @dataclass(frozen=True)
 class VehicleRun:
     """One run flown by rotorpy.simulate: rmp's status code and, when it stopped, which check
-    stopped it; the last sample counted; the metrics' accumulator; the samples, each the nine
-    series of rmp.sim.result.Series at one control step."""
+    stopped it; the last sample counted; the metrics' accumulator; the samples, one
+    rmp.sim.result.Series per control step."""
 
     code: int
     why: str
@@ -431,7 +436,8 @@ def _one(flight: Flight, refs: Reference, x0: State, i: int, plant: RotorpyPlant
         x = State(*(a[k : k + 1] for a in (R, p, v, state["w"])))
         cmd = _true_errors(controller.commands[k], x, refs.at(k))
         acc = accumulate(flight, acc, k, np.full(1, counted), cmd, clearance[k : k + 1])
-        samples.append((x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, cmd.input.f, cmd.input.tau, cmd.on))
+        u = cmd.input
+        samples.append(Series(x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, u.f, u.tau, cmd.on))
     why = "" if code == 0 else f" ({exit_status.value})"  # rotorpy's ExitStatus or rmp's Exit
     return VehicleRun(code, why, last, acc, samples)
 
@@ -443,18 +449,19 @@ def _true_errors(cmd: Command, x: State, ref: Reference) -> Command:
 
 
 def flight(flight: Flight, x0: State, refs: Reference, plant: RotorpyPlant):
-    """(carry, series) of rmp.sim.engine's numpy flight, each run flown by rotorpy in turn."""
+    """(how the runs ended, their series) as rmp.sim.engine's numpy flight returns them, each run
+    flown by rotorpy in turn."""
     runs = [_one(flight, refs, x0, i, plant) for i in range(len(flight.gains))]
-    carry = {
-        "status": np.array([r.code for r in runs]),
-        "why": tuple(r.why for r in runs),
-        "stop": np.array([r.stop for r in runs]),
-        "metrics": {k: np.concatenate([np.atleast_1d(r.metrics[k]) for r in runs]) for k in runs[0].metrics},
-    }
+    ended = Ended(
+        np.array([r.code for r in runs]),
+        np.array([r.stop for r in runs]),
+        {k: np.concatenate([np.atleast_1d(r.metrics[k]) for r in runs]) for k in runs[0].metrics},
+        tuple(r.why for r in runs),
+    )
     if not flight.opts.record:
-        return carry, None
+        return ended, None
     series = []
-    for j in range(9):
+    for j in range(len(Series._fields)):
         if runs[0].samples[0][j] is None:
             series.append(None)
             continue
@@ -464,4 +471,4 @@ def flight(flight: Flight, x0: State, refs: Reference, plant: RotorpyPlant):
             pad = np.zeros((flight.N + 1 - len(a),) + a.shape[1:], a.dtype)
             per_run.append(np.concatenate([a, pad], 0))
         series.append(np.stack(per_run))
-    return carry, series
+    return ended, series

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field
 from enum import StrEnum
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -23,9 +23,9 @@ class Status(StrEnum):
     LEFT_FIELD = "left_field"  # left the domain of the field X (a tube around the reference)
 
 
-@dataclass(frozen=True)
-class Series:
-    """Time series (B, N+1, ...) at the control samples."""
+class Series(NamedTuple):
+    """Time series (B, N+1, ...) at the control samples; one sample (B, ...) as rmp.sim.step
+    records it (a jax pytree: jax's scan stacks the samples)."""
 
     p: np.ndarray
     pdot: np.ndarray
@@ -57,16 +57,7 @@ class Result:
     def take(self, i: int | slice) -> "Result":
         """Run i alone, as a batch of one; or the runs of the slice i."""
         k = slice(i, i + 1) if isinstance(i, int) else i
-        series = (
-            None
-            if self.series is None
-            else Series(
-                *(
-                    None if getattr(self.series, f) is None else getattr(self.series, f)[k]
-                    for f in Series.__dataclass_fields__
-                )
-            )
-        )
+        series = None if self.series is None else Series(*(None if a is None else a[k] for a in self.series))
         return Result(
             self.t,
             self.gains.take(k),

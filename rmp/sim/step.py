@@ -5,7 +5,7 @@ namespace of the state (numpy in rmp.sim.engine's loop, jax in rmp.sim.compiled'
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Literal, Optional
+from typing import Any, Literal, NamedTuple, Optional
 
 import numpy as np
 
@@ -14,7 +14,7 @@ from rmp.control.laws import Gains, tracking_errors
 from rmp.geometry.arrays import dot, is_jax, matmul, namespace, tmatvec
 from rmp.geometry.so3 import exp
 from rmp.sim.dynamics import rkmk4_step
-from rmp.sim.result import Status
+from rmp.sim.result import Series, Status
 from rmp.world.body import Body, Input, State, Vehicle
 from rmp.world.maze import Maze
 from rmp.world.reference import Reference
@@ -138,6 +138,31 @@ class Flight:
         return self.N if self.horizon is None else self.horizon
 
 
+class Ended(NamedTuple):
+    """How each run of a batch ended: its status code, the sample it stopped at, its running
+    metrics (by name, as :func:`metrics` reads them) and, from rotorpy, the check that stopped it."""
+
+    status: Any
+    stop: Any
+    metrics: dict
+    why: Optional[tuple[str, ...]] = None
+
+
+class Carry(NamedTuple):
+    """A batch's flight from one control sample to the next (a jax pytree, scan's carry)."""
+
+    x: State
+    memory: Any
+    active: Any
+    status: Any
+    stop: Any
+    clearance: Any
+    metrics: dict
+
+    def ended(self) -> Ended:
+        return Ended(self.status, self.stop, self.metrics)
+
+
 def metrics_start(xp, B: int, hybrid: bool, smooth: bool = False) -> dict:
     """The running metrics before sample 0 (sums and peaks 0, clearance infinite until
     :func:`start` gives it the start's; soft maxima -inf, the soft minimum +inf)."""
@@ -259,14 +284,14 @@ def _check(x: State, before, clearance, maze: Maze, opts: SimOptions, ctrl=None)
     return code, distance
 
 
-def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
+def step(flight: Flight, carry: Carry, k, ref: Reference, draw, advance) -> tuple[Carry, Series]:
     """One control sample k: command, record, advance the plant over a period, check the move.
     A run that stops keeps its state; the same lines run under numpy (a loop) and jax (scan)."""
-    x, flying, status, stop = carry["x"], carry["active"], carry["status"], carry["stop"]
+    x, flying, status, stop = carry.x, carry.active, carry.status, carry.stop
     xp = namespace(x.p, flying)
     active = flying & (k <= flight.N)  # past its horizon (a padded scan) a run is frozen
     seen = x if draw is None else Noise.measured(x, draw)
-    cmd, memory = control(flight.ctrl, seen, ref, flight.gains, carry["memory"])
+    cmd, memory = control(flight.ctrl, seen, ref, flight.gains, carry.memory)
     broken = active & ~cmd.finite  # a non-finite command: diverged, before it acts
     status = xp.where(broken, _DIVERGED, status)
     stop = xp.where(broken, xp.maximum(k - 1, 0), stop)
@@ -278,20 +303,19 @@ def step(flight: Flight, carry: dict, k, ref: Reference, draw, advance):
     if flight.noisy:
         e_q, e_v = tracking_errors(x, ref)
         cmd = replace(cmd, e_q=e_q, e_v=e_v, e_R=attitude_error(x.R, cmd.R_d))
-    acc = accumulate(flight, carry["metrics"], k, active, cmd, carry["clearance"])
-    sample = (x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, u.f, u.tau, cmd.on)
+    acc = accumulate(flight, carry.metrics, k, active, cmd, carry.clearance)
+    sample = Series(x.p, x.pdot, x.R, x.Omega, cmd.e_q, cmd.e_v, u.f, u.tau, cmd.on)
     x_next = advance(x, u, k, active)
-    code, clearance = _check(x_next, x.p, carry["clearance"], flight.maze, flight.opts, flight.ctrl)
+    code, clearance = _check(x_next, x.p, carry.clearance, flight.maze, flight.opts, flight.ctrl)
     newly = active & (code != 0) & (k < flight.N)
     status = xp.where(newly, code, status)
     stop = xp.where(newly, k, stop)
     active = active & ~newly
     x = x_next.where(active, x)
-    carry = {"x": x, "memory": memory, "active": flying & ~broken & ~newly, "status": status, "stop": stop}
-    return carry | {"clearance": clearance, "metrics": acc}, sample
+    return Carry(x, memory, flying & ~broken & ~newly, status, stop, clearance, acc), sample
 
 
-def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
+def start(flight: Flight, x0: State, ref0: Reference, draw0) -> Carry:
     """The carry before sample 0; a multirotor's rotors start at hover speed unless x0 has them."""
     xp = namespace(x0.p)
     B = len(x0.p)
@@ -300,15 +324,15 @@ def start(flight: Flight, x0: State, ref0: Reference, draw0) -> dict:
     seen = x0 if draw0 is None else Noise.measured(x0, draw0)
     clearance = _check(x0, x0.p, xp.full(B, xp.inf), flight.maze, flight.opts)[1]
     metrics = metrics_start(xp, B, flight.ctrl.law.spec.switched, flight.opts.smooth is not None)
-    return {
-        "x": x0,
-        "memory": initial_memory(flight.ctrl, seen, ref0, flight.gains),
-        "active": xp.ones(B, dtype=bool),
-        "status": xp.zeros(B, dtype=int),
-        "stop": xp.full(B, flight.N),
-        "clearance": clearance,
-        "metrics": metrics | {"clearance": clearance},  # a run stopped at once has its start's
-    }
+    return Carry(
+        x0,
+        initial_memory(flight.ctrl, seen, ref0, flight.gains),
+        xp.ones(B, dtype=bool),
+        xp.zeros(B, dtype=int),
+        xp.full(B, flight.N),
+        clearance,
+        metrics | {"clearance": clearance},  # a run stopped at once has its start's
+    )
 
 
 def rk_advance(flight: Flight):

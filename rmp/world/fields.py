@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Callable, Literal
+from typing import Any, Callable, Literal, NamedTuple
 
 import numpy as np
 
@@ -21,6 +21,14 @@ from rmp.geometry.jets import Jet
 from rmp.world.maze import Maze
 
 _COMPLEX_STEP = 1e-30
+
+
+class Hessian(NamedTuple):
+    """X, its Jacobian DX and D2X[..., i, j, k] = d^2 X_i / dx_j dx_k at points."""
+
+    X: Any
+    DX: Any
+    D2X: Any
 
 
 class SmoothField:
@@ -50,7 +58,7 @@ class SmoothField:
         J[..., list(self.depends_on)] = np.moveaxis(out.imag / _COMPLEX_STEP, 0, -1)
         return out[0].real, J
 
-    def with_hessian(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def with_hessian(self, p: np.ndarray) -> Hessian:
         """(X, DX, D2X) with D2X[..., i, j, k] = d^2 X_i / dx_j dx_k: first-order jets along
         each e_j evaluated at the complex-stepped points p + i h e_k (both exact); or by jax.jacfwd."""
         if is_jax(p):
@@ -69,7 +77,7 @@ class SmoothField:
             slopes = [_coefficients(c, 2)[1] for c in self.components(*jets)]
             out = np.stack(np.broadcast_arrays(*slopes), -1)  # (j, ..., i)
             H[..., dep, k] = np.moveaxis(out.imag / _COMPLEX_STEP, 0, -1)
-        return X, DX, H
+        return Hessian(X, DX, H)
 
     def flow_derivatives(self, p: np.ndarray, order: int = 4) -> np.ndarray:
         """d^k/dt^k of the integral curve through p at t = 0, k = 0..order: shape (order+1, ..., 3).
@@ -118,7 +126,7 @@ def _autodiff(field: SmoothField, p, order: int):
         J, X = jax.vmap(jax.jacfwd(with_value(point), has_aux=True))(flat)
         return X.reshape(p.shape), J.reshape(p.shape + (3,))
     H, J = jax.vmap(jax.jacfwd(with_value(jax.jacfwd(point)), has_aux=True))(flat)
-    return field(p), J.reshape(p.shape + (3,)), H.reshape(p.shape + (3, 3))
+    return Hessian(field(p), J.reshape(p.shape + (3,)), H.reshape(p.shape + (3, 3)))
 
 
 def _flow_autodiff(field: SmoothField, p, order: int):

@@ -68,7 +68,7 @@ def plan(cfgs: Sequence[RmpConfig], extra: Optional[dict[str, dict[str, tuple]]]
             for lam in (s.lams if k == 0 else tuple(lam for lam in s.lams if lam > 0))
         ]
         for refine in (1, s.band.refine) if s.band.measured else (1,):
-            rate = float(cfg.sim.control_rate) * refine
+            rate = cfg.sim.control_rate * refine
             run_cfg = replaced(cfg, {"controller.tensor": s.tensors[0], "sim.control_rate": rate})
             check(run_cfg, reference=refine == 1)
             out.append(

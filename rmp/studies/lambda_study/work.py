@@ -30,7 +30,7 @@ def _with_grid(cfg: RmpConfig, axes: dict[str, str], keep_gain_grid: bool, refin
     return replaced(
         cfg,
         {
-            "sim.control_rate": float(cfg.sim.control_rate) * refine,
+            "sim.control_rate": cfg.sim.control_rate * refine,
             "sweep.grid": {**axes, **grid},
             "sweep.chunk_size": cfg.study.lam.chunk_size if not keep_gain_grid else cfg.sweep.chunk_size,
         },

@@ -120,7 +120,7 @@ def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
         runs = [(list(g), lam) for g in dict.fromkeys(map(tuple, sets.values())) for lam in lams]
         for omega_d in r.omega_d:
             for refine in (1, s.band.refine) if s.band.measured else (1,):
-                rate = float(cfg.sim.control_rate) * refine
+                rate = cfg.sim.control_rate * refine
                 run_cfg = replaced(law, {"controller.omega_d": str(omega_d), "sim.control_rate": rate})
                 check(run_cfg, reference=False)
                 tasks += _chunks(r, {"config": run_cfg, "refine": refine, "sets": sets, "runs": runs})

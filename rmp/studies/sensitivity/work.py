@@ -68,7 +68,7 @@ def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
         )
     s = cfgs[0].study.sensitivity
     fixed = {"compare.lams": list(s.lams), "compare.tensors": ["exact"], "sim.engine": str(s.engine)}
-    fixed["sim.horizon_block"] = int(s.horizon_block) if s.engine == "jax" else 0
+    fixed["sim.horizon_block"] = s.horizon_block if s.engine == "jax" else 0
     tasks = []
     for j, point in enumerate(design(cfgs[0])):
         values = dict(zip(ranges(cfgs[0]), map(float, point)))

@@ -94,8 +94,8 @@ def run_experiment(task: dict) -> list[dict]:
     gains = np.array([sets[label] for label, _ in runs])
     lams = np.array([lam for _, lam in runs])
     size = max(2, int(round(cfg.study.stability.window * cfg.sim.control_rate)))
-    r = int(cfg.compare.refine)
-    fine_cfg = replaced(cfg, {"sim.control_rate": float(cfg.sim.control_rate) * r}, check=False)
+    r = cfg.compare.refine
+    fine_cfg = replaced(cfg, {"sim.control_rate": cfg.sim.control_rate * r}, check=False)
     flown = {}
     for rate, run_cfg in ((1, cfg), (r, fine_cfg)):
         experiment = Experiment.cached(run_cfg)

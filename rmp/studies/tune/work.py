@@ -92,7 +92,7 @@ def objective_and_gradient(experiment: Experiment) -> tuple[Callable, np.ndarray
     s = cfg.tune
     gains = np.array([[float(getattr(cfg.gains, k)) for k in GAIN_KEYS]])
     preconditioned = REGISTRY[cfg.controller.name].preconditioned
-    lam0 = float(cfg.controller.lam) if preconditioned else 0.0
+    lam0 = cfg.controller.lam if preconditioned else 0.0
     setup = experiment.setup(
         gains,
         cfg.sweep.success.settle_time,
@@ -192,7 +192,7 @@ def summary(path: pd.DataFrame, objective: str) -> str:
 def _point(theta: np.ndarray, cfg: RmpConfig) -> dict:
     point = {axis: float(np.exp(theta[i])) for i, axis in enumerate(GAIN_AXES)}
     if REGISTRY[cfg.controller.name].preconditioned:
-        point[LAMBDA_AXIS] = float(theta[4]) if cfg.tune.lam else float(cfg.controller.lam)
+        point[LAMBDA_AXIS] = float(theta[4]) if cfg.tune.lam else cfg.controller.lam
     return point
 
 
