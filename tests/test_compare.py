@@ -106,7 +106,8 @@ def test_the_paired_band_is_the_differences_own_error_whole_flight_and_per_sampl
     d, d_fine = rms(pre) - rms(base), rms(pre - 3.1e-5) - rms(base - 3e-5)
     judged = {}
     for mode in ("paired", "sum"):
-        tabs = vd.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, _settings(f"compare.band={mode}"))
+        settings = _settings(f"compare.band={mode}", "compare.practical=0")  # the band alone
+        tabs = vd.tables([_trace(base, 0.0), _trace(pre, 1.0)], fine, sets, settings)
         judged[mode] = tabs["paired"].query("measure == 'pos_rms' and segment == 'all'").iloc[0]
     row = judged["paired"]
     assert row["band"] == pytest.approx(abs(d - d_fine) * 4 / 3 + 1e-9 * rms(base), rel=1e-9)
@@ -203,10 +204,10 @@ def test_rmp_compare_writes_its_files_and_a_computed_verdict(tmp_path):
     assert set(whole["gain_set"]) == {"euclidean", "preconditioned"}
     assert set(whole["measure"]) == {"pos_rms", "vel_rms", "pos_settled", "u2_l2", "u2_peak", "success"}
     text = (out / "COMPARE.md").read_text()
-    words = {"better": "better", "tie": "tied", "worse": "worse"}
+    words = {"better": "better", "tie": "tied", "worse": "worse", "negligible": "negligible"}
     for r in whole[whole["measure"] == "pos_rms"].itertuples():  # each table cell is the CSV's number
         assert f"{1000 * r.diff:+.2f} mm ({words[r.verdict]})" in text
-    for r in whole[whole["verdict"].isin(["better", "worse"])].itertuples():  # each sentence's number
+    for r in whole[whole["verdict"].isin(["better", "worse", "negligible"])].itertuples():  # each sentence's
         if r.measure == "pos_rms":
             assert f"by {1000 * abs(r.diff):.2g} mm ({100 * abs(r.rel_diff):.2g} %)" in text, r
         if r.measure == "u2_l2":

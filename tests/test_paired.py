@@ -160,7 +160,7 @@ def test_mixed_outcomes_with_none_better_never_say_better():
     """tied, tied, worse, tied: the cell, the terminal and the sentences say worse and tied."""
     v = _verdicts(["tie", "tie", "worse", "tie"])
     paired = _paired(v, diff=+0.004)
-    ctx = text.Context("", 1.0, ("exact",), 0.01, (2.0, 5.0))
+    ctx = text.Context("", "", 1.0, ("exact",), 0.01, (2.0, 5.0))
     words = " ".join(
         [
             text._counts(v["outcome"]),

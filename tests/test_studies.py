@@ -93,7 +93,9 @@ def test_lambda_study_writes_the_curve_with_lambda_zero_equal_to_euclidean(tmp_p
         error = abs(row["diff"] - d_fine) * 4 / 3
         assert row["band"] == pytest.approx(error + 1e-9 * at["pos_rms"].max(), rel=1e-6)
         worse = "better" if row["diff"] < 0 else "worse"
-        assert row["verdict"] == ("tie" if abs(row["diff"]) <= row["band"] else worse)
+        small = abs(row["diff"]) <= 0.01 * max(abs(row["value"]), abs(row["base"]))  # compare.practical
+        clear = "negligible" if small else worse
+        assert row["verdict"] == ("tie" if abs(row["diff"]) <= row["band"] else clear)
     summary = pd.read_csv(out / "lambda_map_summary.csv")
     assert summary.drop(columns=["experiment", "lam"]).sum(axis=1).tolist() == [2]
     assert (out / "figures" / "lambda_map.png").stat().st_size > 0

@@ -9,5 +9,6 @@ tie:                            # band=fixed: |a - b| <= max(absolute, relative 
   position: 0.001               # [m]
   velocity: 0.01                # [m/s]
   relative: 0.1                 # (effort: the relative part only)
+practical: 0.01                 # a difference beyond its band but within this share of the larger value is real but negligible (never better or worse in the verdict); 0: none
 transient_tol: 0.01             # the transient ends when the lambda = 0 flight's ||e_q|| first falls below this [m]
 fit_window: [2.0, 5.0]          # [s]: where the decay rate of log||e_q|| is fitted

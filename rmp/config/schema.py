@@ -457,6 +457,7 @@ class CompareConfig:
     band: BandMode = MISSING
     refine: int = MISSING
     tie: TieConfig = dc_field(default_factory=TieConfig)
+    practical: float = MISSING
     transient_tol: float = MISSING
     fit_window: List[float] = MISSING
 

@@ -186,6 +186,7 @@ def compare(cfg) -> None:
             f"compare.fit_window must be [start, end] with 0 <= start < end; got {window.tolist()}"
         )
     number(c.transient_tol, "compare.transient_tol", low=0)
+    number(c.practical, "compare.practical", low=0, high=1, strict=False)
 
 
 def tune(cfg) -> None:

@@ -22,8 +22,8 @@ import numpy as np
 
 from rmp.config.schema import CompareConfig
 
-VERDICTS = ("better", "tie", "worse", "failed", "unresolved")
-OUTCOMES = ("better", "trade-off", "worse", "tie", "failed", "unresolved")
+VERDICTS = ("better", "negligible", "tie", "worse", "failed", "unresolved")
+OUTCOMES = ("better", "trade-off", "worse", "negligible", "tie", "failed", "unresolved")
 KINDS = ("tracking", "effort", "success")
 BANDS = ("paired", "sum", "fixed")
 # a batch and its runs flown one by one agree to 1e-9 (relative) under jax, whose programs of
@@ -74,13 +74,16 @@ class BandRule:
     rates); ``sum``: the band is the sum of both flights' errors
     |m - m_fine| r/(r - 1); ``fixed``: max(absolute, relative * max(|a|, |b|)) with the
     absolute part ``position`` (m) or ``velocity`` (m/s) for those measures and none for
-    effort. Every measured band adds the rounding term ROUNDING * max(|a|, |b|)."""
+    effort. Every measured band adds the rounding term ROUNDING * max(|a|, |b|). A difference
+    beyond its band but within ``practical`` * max(|a|, |b|) (compare.practical) is real but
+    ``negligible``; the success test has no such threshold."""
 
     mode: Literal["paired", "sum", "fixed"]
     refine: int
     position: float
     velocity: float
     relative: float
+    practical: float = 0.0
 
     @property
     def measured(self) -> bool:
@@ -124,13 +127,24 @@ class BandRule:
 
     def judge(self, name: str, a: float, b: float, fa=None, fb=None) -> Judgement:
         """Measure ``name`` of flight a against its baseline b (``fa``, ``fb``: both at the finer
-        rate when the band is measured): better, tie or worse (a success that holds at one
-        rate only ties: its band is r/(r - 1) > 1)."""
+        rate when the band is measured): better, tie or worse, or negligible when the difference
+        is real but within the practical threshold (a success that holds at one rate only ties:
+        its band is r/(r - 1) > 1)."""
         band = float(self.band(name, a, b, fa, fb))
         step = int(self.direction(name, a, b, fa, fb, band))
         d = float(a) - float(b)
         d_fine = float(fa) - float(fb) if self.measured else np.nan
-        return Judgement(d, d_fine, float(self.extrapolated(d, d_fine)), band, WORDS[step])
+        small = abs(d) <= self.practical * max(abs(float(a)), abs(float(b)))
+        success = MEASURES.get(name, Measure("", "", "tracking")).kind == "success"
+        verdict = "negligible" if step and small and not success else WORDS[step]
+        return Judgement(d, d_fine, float(self.extrapolated(d, d_fine)), band, verdict)
+
+    def practical_text(self) -> str:
+        """The practical threshold in words."""
+        return (
+            f"a difference beyond its band but within {100 * self.practical:g} % of the larger value "
+            "(compare.practical) is real but negligible"
+        )
 
     def text(self) -> str:
         """The band in words, for the verdict's lead."""
@@ -157,8 +171,9 @@ WORDS = {-1: "better", 0: "tie", 1: "worse"}
 
 
 def band_rule(c: CompareConfig) -> BandRule:
-    """The BandRule of the ``compare`` section (compare.band, compare.refine, compare.tie)."""
-    return BandRule(str(c.band), c.refine, c.tie.position, c.tie.velocity, c.tie.relative)
+    """The BandRule of the ``compare`` section (compare.band, compare.refine, compare.tie,
+    compare.practical)."""
+    return BandRule(str(c.band), c.refine, c.tie.position, c.tie.velocity, c.tie.relative, c.practical)
 
 
 class Shares(NamedTuple):
@@ -180,35 +195,46 @@ def shares(direction: np.ndarray) -> Shares:
 def kind_verdict(verdicts: list[str], both: str = "mixed") -> str:
     """One verdict for several: ``failed`` or ``unresolved`` if any is, ``both`` (``mixed``)
     when some are better and some worse, better or worse when the clear ones agree, else
-    ``tie``."""
+    ``negligible`` if some differ within the practical threshold, else ``tie``."""
     found = set(verdicts)
     for stop in ("failed", "unresolved"):
         if stop in found:
             return stop
     if {"better", "worse"} <= found:
         return both
-    return "better" if "better" in found else "worse" if "worse" in found else "tie"
+    for clear in ("better", "worse", "negligible"):
+        if clear in found:
+            return clear
+    return "tie"
 
 
 def outcome(verdicts: Mapping[str, str]) -> str:
     """The comparison's outcome from its measures' verdicts: ``failed`` if a flight did not fly
-    to the end, ``unresolved`` if a flight ends otherwise at the finer rate, ``tie`` if every
-    measure ties, ``better``/``worse`` if the clear ones agree, ``trade-off`` if some measures
+    to the end, ``unresolved`` if a flight ends otherwise at the finer rate, ``worse`` if it
+    loses the success test its λ = 0 twin passes (whatever else improves), ``tie`` if every
+    measure ties, ``negligible`` if the only real differences are within the practical
+    threshold, ``better``/``worse`` if the clear ones agree, ``trade-off`` if some measures
     are better and others worse."""
-    return kind_verdict(list(verdicts.values()), both="trade-off")
+    found = kind_verdict(list(verdicts.values()), both="trade-off")
+    lost = verdicts.get("success") == "worse" and found not in ("failed", "unresolved")
+    return "worse" if lost else found
 
 
-CATEGORIES = ("both", "tracking", "effort", "tie", "trade-off", "worse", "failed", "unresolved")
+CATEGORIES = ("both", "tracking", "effort", "negligible", "tie", "trade-off", "worse", "failed", "unresolved")
 
 
 def category(kinds: Mapping[str, str]) -> str:
     """Where a comparison falls on a map: better in ``both`` tracking (the success test
-    included) and effort, in ``tracking`` or ``effort`` alone, ``tie``, ``trade-off`` (better
-    in one, worse in another), ``worse``, or ``failed`` / ``unresolved``."""
+    included) and effort, in ``tracking`` or ``effort`` alone, ``negligible`` (real
+    differences within the practical threshold only), ``tie``, ``trade-off`` (better in one,
+    worse in another), ``worse`` (also whenever the success test is lost), or ``failed`` /
+    ``unresolved``."""
     found = set(kinds.values())
     for stop in ("failed", "unresolved"):
         if stop in found:
             return stop
+    if kinds.get("success") == "worse":
+        return "worse"
     worse = bool(found & {"worse", "mixed"})
     better = {k for k, v in kinds.items() if v in ("better", "mixed")}
     if worse and better:
@@ -216,7 +242,7 @@ def category(kinds: Mapping[str, str]) -> str:
     if worse:
         return "worse"
     if not better:
-        return "tie"
+        return "negligible" if "negligible" in found else "tie"
     tracking = bool(better & {"tracking", "success"})
     return "both" if tracking and "effort" in better else "tracking" if tracking else "effort"
 

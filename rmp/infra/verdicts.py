@@ -144,7 +144,7 @@ def tables(
         n = min(len(f.t), len(b.t))
         split, masks = _segments(b, n, s.transient_tol)
         head |= {"tensor": f.tensor, "plant": s.plant, "status": f.status, "base_status": b.status}
-        head |= {"split_time": split, "band_rule": s.band.mode}
+        head |= {"split_time": split, "band_rule": s.band.mode, "practical": s.band.practical}
         judged = {}
         for segment, mask in masks.items():
             if not mask.any():

@@ -184,6 +184,8 @@ def report_section(tabs: dict[str, pd.DataFrame], ctx: Context) -> list[str]:
         *in_a_minute(tabs, ctx),
         lead(ctx),
         "",
+        f"Whole flight, {first} tensor, the number of gain sets by verdict:",
+        "",
         summary_table(tabs["verdicts"], tabs["paired"], first),
         "",
         "**When it helps**:",
@@ -207,4 +209,4 @@ def context_of(tabs: dict[str, pd.DataFrame]) -> Context:
     verdicts, protocol = tabs["verdicts"], tabs["protocol"]
     lams = protocol["lam"][protocol["lam"] > 0]
     lam = float(lams.iloc[0]) if len(lams) else 0.0
-    return Context("", lam, tuple(dict.fromkeys(verdicts["tensor"])), 0.0, (0.0, 0.0))
+    return Context("", "", lam, tuple(dict.fromkeys(verdicts["tensor"])), 0.0, (0.0, 0.0))

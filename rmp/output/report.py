@@ -72,7 +72,8 @@ def report_markdown(
     verdict opens it; ``runs``: the frames of the run CSVs by path, in full precision; ``maze``
     places them in corridors."""
     tied = _tied(ablation["protocol"], ctx.lam)
-    lines = _opening(ablation, ctx) + _protocol(summaries, tied) + _selected_gains(tables, finals)
+    lines = _opening(ablation, ctx) + _protocol(summaries, tied)
+    lines += _against_paper(summaries, ablation["protocol"]) + _selected_gains(tables, finals)
     for e, stem in zip(("exact", "inexact"), files.PAPER_STEMS):
         lines += _experiment(out, e, stem, summaries, runs, maze, tied)
     return "\n".join(lines + _closing(tables))
@@ -148,6 +149,34 @@ def _protocol(summaries: dict, tied) -> list[str]:
         "paper does not report it.",
         "",
     ]
+
+
+def _against_paper(summaries: dict, protocol: pd.DataFrame) -> list[str]:
+    """Where the share with the paper's gains differs from the paper's, by how much and why: the
+    same gains flown with λ = 0 (no preconditioner) give the share the gain sets alone make."""
+    lines = []
+    for e in ("exact", "inexact"):
+        paper, words = PAPER_SHARES[e]
+        here = summaries[(e, 1)]["comparison"]["preconditioned"]["pos_err_lower_fraction"]
+        bare = protocol[(protocol["experiment"] == e) & (protocol["precond_gains"] == "preconditioned")]
+        bare = bare[bare["lam"] == 0]
+        if abs(here - paper) < 0.05 or bare.empty:
+            continue
+        zero = float(bare.iloc[0]["lower_fraction"])
+        why = (
+            f"the same gains flown with λ = 0, with no preconditioner at all, give {pct(zero)}: the share is "
+            "made by the two gain sets, not by the preconditioner"
+            if abs(zero - here) < 0.05
+            else f"the same gains flown with λ = 0 give {pct(zero)}: the preconditioner itself moves the "
+            f"share by {100 * (here - zero):+.0f} points and the gain sets make the rest"
+        )
+        name = verdict.SHORT[e]
+        lines.append(
+            f"- {name[0].upper()}{name[1:]}: this reproduction differs from the paper. "
+            f"With the paper's gains the preconditioned law has the lower position error {pct(here)} of the "
+            f"time, where the paper reports {words} ({100 * (here - paper):+.0f} points). Why: {why}."
+        )
+    return ["## Where this reproduction differs from the paper", "", *lines, ""] if lines else []
 
 
 def _selected_gains(tables: dict, finals: dict) -> list[str]:

@@ -39,7 +39,7 @@ ROWS = {  # the table's measure names
 KIND_OF = {"pos_rms": "tracking", "vel_rms": "tracking", "pos_settled": "tracking"}
 KIND_OF |= {"u2_l2": "effort", "u2_peak": "effort", "success": "success"}
 WORDS = {"better": "better", "tie": "tied", "worse": "worse", "failed": "failed", "trade-off": "trade-off"}
-WORDS |= {"unresolved": "unresolved"}
+WORDS |= {"unresolved": "unresolved", "negligible": "negligible"}
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,7 @@ class Context:
     the paper's share of time with the lower error and its wording."""
 
     band: str
+    practical: str
     lam: float
     tensors: tuple[str, ...]
     transient_tol: float
@@ -115,7 +116,8 @@ def _join(parts: list[str]) -> str:
 
 def sentence(v, rows: pd.DataFrame) -> str:
     """What the preconditioner does in one comparison (a row of compare_verdicts.csv) and why
-    it says so: every clear difference, named; trade-offs as trade-offs; ties as ties."""
+    it says so: every clear difference, named; trade-offs as trade-offs; a lost success test as
+    worse; real differences within the practical threshold as negligible; ties as ties."""
     title = TITLES.get(v["experiment"], v["experiment"])
     where = f"At λ = {v['lam']:g} on {title}, with {gains_text(v['gain_set'])} {row_gains(v)}"
     if v["outcome"] == "failed":
@@ -134,18 +136,32 @@ def sentence(v, rows: pd.DataFrame) -> str:
             "so the comparison is unresolved."
         )
     by = rows.set_index("measure")
-    good = [change(n, by.loc[n]) for n in LABELS if n in by.index and by.loc[n, "verdict"] == "better"]
-    bad = [change(n, by.loc[n]) for n in LABELS if n in by.index and by.loc[n, "verdict"] == "worse"]
+
+    def changes(verdict: str) -> list[str]:
+        return [change(n, by.loc[n]) for n in LABELS if n in by.index and by.loc[n, "verdict"] == verdict]
+
+    good, bad, small = changes("better"), changes("worse"), changes("negligible")
     if not good and not bad:
+        if small:
+            return f"{where}, the preconditioner {_join(small)}: real but negligible (compare.practical)."
         return f"{where}, the preconditioner ties on every measure."
     clear = {KIND_OF[n] for n in by.index if by.loc[n, "verdict"] in ("better", "worse")}
-    same = [f"unchanged {k}" for k in ("tracking", "effort") if k not in clear]
+    faint = {KIND_OF[n] for n in by.index if by.loc[n, "verdict"] == "negligible"}
+    same = [
+        f"{'negligibly changed' if k in faint else 'unchanged'} {k}"
+        for k in ("tracking", "effort")
+        if k not in clear
+    ]
     text = f"{where}, the preconditioner "
     if good and bad:
-        text += f"{_join(good)}, but {_join(bad)}: a trade-off"
+        lost = v["outcome"] == "worse"
+        text += f"{_join(good)}, but {_join(bad)}: " + (
+            "worse, as it loses the success test" if lost else "a trade-off"
+        )
     else:
         text += _join(good or bad)
-    return text + (f", at {' and '.join(same)}" if same else "") + "."
+    text += f", at {' and '.join(same)}" if same else ""
+    return text + (f"; it {_join(small)}, real but negligible" if small else "") + "."
 
 
 def summary_table(verdicts: pd.DataFrame, paired: pd.DataFrame, tensor: str) -> str:
@@ -177,7 +193,7 @@ def _counts(values: pd.Series) -> str:
     found = values.value_counts()
     if len(found) == 1:
         return f"{WORDS[found.index[0]]} ({found.iloc[0]})" if found.iloc[0] > 1 else WORDS[found.index[0]]
-    order = ("better", "trade-off", "tie", "worse", "failed", "unresolved")
+    order = ("better", "trade-off", "negligible", "tie", "worse", "failed", "unresolved")
     return ", ".join(f"{WORDS[k]} {found[k]}" for k in order if k in found)
 
 
@@ -213,7 +229,9 @@ def lead(ctx: Context) -> str:
         "**Verdict.** Each gain set is flown with the preconditioner at λ and without it (λ = 0), "
         "everything else equal, and every measure the paper uses is compared: tracking (RMS position "
         "and velocity error, the settled position error) and effort (‖u‖²_L2, its peak), and the "
-        f"success test. The band of each difference: {ctx.band}."
+        f"success test. The band of each difference: {ctx.band}. "
+        + (f"{ctx.practical[:1].upper()}{ctx.practical[1:]}; " if ctx.practical else "")
+        + "a flight that loses the success test its λ = 0 twin passes is worse, whatever else improves."
     )
 
 
@@ -223,14 +241,21 @@ HELPS = ("both", "tracking", "effort")
 
 def summary(verdicts: pd.DataFrame, paired: pd.DataFrame, tensors: tuple[str, ...], where: str) -> list[str]:
     """The one-minute answer, at most 8 lines of at most WIDTH characters: per plant and
-    experiment (first tensor) how many comparisons the preconditioner helps, trades, hurts or
-    ties and from which λ it fails; where the RMS position error and the effort are clearly lower
-    or higher, with the range of their relative changes; the other tensors' failures; where the
-    rest is."""
+    experiment (first tensor) how many comparisons the preconditioner helps, trades, hurts,
+    changes negligibly or ties and from which λ it fails; where the RMS position error and the
+    effort are clearly lower or higher, with the range of their relative changes; the other
+    tensors' failures; where the rest is."""
     first = tensors[0]
     mine = verdicts[verdicts["tensor"] == first]
     plants = list(dict.fromkeys(mine["plant"])) if "plant" in mine else []
-    about = ", ".join([*plants[:1] * (len(plants) == 1), f"{first} tensor", f"{_band_word(paired)} band"])
+    about = ", ".join(
+        [
+            *plants[:1] * (len(plants) == 1),
+            f"{first} tensor",
+            f"{_band_word(paired)} band",
+            _practical(paired),
+        ]
+    )
     lines = [_fit([f"Summary: λ vs λ = 0 at equal gains ({about}):"])]
     whole = paired[(paired["segment"] == "all") & (paired["tensor"] == first)]
     for key, part in mine.groupby(["plant", "experiment"] if len(plants) > 1 else ["experiment"], sort=False):
@@ -264,6 +289,13 @@ def _band_word(paired: pd.DataFrame) -> str:
     return str(paired["band_rule"].iloc[0]) if "band_rule" in paired and len(paired) else "measured"
 
 
+def _practical(paired: pd.DataFrame) -> str:
+    """'negligible below 1 %': the practical threshold as the tables record it."""
+    if "practical" not in paired or not len(paired):
+        return "no practical threshold"
+    return f"negligible < {100 * float(paired['practical'].iloc[0]):g} %"
+
+
 def _span(lams) -> str:
     values = sorted(set(map(float, lams)))
     return f"{values[0]:g}" if len(values) == 1 else f"{values[0]:g}–{values[-1]:g}"
@@ -293,6 +325,7 @@ def _outcomes(part: pd.DataFrame) -> str:
         "helps": int(cats.isin(HELPS).sum()),
         "trades": int((cats == "trade-off").sum()),
         "hurts": int((cats == "worse").sum()),
+        "negligible": int((cats == "negligible").sum()),
         "ties": int((cats == "tie").sum()),
         "unresolved": int((cats == "unresolved").sum()),
     }
@@ -323,8 +356,15 @@ def _measure_parts(rows: pd.DataFrame) -> list[str]:
             low, high = (signed(100 * x) for x in (hit["rel_diff"].min(), hit["rel_diff"].max()))
             size = low if low == high else f"{low} … {high}"
             bits.append(f"{word} {len(hit)} (λ {_lams_of(hit['lam'], rows['lam'])}, {size} %)")
-    tied = int((rows["verdict"] == "tie").sum())
-    return [", ".join(bits + ([f"tied {tied}"] if tied else [])) or "no comparison flew"]
+    rest = [
+        f"{word} {n}"
+        for word, n in (
+            ("negligible", (rows["verdict"] == "negligible").sum()),
+            ("tied", (rows["verdict"] == "tie").sum()),
+        )
+        if n
+    ]
+    return [", ".join(bits + rest) or "no comparison flew"]
 
 
 def _lams_of(lams, flown) -> str:

@@ -219,7 +219,9 @@ def _find(work: list[dict], experiment: str, refine: int, gains, lam: float, ten
 def context(cfgs: Sequence[RmpConfig], paper: Optional[dict[str, tuple[float, str]]] = None) -> text.Context:
     """What the verdict's text needs to know of the settings."""
     s = settings(cfgs[0])
-    return text.Context(s.band.text(), s.lam, s.tensors, s.transient_tol, s.fit_window, paper or {})
+    return text.Context(
+        s.band.text(), s.band.practical_text(), s.lam, s.tensors, s.transient_tol, s.fit_window, paper or {}
+    )
 
 
 def flown_result(work: list[dict], results: dict, experiment: str, gains, lam: float, tensor: Optional[str]):

@@ -57,6 +57,7 @@ def own_gains_figure(table: pd.DataFrame) -> Figure:
 OUTCOME_COLOURS = {
     "better": "tab:green",
     "trade-off": "tab:olive",
+    "negligible": "darkgray",
     "tie": "lightgray",
     "worse": "tab:purple",
     "failed": "black",

@@ -12,7 +12,13 @@ from rmp.output import files
 from rmp.output.files import read_table
 from rmp.output.plots import subplots
 
-VERDICT_COLOURS = {"better": "tab:green", "tie": "0.8", "worse": "tab:purple", "failed": "black"}
+VERDICT_COLOURS = {
+    "better": "tab:green",
+    "negligible": "0.6",
+    "tie": "0.8",
+    "worse": "tab:purple",
+    "failed": "black",
+}
 
 
 MEASURE_WORDS = {

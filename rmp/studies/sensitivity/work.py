@@ -172,10 +172,12 @@ def summary(claims: pd.DataFrame, samples: pd.DataFrame, share: float) -> pd.Dat
     rows = []
     for key, part in claims.groupby(list(CLAIM), sort=False):
         counts = part["verdict"].value_counts()
-        shares = {v: float(counts.get(v, 0)) / flown_samples for v in ("better", "tie", "worse")}
+        shares = {
+            v: float(counts.get(v, 0)) / flown_samples for v in ("better", "negligible", "tie", "worse")
+        }
         shares["failed"] = float(counts.get("failed", 0) + counts.get("unresolved", 0)) / flown_samples
         flown = part.loc[~part["verdict"].isin(["failed", "unresolved"]), "diff"]
-        lead = max(("better", "tie", "worse"), key=lambda v: shares[v])
+        lead = max(("better", "negligible", "tie", "worse"), key=lambda v: shares[v])
         rows.append(
             dict(zip(CLAIM, key))
             | {"samples": n, "samples_flown": flown_samples}

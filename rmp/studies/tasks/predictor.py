@@ -178,7 +178,8 @@ def report(shares_table: pd.DataFrame, rules_table: pd.DataFrame, t: TasksConfig
         )
         worse = f"{_pct(row['share_worse'])} [{_pct(row['share_worse_lo'])}, {_pct(row['share_worse_hi'])}]"
         head.append(
-            f"λ = {lam:g}, {MEASURES[t.measure].label}: better in {better}, tied {_pct(row['share_tie'])}, "
+            f"λ = {lam:g}, {MEASURES[t.measure].label}: better in {better}, negligible "
+            f"{_pct(row['share_negligible'])}, tied {_pct(row['share_tie'])}, "
             f"worse {worse}, failed {_pct(row['share_failed'])} of {int(row['tasks'])} tasks; "
             f"median change {row['rel_median']:+.3g} %."
         )

@@ -304,7 +304,16 @@ def terminal(cfgs, outputs: dict, folder: Path) -> str:
 
     shares = outputs[Path(TABLES["shares"])]
     shown = shares[shares["family"] == "all"][
-        ["lam", "measure", "tasks", "share_better", "share_tie", "share_worse", "share_failed"]
+        [
+            "lam",
+            "measure",
+            "tasks",
+            "share_better",
+            "share_negligible",
+            "share_tie",
+            "share_worse",
+            "share_failed",
+        ]
     ]
     head = outputs[Path(TABLES["report"])].split("\n\n")[1]
     return "\n".join(
