@@ -28,6 +28,7 @@ from rmp.errors import UserError
 from rmp.infra.runs import simulate
 from rmp.output import files, provenance
 from rmp.output.plots import load_experiment, paper_figure
+from rmp.output.style import finish
 from rmp.output.tables import Stage, run_stem, write_outputs
 
 __all__ = [
@@ -328,7 +329,7 @@ class Flights:
         if ax is not None and len(list(ax)) != 5:
             raise UserError("ax must be five axes: trajectory, position, velocity, torque, thrust")
         data = load_experiment(files.DATA, run_stem(self.configs[0]), self.stage.outputs)
-        return paper_figure(data, log_errors, fig=fig, axes=None if ax is None else list(ax))
+        return finish(paper_figure(data, log_errors, fig=fig, axes=None if ax is None else list(ax)))
 
     def save(self, out: Path) -> list[Path]:
         """Write what ``rmp simulate --out OUT`` writes (``rmp plot OUT`` draws it).

@@ -6,6 +6,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -113,7 +114,8 @@ def test_reproduces_drawers_write_what_rmp_plot_writes_and_its_process_never_imp
         synthetic(tmp_path / folder)
     plotted = tmp_path / "plotted"
     subtitle = "with the gains the paper reports (Section V)"  # as rmp reproduce titles its paper_gains/
-    expected = [p.relative_to(plotted) for p in plot_folder(plotted, subtitle=subtitle)]
+    expected = [p.relative_to(plotted) for p in plot_folder(plotted, log_errors=True, subtitle=subtitle)]
+    assert Path("figures/exact_f10_u100_log.png") in expected  # the errors' tails, where the claim lives
     probe = (
         "import sys\n"
         "from rmp.output.drawers import drawn\n"
@@ -304,7 +306,7 @@ def test_every_panel_has_units_and_the_error_panels_can_be_logarithmic(tmp_path)
         fig = paper_figure(d, log_errors=log)
         assert fig.axes[0].get_xlabel() == "x [m]" and fig.axes[0].get_ylabel() == "y [m]"
         units = [axis.get_ylabel().split(" ")[0] for axis in fig.axes[1:]]
-        assert units == ["[m]", "[m/s]", "[N", "[m/s$^2$]"]
+        assert units == ["[m]", "[m/s]", "[N", "[m/s²]"]
         assert [axis.get_yscale() for axis in fig.axes[1:]] == ["log" if log else "linear"] * 2 + [
             "linear"
         ] * 2

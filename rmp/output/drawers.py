@@ -16,13 +16,15 @@ import threading
 
 def listed(folder: tuple) -> list[tuple[bool, bytes]]:
     """A folder's FigureJobs, subtitled, with the studies' figures (``folder`` is (path,
-    subtitle, studies)), each pickled, after whether it draws a single figure."""
+    subtitle, studies)), each pickled, after whether it draws a single figure; each paper
+    figure twice, its error panels linear and (``{stem}_log``) on the log scale where the
+    paper's claim, the errors' tails, can be read."""
     from rmp.output.plots import figure_jobs
 
     path, subtitle, studies = folder
     return [
         (job.stem is not None, pickle.dumps(job))
-        for job in figure_jobs(path, subtitle=subtitle, studies=studies)
+        for job in figure_jobs(path, log_errors=True, subtitle=subtitle, studies=studies)
     ]
 
 

@@ -55,13 +55,60 @@ TENSOR_WORDS = {"exact": "corrected Lemma", "as_printed": "Lemma as printed"}
 TENSOR_STYLES = {"exact": "-", "as_printed": "--"}
 
 
-def ablation_line(ax, lines: pd.DataFrame, colour, tensor: str, scale: str, spread: float) -> None:
-    """One gain set's and tensor's differences against λ: the line, then :func:`_ablation_points`."""
+def ablation_line(ax, lines: pd.DataFrame, colour, tensor: str, scale: str, spread: float) -> tuple:
+    """One gain set's and tensor's differences against λ: the line, then :func:`ablation_points`;
+    the flown points' (x, difference, band)."""
     x = lines["lam"].to_numpy() * spread
-    y, _ = scaled(lines, scale)
+    y, band = scaled(lines, scale)
     flown = lines["verdict"].to_numpy() != "failed"
     ax.plot(x[flown], y[flown], TENSOR_STYLES.get(tensor, ":"), color=colour, lw=1)
     ablation_points(ax, lines, colour, scale, x, 6)
+    return x[flown], y[flown], band[flown]
+
+
+OUTLIER = 3.0  # the k largest |differences| are clipped when the k-th is this many times the next
+
+
+def outliers(y: np.ndarray) -> np.ndarray:
+    """Which of ``y`` are clipped: the k largest in size (k at most a tenth of them, at least
+    one) when the k-th is more than OUTLIER times the (k+1)-th; none else."""
+    size = np.abs(np.asarray(y, dtype=float))
+    order = np.argsort(-size)
+    clipped = np.zeros(len(size), dtype=bool)
+    for k in range(1, max(1, len(size) // 10) + 1):
+        if k < len(size) and size[order[k - 1]] > OUTLIER * max(size[order[k]], 1e-12):
+            clipped[order[:k]] = True
+            break
+    return clipped
+
+
+def clip_outliers(ax, points: list[tuple]) -> None:
+    """Limit a linear axis to the differences of ``points`` ((x, y, band, colour) each) but
+    their :func:`outliers`, with the bands, and draw each clipped point as an arrow at the
+    edge it lies beyond, its value written beside it: one point no longer sets the range."""
+    x, y, band = (np.concatenate([p[i] for p in points]) if points else np.array([]) for i in range(3))
+    colours = [c for p in points for c in [p[3]] * len(p[1])]
+    clipped = outliers(y)
+    if not clipped.any():
+        return
+    lo = min(0.0, (y - band)[~clipped].min())
+    hi = max(0.0, (y + band)[~clipped].max())
+    pad = 0.08 * (hi - lo) or 1.0
+    ax.set_ylim(lo - pad, hi + pad)
+    for i in np.flatnonzero(clipped):
+        edge, away = (hi + pad, -16) if y[i] > 0 else (lo - pad, 16)
+        ax.annotate(
+            f"{y[i]:.3g} beyond",
+            xy=(x[i], edge),
+            xytext=(0, away),
+            textcoords="offset points",
+            ha="center",
+            va="center",
+            fontsize=7,
+            color=colours[i],
+            arrowprops={"arrowstyle": "->", "color": colours[i]},
+            annotation_clip=False,
+        )
 
 
 def compare_legend(

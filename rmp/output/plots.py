@@ -1,4 +1,4 @@
-"""The paper's figures from the CSVs in DIR/data (matplotlib), and sweep heatmaps."""
+"""The paper's figures from the CSVs in DIR/data (matplotlib), the references', a folder's figure jobs."""
 
 from __future__ import annotations
 
@@ -15,6 +15,8 @@ from matplotlib.figure import Figure
 from rmp.errors import UserError, check_interrupt
 from rmp.output import files
 from rmp.output.files import read_table
+from rmp.output.style import finish, quantity_units, subplots, units_of
+from rmp.output.sweep_figures import paper_point, sweep_figure
 
 COLORS = {"euclidean": "red", "preconditioned": "blue", "hybrid": "green"}
 LABELS = {"euclidean": "Euclidean", "preconditioned": "Precond.", "hybrid": "Hybrid"}
@@ -24,20 +26,8 @@ PANELS = (
     ("u_norm", r"Body torque $\|\tau\|$"),
     ("f", "Thrust $f$"),
 )
-UNITS = {  # the body is mass-normalised (Section IV-B): f is thrust per unit mass
-    "pos_err": "[m]",
-    "vel_err": "[m/s]",
-    "u_norm": "[N m]",
-    "f": "[m/s$^2$] (per unit mass)",
-}
+SAME_GAINS = {"euclidean": ("-", 2.8), "preconditioned": ("--", 1.3), "hybrid": ("-.", 1.3)}  # (line, width)
 ERROR_PANELS = ("pos_err", "vel_err")
-
-
-def subplots(nrows: int = 1, ncols: int = 1, *, squeeze: bool = True, width_ratios=None, **figure) -> tuple:
-    """(figure, axes) as pyplot.subplots gives them, on a Figure of its own: rmp's figures never
-    touch pyplot's global state (a notebook's current figure, a worker's memory)."""
-    fig = Figure(**figure)
-    return fig, fig.subplots(nrows, ncols, squeeze=squeeze, width_ratios=width_ratios)
 
 
 @dataclass(frozen=True)
@@ -53,6 +43,8 @@ class ExperimentData:
     walls: pd.DataFrame
     flown: dict[str, str] = field(default_factory=dict)
     torque_input: str = "moment"
+    plant: str = "ideal"
+    gains: dict[str, tuple] = field(default_factory=dict)
 
 
 def experiment_stems(data: Path) -> list[str]:
@@ -90,7 +82,8 @@ def load_experiment(
     }
     configs = {c: _config(data.parent, files.config_yaml(f"{experiment}_{c}"), frames) for c in runs}
     flown = {c: _gains_text(cfg) for c, cfg in configs.items() if cfg}
-    torque = next((cfg.get("body", {}).get("torque_input") for cfg in configs.values() if cfg), None)
+    first = next((cfg for cfg in configs.values() if cfg), {})
+    torque = (first.get("body") or {}).get("torque_input")
     return ExperimentData(
         stem,
         read(files.REFERENCE_BY_EXPERIMENT[experiment], ("q_ref_x", "q_ref_y")),
@@ -99,6 +92,8 @@ def load_experiment(
         read(files.WALLS, files.WALL_COLUMNS),
         flown,
         torque if torque in ("moment", "acceleration") else "moment",
+        str((first.get("plant") or {}).get("kind", "ideal")),
+        {c: _gains(cfg) for c, cfg in configs.items() if cfg},
     )
 
 
@@ -116,6 +111,12 @@ def _config(folder: Path, name: str, frames) -> dict:
         return read_yaml(folder / name, "config") if (folder / name).is_file() else {}
     except (UserError, ValueError, TypeError):
         return {}
+
+
+def _gains(cfg: dict) -> tuple:
+    """(k_R, k_q, k_v, k_Ω) of a plain config."""
+    gains = cfg.get("gains") or {}
+    return tuple(gains.get(k) for k in ("kR", "kq", "kv", "kOmega"))
 
 
 def _gains_text(cfg: dict) -> str:
@@ -139,12 +140,6 @@ def switch_times(errors: pd.DataFrame) -> np.ndarray:
         return np.array([])
     on = errors["precond_on"].to_numpy()
     return errors["t"].to_numpy()[1:][on[1:] != on[:-1]]
-
-
-TORQUE_UNITS = {
-    "moment": "[N m]",
-    "acceleration": "[rad/s$^2$] (the torque input is an angular acceleration)",
-}
 
 
 def coinciding(d: ExperimentData) -> dict[str, str]:
@@ -179,13 +174,15 @@ def paper_figure(
     labels = {
         c: LABELS[c] + (f" (= {LABELS[same[c]]}: the curves coincide)" if c in same else "") for c in d.runs
     }
-    _trajectory_panel(axes[0], d, same, labels)
-    units = UNITS | {"u_norm": TORQUE_UNITS[d.torque_input]}
+    styles = {c: ("--" if c in same else "-", 1.2) for c in d.runs}
+    styles = {c: SAME_GAINS[c] for c in d.runs} if same_gains(d) else styles
+    _trajectory_panel(axes[0], d, styles, labels)
+    units = quantity_units(d.plant, d.torque_input)
     for i, (column, title) in enumerate(PANELS):
         axis = axes[1 + i]
         for c, (_, errors) in d.runs.items():
-            ls = "--" if c in same else "-"
-            axis.plot(errors.t, errors[column], color=COLORS[c], lw=1.2, ls=ls, label=labels[c])
+            ls, lw = styles[c]
+            axis.plot(errors.t, errors[column], color=COLORS[c], lw=lw, ls=ls, label=labels[c])
             for t in switch_times(errors):
                 axis.axvline(t, color=COLORS[c], lw=0.8, ls=":")
         axis.set_title(f"({'bcde'[i]}) {title}")
@@ -195,16 +192,33 @@ def paper_figure(
             axis.set_yscale("log")
         if i == 0:
             axis.legend(fontsize=8)
+    fig.suptitle("\n".join(_title_lines(d, subtitle)), fontsize=11)
+    return fig
+
+
+def _title_lines(d: ExperimentData, subtitle: str | None) -> list[str]:
+    """The experiment, the gains each law flew and, when every law flew the same, that its
+    curves may lie on each other and how each is drawn."""
     exact = d.stem.startswith("exact")
     title = "Tracking an integral curve of X" if exact else "Tracking a curve that is not integral for X"
     gains = "; ".join(f"{LABELS[c]} {text}" for c, text in d.flown.items())
     lines = [title + (f": {subtitle}" if subtitle else "")]
     lines += [f"gains (k_R, k_q, k_v, k_Ω): {gains}"] if gains else []
-    fig.suptitle("\n".join(lines), fontsize=11)
-    return fig
+    if same_gains(d):
+        drawn = ", ".join(f"{LABELS[c]} {WORDS[SAME_GAINS[c][0]]}" for c in d.runs)
+        lines.append(f"every law flies the same gains, so the curves may lie on each other: {drawn}")
+    return lines
 
 
-def _trajectory_panel(ax, d: ExperimentData, same: dict, labels: dict) -> None:
+WORDS = {"-": "wide solid", "--": "dashed", "-.": "dash-dotted"}
+
+
+def same_gains(d: ExperimentData) -> bool:
+    """Whether two or more laws flew, all with the same gains (their configs say)."""
+    return len(d.runs) > 1 and len(d.gains) == len(d.runs) and len(set(d.gains.values())) == 1
+
+
+def _trajectory_panel(ax, d: ExperimentData, styles: dict, labels: dict) -> None:
     """Panel (a): the walls, the quiver of X, the desired curve, each law's flight and the start."""
     for w in d.walls.itertuples():
         ax.plot([w.x0, w.x1], [w.y0, w.y1], color="black", lw=2)
@@ -213,7 +227,8 @@ def _trajectory_panel(ax, d: ExperimentData, same: dict, labels: dict) -> None:
     ax.quiver(q.x, q.y, q.u, q.v, color=(0.4, 0.4, 1.0, 0.6), **style)
     ax.plot(d.reference.q_ref_x, d.reference.q_ref_y, "k--", lw=2.5, label="Desired")
     for c, (traj, _) in d.runs.items():
-        ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=1.5, ls="--" if c in same else "-", label=labels[c])
+        ls, lw = styles[c]
+        ax.plot(traj.q_x, traj.q_y, color=COLORS[c], lw=lw * 1.25, ls=ls, label=labels[c])
     mark_ends(ax, d.reference, 7)
     starts = np.array([[traj.q_x.iloc[0], traj.q_y.iloc[0]] for traj, _ in d.runs.values()])
     if len(starts):
@@ -223,9 +238,6 @@ def _trajectory_panel(ax, d: ExperimentData, same: dict, labels: dict) -> None:
     ax.set_ylabel("y [m]")
     ax.set_title("(a) Trajectory, xy projection")
     ax.legend(loc="upper right", fontsize=8)
-
-
-AXIS_LABELS = {"kR": "$k_R$", "kq": "$k_q$", "kv": "$k_v$", "kOmega": r"$k_\Omega$", "lam": r"$\lambda$"}
 
 
 def view3d_figure(d: ExperimentData) -> Figure:
@@ -288,109 +300,12 @@ def reference_figure(
     return fig
 
 
-PAIRS = [("gains.kR", "gains.kq"), ("gains.kv", "gains.kOmega"), ("controller.lam", "gains.kq")]
-
-
-def sweep_axes(table: pd.DataFrame) -> list[str]:
-    """The grid's axes that take more than one value (the columns between index and success)."""
-    columns = list(table.columns)
-    axes = columns[columns.index("index") + 1 : columns.index("success")]
-    return [a for a in axes if table[a].nunique() > 1]
-
-
-def sweep_pairs(axes: list[str]) -> list[tuple[str, str]]:
-    """The heatmaps of a grid of three or more axes: the paper's pairs (k_R, k_q), (k_v, k_Ω)
-    and (λ, k_q) where the grid has them, the other axes two by two in grid order (an odd
-    one out with the first axis)."""
-    pairs = [p for p in PAIRS if all(k in axes for k in p)]
-    rest = [a for a in axes if not any(a in p for p in pairs)]
-    pairs += list(zip(rest[::2], rest[1::2]))
-    if len(rest) % 2:
-        pairs.append((rest[-1], next(a for a in axes if a != rest[-1])))
-    return pairs
-
-
-def _label(axis: str) -> str:
-    return AXIS_LABELS.get(axis.split(".")[-1], axis)
-
-
-def sweep_figure(table: pd.DataFrame, name: str, paper: dict[str, float] | None = None) -> Figure:
-    """The least objective over the sweep's other axes: against the one axis of a 1-D grid,
-    as a heatmap over the two of a 2-D grid, as one heatmap per pair (:func:`sweep_pairs`)
-    of a larger one; x: no success there, o: the selected point, ★: ``paper``'s point (the
-    paper's gains) where it lies on the grid; on a λ axis, the successes per λ on top."""
-    axes = sweep_axes(table)
-    if not axes:
-        raise UserError(f"{name}: the sweep has a single point; there is nothing to map")
-    ok = table[table["success"]]
-    chosen = ok.sort_values(["objective", "index"]).head(1)
-    if len(axes) == 1:
-        return _sweep_line(table, ok, chosen, axes[0], name)
-    known = [p for p in PAIRS if set(p) == set(axes)]  # a 2-D grid of a known pair keeps its orientation
-    pairs = (known or [(axes[0], axes[1])]) if len(axes) == 2 else sweep_pairs(axes)
-    fig, grid = subplots(1, len(pairs), figsize=(5.5 * len(pairs), 4.8), layout="constrained", squeeze=False)
-    for ax, (kx, ky) in zip(grid[0], pairs):
-        xs, ys = np.sort(table[kx].unique()), np.sort(table[ky].unique())
-        best = ok.groupby([ky, kx])["objective"].min().unstack().reindex(index=ys, columns=xs)
-        values = best.to_numpy(dtype=float)
-        image = ax.imshow(np.log10(values), origin="lower", cmap="viridis", aspect="auto")
-        fig.colorbar(image, ax=ax, label="log10 least objective")
-        none = np.argwhere(np.isnan(values))
-        ax.plot(none[:, 1], none[:, 0], "x", color="red", ms=10, ls="none", label="none succeeds")
-        if len(chosen):
-            row = chosen.iloc[0]
-            at = (list(xs).index(row[kx]), list(ys).index(row[ky]))
-            ax.plot(*at, "o", mfc="none", mec="white", ms=18, mew=2, ls="none", label="selected")
-        if paper and kx in paper and ky in paper and paper[kx] in xs and paper[ky] in ys:
-            at = (list(xs).index(paper[kx]), list(ys).index(paper[ky]))
-            ax.plot(*at, "*", color="orange", mec="black", ms=16, ls="none", label="the paper's gains")
-        ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
-        ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
-        if kx == "controller.lam":  # the number of successful gain sets at each lambda, on top
-            counts = ok.groupby(kx).size().reindex(xs, fill_value=0)
-            top = ax.secondary_xaxis("top")
-            top.set_xticks(range(len(xs)), [str(n) for n in counts], fontsize=7)
-            top.set_xlabel("successful gain sets", fontsize=8)
-        ax.set_xlabel(_label(kx))
-        ax.set_ylabel(_label(ky))
-        ax.legend(fontsize=7, loc="upper left", framealpha=0.6)
-    fig.suptitle(f"{name}: least objective over the other axes")
-    return fig
-
-
-def _sweep_line(table: pd.DataFrame, ok: pd.DataFrame, chosen: pd.DataFrame, axis: str, name: str) -> Figure:
-    """A 1-D grid: the least objective at each value of its axis; x where none succeeds."""
-    fig, ax = subplots(figsize=(6.5, 4.2), layout="constrained")
-    xs = np.sort(table[axis].unique())
-    best = ok.groupby(axis)["objective"].min().reindex(xs)
-    ax.plot(xs, best.to_numpy(), "o-", color="tab:blue", label="least objective")
-    none = xs[best.isna().to_numpy()]
-    ax.plot(
-        none,
-        np.full(len(none), 0.95),
-        "x",
-        color="red",
-        ms=10,
-        transform=ax.get_xaxis_transform(),
-        label="none succeeds",
-    )
-    if len(chosen):
-        ax.plot(
-            chosen.iloc[0][axis],
-            chosen.iloc[0]["objective"],
-            "o",
-            mfc="none",
-            mec="black",
-            ms=14,
-            label="selected",
-        )
-    if best.notna().any():
-        ax.set_yscale("log")
-    ax.set_xlabel(_label(axis))
-    ax.set_ylabel(r"$\|u\|^2_{L^2} + \frac{1}{4}\max\|u\|^2$")
-    ax.legend(fontsize=8)
-    fig.suptitle(f"{name}: the objective along {axis}")
-    return fig
+def folder_units(folder: Path) -> dict[str, str]:
+    """:func:`units_of` the config a study's folder holds (config.yaml, else its first
+    config_*.yaml)."""
+    names = [files.config_yaml()] + sorted(p.name for p in Path(folder).glob(files.config_yaml("*")))
+    name = next((n for n in names if (Path(folder) / n).is_file()), files.config_yaml())
+    return units_of(_config(Path(folder), name, None))
 
 
 def save(fig: Figure, stem: Path) -> list[Path]:
@@ -475,16 +390,23 @@ def figure_jobs(
         table = read_table(path, ("index",), flags=("success",))
         if "success" not in table.columns:
             raise UserError(f"{path} has no column 'success'")
-        jobs.append(FigureJob(sweep_figure, (table, path.stem, _paper_point(path.stem)), figures, path.stem))
+        units = units_of(_config(path.parent, files.config_yaml(), None))
+        jobs.append(
+            FigureJob(sweep_figure, (table, path.stem, paper_point(path.stem), units), figures, path.stem)
+        )
     return jobs + [FigureJob(study.figures, (folder,), figures) for study in studies]
+
+
+def made(job: FigureJob) -> list[tuple[str, Figure]]:
+    """One job's (stem, Figure) pairs, finished (:func:`finish`): what :func:`draw` saves."""
+    drawn = job.make(*job.args)
+    pairs = [(job.stem, drawn)] if job.stem is not None else drawn
+    return [(name, finish(fig)) for name, fig in pairs]
 
 
 def draw(job: FigureJob) -> list[Path]:
     """Draw and save one job's figures; the files written."""
-    made = job.make(*job.args)
-    if job.stem is not None:
-        return save(made, job.figures / job.stem)
-    return [path for name, fig in made for path in save(fig, job.figures / name)]
+    return [path for name, fig in made(job) for path in save(fig, job.figures / name)]
 
 
 def plot_folder(
@@ -497,11 +419,3 @@ def plot_folder(
     """Draw every figure of :func:`figure_jobs`, one after the other; the files written."""
     jobs = figure_jobs(folder, log_errors, view3d, subtitle, studies)
     return [path for job in jobs for path in draw(job)]
-
-
-def _paper_point(name: str) -> dict[str, float] | None:
-    """The paper's gains for a sweep named sweep_{experiment}_{law}, as grid axes."""
-    from rmp.config.paper import paper_gains
-
-    gains = paper_gains().get(tuple(name.removeprefix("sweep_").split("_", 1)))
-    return None if gains is None else dict(zip(("gains.kR", "gains.kq", "gains.kv", "gains.kOmega"), gains))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rmp.output.files import read_table
-from rmp.output.plots import subplots
+from rmp.output.style import subplots
 
 
 def figures(folder: Path):

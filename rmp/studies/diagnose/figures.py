@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 
 from rmp.output import files
 from rmp.output.files import read_table
+from rmp.output.style import legend_beside
 
 
 def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment: str, law: str) -> Figure:
@@ -38,7 +39,8 @@ def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment:
         a1.plot(t, table[f"{name}_abscissa"], color=color, lw=1.2, label=label)
     a1.set_ylabel("max Re(eig A) [1/s]")
     a1.set_title("(b) spectral abscissa of the 6x6 error matrix (below 0: decaying)")
-    a1.legend(fontsize=8)
+    a1.set_xlabel("t [s]")
+    legend_beside(a1)
     a2 = fig.add_subplot(grid[1, 1], sharex=a1)
     for column, color, label in (
         ("section5_damping_t", "blue", "damping added, Section V's form [1/s]"),
@@ -49,7 +51,8 @@ def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment:
     a2.axhline(0, color="gray", lw=0.8)
     a2.set_ylabel("[1/s], [1/s²]")
     a2.set_title("(c) what the preconditioner adds along the motion, t'ΔD t and t'ΔK t")
-    a2.legend(fontsize=8)
+    a2.set_xlabel("t [s]")
+    legend_beside(a2)
     a3 = fig.add_subplot(grid[2, 1], sharex=a1)
     if "pos_err_euclidean" in table.columns:
         for name, color, label in (
@@ -69,7 +72,7 @@ def diagnose_figure(table: pd.DataFrame, walls: pd.DataFrame | None, experiment:
         step="mid",
         label="the Remark says it helps",
     )
-    a3.legend(fontsize=8)
+    legend_beside(a3)
     a3.set_ylabel("‖e_q‖ [m]")
     a3.set_title("(d) simulated position error, same gains; shaded: the preconditioner helps", fontsize=10)
     a3.set_xlabel("t [s]")

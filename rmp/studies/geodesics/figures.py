@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 
 from rmp.output import files
 from rmp.output.files import read_table
-from rmp.output.plots import subplots
+from rmp.output.style import legend_beside, subplots
 
 
 def geodesics_figure(
@@ -40,7 +40,7 @@ def geodesics_figure(
     a.set_aspect("equal")
     a.set_xlabel("x [m]")
     a.set_ylabel("y [m]")
-    a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    legend_beside(a, fontsize=7)
     a.set_title("(a) geodesics from the first start (xy projection)", fontsize=10)
     for lam in lams:
         part = first[(first["lam"] == lam) & (first["angle_deg"] == angles[0]) & (first["s"] > 0)]
@@ -56,7 +56,7 @@ def geodesics_figure(
         d.plot(part["lam"], 100 * part["share_against_X"], "o-", label=f"{angle:g}° to X")
     for ax in (c, d):
         ax.set_xscale("symlog", linthresh=1.0)
-        ax.set_xlabel("λ (symmetric log scale)")
+        ax.set_xlabel("λ (symmetric log scale) [1]")
         ax.legend(fontsize=7)
     c.set_yscale("log")
     c.set_ylabel("median final distance [m]")

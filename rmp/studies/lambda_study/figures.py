@@ -11,22 +11,28 @@ from matplotlib.patches import Rectangle
 
 from rmp.output import files
 from rmp.output.files import read_table
-from rmp.output.plots import subplots
+from rmp.output.plots import folder_units
+from rmp.output.style import quantity_units, subplots
 
 EXPERIMENT_STYLE = {"exact": ("black", "o", "integral curve of X"), "inexact": ("purple", "s", "other curve")}
 
 
-def lambda_figure(curve: pd.DataFrame, joint_best: pd.DataFrame | None) -> Figure:
+def lambda_figure(
+    curve: pd.DataFrame, joint_best: pd.DataFrame | None, units: dict[str, str] | None = None
+) -> Figure:
     """Tracking error and control effort against λ, one panel per experiment and measure, each
-    with its own y-axis (so the λ effect shows): at fixed gains and, if run, at the best gains
-    of the joint sweep (λ = 0 is the Euclidean law); x: fails the success test."""
+    with its own y-axis (so the λ effect shows; a change below 1 % of the value is drawn flat,
+    by style.finish): at fixed gains and, if run, at the best gains of the joint sweep (λ = 0
+    is the Euclidean law); x: fails the success test; ``units``: the folder's (a vehicle's
+    thrust is in N)."""
+    units = units or quantity_units()
     rows = [("fixed", e, part) for e, part in curve.groupby("experiment", sort=False)]
     if joint_best is not None:
         rows += [("joint", e, part) for e, part in joint_best.groupby("experiment", sort=False)]
     fig, axes = subplots(len(rows), 2, figsize=(10, 3.0 * len(rows)), layout="constrained", squeeze=False)
     measures = (
         ("pos_rms", r"RMS position error $\|e_q\|$ [m]"),
-        ("effort_l2", r"$\|u\|^2_{L^2}$ [(f²+‖τ‖²)·s]"),
+        ("effort_l2", r"$\|u\|^2_{L^2}$ " + units["effort"]),
     )
     for (kind, e, part), row in zip(rows, axes):
         color, marker, name = EXPERIMENT_STYLE.get(e, ("gray", "x", e))
@@ -47,7 +53,7 @@ def lambda_figure(curve: pd.DataFrame, joint_best: pd.DataFrame | None) -> Figur
                 )
                 if len(failed):
                     ax.legend(fontsize=7)
-            ax.set_xlabel(r"$\lambda$")
+            ax.set_xlabel(r"$\lambda$ [1]")
             ax.set_ylabel(label, fontsize=8)
             ax.set_title(f"{name}: {label.split(' [')[0]} {where}", fontsize=9)
     fig.suptitle(r"The $\lambda$ study: $\mu = \lambda X$")
@@ -100,8 +106,8 @@ def lambda_map_figure(points: pd.DataFrame) -> Figure:
             axes[0, col].bar(range(len(lams)), shares[name], bottom=bottom, color=CATEGORY_COLOURS[name])
             bottom = bottom + shares[name].to_numpy()
         axes[0, col].set_xticks(range(len(lams)), [f"{v:g}" for v in lams])
-        axes[0, col].set_xlabel("λ")
-        axes[0, col].set_ylabel("share of the gain sets")
+        axes[0, col].set_xlabel("λ [1]")
+        axes[0, col].set_ylabel("share of the gain sets [1]")
         axes[0, col].set_title(f"{e}: the preconditioner at λ against λ = 0, same gains", fontsize=9)
         grid = part.pivot_table(
             index=["kq", "kv", "kR", "kOmega"], columns="lam", values="category", aggfunc="first"
@@ -116,7 +122,7 @@ def lambda_map_figure(points: pd.DataFrame) -> Figure:
             vmax=len(names) - 0.5,
         )
         axes[1, col].set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns])
-        axes[1, col].set_xlabel("λ")
+        axes[1, col].set_xlabel("λ [1]")
         axes[1, col].set_ylabel(f"gain set ({len(grid)}, by k_q, k_v, k_R, k_Ω)")
         axes[1, col].set_yticks([])
     handles = [Rectangle((0, 0), 1, 1, color=CATEGORY_COLOURS[n]) for n in names]
@@ -130,6 +136,7 @@ def _lambda_from(folder: Path) -> Figure:
     return lambda_figure(
         read_table(folder / files.LAMBDA_STUDY, ("lam", "pos_rms", "effort_l2")),
         read_table(joint, ("lam",)) if joint.is_file() else None,
+        folder_units(folder),
     )
 
 

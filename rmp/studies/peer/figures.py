@@ -10,7 +10,8 @@ from matplotlib.figure import Figure
 
 from rmp.output import files
 from rmp.output.files import read_table
-from rmp.output.plots import COLORS, subplots
+from rmp.output.plots import COLORS
+from rmp.output.style import subplots
 
 
 def peer_figure(traces: pd.DataFrame) -> Figure:

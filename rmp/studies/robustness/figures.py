@@ -15,7 +15,8 @@ from rmp.output.paired_figures import (
     ablation_points,
     compare_legend,
 )
-from rmp.output.plots import COLORS, LABELS, subplots
+from rmp.output.plots import COLORS, LABELS
+from rmp.output.style import legend_beside, quantity_units, subplots
 
 
 def own_gains_figure(table: pd.DataFrame) -> Figure:
@@ -41,11 +42,11 @@ def own_gains_figure(table: pd.DataFrame) -> Figure:
                     label=f"{LABELS.get(c, c)}{method} ({part['success'].mean():.0%} succeed)",
                 )
         row[0].set_xlabel(r"RMS position error [m]")
-        row[1].set_xlabel(r"$\|u\|^2_{L^2}$")
+        row[1].set_xlabel(r"$\|u\|^2_{L^2}$ " + quantity_units()["effort"])  # the ideal body only
         for ax in row:
-            ax.set_ylabel("share of samples")
+            ax.set_ylabel("share of samples [1]")
             ax.set_title(f"{e}", fontsize=10)
-            ax.legend(fontsize=8)
+            legend_beside(ax)
     fig.suptitle(
         "Robustness, each law at its own gains (mixes the gains and the preconditioner): start offsets, "
         "mass and inertia errors, a constant force, measurement noise",
@@ -83,7 +84,8 @@ def robustness_figure(paired: pd.DataFrame, summary: pd.DataFrame) -> Figure:
             first = (e, o) == groups[0]
             row[0].barh(labels, share, left=left, color=colour, label=outcome if first else None)
             left += share
-        row[0].set_xlabel("share of samples (outcome over every measure)")
+        row[0].set_xlabel("share of samples (outcome over every measure) [1]")
+        row[0].set_ylabel("gain set, λ", fontsize=8)
         row[0].invert_yaxis()
         for ax, (measure, ylabel, scale) in zip(row[1:3], ROBUSTNESS_ROWS):
             lines = paired[
@@ -95,7 +97,7 @@ def robustness_figure(paired: pd.DataFrame, summary: pd.DataFrame) -> Figure:
                 x = mine["lam"].to_numpy() + jitter
                 ablation_points(ax, mine, SET_COLOURS[k % len(SET_COLOURS)], scale, x, 4)
             ax.axhline(0, color="black", lw=0.6)
-            ax.set_xlabel("λ (each against the same draw at λ = 0)")
+            ax.set_xlabel("λ (each against the same draw at λ = 0) [1]")
             ax.set_ylabel(ylabel + " (below 0: λ better)")
         for k, g in enumerate(sets):
             mine = part[part["gain_set"] == g]
@@ -113,12 +115,12 @@ def robustness_figure(paired: pd.DataFrame, summary: pd.DataFrame) -> Figure:
                 x, share, yerr=np.maximum([share - lo, hi - share], 0), fmt="o-", color=colour, capsize=3
             )
         row[3].set_ylim(-0.02, 1.02)
-        row[3].set_xlabel("λ")
-        row[3].set_ylabel("failed (collided, left, diverged)\nshare of samples, 95 % interval")
+        row[3].set_xlabel("λ [1]")
+        row[3].set_ylabel("failed (collided, left, diverged)\nshare of samples, 95 % interval [1]")
         for ax in row:
             ax.set_title(f"{e}, Ω_d by {o.replace('_', ' ')}", fontsize=10)
     compare_legend(fig, sets, set(), "a side failed (collided, left the maze, diverged)", ncol=4)
-    axes[0][0].legend(fontsize=7, loc="lower right", title="outcome", title_fontsize=7)
+    legend_beside(axes[0][0], fontsize=7, title="outcome", title_fontsize=7)  # not on the bars
     fig.suptitle(
         "Robustness, paired: each perturbation draw flown at λ = 0 and at λ with the same gains "
         "(start offsets, mass and inertia errors, a constant force, measurement noise)",

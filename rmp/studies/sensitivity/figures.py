@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 from rmp.output import files
 from rmp.output.files import read_table
-from rmp.output.plots import subplots
+from rmp.output.style import subplots
 
 VERDICT_COLOURS = {"better": "tab:green", "tie": "0.8", "worse": "tab:purple", "failed": "black"}
 
@@ -41,17 +41,19 @@ def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> Figure:
     fig, (left, right) = subplots(
         1, 2, figsize=(8 + 0.6 * max(len(parameters), 1), height), layout="constrained", width_ratios=(1.1, 1)
     )
-    y = np.arange(len(claims))[::-1]
+    y = np.arange(len(claims))  # row i of the drivers' map: the first claim on top in both
     start = np.zeros(len(claims))
     for verdict, colour in VERDICT_COLOURS.items():
         share = summary[f"share_{verdict}"].to_numpy()
         left.barh(y, share, left=start, color=colour, label=verdict, height=0.8)
         start = start + share
     left.set_yticks(y, labels, fontsize=7)
+    left.set_ylim(len(claims) - 0.5, -0.5)  # the map's rows, without margins
+    left.set_ylabel("claim (experiment · gain set · λ · measure)", fontsize=8)
     left.set_xlim(0, 1)
-    left.set_xlabel("share of the design's samples")
+    left.set_xlabel("share of the design's samples [1]")
     left.set_title("the preconditioner against λ = 0, per claim", fontsize=9)
-    left.legend(fontsize=7, ncol=4, loc="lower center", bbox_to_anchor=(0.5, 1.02))
+    fig.legend(*left.get_legend_handles_labels(), fontsize=7, ncol=4, loc="outside lower center")
     grid = np.full((len(claims), max(len(parameters), 1)), np.nan)
     marks = np.zeros_like(grid, dtype=bool)
     index = {tuple(k): i for i, k in enumerate(claims.itertuples(index=False))}
@@ -62,9 +64,11 @@ def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> Figure:
     for i, j in zip(*np.nonzero(marks)):
         right.text(j, i, "*", ha="center", va="center", fontsize=12, weight="bold")
     right.set_yticks([])
+    right.set_ylabel("the claims, row by row as on the left", fontsize=8)
     right.set_xticks(range(len(parameters)), parameters, rotation=60, ha="right", fontsize=7)
-    fig.colorbar(image, ax=right, label="Spearman ρ with the difference", shrink=0.5)
-    right.set_title("drivers (* Holm-corrected p < 0.05; blank: null by construction)", fontsize=9)
+    right.set_xlabel("parameter", fontsize=8)
+    fig.colorbar(image, ax=right, label="Spearman ρ with the difference [1]", shrink=0.5)
+    right.set_title("drivers (*: Holm p < 0.05; blank: null or untestable)", fontsize=9)
     fig.suptitle("The paired ablation under the paper's unreported parameters")
     return fig
 

@@ -11,7 +11,8 @@ from matplotlib.figure import Figure
 
 from rmp.output import files
 from rmp.output.files import read_table
-from rmp.output.plots import COLORS, subplots
+from rmp.output.plots import COLORS
+from rmp.output.style import legend_beside, subplots
 
 
 def stability_figure(table: pd.DataFrame) -> Figure:
@@ -54,7 +55,7 @@ def stability_figure(table: pd.DataFrame) -> Figure:
             ax.set_title(f"{e}, {g} gains", fontsize=10)
             ax.set_ylabel("exponent of ‖∂(e_q, e_v)/∂x₀‖ [1/s]")
             ax.set_xlabel("window centre t [s]")
-    axes[0][-1].legend(fontsize=7, loc="upper right")
+    legend_beside(axes[0][-1], fontsize=7)
     fig.suptitle(
         "Finite-time exponents along the flight (below 0: perturbations of the start shrink); "
         "grey: windows with saturated thrust or torque",

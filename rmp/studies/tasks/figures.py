@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 from rmp.infra.paired import MEASURES
 from rmp.output.files import read_table
 from rmp.output.paired_figures import VERDICT_MARKERS
-from rmp.output.plots import subplots
+from rmp.output.style import legend_beside, subplots
 from rmp.studies.tasks import TABLES
 from rmp.studies.tasks.predictor import UNITS, WORDS, leading, relative
 
@@ -41,8 +41,8 @@ def tasks_figure(paired: pd.DataFrame, rules: pd.DataFrame, tasks: pd.DataFrame)
         ax.axvline(0.0, color="0.5", lw=0.8)
         ax.set_xscale("symlog", linthresh=1.0)
         ax.set_xlabel(f"change of the {MEASURES[measure].label} vs λ = 0 [%]")
-        ax.set_ylabel("share of tasks [-]")
-        ax.legend(fontsize=8, loc="upper left")
+        ax.set_ylabel("share of tasks [1]")
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.2))
     c = axes[2]
     rule = leading(rules, lams[-1])
     if rule is not None:
@@ -67,11 +67,14 @@ def tasks_figure(paired: pd.DataFrame, rules: pd.DataFrame, tasks: pd.DataFrame)
         )
         c.set_yscale("symlog", linthresh=1.0)
         unit = UNITS[rule["feature"]]
-        c.set_xlabel(f"{WORDS[rule['feature']]}{f' [{unit}]' if unit else ' [-]'}", fontsize=9)
+        c.set_xlabel(f"{WORDS[rule['feature']]}{f' [{unit}]' if unit else ' [1]'}", fontsize=9)
         c.set_ylabel(f"change of the {MEASURES[measure].label} at λ = {lams[-1]:g} [%]")
-        c.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-        if c.get_xscale() == "linear":
-            c.ticklabel_format(axis="x", useOffset=False)
+        legend_beside(c)
+    else:  # no feature predicts the change: say so instead of an empty panel
+        c.set_axis_off()
+        c.text(
+            0.5, 0.5, f"no rule predicts the change at λ = {lams[-1]:g}", ha="center", transform=c.transAxes
+        )
     fig.suptitle("The preconditioner over many tasks: the paired change, and what predicts it")
     return fig
 

@@ -10,10 +10,11 @@ from matplotlib.figure import Figure
 
 from rmp.output import files
 from rmp.output.files import read_table
-from rmp.output.plots import subplots
+from rmp.output.plots import folder_units
+from rmp.output.style import quantity_units, subplots
 
 
-def tune_figure(path: pd.DataFrame) -> Figure:
+def tune_figure(path: pd.DataFrame, units: dict[str, str] | None = None) -> Figure:
     """rmp tune: the objective at each iterate, smooth (what L-BFGS-B minimises) and strict (the
     sweep's), beside the start's; x: the effort of an iterate that fails the strict test (it
     has no strict objective)."""
@@ -35,8 +36,9 @@ def tune_figure(path: pd.DataFrame) -> Figure:
     start = path["objective"].iloc[0]
     if np.isfinite(start):
         ax.axhline(start, color="black", ls="--", lw=1, label="start")
-    ax.set_xlabel("L-BFGS-B iteration")
-    ax.set_ylabel(r"$\|u\|^2_{L^2} + \frac{1}{4}\max\|u\|^2$")
+    ax.set_xlabel("L-BFGS-B iteration [count]")
+    unit = (units or quantity_units())["objective"]
+    ax.set_ylabel(r"$\|u\|^2_{L^2} + \frac{1}{4}\max\|u\|^2$" + f" {unit}", fontsize=8)
     ax.legend(fontsize=8)
     fig.suptitle("rmp tune: the objective along the optimiser's path")
     return fig
@@ -45,4 +47,4 @@ def tune_figure(path: pd.DataFrame) -> Figure:
 def figures(folder: Path) -> list[tuple[str, Figure]]:
     """The descent from the folder's tune_path.csv."""
     path = read_table(folder / files.TUNE_PATH, ("iteration", "smooth_objective", "effort_l2"))
-    return [("tune", tune_figure(path))]
+    return [("tune", tune_figure(path, folder_units(folder)))]
