@@ -307,7 +307,7 @@ def _study(study, run: Run) -> None:
     from rmp.output.terminal import progress
 
     mapper = run.mapper()
-    cfgs = rconfig().study_configs(run.overrides, study.controller)
+    cfgs = rconfig().study_configs(run.overrides, study.controller, sets_plant=study.sets_plant)
     plan = study.plan(cfgs)
     folder = run.output_folder(study.command)
     with progress(run.quiet, study.command) as tick:

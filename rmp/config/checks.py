@@ -39,8 +39,9 @@ def choice(value: Any, name: str, allowed: Iterable[str]) -> str:
     return value
 
 
-def array(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
-    """``value`` as a finite float array of ``shape`` (-1 for any length)."""
+def array(value: Any, name: str, shape: tuple[int, ...], why: str = "") -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (-1 for any length); ``why`` says, after
+    the message, where the shape comes from and what to change."""
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -48,7 +49,7 @@ def array(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
     ok = a is not None and a.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, a.shape))
     if not ok or not np.all(np.isfinite(a)):
         want = "x".join("n" if s == -1 else str(s) for s in shape)
-        raise UserError(f"{name} must be a {want} array of finite numbers; got {value!r}")
+        raise UserError(f"{name} must be a {want} array of finite numbers; got {value!r}{why and ': ' + why}")
     return a
 
 

@@ -16,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from rmp.config import schema
-from rmp.config.overrides import as_lists, chosen_option, refuse_flags
+from rmp.config.overrides import as_lists, chosen_option, override_key, refuse_flags
 from rmp.config.paper import EXPERIMENTS
 from rmp.config.tree import config_dir
 from rmp.config.validate import validate
@@ -33,11 +33,12 @@ _MEMO = threading.Lock()
 
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> schema.RmpConfig:
     """The resolved, typed and checked config for ``overrides`` (Hydra override grammar);
-    UserError on bad input. A process composes the same overrides of the same tree once and
-    returns copies (not overrides with interpolations, which may read the environment)."""
+    UserError on bad input (a vehicle for the ideal body too: :func:`refuse_idle_vehicle`). A
+    process composes the same overrides of the same tree once and returns copies (not
+    overrides with interpolations, which may read the environment)."""
     refuse_flags(overrides)  # first: the checks below take every override for text
     if any("${" in o for o in overrides):
-        return typed(compose_node(overrides, config_name), config_name)
+        return refuse_idle_vehicle(overrides, typed(compose_node(overrides, config_name), config_name))
     key = _compose_key(overrides, config_name)
     with _MEMO:
         made = _COMPOSED.get(key)
@@ -47,7 +48,20 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> schem
             while len(_COMPOSED) >= 64:
                 _COMPOSED.pop(next(iter(_COMPOSED)))
             _COMPOSED[key] = made
-    return copy.deepcopy(made)
+    return refuse_idle_vehicle(overrides, copy.deepcopy(made))
+
+
+def refuse_idle_vehicle(overrides: Sequence[str], cfg: schema.RmpConfig, sets_plant: bool = False):
+    """``cfg``, unless ``overrides`` give a vehicle (vehicle=NAME, vehicle.KEY=VALUE) that
+    nothing flies: the plant is the ideal body, and the caller does not set the plant itself
+    (``sets_plant``: rmp study peer flies plant=rotorpy whatever the config says)."""
+    given = [o for o in overrides if not o.startswith("~") and override_key(o).partition(".")[0] == "vehicle"]
+    if given and not sets_plant and str(cfg.plant.kind) == "ideal":
+        raise UserError(
+            f"{given[0]}: plant=ideal (the default) is the paper's rigid body and flies no vehicle; "
+            "add plant=multirotor (the vehicle in rmp's engines) or plant=rotorpy (rotorpy's simulator)"
+        )
+    return cfg
 
 
 def compose_node(
@@ -185,11 +199,14 @@ def full_key(exc: BaseException) -> str | None:
     return found.group(1) if found else None
 
 
-def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> schema.RmpConfig:
+def compose_sweep(
+    overrides: Sequence[str], raw: Sequence[str] = (), sets_plant: bool = False
+) -> schema.RmpConfig:
     """compose() where ``sweep.grid.KEY=VALUES`` sets a grid axis to the raw sweep string
     (``1,5,9``, ``range(0,5,0.5)``), which Hydra's compose would refuse as a multirun value,
     and ``~sweep.grid[.KEY]`` removes axes; grid overrides apply in order, after the rest.
-    The keys in ``raw`` also take their value as a raw string."""
+    The keys in ``raw`` also take their value as a raw string; a vehicle for the ideal body is
+    refused as by :func:`compose`."""
     grid_ops, raw_ops, rest = [], [], []
     for o in overrides:
         key, sep, value = o.lstrip("+").partition("=")
@@ -201,7 +218,7 @@ def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> schema.R
             rest.append(o)
     cfg = compose_node(rest)
     if not grid_ops and not raw_ops:
-        return typed(cfg)
+        return refuse_idle_vehicle(rest, typed(cfg), sets_plant)
     container = OmegaConf.to_container(cfg)
     for key, value in raw_ops:
         node = container
@@ -225,7 +242,7 @@ def compose_sweep(overrides: Sequence[str], raw: Sequence[str] = ()) -> schema.R
         else:
             grid[key[len("sweep.grid.") :]] = value
     container["sweep"]["grid"] = grid
-    return typed(OmegaConf.create(container))
+    return refuse_idle_vehicle(rest, typed(OmegaConf.create(container)), sets_plant)
 
 
 def to_yaml(cfg: schema.RmpConfig, section: str | None = None) -> str:
@@ -263,15 +280,16 @@ def with_groups(cfg: schema.RmpConfig, choices: dict[str, str]) -> schema.RmpCon
 
 
 def study_configs(
-    overrides: Sequence[str], default_controller: str, raw: Sequence[str] = RAW_KEYS
+    overrides: Sequence[str], default_controller: str, raw: Sequence[str] = RAW_KEYS, sets_plant: bool = False
 ) -> list[schema.RmpConfig]:
     """One composed config per experiment (both unless ``experiment=`` is given), with
-    ``controller=default_controller`` unless a controller is chosen."""
+    ``controller=default_controller`` unless a controller is chosen; ``sets_plant``: the study
+    chooses the plant itself (a vehicle given with plant=ideal is then no mistake)."""
     chosen = chosen_option(overrides, "experiment")
     maze = chosen_option(overrides, "trajectory") in (None, "maze")  # a trajectory has one experiment
     experiments = [chosen] if chosen else list(EXPERIMENTS) if maze else ["exact"]
     extra = [] if chosen_option(overrides, "controller") else [f"controller={default_controller}"]
-    return [compose_sweep([f"experiment={e}"] + extra + list(overrides), raw=raw) for e in experiments]
+    return [compose_sweep([f"experiment={e}", *extra, *overrides], raw, sets_plant) for e in experiments]
 
 
 def saved_key_error(exc: OmegaConfBaseException, key: str | None) -> str:
@@ -302,6 +320,11 @@ def unknown_key(key: str, config_name: str = "config") -> str:
     allowed = ", ".join(node.keys()) if isinstance(node, DictConfig) else "none (not a section)"
     closest = _closest(key, cfg)
     return f"unknown key '{key}'; keys {where}: {allowed}" + (f"; did you mean {closest}?" if closest else "")
+
+
+def _unknown(key: str, config_name: str = "config") -> bool:
+    """Whether the default config has no key ``key``."""
+    return OmegaConf.select(compose_node((), config_name), key, default=KeyError) is KeyError
 
 
 def _closest(key: str, cfg: DictConfig) -> str | None:
@@ -346,13 +369,18 @@ def _explain(message: str, config_name: str, full_key: str | None = None) -> str
         if listed:
             return f"{listed.group(1)} must list some of {enum.group(2)}; got {enum.group(1)!r}"
         return f"{full_key} must be one of {enum.group(2)}; got {enum.group(1)!r}"
-    many = re.search(r"Ambiguous value for argument '([^'=]+)=([^']*)'", message)
+    many = re.search(r"Ambiguous value for argument '([^'=]+)=([^']*)'", message) or re.search(
+        r"Sweep parameters '([^'=]+)=([^']*)' requires --multirun", message
+    )
     if many:
         name, values = many.groups()
+        if _unknown(name.lstrip("+~"), config_name):  # a typo first: the sweep syntax is not the problem
+            return unknown_key(name.lstrip("+~"), config_name)
         axis = name.rpartition(".")[2]
+        listed = values if "," in values and "(" not in values else "a,b,c"
         return (
             f"{name}={values} gives several values: to fly each, rmp sweep sweep.grid.{axis}='{values}'; "
-            f"to give a list, {name}=[{values}]"
+            f"to give a list, {name}=[{listed}]"
         )
     option = re.search(
         r"Could not find '([^']+)/([^']+)' Available options in '[^']+': (.*?) Config search", message

@@ -4,6 +4,8 @@ the key an override sets, the option a group is given."""
 from __future__ import annotations
 
 import dataclasses
+import re
+import typing
 from typing import Any, Sequence
 
 from rmp.config.yaml_files import MAX_YAML_DEPTH
@@ -52,10 +54,9 @@ def refuse_flags(overrides: Sequence[str]) -> None:
         )
 
 
-def _list_key(key: str) -> bool:
-    """Whether the dotted ``key`` is a list in the typed schema (compare.lams, field.offsets, ...)."""
-    import typing
-
+def _hint(key: str) -> Any:
+    """The typed schema's type of the dotted ``key`` (Optional[...] unwrapped), or None where
+    the schema does not type it."""
     from rmp.config import schema
     from rmp.config.values import type_hints
 
@@ -63,21 +64,34 @@ def _list_key(key: str) -> bool:
     for part in key.split("."):
         hints = type_hints(node) if dataclasses.is_dataclass(node) else {}
         if part not in hints:
-            return False
+            return None
         node = hints[part]
         if typing.get_origin(node) is typing.Union:  # Optional[...]
             node = next(a for a in typing.get_args(node) if a is not type(None))
-    return typing.get_origin(node) is list
+    return node
+
+
+def _nested_floats(hint: Any) -> bool:
+    """Whether ``hint`` is a list of lists of floats (maze.boxes), whose ints OmegaConf refuses."""
+    inner = typing.get_args(hint)[0] if typing.get_origin(hint) is list else None
+    return typing.get_origin(inner) is list and typing.get_args(inner) == (float,)
+
+
+WHOLE = re.compile(r"(?<![\w.])([+-]?\d+)(?![\w.])")  # an int literal, not part of a float or a name
 
 
 def as_lists(overrides: Sequence[str]) -> list[str]:
     """Overrides with a bare value for a list key given as a one-element list
-    (``compare.lams=5`` is ``compare.lams=[5]``)."""
+    (``compare.lams=5`` is ``compare.lams=[5]``), and the ints of a list of lists of floats as
+    floats (``maze.boxes=[[-3,3,-3,3]]``: OmegaConf converts them in a flat list only)."""
     out = []
     for o in overrides:
         key, sep, value = o.partition("=")
+        hint = _hint(key) if sep and key[:1] not in "~+" and "${" not in value else None
         bare = sep and value.strip() and value.strip()[0] not in "[(" and "," not in value and value != "null"
-        out.append(f"{key}=[{value}]" if bare and key[:1] not in "~+" and _list_key(key) else o)
+        if hint is not None and _nested_floats(hint):
+            o = f"{key}={WHOLE.sub(lambda m: m.group(1) + '.0', value)}"
+        out.append(f"{key}=[{value}]" if bare and typing.get_origin(hint) is list else o)
     return out
 
 

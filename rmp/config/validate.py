@@ -62,8 +62,20 @@ def _maze(cfg) -> None:
     z_min = number(m.z_min, "maze.z_min")
     number(m.z_max, "maze.z_max", low=z_min)
     line = array(m.centre_line, "maze.centre_line", (-1, 2))
-    array(m.boxes, "maze.boxes", (len(line) - 1, 4))
+    array(m.boxes, "maze.boxes", (len(line) - 1, 4), _per_corridor(len(line), "maze.boxes"))
     array(m.walls, "maze.walls", (-1, 4))
+
+
+def _per_corridor(points: int, key: str) -> str:
+    """Why the shape of ``key`` follows from the maze: one corridor per segment of maze.centre_line."""
+    n = points - 1
+    each = {"boxes": "(x_min, x_max, y_min, y_max)", "gates": "(s_min, s_max)", "offsets": "value"}
+    kind = key.rpartition(".")[2]
+    change = "maze.boxes" if kind == "boxes" else f"field.{kind} and alt_field.{kind} (both maze fields)"
+    return (
+        f"one {each[kind]} per corridor, and maze.centre_line's {points} points make {n} "
+        f"corridor{'s' * (n != 1)}: give {change} {n} of them, or change maze.centre_line"
+    )
 
 
 FIELD_NUMBERS = {  # key: (low, strict, high) of the maze field (conf/field/maze.yaml)
@@ -101,8 +113,8 @@ def _fields(cfg) -> None:
         order = number(node.get("saturation_order"), f"{path}.saturation_order", low=0)
         if order != int(order) or int(order) % 2:
             raise UserError(f"{path}.saturation_order must be a positive even integer; got {order:g}")
-        array(node.get("gates"), f"{path}.gates", (corridors, 2))
-        array(node.get("offsets"), f"{path}.offsets", (corridors,))
+        for key, shape in (("gates", (corridors, 2)), ("offsets", (corridors,))):
+            array(node.get(key), f"{path}.{key}", shape, _per_corridor(corridors + 1, key))
         choice(node.get("blend"), f"{path}.blend", [b.value for b in schema.Blend])
 
 

@@ -63,6 +63,7 @@ class Study(Drawn):
     examples: tuple[str, ...] = ()
     controller: str = "preconditioned"
     section: str = ""  # its config section (study.NAME), whose keys its --help lists
+    sets_plant: bool = False  # it flies a plant of its own choice (peer: rotorpy): vehicle= is for it
 
     def plan(self, cfgs: Sequence[Any]) -> Any:
         return self.part("work").plan(cfgs)

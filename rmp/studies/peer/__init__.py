@@ -13,4 +13,5 @@ STUDY = Study(
     "rmp's matched) on rotorpy's vehicle, the same reference and start (docs/vehicle.md).",
     examples=("rmp study peer vehicle=crazyflie", "rmp study peer experiment=exact plant.wind='[1,0,0]'"),
     controller="euclidean",
+    sets_plant=True,
 )
