@@ -306,7 +306,8 @@ class Flights:
         pandas.DataFrame
             One row per run: status, RMS / max / final position error, effort.
         """
-        return self.stage.printed["runs"]
+        (table,) = self.stage.printed.values()  # titled with the experiment, plant and vehicle
+        return table
 
     def plot(self, log_errors: bool = False, fig=None, ax=None):
         """The paper's figure (Fig. 2 / 3) of these runs; pyplot's current figure is left alone.

@@ -16,6 +16,7 @@ from typing import Annotated, Callable, List, Optional
 
 import typer
 
+from rmp.config.tree import epilog
 from rmp.errors import INTERRUPTED, RunError, UserError, check_interrupt, one_line
 
 OVERRIDES_HELP = "Hydra overrides, e.g. controller=preconditioned gains.kq=5"
@@ -43,7 +44,9 @@ def _opt(kind, default, flag: str, help: str, **kw) -> tuple:
 FLAG, OUT = {"metavar": ""}, {"parser": str, "metavar": "DIR"}
 OPTIONS = {  # name: (annotation, default), each option of every command declared once
     "overrides": (
-        Annotated[Optional[List[str]], typer.Argument(help=OVERRIDES_HELP, show_default=False)],
+        Annotated[
+            Optional[List[str]], typer.Argument(help=OVERRIDES_HELP, show_default=False, metavar="KEY=VALUE")
+        ],
         None,
     ),
     "folder": (Annotated[Path, typer.Argument(help="A folder an rmp command wrote")], ...),
@@ -73,6 +76,26 @@ WRITES = ("out", "force", "quiet")
 FLIES = ("overrides", "out", "workers", "executor", "address", "force", "quiet")
 
 
+class _Flags:
+    """Help that shows a flag as a flag: typer prints ``<bool>`` beside --help, --version and the
+    completion flags, as if they took a value; here they show none."""
+
+    def get_params(self, ctx):
+        params = super().get_params(ctx)
+        for param in params:
+            if getattr(param, "is_flag", False) and param.metavar is None:
+                param.metavar = ""
+        return params
+
+
+class FlagCommand(_Flags, typer.core.TyperCommand):
+    pass
+
+
+class FlagGroup(_Flags, typer.core.TyperGroup):
+    pass
+
+
 def _version(value: bool) -> None:
     if value:
         from importlib.metadata import version
@@ -87,35 +110,6 @@ def _main(
     ] = False,
 ) -> None:
     """Riemannian metric preconditioning: experiments of the paper, from config to figures."""
-
-
-def epilog(*examples: str, groups: bool = True, section: str = "") -> str:
-    """A command's help epilog: its examples, the keys of its own config ``section`` and, for a
-    command that takes overrides, the config groups with their options."""
-    lines = ["Examples:", "", *(f"  {e}" for e in examples)]
-    if section:
-        from rmp.config.tree import section_keys
-
-        keys = section_keys(section)
-        if keys:
-            lines += [
-                "",
-                f"This command's keys, {section}.KEY=VALUE (rmp config --section {section.split('.')[0]}):",
-                "",
-            ]
-            lines += [f"  {', '.join(f'{section}.{k}' for k in keys)}"]
-    if groups:
-        from rmp.config.tree import config_groups
-
-        found = config_groups()
-        notes = {
-            "field": " (field@alt_field=OPTION: the other experiment's field)",
-            "gains": " (follows experiment and controller unless chosen)",
-        }
-        lines += ["", "Config groups, GROUP=OPTION (any key: KEY=VALUE; rmp config prints them all):", ""]
-        lines += [f"  {g}: {', '.join(o)}{notes.get(g, '')}" for g, o in found.items() if len(o) > 1]
-        lines.append(f"  one option each: {', '.join(g for g, o in found.items() if len(o) == 1)}")
-    return "\n".join(lines)
 
 
 def user_errors(fn: Callable) -> Callable:
@@ -354,7 +348,7 @@ def _reproduce(run: Run) -> None:
     connect("local", run.workers)  # --workers checked before anything runs
     folder = run.output_folder("reproduce")
     announce = (lambda s: None) if run.quiet else (lambda s: typer.echo(f"stage: {s}", err=True))
-    with progress(run.quiet, "sweep runs") as tick:
+    with progress(run.quiet, "the stage's runs") as tick:
         timings, verdict = reproduce(
             folder, run.workers, announce, tick, run.hybrid, command_line(run.ctx), run.overrides
         )
@@ -415,7 +409,10 @@ class Command:
         settings = {"allow_extra_args": False, "ignore_unknown_options": True} if takes else {}
         examples = self.examples or EXAMPLES[self.name]
         group.command(
-            name, context_settings=settings, epilog=epilog(*examples, groups=takes, section=self.section)
+            name,
+            cls=FlagCommand,
+            context_settings=settings,
+            epilog=epilog(*examples, groups=takes, section=self.section),
         )(self.typer(drawn))
 
     def typer(self, drawn: tuple) -> Callable:
@@ -481,11 +478,14 @@ def make_app(studies: tuple | None = None, drawn: tuple | None = None) -> typer.
 
         studies, drawn = registry.STUDIES, registry.DRAWN
     app = typer.Typer(
+        cls=FlagGroup,
         no_args_is_help=True,
         help="Riemannian metric preconditioning: experiments of the paper, from config to figures.",
     )
     app.callback()(_main)
-    study_app = typer.Typer(no_args_is_help=True, help="Studies beyond the paper (docs/studies.md).")
+    study_app = typer.Typer(
+        cls=FlagGroup, no_args_is_help=True, help="Studies beyond the paper (docs/studies.md)."
+    )
     app.add_typer(study_app, name="study")
     for command in COMMANDS:
         command.register(app, study_app, drawn)

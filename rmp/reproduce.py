@@ -85,9 +85,9 @@ def run(
     command: Sequence[str] = ("rmp", "reproduce"),
     overrides: Sequence[str] = (),
 ) -> tuple[Timings, list[str]]:
-    """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts sweep runs;
-    ``hybrid`` adds the hybrid law (docs/studies.md) as a third law, swept and flown. Returns
-    the stage times and the verdict in a few lines."""
+    """Reproduce the paper into ``out``; ``say`` announces stages, ``tick`` counts the runs of the
+    sweeps and the flights of the ablation; ``hybrid`` adds the hybrid law (docs/studies.md) as
+    a third law, swept and flown. Returns the stage times and the verdict in a few lines."""
     out, timings = Path(out), Timings()
     laws = PAPER_LAWS + (("hybrid",) if hybrid else ())
     base = _configs(laws, overrides)
@@ -111,7 +111,7 @@ def run(
                     ]
                     for e in EXPERIMENTS
                 }
-                work, tabs, flown, ctx = _ablation(out, base, finals, laws, mapper)
+                work, tabs, flown, ctx = _ablation(out, base, finals, laws, mapper, tick)
                 hybrid_runs = _hybrid_runs(base, finals, pool) if hybrid else {}
                 summaries, flights = _paper_runs(out, base, finals, laws, work, flown, hybrid_runs)
         with _stage(timings, "figures, heatmaps and the animation", say):
@@ -199,18 +199,18 @@ def _sweeps(out: Path, plans: dict, mapper, timings: Timings, say, tick) -> dict
     return tables
 
 
-def _ablation(out: Path, base: dict, finals: dict, laws: Sequence[str], mapper) -> tuple:
+def _ablation(out: Path, base: dict, finals: dict, laws: Sequence[str], mapper, tick=None) -> tuple:
     """The paired ablation with the paper's and the selected gains, written to ``out``: one
     batch per experiment, all four gain sets at every lambda with each tensor (the Euclidean runs
-    are its lambda = 0 flights, the preconditioned ones its lambda = 1). (tasks, tables,
-    Results by task, verdict context)."""
+    are its lambda = 0 flights, the preconditioned ones its lambda = 1), ``tick`` counting its
+    flights. (tasks, tables, Results by task, verdict context)."""
     pre_cfgs = [base[e]["preconditioned"] for e in EXPERIMENTS]
     selected = {
         e: {f"selected_{c}": _gain_row(cfg) for c, cfg in zip(laws, finals[e]) if c in PAPER_LAWS}
         for e in EXPERIMENTS
     }
     work = compare.plan(pre_cfgs, selected)
-    tabs, flown = compare.run(pre_cfgs, work, mapper)
+    tabs, flown = compare.run(pre_cfgs, work, mapper, tick)
     ctx = compare.context(pre_cfgs, PAPER_SHARES)
     write_outputs(out, compare.outputs(tabs, ctx))
     return work, tabs, flown, ctx

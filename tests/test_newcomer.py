@@ -152,8 +152,10 @@ def test_a_run_cut_short_is_not_shown_as_ok_and_the_gains_flown_are_printed(tmp_
     assert (
         "ok (cut at sim.duration)" in result.stdout
         and "7.525" in result.stdout
-        and "kR [N·m]" in result.stdout
+        and "kR " in result.stdout
+        and "[N·m]" in result.stdout  # the unit under the name
     )
+    assert "cut at sim.duration, fails the success test (sweep.success)" in result.stdout
     assert result.stdout.strip().splitlines()[-1] == f"wrote 10 files under {tmp_path / 's'}"
     quiet = CliRunner().invoke(app, args[:-1] + [str(tmp_path / "q"), "--quiet"])
     assert quiet.stdout.strip() == str(tmp_path / "q")  # --quiet still says where

@@ -1,4 +1,5 @@
-"""The packaged config tree, found without composing anything (``rmp --help`` lists its groups)."""
+"""The packaged config tree, found without composing anything (``rmp --help`` lists its groups,
+a command's --help the keys of its section)."""
 
 from __future__ import annotations
 
@@ -46,3 +47,28 @@ def _only_option(group: str) -> dict:
     if len(options) != 1:
         return {}
     return yaml.safe_load(options[0].read_text(encoding="utf-8")) or {}
+
+
+def epilog(*examples: str, groups: bool = True, section: str = "") -> str:
+    """A command's help epilog: its examples, the keys of its own config ``section`` and, for a
+    command that takes overrides, the config groups with their options."""
+    lines = ["Examples:", "", *(f"  {e}" for e in examples)]
+    if section:
+        keys = section_keys(section)
+        if keys:
+            lines += [
+                "",
+                f"This command's keys, {section}.KEY=VALUE (rmp config --section {section.split('.')[0]}):",
+                "",
+            ]
+            lines += [f"  {', '.join(f'{section}.{k}' for k in keys)}"]
+    if groups:
+        found = config_groups()
+        notes = {
+            "field": " (field@alt_field=OPTION: the other experiment's field)",
+            "gains": " (follows experiment and controller unless chosen)",
+        }
+        lines += ["", "Config groups, GROUP=OPTION (any key: KEY=VALUE; rmp config prints them all):", ""]
+        lines += [f"  {g}: {', '.join(o)}{notes.get(g, '')}" for g, o in found.items() if len(o) > 1]
+        lines.append(f"  one option each: {', '.join(g for g, o in found.items() if len(o) == 1)}")
+    return "\n".join(lines)

@@ -8,6 +8,7 @@ from typing import Optional, Sequence
 from rmp.config.schema import RmpConfig
 from rmp.config.values import plain
 from rmp.flights.experiment import Experiment, check_memory
+from rmp.infra.sweep import success_line
 from rmp.output.tables import Stage, reference_outputs, runs_outputs
 from rmp.sim.result import Result
 
@@ -47,9 +48,16 @@ def simulate(
 ) -> Stage:
     """``rmp simulate``: the closed-loop runs of ``cfgs`` (one per law; ``results`` if already
     flown, ``refs`` the references' outputs if already made) with the paper's CSVs, the
-    references, one config per run and summary.json."""
+    references, one config per run and summary.json; the terminal says why each run passes or
+    fails the sweep's success test."""
     if results is None or refs is None:
         built = experiments(cfgs)
         results = [e.fly() for e in built] if results is None else results
         refs = references(cfgs[0], built[0]) if refs is None else refs
-    return runs_outputs(cfgs, results, refs)
+    judged = [
+        success_line(
+            r.status[0], r.message[0], {k: float(v[0]) for k, v in r.metrics.items()}, c.sweep.success
+        )
+        for c, r in zip(cfgs, results)
+    ]
+    return runs_outputs(cfgs, results, refs, judged)

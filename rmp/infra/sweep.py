@@ -124,6 +124,24 @@ def judge(status: str, message: str, metrics: dict[str, float], test: SuccessCon
     return True, "ok"
 
 
+def success_line(status: str, message: str, metrics: dict[str, float], test: SuccessConfig) -> str:
+    """Why one run passes or fails the success test (:func:`judge`), in a line with its numbers:
+    a run that flies to its end (status ok) may still fail it."""
+    ok, reason = judge(status, message, metrics, test)
+    cut = status == "ok" and "sim.duration" in message
+    if not ok:
+        flew = "cut at sim.duration, " if cut else "flew to its end (status ok) but " * (status == "ok")
+        return f"{flew}fails the success test (sweep.success): {reason}"
+    m, t = metrics, test
+    return (
+        f"{'cut at sim.duration, ' if cut else ''}passes the success test (sweep.success): final "
+        f"position error {m['pos_final']:.3g} m <= {t.final_tol:g}; from t = {t.settle_time:g} s "
+        f"position error <= {m['pos_max_settled']:.3g} m (<= {t.settle_tol:g}) and attitude error <= "
+        f"{m['att_max_settled']:.3g} (<= {t.settle_att_tol:g}); {m['min_clearance']:.3g} m from a wall at "
+        f"the closest (>= {t.body_radius:g})"
+    )
+
+
 def objective_parts(metrics: dict[str, float], effort: str) -> tuple[float, float]:
     """(||u||^2_L2, 1/4 max_t ||u||^2) with ||u||^2 = f^2 + ||tau||^2, or ||tau||^2 (``torque``)."""
     key = "u2" if effort == "thrust_and_torque" else "tau2"

@@ -359,3 +359,17 @@ def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
         if values.isna().any() or not np.isfinite(values).all() or empty:
             raise UserError(f"{path}: column '{column}' must hold finite numbers")
     return frame
+
+
+def no_arrows():
+    """vector_field.csv's columns without rows: where rmp wrote none (no point of its grid is in
+    the maze, or the field is finite at none), the figures draw no arrows."""
+    import pandas as pd
+
+    return pd.DataFrame({c: pd.Series(dtype=float) for c in VECTOR_FIELD_COLUMNS})
+
+
+def read_quiver(data: Path):
+    """``data``/vector_field.csv, checked, or :func:`no_arrows` where there is none."""
+    path = Path(data) / VECTOR_FIELD
+    return read_table(path, VECTOR_FIELD_COLUMNS) if path.is_file() else no_arrows()

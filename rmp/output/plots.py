@@ -95,7 +95,9 @@ def load_experiment(
         stem,
         read(files.REFERENCE_BY_EXPERIMENT[experiment], ("q_ref_x", "q_ref_y")),
         runs,
-        read(files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS),
+        read(files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS)
+        if has(files.VECTOR_FIELD)
+        else files.no_arrows(),
         read(files.WALLS, files.WALL_COLUMNS),
         flown,
         torque if torque in ("moment", "acceleration") else "moment",
@@ -450,7 +452,7 @@ def figure_jobs(
     sweeps = sorted(list(folder.glob(pattern)) + list((folder / files.SWEEPS).glob(f"*/{pattern}")))
     studies = [s for s in studies if s.draws(folder)]
     references = [n for n in files.REFERENCE_FILES.values() if (data / n).is_file()]
-    if references and not ((data / files.VECTOR_FIELD).is_file() and (data / files.WALLS).is_file()):
+    if references and not (data / files.WALLS).is_file():
         references = []
     if not stems and not sweeps and not studies and not references:
         raise UserError(
@@ -468,7 +470,7 @@ def figure_jobs(
             jobs.append(FigureJob(view3d_figure, (d,), figures, f"{d.stem}_3d"))
     if not stems and references:
         shown = {name: read_table(data / name, files.REFERENCE_COLUMNS) for name in references}
-        quiver = read_table(data / files.VECTOR_FIELD, files.VECTOR_FIELD_COLUMNS)
+        quiver = files.read_quiver(data)
         walls = read_table(data / files.WALLS, files.WALL_COLUMNS)
         jobs.append(FigureJob(reference_figure, (shown, quiver, walls), figures, "references"))
     for path in sweeps:

@@ -45,7 +45,8 @@ def walls_frame(maze: Maze) -> pd.DataFrame:
 
 def vector_field_frame(field: SmoothField, maze: Maze, step: float, z: float, region=None) -> pd.DataFrame:
     """vector_field.csv: x, y, u, v on a grid of spacing ``step`` at height z, inside the maze
-    (over ``region``, (lo, hi) in xy, where there are no walls) and the field's domain."""
+    (over ``region``, (lo, hi) in xy, where there are no walls) and the field's domain, where
+    the field is finite; no rows where no point of the grid is such."""
     lo, hi = (
         region
         if region is not None
@@ -56,8 +57,9 @@ def vector_field_frame(field: SmoothField, maze: Maze, step: float, z: float, re
     points = points[maze.clearance(points) > 0]
     if getattr(field, "bounded", False):
         points = points[field.inside(points)]
-    X = field(points)
-    return pd.DataFrame({"x": points[:, 0], "y": points[:, 1], "u": X[:, 0], "v": X[:, 1]})
+    X = np.asarray(field(points), dtype=float).reshape(len(points), 3)
+    kept = np.isfinite(X[:, :2]).all(axis=1)  # a user's field may be undefined somewhere
+    return pd.DataFrame({"x": points[kept, 0], "y": points[kept, 1], "u": X[kept, 0], "v": X[kept, 1]})
 
 
 def reference_summary(name: str, curve: IntegralCurve, ref: Reference, maze: Maze) -> dict[str, float | str]:
@@ -201,9 +203,9 @@ def reference_outputs(cfg, maze: Maze, field: SmoothField, curves: dict, check_m
         p = next(iter(curves.values())).position(next(iter(curves.values())).grid(r.csv_dt))
         margin = getattr(field, "radius", 0.5)
         region = (p[:, :2].min(axis=0) - margin, p[:, :2].max(axis=0) + margin)
-    outputs[files.DATA / files.VECTOR_FIELD] = vector_field_frame(
-        field, maze, r.quiver_step, r.quiver_z, region
-    )
+    quiver = vector_field_frame(field, maze, r.quiver_step, r.quiver_z, region)
+    if len(quiver):  # else no file (a grid coarser than the maze): the figures draw no arrows
+        outputs[files.DATA / files.VECTOR_FIELD] = quiver
     outputs[files.DATA / files.WALLS] = walls_frame(maze)
     printed["references"] = pd.DataFrame(rows)
     if "alt_field" in curves:
@@ -243,11 +245,16 @@ def lower_error_fractions(a: pd.DataFrame, b: pd.DataFrame) -> dict[str, float]:
     }
 
 
-def runs_outputs(cfgs: Sequence, results: Sequence[Result], references: Stage) -> Stage:
+def runs_outputs(
+    cfgs: Sequence, results: Sequence[Result], references: Stage, judged: Sequence[str] = ()
+) -> Stage:
     """The flown runs of ``cfgs`` (one per law, ``results``) as the paper's CSVs, with the
-    references' outputs, summary.json, one config per run and the printed table."""
+    references' outputs, summary.json, one config per run and the printed table (its title:
+    the experiment, plant and vehicle), and after it each run's line of ``judged`` (its success
+    test)."""
     outputs = {k: v for k, v in references.outputs.items() if not files.is_config(k)}
-    summary, frames, rows, notes = {}, {}, [], []
+    summary, frames, rows = {}, {}, []
+    notes = [f"{cfg.controller.name}: {line}" for cfg, line in zip(cfgs, judged)]
     for cfg, result in zip(cfgs, results):
         frame = run_frame(result, 0)
         stem, name = run_stem(cfg), str(cfg.controller.name)
@@ -280,7 +287,18 @@ def runs_outputs(cfgs: Sequence, results: Sequence[Result], references: Stage) -
     outputs |= config_outputs(cfgs, ("experiment", "controller"))
     columns = ["controller", "kR", "kq", "kv", "kOmega", "lam", "status", "pos_rms", "pos_max", "pos_final"]
     table = pd.DataFrame(rows)[columns + ["vel_rms", "u2_l2", "u2_peak"]]
-    return Stage(outputs, {"runs": table}, references.curves, frames, tuple(notes))
+    return Stage(outputs, {_flown(cfgs[0]): table}, references.curves, frames, tuple(notes))
+
+
+def _flown(cfg) -> str:
+    """The runs' table's title: the experiment, the plant and the vehicle they flew."""
+    kind = str(cfg.plant.kind)
+    body = (
+        "the paper's rigid body"
+        if kind == "ideal"
+        else f"rotorpy's {cfg.vehicle.name} (vehicle={cfg.vehicle.name})"
+    )
+    return f"runs: experiment={cfg.experiment.name}, plant={kind}: {body}"
 
 
 def _switches(name: str, frame: pd.DataFrame) -> str:

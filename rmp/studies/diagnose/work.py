@@ -52,7 +52,8 @@ def diagnose_stage(cfgs: Sequence[RmpConfig]) -> Stage:
     outputs[files.DATA / files.WALLS] = walls_frame(experiment.maze)
     outputs[Path(files.DIAGNOSE_SUMMARY)] = summary
     outputs |= config_outputs(cfgs, ("experiment",))
-    return Stage(outputs, {"frozen-time diagnostic (fractions of time)": summary})
+    title = "frozen-time diagnostic, in % of each corridor's time (share_of_time: of the whole flight's)"
+    return Stage(outputs, {title: summary})
 
 
 def frozen_time(experiment: Experiment, ref, gains: dict) -> dict[str, np.ndarray]:

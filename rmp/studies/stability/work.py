@@ -64,8 +64,8 @@ def window_rates(J: np.ndarray, t: np.ndarray, size: int, rows: slice = slice(No
 
 
 def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
-    """One task per experiment: its gain sets, each at lambda = 0 and at each study.stability.lams,
-    on the jax engine."""
+    """One task per experiment and gain set (a progress line each): the set at lambda = 0 and
+    at each study.stability.lams, on the jax engine."""
     out = []
     for cfg in cfgs:
         if cfg.controller.name != "preconditioned":
@@ -80,13 +80,12 @@ def plan(cfgs: Sequence[RmpConfig]) -> list[dict]:
         experiment.start(experiment.gains)  # refuses a start outside the maze now
         sets = gain_sets(cfg, settings(cfg))
         lams = [0.0, *sorted(set(map(float, cfg.study.stability.lams)))]
-        runs = [(label, lam) for label in sets for lam in lams]
-        out.append({"config": jax_cfg, "sets": sets, "runs": runs})
+        out += [{"config": jax_cfg, "sets": sets, "runs": [(label, lam) for lam in lams]} for label in sets]
     return out
 
 
 def run_experiment(task: dict) -> list[dict]:
-    """The windows of every run of one experiment's task."""
+    """The windows of every run of one task (an experiment's gain set at each lambda)."""
     from rmp.sim.compiled import start_jacobian
     from rmp.sim.engine import prepare
 
