@@ -176,6 +176,16 @@ def test_a_table_fits_the_terminal_and_keeps_every_column(width):
     assert shown.count("preconditioned") >= 2  # each part repeats what a row is
 
 
+def test_every_part_of_a_split_table_says_what_its_rows_are():
+    """rmp study peer's rows are an experiment and a controller: both lead every part."""
+    from rmp.output.terminal import table
+
+    frame = _runs_frame().assign(experiment="exact")
+    frame = frame[["experiment", *[c for c in frame.columns if c != "experiment"]]]
+    parts = table(frame, "runs", 80).split("runs (continued)")
+    assert len(parts) > 1 and all("exact" in p and "preconditioned" in p for p in parts)
+
+
 def test_the_tables_width_is_the_terminals(monkeypatch):
     from rmp.output.terminal import terminal_width
 

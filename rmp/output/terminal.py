@@ -94,13 +94,13 @@ def table(frame: pd.DataFrame, title: Optional[str] = None, width: Optional[int]
 
 def _parts(headers: list[str], cells: list[list[str]], numeric: list[bool], width: int) -> list[list[int]]:
     """The columns of each table, in order: as many as fit in ``width``, each table led by the
-    leading text columns (what a row is; at most a third of the width)."""
+    leading text columns (what a row is; at most half the width)."""
     size = [
         max([*map(len, h.splitlines())] + [len(row[k]) for row in cells]) + 3 for k, h in enumerate(headers)
     ]
     keys: list[int] = []
     for k, is_number in enumerate(numeric):
-        if is_number or 1 + sum(size[j] for j in keys) + size[k] > width // 3:
+        if is_number or 1 + sum(size[j] for j in keys) + size[k] > width // 2:
             break
         keys.append(k)
     parts, current = [], list(keys)
