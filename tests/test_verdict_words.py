@@ -130,3 +130,14 @@ def test_docs_quote_no_share_of_the_report_and_their_roots_follow_from_the_gains
     computed = [slow_root("exact", "preconditioned"), slow_root("exact", "euclidean")]
     computed.append(slow_root("inexact", "preconditioned"))
     assert quoted == pytest.approx(computed, abs=0.005)
+
+
+def test_the_terminal_names_gain_sets_in_words_not_by_their_labels():
+    from rmp.output.terminal import table
+
+    frame = pd.DataFrame(
+        {"gain_set": ["selected_preconditioned", "euclidean+preconditioned"], "lam": [1.0, 2.0]}
+    )
+    shown = table(frame)
+    assert "selected_" not in shown and "sweep's preconditioned" in shown, shown
+    assert "paper's Euclidean = paper's preconditioned" in shown, shown

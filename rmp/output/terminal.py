@@ -33,6 +33,7 @@ UNITS = {  # column -> unit, as docs/outputs.md gives them
     "diff_median": "measure's",
 }
 SHARES = ("share_", "_fraction", "success_rate", "_where_")  # columns that are fractions, printed as %
+GAIN_SET_COLUMNS = ("gain_set", "precond_gains", "euclid_gains")  # labels printed in words
 FRACTIONS = ("helps", "hurts", "slower", "faster", "precond_lower_error", "precond_gaining")  # so are these
 
 
@@ -48,6 +49,15 @@ def header(column: str) -> str:
         return f"{column} [%]"
     unit = UNITS.get(column.split(".")[-1])
     return f"{column} [{unit}]" if unit else column
+
+
+def gain_set_words(label: str) -> str:
+    """A gain set's label in short words: 'selected_preconditioned' -> "sweep's preconditioned",
+    'euclidean+preconditioned' -> "paper's Euclidean = paper's preconditioned"."""
+    from rmp.output.verdict import GAIN_WORDS
+
+    words = (GAIN_WORDS.get(n, n).removeprefix("the ").removesuffix(" gains") for n in label.split("+"))
+    return " = ".join(words)
 
 
 def cell(value) -> str:
@@ -72,6 +82,8 @@ def table(frame: pd.DataFrame, title: Optional[str] = None, width: Optional[int]
     from rich.table import Table
 
     width = width or terminal_width()
+    named = [c for c in frame.columns if str(c) in GAIN_SET_COLUMNS]
+    frame = frame.assign(**{str(c): frame[c].map(gain_set_words) for c in named}) if named else frame
     headers = [header(str(c)).replace(" [", "\n[", 1) for c in frame.columns]  # the unit under the name
     cells = [
         [f"{100 * v:.0f}" if isinstance(v, float) and not pd.isna(v) and is_share(str(c)) else cell(v)
