@@ -115,7 +115,7 @@ def test_on_a_vehicle_thrust_is_in_newtons_and_effort_says_so(tmp_path):
 
 
 def test_sensitivitys_drivers_sit_on_the_rows_of_their_claims():
-    from rmp.studies.sensitivity.figures import sensitivity_figure
+    from rmp.studies.sensitivity.figures import VERDICT_COLOURS, sensitivity_figure
 
     n = 40
     summary = pd.DataFrame(
@@ -135,7 +135,7 @@ def test_sensitivitys_drivers_sit_on_the_rows_of_their_claims():
     )
     fig = _drawn(sensitivity_figure, summary, drivers)
     left, right = fig.axes[:2]
-    bars = sorted(left.patches, key=lambda p: p.get_y())[::4]  # one bar per claim
+    bars = sorted(left.patches, key=lambda p: p.get_y())[:: len(VERDICT_COLOURS)]  # one per claim
     row = abs(right.transData.transform((0, 1))[1] - right.transData.transform((0, 0))[1])
     for i, bar in enumerate(bars[:n]):
         y_bar = left.transData.transform((0, bar.get_y() + bar.get_height() / 2))[1]

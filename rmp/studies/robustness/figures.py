@@ -81,7 +81,8 @@ def robustness_figure(paired: pd.DataFrame, summary: pd.DataFrame) -> Figure:
         labels = [f"{gains_text(g)}, λ = {lam:g}" for g, lam in zip(part["gain_set"], part["lam"])]
         left = np.zeros(len(part))
         for outcome, colour in OUTCOME_COLOURS.items():
-            share = part[f"share_{outcome.replace('-', '_')}"].to_numpy()
+            column = f"share_{outcome.replace('-', '_')}"  # a folder of an earlier release may lack one
+            share = part[column].to_numpy() if column in part else np.zeros(len(part))
             first = (e, o) == groups[0]
             row[0].barh(labels, share, left=left, color=colour, label=outcome if first else None)
             left += share

@@ -50,7 +50,8 @@ def sensitivity_figure(summary: pd.DataFrame, drivers: pd.DataFrame) -> Figure:
     y = np.arange(len(claims))  # row i of the drivers' map: the first claim on top in both
     start = np.zeros(len(claims))
     for verdict, colour in VERDICT_COLOURS.items():
-        share = summary[f"share_{verdict}"].to_numpy()
+        column = f"share_{verdict}"  # a folder of an earlier release may lack one
+        share = summary[column].to_numpy() if column in summary else np.zeros(len(summary))
         left.barh(y, share, left=start, color=colour, label=verdict, height=0.8)
         start = start + share
     left.set_yticks(y, labels, fontsize=7)
