@@ -328,19 +328,29 @@ class Flights:
         matplotlib.figure.Figure
             The figure drawn.
         """
-        if ax is not None and len(list(ax)) != 5:
+        from matplotlib.axes import Axes
+        from matplotlib.figure import Figure
+
+        if fig is not None and not isinstance(fig, Figure):
+            raise UserError(f"fig must be a matplotlib Figure; got {fig!r:.80} ({type(fig).__name__})")
+        axes = list(ax) if isinstance(ax, (list, tuple)) else ax
+        if ax is not None and not (
+            isinstance(axes, list) and len(axes) == 5 and all(isinstance(a, Axes) for a in axes)
+        ):
             raise UserError("ax must be five axes: trajectory, position, velocity, torque, thrust")
         configs = {cfg.controller.name: plain(cfg) for cfg in self.configs}
         data = load_experiment(files.DATA, run_stem(self.configs[0]), self.stage.outputs, configs)
-        return finish(paper_figure(data, log_errors, fig=fig, axes=None if ax is None else list(ax)))
+        return finish(paper_figure(data, log_errors, fig=fig, axes=axes))
 
-    def save(self, out: Path) -> list[Path]:
+    def save(self, out: Path, force: bool = False) -> list[Path]:
         """Write what ``rmp simulate --out OUT`` writes (``rmp plot OUT`` draws it).
 
         Parameters
         ----------
         out : str or pathlib.Path
-            The folder.
+            The folder: not '', and empty or one these flights (or rmp simulate) wrote, as --out.
+        force : bool
+            Write among other files, as --force.
 
         Returns
         -------
@@ -349,11 +359,14 @@ class Flights:
         """
         if out is None:
             raise UserError("Flights.save needs a folder, e.g. flights.save('outputs/run')")
-        out = files.ensure_folder(_path(out, "out"))
-        command = ["rmp.api.fly", *self.overrides]
-        return write_outputs(
-            out, self.stage.outputs | provenance.output(self.stage.outputs, command, self.overrides)
-        )
+        _path(out, "out")
+        command = [files.API_COMMAND, *self.overrides]
+        try:
+            out = files.output_folder(str(out), "simulate", force)
+            meta = provenance.output(self.stage.outputs, command, self.overrides)
+            return write_outputs(out, self.stage.outputs | meta)
+        finally:
+            files.confine(None)  # the folder's rule is save's, not the rest of the process's
 
 
 def fly(*overrides: str, gains: Optional[Path] = None, config: Optional[Path] = None, **keys) -> Flights:

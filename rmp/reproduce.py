@@ -250,7 +250,7 @@ def _paper_runs(out: Path, base: dict, finals: dict, laws, work, flown, hybrid_r
             stage = runs.simulate(cfgs, results, references)
             outputs = {rel: item for rel, item in stage.outputs.items() if rel.parent.name == "data"}
             tables |= {folder / rel: item for rel, item in outputs.items() if not isinstance(item, str)}
-            outputs[Path(f"summary_{e}.json")] = stage.outputs[Path(files.SUMMARY)]
+            outputs[Path(files.experiment_summary(e))] = stage.outputs[Path(files.SUMMARY)]
             outputs |= {rel: text for rel, text in stage.outputs.items() if files.is_config(rel)}
             write_outputs(folder, outputs)
             summaries[(e, which)] = stage.summary
@@ -281,14 +281,7 @@ def _sha256(path: Path) -> str:
 def manifest(out: Path, finals, record: dict) -> dict:
     """The provenance ``record``, the resolved configs, the sha256 of every CSV and of every
     other file of the folder (the report, the configs, the figures), checkpoints aside."""
-    written = sorted(
-        p
-        for p in out.rglob("*")
-        if p.is_file()
-        and p.name != files.MANIFEST
-        and files.CHECKPOINTS not in p.parts
-        and not p.name.startswith(".")
-    )
+    written = files.manifested(out)
     return {
         **record,
         "configs": {

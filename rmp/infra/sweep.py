@@ -331,7 +331,7 @@ def _checkpoint_ok(state: Path, i: int, task: dict, key: str, say: Callable[[str
             and record["fingerprint"] == key
             and record["rows"] == len(task["indices"]) == len(pd.read_csv(path))
         )
-    except (OSError, ValueError, KeyError, TypeError, pd.errors.ParserError):
+    except (OSError, ValueError, KeyError, TypeError, RecursionError, pd.errors.ParserError):
         ok = False
     if not ok:
         say(f"checkpoint {path} does not match its record: recomputing it")

@@ -111,6 +111,7 @@ def under(out: Path, rel: Path) -> Path:
     return path
 
 
+API_COMMAND = "rmp.api.fly"  # provenance's command of Flights.save: what rmp simulate writes
 REUSABLE = {  # a command's folder that the same command may write into again (resume, redraw)
     "sweep": (".sweep",),
     "study lambda": ("sweeps",),
@@ -157,8 +158,9 @@ def made_by(folder: Path, command: str) -> bool:
         if record.stat().st_size > 1 << 20:
             return False
         words = str(json.loads(record.read_text(encoding="utf-8"))["command"]).split()
-    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, RecursionError):
         return False
+    words = ["rmp", "simulate"] if words[:1] == [API_COMMAND] else words
     return words[1 : 1 + len(command.split())] == command.split()
 
 
@@ -209,6 +211,22 @@ def _figure_text(values: np.ndarray) -> list[str]:
 
 
 # ---- names and columns (README: Outputs) ----
+
+
+def experiment_summary(experiment: str) -> str:
+    """rmp reproduce's summary.json of one experiment's runs."""
+    return f"summary_{experiment}.json"
+
+
+def manifested(out: Path) -> list[Path]:
+    """The files of rmp reproduce's folder ``out`` that its manifest lists: all but the
+    manifest itself, the checkpoints and hidden files."""
+    return sorted(
+        p
+        for p in Path(out).rglob("*")
+        if p.is_file() and p.name != MANIFEST and CHECKPOINTS not in p.parts and not p.name.startswith(".")
+    )
+
 
 DATA, FIGURES, SWEEPS, PAPER_GAINS = Path("data"), Path("figures"), Path("sweeps"), Path("paper_gains")
 SUMMARY, REPORT, MANIFEST, PROVENANCE = "summary.json", "REPORT.md", "manifest.json", "provenance.json"
@@ -335,9 +353,9 @@ COMPARE_MD = "COMPARE.md"
 MAY_BE_EMPTY = (WALLS,)  # a world without walls (docs/trajectories.md)
 
 
-def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
-    """The CSV at ``path`` with at least ``columns``, all finite, and ``flags``, all true or
-    false, and rows unless it may be empty; else a UserError naming them."""
+def read_table(path: Path, columns=(), flags=(), texts=()) -> pd.DataFrame:
+    """The CSV at ``path`` with at least ``columns``, all finite, ``flags``, all true or false,
+    and ``texts``, and rows unless it may be empty; else a UserError naming them."""
     import numpy as np
     import pandas as pd
 
@@ -350,10 +368,11 @@ def read_table(path: Path, columns=(), flags=()) -> pd.DataFrame:
     for column in flags:
         if column not in frame.columns or frame[column].dtype != bool:
             raise UserError(f"{path}: column '{column}' must hold True or False")
-    for column in columns:
+    for column in (*texts, *columns):
         if column not in frame.columns:
             held = ", ".join(c if c.isprintable() else repr(c) for c in map(str, frame.columns))
             raise UserError(f"{path} has no column '{column}' (columns: {held})")
+    for column in columns:
         values = pd.to_numeric(frame[column], errors="coerce")
         empty = len(values) == 0 and path.name not in MAY_BE_EMPTY
         if values.isna().any() or not np.isfinite(values).all() or empty:

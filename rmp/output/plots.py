@@ -308,7 +308,7 @@ def folder_units(folder: Path) -> dict[str, str]:
     config_*.yaml)."""
     names = [files.config_yaml()] + sorted(p.name for p in Path(folder).glob(files.config_yaml("*")))
     name = next((n for n in names if (Path(folder) / n).is_file()), files.config_yaml())
-    return units_of(_config(Path(folder), name, None))
+    return units_of(_config(Path(folder) / name))
 
 
 def save(fig: Figure, stem: Path) -> list[Path]:
@@ -393,7 +393,7 @@ def figure_jobs(
         table = read_table(path, ("index",), flags=("success",))
         if "success" not in table.columns:
             raise UserError(f"{path} has no column 'success'")
-        units = units_of(_config(path.parent, files.config_yaml(), None))
+        units = units_of(_config(path.parent / files.config_yaml()))
         jobs.append(
             FigureJob(sweep_figure, (table, path.stem, paper_point(path.stem), units), figures, path.stem)
         )

@@ -230,7 +230,8 @@ def run_stem(cfg) -> str:
 
 
 def _run_summary(result: Result) -> dict:
-    m = {k: float(v[0]) for k, v in result.metrics.items()}
+    # None: not measured (a run stopped before its first sample)
+    m = {k: float(v[0]) if np.isfinite(v[0]) else None for k, v in result.metrics.items()}
     return {
         "status": result.status[0],
         "message": result.message[0],

@@ -239,8 +239,11 @@ def accumulate(flight: Flight, acc: dict, k, a, cmd: Command, clearance) -> dict
 
 
 def metrics(acc: dict) -> dict[str, np.ndarray]:
+    """The measures of the runs; NaN (nothing measured) for a run stopped before its first
+    sample, but its start's clearance."""
     acc = {k: np.asarray(v) for k, v in acc.items()}
     n = np.maximum(acc["count"], 1)
+    none = acc["count"] == 0
     out = {
         "u2_l2": acc["u2_l2"],
         "u2_peak": acc["u2_peak"],
@@ -257,9 +260,8 @@ def metrics(acc: dict) -> dict[str, np.ndarray]:
         "vel_final": acc["vel_final"],
         "min_clearance": acc["clearance"],
     } | {name: acc[name] for name in SMOOTH if name in acc}
-    return out | (
-        {"switches": acc["switches"], "precond_fraction": acc["on_count"] / n} if "switches" in acc else {}
-    )
+    out |= {"switches": acc["switches"], "precond_fraction": acc["on_count"] / n} if "switches" in acc else {}
+    return {k: v if k == "min_clearance" else np.where(none, np.nan, v) for k, v in out.items()}
 
 
 def _check(x: State, before, clearance, maze: Maze, opts: SimOptions, ctrl=None):

@@ -114,6 +114,15 @@ def _fingerprint(tasks: list[dict]) -> str:
     return hashlib.sha256(json.dumps(tasks, sort_keys=True).encode()).hexdigest()
 
 
+def _record(path: Path) -> tuple[int, dict] | None:
+    """(sample, record) of a finished sample's file; None for a damaged one (flown again)."""
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+        return int(record["sample"]), record
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        return None
+
+
 def study(
     cfgs: Sequence[RmpConfig], tasks: list[dict], out: Path, mapper: Mapper, progress: Progress = None
 ) -> dict[Path, object]:
@@ -127,23 +136,22 @@ def study(
         for old in state.glob("sample_*.json"):
             old.unlink()
     write_text(stamp, key)
-    records = {}
-    for path in state.glob("sample_*.json"):
-        record = json.loads(path.read_text())
-        records[record["sample"]] = record
+    records = dict(filter(None, map(_record, sorted(state.glob("sample_*.json")))))
     todo = [t for t in tasks if t["sample"] not in records]
     if progress:
         progress(len(records), len(tasks))
     for _, (record,) in mapper(todo, run_sample):
-        write_text(state / f"sample_{record['sample']:05d}.json", json.dumps(record, sort_keys=True))
-        records[record["sample"]] = record
+        text = json.dumps(record, sort_keys=True)
+        write_text(state / f"sample_{record['sample']:05d}.json", text)
+        records[record["sample"]] = json.loads(text)  # as a resumed run reads it: the same bytes either way
         if progress:
             progress(len(records), len(tasks))
     ordered = [records[i] for i in sorted(records)]
     names = list(tasks[0]["values"]) if tasks else []
     samples = pd.DataFrame(
         [
-            {"sample": r["sample"], **r["values"], "status": r["status"], "reason": r["reason"]}
+            {"sample": r["sample"], **{n: r["values"][n] for n in names}, "status": r["status"]}
+            | {"reason": r["reason"]}
             for r in ordered
         ]
     )
