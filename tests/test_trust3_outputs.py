@@ -220,3 +220,15 @@ def test_flights_save_keeps_the_out_rules_and_plot_refuses_what_is_not_a_figure(
     for bad in ({"ax": 5}, {"fig": "x"}, {"ax": ["a"] * 5}):
         with pytest.raises(UserError, match="ax must be five axes|fig must be a matplotlib Figure"):
             flights.plot(**bad)
+
+
+@pytest.mark.parametrize("content", [b"", b"\xff\xfe\x00\x01binary"])
+def test_plot_of_an_empty_or_binary_file_says_what_it_could_not_read(tmp_path, content):
+    afile = tmp_path / "afile"
+    afile.write_bytes(content)
+    _refused(["plot", afile], f"{afile} is a file, not a folder")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    (folder / "notes.csv").write_bytes(content)
+    _refused(["plot", folder], "none of its files (notes.csv) is one it draws from")
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["afile", "folder", "notes.csv"]

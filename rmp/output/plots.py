@@ -370,10 +370,16 @@ def figure_jobs(
     references = [n for n in files.REFERENCE_FILES.values() if (data / n).is_file()]
     if references and not (data / files.WALLS).is_file():
         references = []
+    if folder.exists() and not folder.is_dir():
+        raise UserError(
+            f"{folder} is a file, not a folder: rmp plot draws a folder's CSVs, e.g. rmp plot outputs/run"
+        )
     if not stems and not sweeps and not studies and not references:
+        held = sorted(str(p.relative_to(folder)) for p in [*folder.glob("*"), *data.glob("*")] if p.is_file())
+        unread = f"; none of its files ({', '.join(held[:3])}{', …' * (len(held) > 3)}) is one it draws from"
         raise UserError(
             f"{data} has no run CSVs (*_euclidean_trajectory.csv) or references, and {folder} no "
-            "sweep_*.csv or a study's tables"
+            "sweep_*.csv or a study's tables" + unread * bool(held)
         )
     if figures.exists() and not figures.is_dir():
         raise UserError(f"{figures} exists and is not a folder: nowhere to draw")
