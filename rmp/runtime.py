@@ -10,10 +10,12 @@ import hashlib
 import io
 import os
 import pickle
+import sys
 import threading
 from functools import lru_cache
 from pathlib import Path
 
+KEPT_MAGIC = "rmp-kept-1"  # the first word of a kept file's header (keep)
 CACHE_ENV = "RMP_JAX_CACHE"  # the persistent compilation cache's folder ("" turns it off)
 _SET_UP: list = []
 # XLA's earlier CPU emitters: a first call 0.66-0.76x, flights 0.88x the default's (docs/engine.md)
@@ -51,14 +53,34 @@ def kept(kind: str, key: str) -> Path | None:
 
 def keep(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` whole or not at all (a process or thread reading it at once
-    sees the old file or the new); a read-only cache keeps nothing."""
+    sees the old file or the new), behind a header of its key (the file's name) and the
+    sha256 of ``data`` (:func:`read_kept`); a read-only cache keeps nothing."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    header = f"{KEPT_MAGIC} {path.name} {hashlib.sha256(data).hexdigest()}\n".encode()
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        temporary.write_bytes(data)
+        temporary.write_bytes(header + data)
         os.replace(temporary, path)
     except OSError:
         temporary.unlink(missing_ok=True)
+
+
+def read_kept(path: Path | None) -> bytes | None:
+    """What :func:`keep` wrote at ``path``; None when there is none, or (with a one-line note
+    on stderr) when its header names another key or another content's hash: a cache entry
+    copied over another, edited or damaged is never used, only made again."""
+    if path is None or not path.is_file():
+        return None
+    whole = path.read_bytes()
+    head, _, data = whole.partition(b"\n")
+    if head.split() != [KEPT_MAGIC.encode(), path.name.encode(), hashlib.sha256(data).hexdigest().encode()]:
+        print(
+            f"rmp: note: ignoring the cached {path.parent.name}/{path.name}: it does not match its key "
+            "and content; making it again",
+            file=sys.stderr,
+        )
+        return None
+    return data
 
 
 def _compile_listener(event: str, duration: float, **_) -> None:

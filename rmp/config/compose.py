@@ -22,7 +22,7 @@ from rmp.config.tree import config_dir
 from rmp.config.validate import validate
 from rmp.config.values import plain, select
 from rmp.errors import UserError, one_line
-from rmp.runtime import keep, kept, source_hash
+from rmp.runtime import keep, kept, read_kept, source_hash
 
 RAW_KEYS = ("study.lam.curve", "study.lam.joint")  # values in Hydra's sweep syntax, kept as strings
 
@@ -76,12 +76,12 @@ def compose_node(
     overrides = as_lists(overrides)
     interpolated = any("${" in o for o in overrides)
     path = None if interpolated else kept("configs", key or _compose_key(overrides, config_name))
-    if path is not None and path.exists():
+    if (data := read_kept(path)) is not None:
         try:
-            node = OmegaConf.create(json.loads(path.read_text()))
+            node = OmegaConf.create(json.loads(data))
             OmegaConf.set_struct(node, True)
             return node
-        except Exception:  # noqa: BLE001 - damaged: composed again, not trusted
+        except Exception:  # noqa: BLE001 - of another layout: composed again, not trusted
             pass
     node = _hydra_node(overrides, config_name)
     text = json.dumps(OmegaConf.to_container(node))

@@ -26,7 +26,7 @@ from rmp.errors import UserError
 from rmp.geometry import so3
 from rmp.geometry.arrays import jax_numpy, matvec, tmatvec
 from rmp.geometry.metric import TENSORS
-from rmp.runtime import cache_folder, content_key, keep, kept, rmp_only, source_hash
+from rmp.runtime import cache_folder, content_key, keep, kept, read_kept, rmp_only, source_hash
 from rmp.sim.result import Series
 from rmp.sim.step import Ended, Flight, RotorpyPlant, rk_advance, start, step
 from rmp.world.body import Body, State, Vehicle
@@ -236,7 +236,7 @@ def _exported(static: _Static, tree, specs: list, path):
     from jax import export
 
     try:
-        return jax.jit(export.deserialize(bytearray(path.read_bytes())).call)
+        return jax.jit(export.deserialize(bytearray(read_kept(path))).call)
     except Exception:  # noqa: BLE001 - missing, damaged or of another jax: traced again, not trusted
         pass
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from rmp.errors import UserError
 from rmp.geometry.arrays import jax_numpy, namespace
-from rmp.runtime import content_key, keep, kept, rmp_only, source_hash
+from rmp.runtime import content_key, keep, kept, read_kept, rmp_only, source_hash
 from rmp.world.fields import SmoothField
 
 
@@ -208,9 +208,9 @@ def integral_curve(
     modules: set = set()
     key = content_key((inputs, source_hash(), version("scipy"), np.__version__), modules)
     path = kept("curves", f"{key}.npz") if rmp_only(modules) else None
-    if path is not None and path.exists():
+    if (data := read_kept(path)) is not None:
         try:
-            with np.load(path, allow_pickle=False) as stored:
+            with np.load(BytesIO(data), allow_pickle=False) as stored:
                 (t_f, length), dense = stored["end"], DenseOutput(*(stored[k] for k in _DENSE))
                 return IntegralCurve(field, float(t_f), float(length), dense)
         except Exception:  # noqa: BLE001 - damaged or of another layout: integrated again, not trusted
