@@ -115,7 +115,7 @@ def _main(
 def user_errors(fn: Callable) -> Callable:
     """A UserError (or the machine's OSError) is one line on stderr and exit code 2, a RunError
     exit 1, an interrupt exit 130; no traceback; the command's writes are confined to its
-    folder while it runs."""
+    folder, which it holds locked (rmp.output.files.hold), while it runs."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
@@ -130,6 +130,7 @@ def user_errors(fn: Callable) -> Callable:
             raise typer.Exit(2 if isinstance(exc, UserError) else 1) from None
         except KeyboardInterrupt:
             typer.echo("rmp: interrupted; what finished is kept (the same command resumes a sweep)", err=True)
+            files.release()  # before an exit that skips the finally below
             _leave_abandoned_flights(130)
             raise typer.Exit(130) from None
         except OSError as exc:  # the machine's answer (no space, no permission), not a bug of the input's
@@ -138,6 +139,7 @@ def user_errors(fn: Callable) -> Callable:
             raise typer.Exit(2) from None
         finally:
             files.confine(None)
+            files.release()
 
     return wrapper
 
@@ -356,12 +358,21 @@ def _reproduce(run: Run) -> None:
     typer.echo("\n".join(verdict) if not run.quiet else str(folder))
 
 
+def _write_in(folder: Path, command: str) -> None:
+    """Hold an existing ``folder`` that ``command`` draws into (not while another command
+    writes it) and confine the command's writes to it."""
+    from rmp.output import files
+
+    if Path(folder).is_dir():
+        files.hold(folder, command)
+    files.confine(folder)
+
+
 def _plot(run: Run) -> None:
     """Draw every figure FOLDER's files allow (runs, references, sweeps, studies) into FOLDER/figures."""
-    from rmp.output import files
     from rmp.output.plots import plot_folder
 
-    files.confine(run.folder)
+    _write_in(run.folder, "plot")
     for path in plot_folder(run.folder, run.log_errors, run.view3d, studies=run.drawn):
         typer.echo(str(path))
 
@@ -372,7 +383,7 @@ def _animate(run: Run) -> None:
     from rmp.output.animate import animate
     from rmp.output.plots import experiment_stems
 
-    files.confine(run.folder)
+    _write_in(run.folder, "animate")
     found = sorted({s.split("_")[0] for s in experiment_stems(Path(run.folder) / files.DATA)})
     if run.experiment is not None and run.experiment not in ("exact", "inexact"):
         raise UserError(f"--experiment must be one of exact, inexact; got {run.experiment!r}")

@@ -55,3 +55,61 @@ def test_a_kept_file_reads_back_only_under_its_own_name(tmp_path, capsys):
     shutil.copyfile(tmp_path / "a.jax", tmp_path / "b.jax")
     assert read_kept(tmp_path / "b.jax") is None
     assert capsys.readouterr().err.count("\n") == 1
+
+
+# -- 5. one writer per output folder ----------------------------------------------------------
+
+
+def _refused_in(args, fragment):
+    """``rmp ARGS`` exits 2 with one line on stderr holding ``fragment``, no traceback."""
+    from typer.testing import CliRunner
+
+    from rmp.cli import app
+
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    assert result.exit_code == 2, (result.output, result.exception)
+    assert fragment in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert "Traceback" not in result.output
+
+
+def test_a_second_writer_of_an_output_folder_is_refused_naming_the_holder(tmp_path):
+    import fcntl
+    import os
+
+    from rmp.output import files
+
+    out = tmp_path / "D"
+    out.mkdir()
+    fd = os.open(out / ".rmp.lock", os.O_RDWR | os.O_CREAT)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    os.write(fd, b"pid 4242, rmp reproduce")
+    try:
+        for args in (["reproduce", "--out", out], ["simulate", "--out", out], ["plot", out]):
+            _refused_in(args, f"--out {out} is being written by another rmp (pid 4242, rmp reproduce)")
+        assert os.listdir(out) == [".rmp.lock"] and not files._HELD
+        from typer.testing import CliRunner
+
+        from rmp.cli import app
+
+        read = CliRunner().invoke(app, ["verify", str(out)])  # a reader is not blocked
+        assert "being written" not in read.output
+    finally:
+        os.close(fd)
+
+
+def test_a_dead_holders_lock_is_ignored_and_a_released_folder_keeps_no_lock(tmp_path):
+    from rmp.output import files
+
+    out = tmp_path / "D"
+    out.mkdir()
+    (out / ".rmp.lock").write_text("pid 999999, rmp simulate")  # its process is gone: no flock
+    assert files.output_folder(out, "simulate") == out
+    assert (out / ".rmp.lock").read_text().startswith(f"pid {__import__('os').getpid()}, rmp simulate")
+    files.release()
+    files.confine(None)
+    assert out.is_dir() and not list(out.iterdir())
+    fresh = tmp_path / "E"
+    files.output_folder(fresh, "simulate")
+    files.release()
+    files.confine(None)
+    assert not fresh.exists()  # made for the command, left empty: removed

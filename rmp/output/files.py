@@ -132,17 +132,66 @@ def output_folder(out: Path | str | None, command: str, force: bool = False) -> 
         folder, n = base, 1
         while folder.exists():
             folder, n = base.with_name(f"{base.name}_{n}"), n + 1
+        hold(folder, command)
     else:
         if str(out) == "":
             raise UserError("--out '' names no folder; give one, e.g. --out outputs/run (or leave --out out)")
         folder = ensure_folder(Path(out))
-        if folder.is_dir() and any(folder.iterdir()) and not force and not made_by(folder, command):
+        hold(folder, command)
+        if any(p.name != LOCK for p in folder.iterdir()) and not force and not made_by(folder, command):
             raise UserError(
                 f"--out {folder} already holds files that rmp {command} did not write; choose an empty or "
                 "new folder, or add --force to write among them"
             )
     confine(folder)
     return folder
+
+
+LOCK = ".rmp.lock"  # inside an output folder while a command writes it (hold)
+_HELD: list = []  # (the lock file's descriptor, its path, whether the folder was made for it)
+
+
+def hold(folder: Path, command: str) -> None:
+    """Lock ``folder`` for this process's ``command`` (flock on ``folder/.rmp.lock``, which
+    holds the pid; a dead holder's lock is free) until :func:`release`; refused in one line
+    naming the folder and the holder while another process writes there."""
+    import fcntl
+
+    folder = Path(folder)
+    made = not folder.exists()
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / LOCK
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 200).decode(errors="replace").strip() or "pid unknown"
+            os.close(fd)
+            raise UserError(
+                f"--out {folder} is being written by another rmp ({holder}); wait for it to end or "
+                "choose another folder"
+            ) from None
+        if os.path.exists(path) and os.stat(path).st_ino == os.fstat(fd).st_ino:
+            break
+        os.close(fd)  # its holder removed it as we opened it: lock the new one
+    os.ftruncate(fd, 0)
+    os.write(fd, f"pid {os.getpid()}, rmp {command}".encode())
+    _HELD.append((fd, path, made))
+
+
+def release() -> None:
+    """Unlock what :func:`hold` locked: remove the lock file, and the folder if it was made
+    for the command and is still empty."""
+    while _HELD:
+        fd, path, made = _HELD.pop()
+        path.unlink(missing_ok=True)
+        os.close(fd)
+        if made:
+            try:
+                path.parent.rmdir()
+            except OSError:
+                pass
 
 
 def made_by(folder: Path, command: str) -> bool:
