@@ -6,6 +6,7 @@ from __future__ import annotations
 import shutil
 
 import numpy as np
+import pytest
 
 from rmp.config.compose import compose_node
 
@@ -113,3 +114,47 @@ def test_a_dead_holders_lock_is_ignored_and_a_released_folder_keeps_no_lock(tmp_
     files.release()
     files.confine(None)
     assert not fresh.exists()  # made for the command, left empty: removed
+
+
+# -- 6. an incomplete rotorpy is the install hint ---------------------------------------------
+
+
+class _Broken:
+    """A meta-path finder whose module ``name`` raises as it imports."""
+
+    def __init__(self, name):
+        self.name = name
+
+    def find_spec(self, fullname, path=None, target=None):
+        import importlib.util
+
+        return importlib.util.spec_from_loader(fullname, self) if fullname == self.name else None
+
+    def create_module(self, spec):
+        return None
+
+    def exec_module(self, module):
+        raise RuntimeError("no GPU found")
+
+
+@pytest.mark.parametrize("broken", ["no vehicles", "no parameters", "raises"])
+def test_an_incomplete_rotorpy_is_the_install_hint(broken, monkeypatch):
+    import sys
+    import types
+
+    pytest.importorskip("rotorpy")
+    from rmp.errors import UserError
+    from rmp.sim.multirotor import vehicle_params
+
+    if broken == "no vehicles":
+        for name in [m for m in sys.modules if m.startswith("rotorpy.vehicles")] + ["rotorpy.vehicles"]:
+            monkeypatch.setitem(sys.modules, name, None)
+    elif broken == "no parameters":
+        fake = types.ModuleType("rotorpy.vehicles.hummingbird_params")
+        fake.quad_params = {"mass": 0.5}
+        monkeypatch.setitem(sys.modules, fake.__name__, fake)
+    else:
+        monkeypatch.delitem(sys.modules, "rotorpy.simulate", raising=False)
+        monkeypatch.setattr(sys, "meta_path", [_Broken("rotorpy.simulate"), *sys.meta_path])
+    with pytest.raises(UserError, match=r"plant=rotorpy needs rotorpy .*pip install 'rmp\[rotorpy\]'"):
+        vehicle_params.__wrapped__("hummingbird")

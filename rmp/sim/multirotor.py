@@ -19,7 +19,7 @@ import numpy as np
 
 from rmp.control.controller import Command, Controller, Saturation, attitude_error, control, initial_memory
 from rmp.control.laws import Gains, tracking_errors
-from rmp.errors import UserError
+from rmp.errors import UserError, one_line
 from rmp.sim.dynamics import rotor_command
 from rmp.sim.result import Series
 from rmp.sim.step import Ended, Flight, RotorpyPlant, accumulate, metrics_start
@@ -33,14 +33,52 @@ OPEN = 1.0  # [m] of the World's bounds beyond the corridors in x and y (maze_wo
 HEADING = -np.pi / 2  # the yaw of rmp's R_d at hover: b1 = e1 x e3 / |e1 x e3| = -e2
 
 
+ROTORPY_MODULES = (
+    "simulate",
+    "vehicles.crazyflie_params",
+    "vehicles.hummingbird_params",
+    "world",
+    "controllers.quadrotor_control",
+)
+VEHICLE_KEYS = tuple(  # what rmp reads of a vehicle's quad_params
+    "mass Ixx Iyy Izz Ixy Ixz Iyz num_rotors rotor_pos rotor_directions k_eta k_m tau_m rotor_speed_min "
+    "rotor_speed_max".split()
+)
+
+
 def rotorpy():
-    """The rotorpy package, or the one-line error that says how to install it."""
+    """The rotorpy package, or the one-line error that says how to install it: also for an
+    incomplete installation (a module rmp uses missing, or raising as it imports)."""
+    import importlib
+
     try:
-        import rotorpy as package
-        import rotorpy.simulate  # noqa: F401
-    except ImportError:
-        raise UserError("plant=rotorpy needs rotorpy: pip install 'rmp[rotorpy]'") from None
+        package = importlib.import_module("rotorpy")
+        for name in ROTORPY_MODULES:
+            importlib.import_module(f"rotorpy.{name}")
+    except Exception as exc:  # noqa: BLE001 - not there, or broken: either way the same remedy
+        absent = isinstance(exc, ModuleNotFoundError) and exc.name == "rotorpy"
+        found = (
+            ""
+            if absent
+            else f" (the installed one is incomplete: {type(exc).__name__}: {one_line(exc)[:160]})"
+        )
+        raise UserError(f"plant=rotorpy needs rotorpy{found}: pip install 'rmp[rotorpy]'") from None
     return package
+
+
+def _installed_params(name: str) -> Mapping:
+    """rotorpy's quad_params of vehicle ``name``, refused with the install hint when they lack a
+    key rmp reads."""
+    import importlib
+
+    base = getattr(importlib.import_module(f"rotorpy.vehicles.{name}_params"), "quad_params", None)
+    missing = [k for k in VEHICLE_KEYS if not isinstance(base, Mapping) or k not in base]
+    if missing:
+        raise UserError(
+            f"plant=rotorpy needs rotorpy (the installed one's {name} parameters lack "
+            f"{', '.join(missing[:5])}): pip install 'rmp[rotorpy]'"
+        )
+    return base
 
 
 @lru_cache(maxsize=64)
@@ -49,9 +87,7 @@ def vehicle_params(name: str, params: tuple = ()) -> Mapping:
     over its numbers; the inertia must be diagonal (rmp's body model). Built and checked once
     per process and configuration (read-only: every flight of it shares the one mapping)."""
     rotorpy()
-    from rotorpy.vehicles import crazyflie_params, hummingbird_params
-
-    base = {"hummingbird": hummingbird_params, "crazyflie": crazyflie_params}[name].quad_params
+    base = _installed_params(name)
     out = dict(base)
     numbers = sorted(k for k, v in base.items() if isinstance(v, (int, float)) and k != "num_rotors")
     for key, value in params:
