@@ -158,3 +158,35 @@ def test_an_incomplete_rotorpy_is_the_install_hint(broken, monkeypatch):
         monkeypatch.setattr(sys, "meta_path", [_Broken("rotorpy.simulate"), *sys.meta_path])
     with pytest.raises(UserError, match=r"plant=rotorpy needs rotorpy .*pip install 'rmp\[rotorpy\]'"):
         vehicle_params.__wrapped__("hummingbird")
+
+
+# -- 4. every file of the user's folder the field's module loads ------------------------------
+
+IMPORTS = {
+    "from a number": "from {h} import SPEED\ndef f(x, y, z):\n    return SPEED + 0 * x, 0 * y, 0 * z\n",
+    "in the function": "def f(x, y, z):\n    from {h} import SPEED\n    return SPEED + 0 * x, 0 * y, 0 * z\n",
+}
+
+
+@pytest.mark.parametrize("style", sorted(IMPORTS))
+def test_a_helper_imported_any_way_is_in_the_fingerprint_on_every_call(style, tmp_path, monkeypatch):
+    import sys
+
+    from rmp.config.compose import compose
+    from rmp.flights.user import USER_FILES, user_field, user_modules
+    from rmp.infra.sweep import fingerprint
+
+    tag = f"t3{abs(hash((style, str(tmp_path)))) % 10**8}"
+    field, helper = f"{tag}field", f"{tag}speed"
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "modules", dict(sys.modules))  # the user's modules go with the test
+    (tmp_path / f"{helper}.py").write_text("SPEED = 0.5\n")
+    (tmp_path / f"{field}.py").write_text(IMPORTS[style].format(h=helper))
+    cfg = compose(["field=python", f"field._target_={field}.f", "sim.engine=numpy"])
+    user_field(cfg.field, "field")  # a second call (the experiment's, after the config's check)
+    assert [p.name for p in user_modules(cfg)] == [f"{field}.py", f"{helper}.py"]
+    USER_FILES.clear()  # a helper loaded before the field's first call
+    assert [p.name for p in user_modules(cfg)] == [f"{field}.py", f"{helper}.py"]
+    before = fingerprint(cfg)
+    (tmp_path / f"{helper}.py").write_text("SPEED = 0.25\n")
+    assert fingerprint(cfg) != before

@@ -82,7 +82,8 @@ def user_field(node: dict, path: str, engine: str = "numpy") -> SmoothField:
         raise UserError(
             f"{path}._target_ = {target} must return three components; got shape {values.shape[1:]}"
         )
-    USER_FILES[target] = _user_files(module, set(sys.modules) - before)
+    found = set(_user_files(module, set(sys.modules) - before)) | set(USER_FILES.get(target, ()))
+    USER_FILES[target] = tuple(sorted(found))  # what an earlier call loaded stays recorded
     return made
 
 
@@ -174,33 +175,83 @@ def _working_directory_module(module: str, target: str, path: str):
 
 
 def _user_files(module, new: set[str]) -> tuple[Path, ...]:
-    """The source files of the user's code a field depends on: its module's, those of the
-    modules of the working directory its namespace refers to (transitively), and those loaded
-    while it was loaded and probed (a lazy import inside the function); rmp's own excluded."""
+    """The source files of the user's code a field depends on: its module's, and those of every
+    module of the working directory it imports (an import statement anywhere in its source,
+    read from the file: at the top, inside a function, of a number), refers to in its namespace
+    or loaded while it was loaded and probed (importlib), transitively; rmp's own excluded."""
     import types
 
     root, own = Path.cwd().resolve(), Path(__file__).resolve().parent.parent
 
-    def file_of(m) -> Path | None:
-        f = getattr(m, "__file__", None)
+    def mine(f) -> Path | None:
         p = Path(f).resolve() if f else None
         return p if p is not None and p.is_relative_to(root) and not p.is_relative_to(own) else None
 
-    found, stack, seen = set(), [module] + [sys.modules[n] for n in new if n in sys.modules], set()
+    found, seen = set(), set()
+    stack = [module.__name__, *new]
     while stack:
-        m = stack.pop()
-        if id(m) in seen or file_of(m) is None:
+        name = stack.pop()
+        if name in seen or (path := mine(_source_of(name, root))) is None:
             continue
-        seen.add(id(m))
-        found.add(file_of(m))
-        for value in vars(m).values():
-            if isinstance(value, types.ModuleType):
-                stack.append(value)
-            elif inspect.isfunction(value) or inspect.isclass(value):
+        seen.add(name)
+        found.add(path)
+        stack += _imported_names(path, name)
+        for value in vars(sys.modules.get(name, types.ModuleType(name))).values():
+            owner = value if isinstance(value, types.ModuleType) else None
+            if inspect.isfunction(value) or inspect.isclass(value):
                 owner = sys.modules.get(getattr(value, "__module__", None) or "")
-                if owner is not None:
-                    stack.append(owner)
+            if owner is not None:
+                stack.append(owner.__name__)
     return tuple(sorted(found))
+
+
+def _source_of(name: str, root: Path) -> str | None:
+    """The file of module ``name``: the loaded module's, else the one it would load from
+    ``root`` (an import not yet run), without running it."""
+    import importlib.machinery
+
+    loaded = sys.modules.get(name)
+    if loaded is not None:
+        return getattr(loaded, "__file__", None)
+    search: list | None = [str(root)]
+    spec = None
+    for i, part in enumerate(name.split(".")):
+        spec = (
+            None
+            if search is None
+            else importlib.machinery.PathFinder.find_spec(".".join(name.split(".")[: i + 1]), search)
+        )
+        if spec is None:
+            return None
+        search = spec.submodule_search_locations
+    return spec.origin if spec is not None and spec.has_location else None
+
+
+def _imported_names(path: Path, name: str) -> set[str]:
+    """Every module an import statement of module ``name``'s source ``path`` names, anywhere in it."""
+    import ast
+
+    try:
+        tree = ast.parse(path.read_bytes())
+    except (OSError, SyntaxError, ValueError):
+        return set()
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            modules = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            try:
+                base = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+            except (ImportError, ValueError):
+                continue
+            modules = [base] + [f"{base}.{a.name}" for a in node.names if a.name != "*"]
+        else:
+            continue
+        for module in modules:
+            parts = module.split(".")
+            names.update(".".join(parts[: i + 1]) for i in range(len(parts)))
+    return names
 
 
 def user_modules(cfg: RmpConfig) -> list[Path]:
