@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from rmp.config.compose import compose_node
+from tests.conftest import assert_refused
 
 # -- 3. a cache entry carries its key and its content's hash ---------------------------------
 
@@ -190,3 +191,93 @@ def test_a_helper_imported_any_way_is_in_the_fingerprint_on_every_call(style, tm
     before = fingerprint(cfg)
     (tmp_path / f"{helper}.py").write_text("SPEED = 0.25\n")
     assert fingerprint(cfg) != before
+
+
+# -- 1. a Dask scheduler that is lost, not Dask, silent or without workers --------------------
+
+TINY_SWEEP = ["sim.duration=0.3", "sweep.grid.kR=5.75", "sweep.grid.kq=5.75", "sweep.grid.kv=5.05"]
+RELEASED = __import__("threading").Event()
+
+
+def _held_task(task):
+    """A task of the lost-scheduler test: the first finishes, the others wait for RELEASED."""
+    if task["i"]:
+        RELEASED.wait(20)
+    return [task["i"]]
+
+
+def test_a_lost_dask_scheduler_is_one_line_and_keeps_what_finished():
+    distributed = pytest.importorskip("distributed")
+    from rmp.errors import RunError
+    from rmp.infra.executors import connect
+
+    cluster = distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    )
+    try:
+        mapped = connect("dask", 2, cluster.scheduler_address)([{"i": i} for i in range(3)], _held_task)
+        assert next(mapped) == (0, [0])
+        cluster.sync(cluster.scheduler.close)
+        with pytest.raises(RunError, match=r"the Dask scheduler was lost \(1 of 3 tasks finished and kept\)"):
+            next(mapped)
+    finally:
+        RELEASED.set()
+        with __import__("contextlib").suppress(TimeoutError):  # its scheduler is gone: do not wait 30 s
+            cluster.close(timeout=2)
+
+
+def _server(kind):
+    """(address, stop) of a local server that is not Dask: an HTTP server, or one that accepts
+    and never says a word."""
+    import http.server
+    import socket
+    import threading
+
+    if kind == "http":
+        quiet = type("Quiet", (http.server.BaseHTTPRequestHandler,), {"log_message": lambda *_: None})
+        server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), quiet)
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        return f"tcp://127.0.0.1:{server.server_address[1]}", lambda: (
+            server.shutdown(),
+            server.server_close(),
+        )
+    listener, held = socket.socket(), []
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+
+    def accept():
+        while True:
+            try:
+                held.append(listener.accept()[0])
+            except OSError:
+                return
+
+    threading.Thread(target=accept, daemon=True).start()
+    return f"tcp://127.0.0.1:{listener.getsockname()[1]}", lambda: [s.close() for s in [listener, *held]]
+
+
+@pytest.mark.parametrize("kind", ["http", "silent", "no workers"])
+def test_an_address_that_is_not_a_working_dask_scheduler_is_one_line_within_seconds(
+    kind, tmp_path, monkeypatch
+):
+    import time
+
+    distributed = pytest.importorskip("distributed")
+    from rmp.infra import executors
+
+    monkeypatch.setattr(executors, "CONNECT_SECONDS", 1.0)
+    if kind == "no workers":
+        cluster = distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None)
+        address, stop = cluster.scheduler_address, cluster.close
+    else:
+        address, stop = _server(kind)
+    out = tmp_path / "sw"
+    started = time.monotonic()
+    try:
+        expected = "has no workers after 1 s" if kind == "no workers" else "cannot reach a Dask scheduler"
+        assert_refused(
+            ["sweep", *TINY_SWEEP, "--executor", "dask", "--address", address, "--out", out], expected, out
+        )
+    finally:
+        stop()
+    assert time.monotonic() - started < 15  # the command's start-up included (90 s and more before)

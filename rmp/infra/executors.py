@@ -21,6 +21,7 @@ from rmp.errors import RunError, UserError, one_line
 from rmp.runtime import collect_less
 
 EXECUTORS = ("local", "dask")
+CONNECT_SECONDS = 10.0  # how long a Dask scheduler (and its first worker) may take to answer
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 Mapper = Callable[..., Iterator[tuple[int, Any]]]  # (tasks, worker) -> (position, result)
 Progress = Optional[Callable[[int, int], None]]  # (runs done, runs in all)
@@ -40,18 +41,59 @@ def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> M
         raise UserError("--executor dask needs --address tcp://HOST:PORT")
     if executor == "local":
         return lambda tasks, worker: _local_map(tasks, workers, worker)
+    client = _dask_client(address)
+    return lambda tasks, worker: _dask_map(tasks, client, worker, address)
+
+
+def _dask_client(address: str):
+    """A Client of the Dask scheduler at ``address`` with at least one worker, or a one-line
+    UserError within about CONNECT_SECONDS (a server that is not Dask may never answer: the
+    connection is made in a helper thread that is given up on)."""
+    import threading
+
+    seconds = CONNECT_SECONDS
+
     try:
         from distributed import Client
     except ImportError:
         raise UserError("--executor dask needs dask.distributed: pip install 'rmp[dask]'") from None
-    try:
-        client = Client(address, timeout=10)
-    except Exception as exc:  # noqa: BLE001 - whatever answers there is not a scheduler rmp can use
-        kind = type(exc).__name__  # a server that is not Dask may announce an absurd length: MemoryError
+    import logging
+
+    for name in ["distributed", *logging.root.manager.loggerDict]:  # rmp says in one line what went wrong
+        if name.split(".")[0] == "distributed":
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+    made: dict = {}
+
+    def attempt() -> None:
+        try:
+            made["client"] = Client(address, timeout=seconds)
+        except Exception as exc:  # noqa: BLE001 - whatever answers there is not a scheduler rmp can use
+            made["error"] = exc
+
+    thread = threading.Thread(target=attempt, name="rmp-dask-connect", daemon=True)
+    thread.start()
+    thread.join(seconds + 2)
+    if "error" in made:
+        exc = made["error"]  # a server that is not Dask may announce an absurd length: MemoryError
         raise UserError(
-            f"--address {address}: cannot reach a Dask scheduler ({kind}: {one_line(exc)[:200]})"
+            f"--address {address}: cannot reach a Dask scheduler "
+            f"({type(exc).__name__}: {one_line(exc)[:200]})"
+        )
+    if "client" not in made:
+        raise UserError(
+            f"--address {address}: cannot reach a Dask scheduler: no answer within {seconds:g} s "
+            "(a server there that is not Dask?)"
+        )
+    client = made["client"]
+    try:
+        client.wait_for_workers(1, timeout=seconds)
+    except Exception:  # noqa: BLE001 - a timeout, or the scheduler gone meanwhile
+        client.close()
+        raise UserError(
+            f"--address {address}: the Dask scheduler has no workers after {seconds:g} s; start one "
+            f"(dask worker {address}) and run the command again"
         ) from None
-    return lambda tasks, worker: _dask_map(tasks, client, worker)
+    return client
 
 
 def in_order(
@@ -210,10 +252,34 @@ def _local_map(tasks: list[dict], workers: int, worker: Callable) -> Iterator[tu
         yield from _pool_map(tasks, pool, worker)
 
 
-def _dask_map(tasks: list[dict], client, worker: Callable) -> Iterator[tuple[int, list[dict]]]:
+def _dask_map(
+    tasks: list[dict], client, worker: Callable, address: str = "the scheduler"
+) -> Iterator[tuple[int, list[dict]]]:
     from distributed import as_completed
 
+    given = 0
     with client:
         futures = {client.submit(worker, task, pure=False): i for i, task in enumerate(tasks)}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+        try:
+            for future in as_completed(futures):
+                result = future.result()
+                given += 1
+                yield futures[future], result
+        except (GeneratorExit, KeyboardInterrupt):
+            raise
+        except Exception as exc:  # noqa: BLE001 - the scheduler or its workers lost: what finished is kept
+            if client.status == "running" and not _lost(exc):
+                raise
+            raise RunError(
+                f"--address {address}: the Dask scheduler was lost ({given} of {len(tasks)} tasks "
+                "finished and kept); run the same command again to resume"
+            ) from None
+
+
+def _lost(exc: BaseException) -> bool:
+    """Whether ``exc`` says that the connection to the scheduler or a worker was lost."""
+    from concurrent.futures import CancelledError
+
+    from distributed.comm.core import CommClosedError
+
+    return isinstance(exc, (CommClosedError, CancelledError, OSError, TimeoutError))
