@@ -129,7 +129,9 @@ def user_errors(fn: Callable) -> Callable:
             typer.echo(f"rmp: error: {exc}", err=True)
             raise typer.Exit(2 if isinstance(exc, UserError) else 1) from None
         except KeyboardInterrupt:
-            typer.echo("rmp: interrupted; what finished is kept (the same command resumes a sweep)", err=True)
+            resumes = files.resumable()
+            kept = "what finished is kept (the same command resumes it)" if resumes else "nothing was written"
+            typer.echo(f"rmp: interrupted; {kept}", err=True)
             files.release()  # before an exit that skips the finally below
             _leave_abandoned_flights(130)
             raise typer.Exit(130) from None
@@ -151,6 +153,8 @@ def _leave_abandoned_flights(code: int) -> None:
     import os
 
     if "jax" in sys.modules:
+        if "multiprocessing.util" in sys.modules:  # unlink the pools' semaphores ("leaked semaphore")
+            sys.modules["multiprocessing.util"]._run_finalizers(0)
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
@@ -521,21 +525,25 @@ def quiet_interrupts(unraisable) -> None:
 
 
 def main() -> None:
-    """Console-script entry point. SIGTERM (what timeout, kill and batch schedulers send) is
-    handled like Ctrl-C: workers are ended, finished work kept. The cycle collector runs less
-    often, and not at all over what a finished command leaves to the exit (docs/engine.md)."""
+    """Console-script entry point. SIGTERM (what timeout, kill and batch schedulers send) and
+    SIGHUP (a closed terminal) are handled like Ctrl-C: workers are ended, finished work kept.
+    The cycle collector runs less often, and not at all over what a finished command leaves to
+    the exit (docs/engine.md)."""
     import gc
     import signal
 
-    from rmp.runtime import collect_less
+    from rmp.runtime import collect_less, quiet_numpy
 
     collect_less()
+    quiet_numpy()
 
     def interrupted(_signum, _frame):
         INTERRUPTED.set()
         raise KeyboardInterrupt
 
-    signal.signal(signal.SIGTERM, interrupted)
+    for hang_up in ("SIGTERM", "SIGHUP"):  # SIGHUP: the terminal closed
+        if hasattr(signal, hang_up):
+            signal.signal(getattr(signal, hang_up), interrupted)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, interrupted)
     sys.unraisablehook = quiet_interrupts

@@ -35,6 +35,16 @@ def collect_less() -> None:
     gc.set_threshold(10_000, 10, 10)
 
 
+def quiet_numpy() -> None:
+    """Silence numpy's floating-point RuntimeWarnings (overflow, invalid value, ...): a flight
+    that produces them is recorded as diverged, with its reason, not warned about on stderr."""
+    import warnings
+
+    warnings.filterwarnings(
+        "ignore", r"(overflow|invalid value|divide by zero|underflow) encountered", RuntimeWarning
+    )
+
+
 def cache_folder() -> Path | None:
     """Where compiled flights are kept: $RMP_JAX_CACHE, else the user's cache folder."""
     value = os.environ.get(CACHE_ENV)

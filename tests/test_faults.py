@@ -136,7 +136,7 @@ def test_a_signal_ends_an_in_process_flight_at_once_and_writes_nothing(tmp_path,
     _, stderr = proc.communicate(timeout=30)
     assert time.monotonic() - sent < 2, "the flight was waited for"
     assert proc.returncode == 130 and stderr.strip().splitlines() == [
-        "rmp: interrupted; what finished is kept (the same command resumes a sweep)"
+        "rmp: interrupted; nothing was written"
     ], stderr
     assert not out.exists()
 

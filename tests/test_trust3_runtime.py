@@ -281,3 +281,72 @@ def test_an_address_that_is_not_a_working_dask_scheduler_is_one_line_within_seco
     finally:
         stop()
     assert time.monotonic() - started < 15  # the command's start-up included (90 s and more before)
+
+
+# -- 2. signals: SIGHUP, what the interrupt line says, nothing else on stderr -------------------
+
+INTERRUPTED_COMMAND = """
+import multiprocessing, os, signal, sys, time
+import jax, numpy as np, typer
+from rmp import cli
+from rmp.output import files
+
+@cli.user_errors
+def command():
+    files.confine(sys.argv[1])
+    multiprocessing.get_context("spawn").Value("i", 0)  # a pool's semaphore
+    np.float64(1e308) * 10  # an overflow, as a diverging flight makes
+    os.kill(os.getpid(), signal.SIGHUP)
+    time.sleep(20)
+
+def app():
+    try:
+        command()
+    except typer.Exit as exc:
+        return exc.exit_code
+
+cli.app = app
+cli.main()
+"""
+
+
+@pytest.mark.parametrize("checkpoints", [False, True])
+def test_sighup_is_an_interrupt_of_one_line_that_says_what_is_kept(checkpoints, tmp_path):
+    import subprocess
+    import sys
+
+    if checkpoints:
+        (tmp_path / ".sweep").mkdir()
+    done = subprocess.run(
+        [sys.executable, "-c", INTERRUPTED_COMMAND, str(tmp_path)], capture_output=True, text=True, timeout=60
+    )
+    said = "what finished is kept (the same command resumes it)" if checkpoints else "nothing was written"
+    assert done.returncode == 130 and done.stderr.strip().splitlines() == [f"rmp: interrupted; {said}"], (
+        done.returncode,
+        done.stderr,
+    )
+
+
+def _sleeping_task(task):
+    """A task of the thread-pool test: a flight of ``task['s']`` seconds that Python cannot cut short."""
+    __import__("time").sleep(task["s"])
+    return [task["s"]]
+
+
+def test_an_interrupt_does_not_wait_for_the_running_flights_of_worker_threads(monkeypatch):
+    """The studies fly jax in worker threads: an interrupt ended them only once their running
+    flights ended (2-6 s); the process does not wait for them now (the command exits at once)."""
+    import signal
+    import threading
+    import time
+
+    from rmp.infra import executors
+
+    monkeypatch.setattr(executors, "_import_jax_engine", lambda: None)
+    monkeypatch.setattr(executors, "on_jax", lambda tasks: True)  # worker threads, as for jax
+    main = threading.main_thread().ident
+    threading.Timer(0.5, lambda: signal.pthread_kill(main, signal.SIGINT)).start()
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        list(executors.connect("local", 2)([{"s": 4}, {"s": 4}, {"s": 4}], _sleeping_task))
+    assert time.monotonic() - started < 2

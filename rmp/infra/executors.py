@@ -18,7 +18,7 @@ from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Optional
 
 from rmp.errors import RunError, UserError, one_line
-from rmp.runtime import collect_less
+from rmp.runtime import collect_less, quiet_numpy
 
 EXECUTORS = ("local", "dask")
 CONNECT_SECONDS = 10.0  # how long a Dask scheduler (and its first worker) may take to answer
@@ -135,8 +135,13 @@ def process_pool(workers: int, threads: bool = False, engine: bool = True) -> It
         from concurrent.futures import ThreadPoolExecutor
 
         _import_jax_engine()
-        with ThreadPoolExecutor(workers, thread_name_prefix="rmp-worker") as pool:
+        pool = ThreadPoolExecutor(workers, thread_name_prefix="rmp-worker")
+        try:
             yield pool
+        except BaseException:  # an interrupt or an error: the running flights are not waited for
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
@@ -195,6 +200,7 @@ def _worker_started(counter, engine: bool = True) -> None:
         cores = sorted(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cores[index % len(cores)]})
     collect_less()
+    quiet_numpy()
     if engine:
         _import_jax_engine()  # now, while the parent plans, not when the first chunk arrives
 

@@ -120,6 +120,12 @@ REUSABLE = {  # a command's folder that the same command may write into again (r
 }
 
 
+def resumable() -> bool:
+    """Whether the running command's folder holds checkpoints (REUSABLE's folders) that the same
+    command resumes from."""
+    return bool(_ROOT) and any((_ROOT[0] / m).is_dir() for marks in REUSABLE.values() for m in marks)
+
+
 def output_folder(out: Path | str | None, command: str, force: bool = False) -> Path:
     """The folder a command writes in: ``--out`` (never '', a folder that can be written, and
     empty unless it is this command's own — to resume or redraw — or ``force``), else a new
