@@ -110,11 +110,12 @@ def test_a_dead_holders_lock_is_ignored_and_a_released_folder_keeps_no_lock(tmp_
     files.release()
     files.confine(None)
     assert out.is_dir() and not list(out.iterdir())
-    fresh = tmp_path / "E"
+    fresh = tmp_path / "E" / "F"
     files.output_folder(fresh, "simulate")
+    files.output_folder(fresh, "simulate")  # the holder asks again: it holds it already
     files.release()
     files.confine(None)
-    assert not fresh.exists()  # made for the command, left empty: removed
+    assert not (tmp_path / "E").exists()  # made for the command, left empty: removed
 
 
 # -- 6. an incomplete rotorpy is the install hint ---------------------------------------------

@@ -154,7 +154,7 @@ def output_folder(out: Path | str | None, command: str, force: bool = False) -> 
 
 
 LOCK = ".rmp.lock"  # inside an output folder while a command writes it (hold)
-_HELD: list = []  # (the lock file's descriptor, its path, whether the folder was made for it)
+_HELD: list = []  # (the lock file's descriptor, its path, the folders made for it)
 
 
 def hold(folder: Path, command: str) -> None:
@@ -164,7 +164,9 @@ def hold(folder: Path, command: str) -> None:
     import fcntl
 
     folder = Path(folder)
-    made = not folder.exists()
+    if any(held.parent.resolve() == folder.resolve() for _, held, _ in _HELD):
+        return  # this process holds it already
+    made = [f for f in [folder, *folder.parents] if not f.exists()]  # deepest first
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / LOCK
     while True:
@@ -187,17 +189,17 @@ def hold(folder: Path, command: str) -> None:
 
 
 def release() -> None:
-    """Unlock what :func:`hold` locked: remove the lock file, and the folder if it was made
-    for the command and is still empty."""
+    """Unlock what :func:`hold` locked: remove the lock file, and the folders made for the
+    command that are still empty."""
     while _HELD:
         fd, path, made = _HELD.pop()
         path.unlink(missing_ok=True)
         os.close(fd)
-        if made:
+        for folder in made:
             try:
-                path.parent.rmdir()
+                folder.rmdir()
             except OSError:
-                pass
+                break
 
 
 def made_by(folder: Path, command: str) -> bool:
