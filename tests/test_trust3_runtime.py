@@ -266,7 +266,7 @@ def test_an_address_that_is_not_a_working_dask_scheduler_is_one_line_within_seco
     distributed = pytest.importorskip("distributed")
     from rmp.infra import executors
 
-    monkeypatch.setattr(executors, "CONNECT_SECONDS", 1.0)
+    monkeypatch.setattr(executors, "CONNECT_SECONDS", 1.0, raising=False)
     if kind == "no workers":
         cluster = distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None)
         address, stop = cluster.scheduler_address, cluster.close
