@@ -193,7 +193,16 @@ class Run:
     drawn: tuple = ()  # what draws and verifies the studies' folders (rmp.studies.registry)
 
     def __post_init__(self) -> None:
+        from rmp.infra.executors import cores
+
         self.overrides = list(self.overrides or [])
+        if self.executor == "local" and self.workers > cores():  # more would only wait for a core
+            if getattr(self.ctx.get_parameter_source("workers"), "name", "") == "COMMANDLINE":
+                given = str(self.workers)[:24]
+                self.notes(
+                    [f"--workers {given} is more than this machine's {cores()} cores: running {cores()}"]
+                )
+            self.workers = cores()
 
     def output_folder(self, command: str) -> Path:
         from rmp.output.files import output_folder

@@ -82,7 +82,7 @@ def test_four_samples_are_the_same_for_any_workers_and_dask_and_a_failed_referen
             "'experiment.name' is not a real-valued config key",
         ),
         ("study.sensitivity.ranges={field:{v0:[0.7,0.3]}}", "must have low < high"),
-        ("study.sensitivity.lams=[0]", "study.sensitivity.lams must list lambdas > 0"),
+        ("study.sensitivity.lams=[0]", "study.sensitivity.lams must list lambdas in (0, 1000]"),
     ],
 )
 def test_bad_sensitivity_input_is_refused_before_anything_flies(tmp_path, override, fragment):

@@ -280,7 +280,7 @@ def test_plant_errors_enter_the_equations_of_motion():
         ("study.robustness.offset_radius=0.5", "puts the start of sample"),
         ("study.robustness.controllers=[pid]", "study.robustness.controllers must list some of euclidean"),
         ("study.robustness.noise.rates=-1", "study.robustness.noise.rates must be >= 0"),
-        ("study.robustness.lams=[0]", "study.robustness.lams must be a non-empty list of numbers > 0"),
+        ("study.robustness.lams=[0]", "study.robustness.lams must list lambdas in (0, 1000]"),
         ("study.robustness.protocol=own", "study.robustness.protocol"),
     ],
 )

@@ -8,7 +8,7 @@ import re
 import typing
 from typing import Any, Sequence
 
-from rmp.config.yaml_files import MAX_YAML_DEPTH
+from rmp.config.yaml_files import MAX_YAML_DEPTH, refuse_beyond_float
 from rmp.errors import UserError
 
 HYDRA_FLAGS = {
@@ -22,6 +22,7 @@ HYDRA_FLAGS = {
 }
 
 
+LONG_INT = re.compile(r"[+-]?\d{309,}")  # an integer literal of as many digits as float's largest
 MAX_OVERRIDE = 4096  # characters of one override; a value this long is no config's
 
 
@@ -37,6 +38,8 @@ def refuse_flags(overrides: Sequence[str]) -> None:
         if o.partition("=")[0].count(".") >= MAX_YAML_DEPTH:
             raise UserError(f"override key {o[:40]}... is nested deeper than {MAX_YAML_DEPTH} levels")
         key, _, value = o.partition("=")
+        for digits in LONG_INT.findall(value):  # before Hydra converts it (an OverflowError there)
+            refuse_beyond_float(int(digits), key.lstrip("+~"))
         if key.lstrip("+~") == "hydra" or key.lstrip("+~").startswith("hydra."):
             raise UserError(
                 f"{key.lstrip('+~')}: Hydra's own settings do nothing in rmp; a command writes where --out "

@@ -23,6 +23,9 @@ def parse_axis(key: str, spec: Any, limit: int | None = None) -> list[float]:
         try:
             override = OverridesParser.create().parse_override(f"{key}={spec}")
             sweep = override.value() if override.is_sweep_override() else None
+            ends = (sweep.start, sweep.stop, sweep.step) if isinstance(sweep, RangeSweep) else ()
+            if not all(np.isfinite(float(v)) for v in ends):
+                raise UserError(f"sweep.grid.{key}: {spec!s:.80} must have a finite start, stop and step")
             if isinstance(sweep, RangeSweep) and not sweep.step:
                 raise UserError(f"sweep.grid.{key}: {spec} has a step of 0")
             if isinstance(sweep, RangeSweep) and limit is not None:

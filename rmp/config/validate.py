@@ -11,7 +11,7 @@ import numpy as np
 
 from rmp.config import schema
 from rmp.config import validate_studies as studies
-from rmp.config.checks import array, choice, number, whole
+from rmp.config.checks import array, choice, memory, number, representable, shown, whole
 from rmp.control.laws import REGISTRY
 from rmp.errors import UserError
 from rmp.world.trajectory import MAX_KNOTS
@@ -21,6 +21,7 @@ PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 
 def validate(cfg: schema.RmpConfig) -> schema.RmpConfig:
     """``cfg`` if every value is allowed, else the first UserError."""
+    representable(cfg)
     name = cfg.experiment.name
     if not isinstance(name, str) or not PLAIN_NAME.fullmatch(name) or len(name) > 64:
         raise UserError(
@@ -79,11 +80,11 @@ def _per_corridor(points: int, key: str) -> str:
 
 
 FIELD_NUMBERS = {  # key: (low, strict, high) of the maze field (conf/field/maze.yaml)
-    "v0": (0, True, None),
+    "v0": (0, True, 100.0),
     "alpha": (-1, False, 1),
     "s_bar": (None, True, None),
     "l": (0, True, None),
-    "gamma": (0, False, None),
+    "gamma": (0, False, 1e3),
     "sigma": (0, True, None),
     "gate_width": (0, True, None),
     "wave_amplitude": (0, False, None),
@@ -211,27 +212,33 @@ def _trajectory(cfg) -> None:
             )
     if kind == "csv" and (not isinstance(t.path, str) or not t.path.strip() or t.path == "???"):
         raise UserError(
-            f"{path}.path must name a CSV file of t, x, y, z (trajectory.path=my_path.csv); got {t.path!r}"
+            f"{path}.path must name a CSV file of t, x, y, z (trajectory.path=my_path.csv); "
+            f"got {shown(t.path)}"
         )
 
 
 def _user_field(node: dict, path: str) -> None:
     target = node.get("_target_")
     if not isinstance(target, str) or not target or target == "???":
-        raise UserError(f"{path}._target_ must name a function, e.g. mypackage.fields.swirl; got {target!r}")
+        raise UserError(
+            f"{path}._target_ must name a function, e.g. mypackage.fields.swirl; got {shown(target)}"
+        )
     for key, value in node.items():
         if key in ("_target_",) or key == "_partial_" and value is True:
             continue
         if key.startswith("_"):
             raise UserError(f"{path}.{key}: a field takes only _target_ and numeric keyword arguments")
         if not _numeric(value):
-            raise UserError(f"{path}.{key} must be a number or a list of numbers; got {value!r}")
+            raise UserError(f"{path}.{key} must be a number or a list of numbers; got {shown(value)}")
 
 
 def _numeric(value) -> bool:
     if isinstance(value, list):
         return all(_numeric(v) for v in value)
     return isinstance(value, (int, float, bool))
+
+
+QUIVER_FLOATS = 12  # float64 values a point of the quiver grid holds at once (point, X, masks, table)
 
 
 def _reference(cfg) -> None:
@@ -243,8 +250,14 @@ def _reference(cfg) -> None:
     number(r.atol, "reference.atol", low=0)
     number(r.end_radius, "reference.end_radius", low=0)
     number(r.csv_dt, "reference.csv_dt", low=0)
-    number(r.quiver_step, "reference.quiver_step", low=0)
-    number(r.quiver_z, "reference.quiver_z")
+    step = number(r.quiver_step, "reference.quiver_step", low=0)
+    m, maze = cfg.maze, cfg.trajectory.kind == "maze"
+    low, high = (m.z_min, m.z_max) if maze else (-cfg.sim.bound, cfg.sim.bound)
+    number(r.quiver_z, "reference.quiver_z", low=low, strict=False, high=high)
+    if maze and len(m.walls):  # the grid spans the walls (a trajectory's: its extent, known once integrated)
+        ends = np.asarray(m.walls, dtype=float).reshape(-1, 2)
+        points = np.prod(np.floor((ends.max(axis=0) - ends.min(axis=0)) / step) + 1)
+        memory(cfg.sim.max_memory_gb, "reference.quiver_step", step, points * QUIVER_FLOATS)
 
 
 def _initial(cfg) -> None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from rmp.config import schema
-from rmp.config.checks import array, choice, leaves, number, whole
+from rmp.config.checks import array, choice, leaves, number, shown, whole
 from rmp.control.laws import REGISTRY
 from rmp.errors import UserError
 
@@ -34,21 +34,14 @@ def robustness(cfg) -> None:
     samples = whole(r.samples, f"{path}.samples")
     whole(r.seed, f"{path}.seed", strict=False)
     whole(r.chunk_size, f"{path}.chunk_size")
-    if samples > cfg.sweep.max_runs:
-        raise UserError(
-            f"{path}.samples = {samples} samples, each flown by every law on every experiment; "
-            f"sweep.max_runs is {cfg.sweep.max_runs}: raise it to go ahead"
-        )
-    if not r.lams or any(not math.isfinite(v) or v <= 0 for v in r.lams):
-        raise UserError(
-            f"{path}.lams must be a non-empty list of numbers > 0 (lambda = 0 is always flown); "
-            f"got {list(r.lams)}"
-        )
+    lambdas(r.lams, f"{path}.lams")
+    laws = len(r.controllers) if r.protocol == "own_gains" else len(cfg.compare.gain_sets) * (1 + len(r.lams))
+    flights(cfg, f"{path}.samples", samples, laws * len(r.omega_d), "laws or gain sets x lambdas x omega_d")
     if not r.controllers:
         raise UserError(f"{path}.controllers must list some of {', '.join(REGISTRY)}; got []")
     if not r.omega_d or any(o not in ("finite_difference", "autodiff") for o in r.omega_d):
         raise UserError(
-            f"{path}.omega_d must list some of finite_difference, autodiff; got {list(r.omega_d)!r}"
+            f"{path}.omega_d must list some of finite_difference, autodiff; got {shown(list(r.omega_d))}"
         )
     number(r.offset_radius, f"{path}.offset_radius", low=0, strict=False)
     number(r.mass, f"{path}.mass", low=0, strict=False, high=0.9)
@@ -58,10 +51,39 @@ def robustness(cfg) -> None:
         number(getattr(r.noise, k), f"{path}.noise.{k}", low=0, strict=False)
 
 
+MAX_LAM = 1e3  # lambda: beyond, g_lambda's condition number (1 + lambda^2 |X|^2) passes 1e6 (docs/studies.md)
+FLIGHT_S = 0.02  # [s] of one flight, for the estimates of refusals (as the sweep's)
+
+
+def lambdas(values, key: str, zero: bool = False) -> None:
+    """A non-empty list of lambdas in (0, MAX_LAM] ([0, MAX_LAM] where ``zero``)."""
+    if not values or any(
+        not math.isfinite(v) or not (0 <= v if zero else 0 < v) or v > MAX_LAM for v in values
+    ):
+        why = "" if zero else " (lambda = 0 is always flown)"
+        raise UserError(
+            f"{key} must list lambdas in {'[' if zero else '('}0, {MAX_LAM:g}]{why}; "
+            f"got {shown(list(values))}"
+        )
+
+
+def flights(cfg, key: str, count: int, each: int, what: str) -> None:
+    """Refuse ``count`` (of ``key``) of ``each`` flights beyond sweep.max_runs flights, with the
+    time they would take."""
+    from rmp.config.sweep_syntax import raise_limit
+
+    total = count * each
+    if total > cfg.sweep.max_runs:
+        raise UserError(
+            f"{key} = {count} makes {total:.3g} flights ({each} a sample: {what}), about "
+            f"{total * FLIGHT_S / 3600:.3g} h at {FLIGHT_S * 1e3:g} ms each; "
+            f"{raise_limit(cfg.sweep.max_runs, total)}"
+        )
+
+
 def geodesics(cfg) -> None:
     g, path = cfg.study.geodesics, "study.geodesics"
-    if not g.lams or any(not math.isfinite(v) or v < 0 for v in g.lams):
-        raise UserError(f"{path}.lams must be a non-empty list of numbers >= 0; got {list(g.lams)}")
+    lambdas(g.lams, f"{path}.lams", zero=True)
     if not g.angles or any(not math.isfinite(a) or not 0 <= a <= 180 for a in g.angles):
         raise UserError(
             f"{path}.angles must be a non-empty list of degrees in [0, 180]; got {list(g.angles)}"
@@ -83,11 +105,7 @@ def geodesics(cfg) -> None:
 
 def stability(cfg) -> None:
     s, path = cfg.study.stability, "study.stability"
-    if not s.lams or any(not math.isfinite(v) or v <= 0 for v in s.lams):
-        raise UserError(
-            f"{path}.lams must be a non-empty list of numbers > 0 (lambda = 0 is always flown); "
-            f"got {list(s.lams)}"
-        )
+    lambdas(s.lams, f"{path}.lams")
     number(s.window, f"{path}.window", low=0, high=1e3)
 
 
@@ -99,15 +117,11 @@ def sensitivity(cfg) -> None:
     )
     if samples != int(samples) or seed != int(seed):
         raise UserError(f"{path}.samples and {path}.seed must be whole numbers; got {samples:g}, {seed:g}")
-    if samples > cfg.sweep.max_runs:
-        raise UserError(
-            f"{path}.samples = {samples:.3g} samples, each an ablation of several flights; sweep.max_runs is "
-            f"{cfg.sweep.max_runs}: raise it to go ahead"
-        )
+    lambdas(s.lams, f"{path}.lams")
+    each = (1 + len(s.lams)) * len(cfg.compare.gain_sets)
+    flights(cfg, f"{path}.samples", int(samples), each, "lambdas x gain sets")
     if s.method == "sobol" and int(samples) & (int(samples) - 1):
         raise UserError(f"{path}.method=sobol needs a power of 2 samples; got {int(samples)}")
-    if not s.lams or min(s.lams) <= 0:
-        raise UserError(f"{path}.lams must list lambdas > 0; got {list(s.lams)}")
     number(s.share, f"{path}.share", low=0.5, high=1.0)
     choice(s.engine, f"{path}.engine", ("numpy", "jax"))
     whole(s.horizon_block, f"{path}.horizon_block", strict=False)
@@ -117,7 +131,7 @@ def sensitivity(cfg) -> None:
     for key, pair in ranges:
         low_high = isinstance(pair, list) and len(pair) == 2
         if not low_high or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair):
-            raise UserError(f"{path}.ranges.{key} must be [low, high]; got {pair!r}")
+            raise UserError(f"{path}.ranges.{key} must be [low, high]; got {shown(pair)}")
         if not pair[0] < pair[1]:
             raise UserError(f"{path}.ranges.{key} must have low < high; got {pair}")
 
@@ -138,10 +152,7 @@ def tasks(cfg) -> None:
         raise UserError(f"{path}.families must list distinct families of {', '.join(TASK_FAMILIES)}")
     for family in s.families:
         choice(family, f"{path}.families", TASK_FAMILIES)
-    if not s.lams or any(not math.isfinite(v) or v <= 0 or v > 1e3 for v in s.lams):
-        raise UserError(
-            f"{path}.lams must list lambdas in (0, 1000] (lambda = 0 is always flown); got {list(s.lams)}"
-        )
+    lambdas(s.lams, f"{path}.lams")
     number(s.duration, f"{path}.duration", low=0.5, high=60.0)
     number(s.inexact_share, f"{path}.inexact_share", low=0.0, strict=False, high=1.0)
     number(s.shift, f"{path}.shift", low=0.0, strict=False, high=0.9)
@@ -163,21 +174,17 @@ def diagnose(cfg) -> None:
 
 def compare(cfg) -> None:
     c, path = cfg.compare, "compare"
-    if not c.lams or any(not math.isfinite(v) or v <= 0 for v in c.lams):
-        raise UserError(
-            "compare.lams must be a non-empty list of numbers > 0 (lambda = 0 is always flown); "
-            f"got {list(c.lams)}"
-        )
+    lambdas(c.lams, f"{path}.lams")
     for key, values, allowed in (
         ("tensors", c.tensors, [t.value for t in schema.Tensor]),
         ("gain_sets", c.gain_sets, GAIN_SOURCES),
     ):
         if not values or any(v not in allowed for v in values) or len(set(values)) != len(values):
             raise UserError(
-                f"{path}.{key} must list distinct values of {', '.join(allowed)}; got {list(values)!r}"
+                f"{path}.{key} must list distinct values of {', '.join(allowed)}; got {shown(list(values))}"
             )
     if c.refine != int(c.refine) or c.refine < 2:
-        raise UserError(f"compare.refine must be a whole number >= 2; got {c.refine!r}")
+        raise UserError(f"compare.refine must be a whole number >= 2; got {shown(c.refine)}")
     for k in ("position", "velocity", "relative"):
         number(getattr(c.tie, k), f"compare.tie.{k}", low=0, strict=False)
     window = array(c.fit_window, "compare.fit_window", (2,))
@@ -189,9 +196,16 @@ def compare(cfg) -> None:
     number(c.practical, "compare.practical", low=0, high=1, strict=False)
 
 
+MAX_ITERATIONS = 10_000  # of L-BFGS-B: its default budget is 15 000 evaluations
+
+
 def tune(cfg) -> None:
     t = cfg.tune
-    whole(t.iterations, "tune.iterations")
+    if whole(t.iterations, "tune.iterations") > MAX_ITERATIONS:
+        raise UserError(
+            f"tune.iterations must be <= {MAX_ITERATIONS} (each flies the law several times); "
+            f"got {t.iterations}"
+        )
     for key, positive in (("gains", True), ("lam", False)):  # gains are tuned in log space
         pair = list(getattr(t.bounds, key))
         numbers = len(pair) == 2 and all(

@@ -12,6 +12,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from rmp.config.checks import memory
 from rmp.config.schema import RmpConfig
 from rmp.config.values import canonical_json
 from rmp.control.controller import Controller, Saturation
@@ -222,12 +223,7 @@ def vehicle_of(cfg: RmpConfig) -> tuple[str, tuple]:
 def check_memory(cfg: RmpConfig, key: str, value: float, floats: float) -> None:
     """Refuse work that would hold more than ``sim.max_memory_gb`` of float64 values, naming
     the key (and its ``value``) that makes it large and the estimate."""
-    need, limit = floats * 8 / 1e9, cfg.sim.max_memory_gb
-    if need > limit:
-        raise UserError(
-            f"{key} = {value:g} would need about {need:.3g} GB of arrays; sim.max_memory_gb is "
-            f"{limit:g}: raise it (sim.max_memory_gb={need * 1.5:.3g}) to go ahead"
-        )
+    memory(cfg.sim.max_memory_gb, key, value, floats)
 
 
 def _world(cfg: RmpConfig, reference: bool = True):

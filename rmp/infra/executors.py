@@ -26,14 +26,21 @@ Mapper = Callable[..., Iterator[tuple[int, Any]]]  # (tasks, worker) -> (positio
 Progress = Optional[Callable[[int, int], None]]  # (runs done, runs in all)
 
 
+def cores() -> int:
+    """The cores this process may run on: the most local workers that run at once."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
 def connect(executor: str, workers: int = 2, address: Optional[str] = None) -> Mapper:
     """A function mapping chunk tasks to (position, rows) as they finish, on ``executor``.
 
-    ``local`` runs ``workers`` spawned processes (one BLAS thread each); ``dask`` connects
+    ``local`` runs ``workers`` spawned processes (one BLAS thread each; at most :func:`cores`,
+    as more would only wait for a core); ``dask`` connects
     now to the scheduler at ``address``, so an unreachable one fails before anything runs.
     """
     if workers < 1:
         raise UserError(f"--workers must be >= 1; got {workers}")
+    workers = min(workers, cores())
     if executor not in EXECUTORS:
         raise UserError(f"--executor must be one of {', '.join(EXECUTORS)}; got {executor!r}")
     if executor == "dask" and not address:

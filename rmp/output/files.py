@@ -7,6 +7,7 @@ The paper's pgfplots figures read the run and reference CSVs by these names and 
 
 from __future__ import annotations
 
+import errno
 import os
 import tempfile
 from contextlib import contextmanager
@@ -133,8 +134,11 @@ def output_folder(out: Path | str | None, command: str, force: bool = False) -> 
         while folder.exists():
             folder, n = base.with_name(f"{base.name}_{n}"), n + 1
     else:
-        if str(out) == "":
-            raise UserError("--out '' names no folder; give one, e.g. --out outputs/run (or leave --out out)")
+        if not str(out).strip():
+            raise UserError(
+                f"--out {str(out)!r:.20} names no folder; give one, e.g. --out outputs/run "
+                "(or leave --out out)"
+            )
         folder = ensure_folder(Path(out))
         if folder.is_dir() and any(folder.iterdir()) and not force and not made_by(folder, command):
             raise UserError(
@@ -163,9 +167,20 @@ def made_by(folder: Path, command: str) -> bool:
 
 
 def ensure_folder(out: Path, option: str = "--out") -> Path:
-    """``out`` as an output folder: refused at once if it exists and is not a folder, or cannot
-    be written (so that no run is flown in vain)."""
+    """``out`` as an output folder: refused at once if it exists and is not a folder, cannot
+    be written (so that no run is flown in vain), or goes through a symbolic link that loops
+    or points at nothing (writing would create the link's target, wherever it points)."""
     out = Path(out)
+    for link in (out, *out.parents):
+        if link.is_symlink() and not link.exists():
+            try:
+                link.resolve(strict=True)
+            except RuntimeError:
+                raise UserError(f"{option} {out}: {link} is a symbolic link that loops") from None
+            except OSError as exc:
+                loops = exc.errno == errno.ELOOP
+                kind = "loops" if loops else f"points at {os.readlink(link)}, which does not exist"
+                raise UserError(f"{option} {out}: {link} is a symbolic link that {kind}") from None
     if out.exists() and not out.is_dir():
         raise UserError(f"{option} {out} exists and is not a folder")
     probe = out

@@ -43,11 +43,25 @@ def rotorpy():
     return package
 
 
+PHYSICAL = {  # key: (low, high) of a vehicle's parameters, SI units (docs/vehicle.md says why)
+    "mass": (1e-3, 1e3),
+    **dict.fromkeys(("Ixx", "Iyy", "Izz"), (1e-9, 1e3)),
+    "rotor_radius": (0.0, 10.0),
+    **dict.fromkeys(("c_Dx", "c_Dy", "c_Dz", "k_d", "k_z", "k_h", "k_flap"), (0.0, 10.0)),
+    **dict.fromkeys(("k_eta", "k_m"), (0.0, 1.0)),
+    "tau_m": (1e-4, 10.0),
+    **dict.fromkeys(("rotor_speed_min", "rotor_speed_max", "motor_noise_std"), (0.0, 1e5)),
+    **dict.fromkeys(("k_w", "k_v", "kp_att", "kd_att"), (0.0, 1e6)),
+}
+POSITIVE = ("rotor_radius", "k_eta", "k_m", "rotor_speed_max")  # of those, the ones that must be > 0
+
+
 @lru_cache(maxsize=64)
 def vehicle_params(name: str, params: tuple = ()) -> Mapping:
     """rotorpy's parameter set ``name`` (one of VEHICLES) with the (key, value) pairs ``params``
-    over its numbers; the inertia must be diagonal (rmp's body model). Built and checked once
-    per process and configuration (read-only: every flight of it shares the one mapping)."""
+    over its numbers, each within PHYSICAL; the inertia must be diagonal (rmp's body model).
+    Built and checked once per process and configuration (read-only: every flight of it shares
+    the one mapping)."""
     rotorpy()
     from rotorpy.vehicles import crazyflie_params, hummingbird_params
 
@@ -64,10 +78,15 @@ def vehicle_params(name: str, params: tuple = ()) -> Mapping:
         raise UserError(
             "vehicle.params: Ixy, Ixz and Iyz must be 0 (rmp's body model has a diagonal inertia)"
         )
-    for key in ("mass", "Ixx", "Iyy", "Izz", "k_eta", "k_m", "tau_m", "rotor_speed_max"):
-        if not out[key] > 0:
-            raise UserError(f"vehicle.params.{key} must be > 0; got {out[key]:g}")
-    if not 0 <= out["rotor_speed_min"] < out["rotor_speed_max"]:
+    for key, (low, high) in PHYSICAL.items():
+        value = out.get(key, high)
+        if not low <= value <= high or key in POSITIVE and not value > 0:
+            kind = "in (0" if key in POSITIVE else f"in [{low:g}"
+            raise UserError(
+                f"vehicle.params.{key} must be {kind}, {high:g}] (docs/vehicle.md: physical ranges); "
+                f"got {value:g}"
+            )
+    if not out["rotor_speed_min"] < out["rotor_speed_max"]:
         raise UserError(
             f"vehicle.params.rotor_speed_min must lie in [0, rotor_speed_max = {out['rotor_speed_max']:g}); "
             f"got {out['rotor_speed_min']:g}"
