@@ -137,3 +137,52 @@ def test_the_api_refuses_random_arguments_with_a_user_error(value):
             pass
         except Exception as exc:  # noqa: BLE001 - the contract: a UserError or an answer
             pytest.fail(f"{type(exc).__name__}: {exc} for {value!r}")
+
+
+def _numeric_keys() -> list[str]:
+    """Every numeric key of the default config (lists as a whole), and some of the vehicles'
+    parameters."""
+    from rmp.config.checks import leaves
+    from rmp.config.compose import compose
+    from rmp.config.values import plain
+
+    keys = [
+        k
+        for k, v in leaves(plain(compose([])))
+        if isinstance(v, (int, float, list)) and not isinstance(v, bool)
+    ]
+    return keys + [f"+vehicle.params.{k}" for k in ("mass", "Ixx", "k_eta", "tau_m", "rotor_speed_max")]
+
+
+EXTREMES = st.sampled_from(
+    ["1e308", "-1e308", "1e-308", "-1", "0", "nan", "inf", "-inf", "7" * 400, "-" + "7" * 400]
+)
+NUMERIC = st.builds(
+    lambda key, value, plant: [f"{key}={value}", *plant],  # a bare value for a list key is a list of it
+    st.sampled_from(_numeric_keys()),
+    EXTREMES,
+    st.sampled_from([[], ["plant=multirotor"], ["plant=rotorpy", "vehicle=crazyflie"]]),
+)
+
+
+def _within(seconds: float, args, cwd: Path):
+    """:func:`_invoke` that must answer within ``seconds``."""
+    import time
+
+    start = time.perf_counter()
+    _invoke(args, cwd)
+    assert time.perf_counter() - start < seconds, args
+
+
+@settings(RUNS, max_examples=8)  # a composition each: the slow variant below flies more
+@given(NUMERIC)
+def test_every_numeric_key_at_its_extremes_composes_or_is_one_line(tmp_path_factory, overrides):
+    _within(10, ["config", *overrides], tmp_path_factory.mktemp("num"))
+
+
+@pytest.mark.slow
+@settings(RUNS, max_examples=20)
+@given(NUMERIC)
+def test_every_numeric_key_at_its_extremes_flies_or_is_one_line(tmp_path_factory, overrides):
+    args = ["simulate", *overrides, "sim.engine=numpy", "sim.duration=0.02", "--out", "out"]
+    _within(10, args, tmp_path_factory.mktemp("fly"))
