@@ -333,7 +333,10 @@ class Flights:
 
         if fig is not None and not isinstance(fig, Figure):
             raise UserError(f"fig must be a matplotlib Figure; got {fig!r:.80} ({type(fig).__name__})")
-        axes = list(ax) if isinstance(ax, (list, tuple)) else ax
+        try:  # a list, a tuple or pyplot's array of axes
+            axes = list(ax) if ax is not None and not isinstance(ax, (str, Axes)) else ax
+        except TypeError:
+            axes = ax
         if ax is not None and not (
             isinstance(axes, list) and len(axes) == 5 and all(isinstance(a, Axes) for a in axes)
         ):

@@ -375,7 +375,8 @@ def figure_jobs(
             f"{folder} is a file, not a folder: rmp plot draws a folder's CSVs, e.g. rmp plot outputs/run"
         )
     if not stems and not sweeps and not studies and not references:
-        held = sorted(str(p.relative_to(folder)) for p in [*folder.glob("*"), *data.glob("*")] if p.is_file())
+        found = [*folder.glob("*"), *data.glob("*")]
+        held = sorted(str(p.relative_to(folder)) for p in found if p.is_file() and not p.name.startswith("."))
         unread = f"; none of its files ({', '.join(held[:3])}{', …' * (len(held) > 3)}) is one it draws from"
         raise UserError(
             f"{data} has no run CSVs (*_euclidean_trajectory.csv) or references, and {folder} no "
