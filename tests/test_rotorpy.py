@@ -203,7 +203,7 @@ def test_vehicle_params_are_checked():
     with pytest.raises(UserError, match="diagonal"):
         vehicle_params("crazyflie", (("Ixy", 1e-6),))
     assert vehicle_params("crazyflie", (("mass", 0.04),))["mass"] == 0.04
-    with pytest.raises(UserError, match="k_m must be > 0"):
+    with pytest.raises(UserError, match=r"k_m must be in \(0, 1\]"):
         vehicle_params("hummingbird", (("k_m", 0.0),))
     with pytest.raises(UserError, match="rotor_speed_min must lie in"):
         vehicle_params("hummingbird", (("rotor_speed_min", 2000.0),))

@@ -220,7 +220,7 @@ BAD_INPUTS = [
     ),
     (["simulate", "experiment.name=" + "a" * 230], "at most 64 of them"),  # T2
     (["simulate", "gains.kq=" + "9" * 60000], "characters long; at most 4096"),  # T5
-    (["simulate", "gains.kq=" + "9" * 400], "bad override: OverflowError"),  # T5
+    (["simulate", "gains.kq=" + "9" * 400], "gains.kq is a number too large for a float"),  # T5
     (["simulate", "a." * 40 + "b=1"], "nested deeper than 32 levels"),  # T8
     (["sweep", "sweep.grid.kq=range(0,10,0)"], "has a step of 0"),  # T7
     (["sweep", "sweep.grid.kq=range(0,1e300)"], "no machine flies that many"),  # T16

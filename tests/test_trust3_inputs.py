@@ -172,3 +172,13 @@ def test_workers_beyond_the_cores_are_bounded_and_said(tmp_path):
     result = CliRunner().invoke(app, [str(a) for a in args])
     assert result.exit_code == 0, result.output
     assert f"is more than this machine's {cores()} cores: running {cores()}" in result.stderr
+
+
+def test_a_trajectorys_quiver_grid_is_bounded_before_it_is_made(tmp_path):
+    """Issue 43: the quiver grid around a trajectory (not the maze) is sized before any array."""
+    out = tmp_path / "out"
+    assert_refused(
+        ["reference", "trajectory=circle", "reference.quiver_step=1e-5", "--out", str(out)],
+        "reference.quiver_step = 1e-05 would need about",
+        out,
+    )

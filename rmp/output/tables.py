@@ -205,6 +205,8 @@ def reference_outputs(cfg, maze: Maze, field: SmoothField, curves: dict, check_m
         p = next(iter(curves.values())).position(next(iter(curves.values())).grid(r.csv_dt))
         margin = getattr(field, "radius", 0.5)
         region = (p[:, :2].min(axis=0) - margin, p[:, :2].max(axis=0) + margin)
+        cells = np.prod((region[1] - region[0]) / r.quiver_step + 1)  # before the grid is made
+        check_memory("reference.quiver_step", r.quiver_step, cells * 8)
     quiver = vector_field_frame(field, maze, r.quiver_step, r.quiver_z, region)
     if len(quiver):  # else no file (a grid coarser than the maze): the figures draw no arrows
         outputs[files.DATA / files.VECTOR_FIELD] = quiver
