@@ -58,7 +58,8 @@ def test_four_samples_are_the_same_for_any_workers_and_dask_and_a_failed_referen
     assert (per_sample == 2 * 2 * 2 * 6).all()  # 2 experiments x 2 gain sets x lambda 1, 5 x 6 measures
     assert claims["verdict"].isin(["better", "negligible", "tie", "worse", "failed", "unresolved"]).all()
     summary = pd.read_csv(out / "sensitivity_summary.csv")
-    shares = summary[["share_better", "share_tie", "share_worse", "share_failed"]].sum(axis=1)
+    verdicts = ["better", "negligible", "tie", "worse", "failed"]
+    shares = summary[[f"share_{v}" for v in verdicts]].sum(axis=1)
     np.testing.assert_allclose(shares, 1.0)
     assert (summary["samples"] == 4).all() and (summary["samples_flown"] == len(flown)).all()
     drivers = pd.read_csv(out / "sensitivity_drivers.csv")
