@@ -169,6 +169,9 @@ def study(
     }
 
 
+FLOWN_VERDICTS = ("better", "negligible", "tie", "worse")  # a claim's verdicts where both flew
+
+
 def summary(claims: pd.DataFrame, samples: pd.DataFrame, share: float) -> pd.DataFrame:
     """Per claim (experiment, gain set, lambda, measure), over the samples whose config flew:
     the shares in which the preconditioner is clearly better, tied, clearly worse, or whose
@@ -180,12 +183,10 @@ def summary(claims: pd.DataFrame, samples: pd.DataFrame, share: float) -> pd.Dat
     rows = []
     for key, part in claims.groupby(list(CLAIM), sort=False):
         counts = part["verdict"].value_counts()
-        shares = {
-            v: float(counts.get(v, 0)) / flown_samples for v in ("better", "negligible", "tie", "worse")
-        }
+        shares = {v: float(counts.get(v, 0)) / flown_samples for v in FLOWN_VERDICTS}
         shares["failed"] = float(counts.get("failed", 0) + counts.get("unresolved", 0)) / flown_samples
         flown = part.loc[~part["verdict"].isin(["failed", "unresolved"]), "diff"]
-        lead = max(("better", "negligible", "tie", "worse"), key=lambda v: shares[v])
+        lead = max(FLOWN_VERDICTS, key=lambda v: shares[v])
         rows.append(
             dict(zip(CLAIM, key))
             | {"samples": n, "samples_flown": flown_samples}
